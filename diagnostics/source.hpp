@@ -1,0 +1,52 @@
+// Source files held in memory, and spans into them. Line and column are
+// computed only when a diagnostic is rendered.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace marie {
+
+using FileId = std::uint32_t;
+inline constexpr FileId kNoFile = 0xffffffffu;
+
+// A half-open byte range [begin, end) in one source file.
+struct Span {
+  FileId file = kNoFile;
+  std::uint32_t begin = 0;
+  std::uint32_t end = 0;
+
+  bool valid() const { return file != kNoFile; }
+  friend bool operator==(const Span&, const Span&) = default;
+};
+
+// 1-based line and column; the column counts bytes, like clang and gcc.
+struct LineColumn {
+  std::uint32_t line = 1;
+  std::uint32_t column = 1;
+};
+
+struct SourceFile {
+  std::string path;  // as the user named it, or as an import resolved it
+  std::string text;
+  std::vector<std::uint32_t> lineStarts;  // byte offset of each line's first byte
+};
+
+class SourceManager {
+ public:
+  FileId add(std::string path, std::string text);
+  const SourceFile& file(FileId id) const { return files_[id]; }
+  std::size_t size() const { return files_.size(); }
+
+  LineColumn lineColumn(FileId id, std::uint32_t offset) const;
+  // The text of line `line` (1-based) without its line break.
+  std::string_view lineText(FileId id, std::uint32_t line) const;
+  std::string_view text(Span span) const;
+
+ private:
+  std::vector<SourceFile> files_;
+};
+
+}  // namespace marie

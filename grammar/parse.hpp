@@ -1,0 +1,21 @@
+// The parser: one source file in, one syntax tree out.
+#pragma once
+
+#include "diagnostics/diagnostic.hpp"
+#include "grammar/ast.hpp"
+
+namespace marie::grammar {
+
+// Nodes and blocks nested deeper than this are a clean error, not a stack
+// overflow. Real plans nest a dozen levels; 200 leaves ample room.
+inline constexpr std::size_t kMaxNesting = 200;
+
+// Sources larger than this are refused before parsing (a plan of 100,000
+// nodes is about 6 MB).
+inline constexpr std::size_t kMaxSourceBytes = 32u << 20;
+
+// Parses `file` of `sources`. On a syntax error, reports one diagnostic and
+// returns the declarations that were complete before it.
+ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags);
+
+}  // namespace marie::grammar

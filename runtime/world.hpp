@@ -1,0 +1,66 @@
+// The world the robot lives in, behind one small interface: the scripted
+// world, the hallway simulation and external processes all implement it.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "compiler/ir.hpp"
+
+namespace marie::runtime {
+
+using Millis = std::int64_t;
+using OperationHandle = std::uint64_t;  // unique per start within a run
+
+struct OperationStart {
+  OperationHandle handle;
+  ir::NodeId node;       // the leaf that runs it
+  const ir::Call* call;  // resolved call: operation id and SI arguments
+  Millis now;
+};
+
+struct FinishedOperation {
+  OperationHandle handle;
+  bool ok;
+};
+
+struct SensorChange {
+  ir::FlagId flag;  // a sensor flag
+  bool value;
+  Millis at;  // when it became due (<= the time it is reported)
+};
+
+// A failure of the world itself (a crashed external process, a bad map): the
+// run stops with exit status 3. Not a failure of the robot's operation.
+class WorldError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Tick protocol, driven by the executor (LANGUAGE.md section 6):
+//   advance(now); sensorChanges(now, ...); [during checks]; finished(now, ...);
+//   [reaction: start / abort; then sensorChanges and finished again until quiet]
+class World {
+ public:
+  virtual ~World() = default;
+
+  // Called once before the mission starts, with the program being run.
+  virtual void bind(const ir::Program& program, std::uint64_t seed) = 0;
+  // Initial sensor values (applied before the first node starts).
+  virtual void initialSensors(std::vector<SensorChange>& out) = 0;
+  // Moves the world's clock to `now` (a multiple of the tick).
+  virtual void advance(Millis now) = 0;
+  virtual void start(const OperationStart& start) = 0;
+  virtual void abort(OperationHandle handle, Millis now) = 0;
+  // Appends the sensor changes due at or before `now` not yet reported, in time order.
+  virtual void sensorChanges(Millis now, std::vector<SensorChange>& out) = 0;
+  // Appends the operations that finished at or before `now`, in finishing order.
+  virtual void finished(Millis now, std::vector<FinishedOperation>& out) = 0;
+  // The mission is over (or interrupted): stop every operation.
+  virtual void halt() = 0;
+};
+
+}  // namespace marie::runtime
