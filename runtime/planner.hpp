@@ -5,11 +5,11 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "compiler/ir.hpp"
+#include "runtime/random.hpp"
 
 namespace marie::runtime {
 
@@ -36,9 +36,6 @@ struct PlanChoice {
   ir::MacroId macro;
   PlanStep step;
 };
-
-// The generator all randomness of a run comes from, seeded by --seed.
-using Random = std::mt19937_64;
 
 class Planner {
  public:

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "compiler/ir.hpp"
+#include "runtime/random.hpp"
 
 namespace marie::runtime {
 
@@ -47,8 +48,9 @@ class World {
  public:
   virtual ~World() = default;
 
-  // Called once before the mission starts, with the program being run.
-  virtual void bind(const ir::Program& program, std::uint64_t seed) = 0;
+  // Called once before the mission starts, with the program being run and the
+  // run's generator (owned by the executor; draw from it only inside calls).
+  virtual void bind(const ir::Program& program, Random& random) = 0;
   // Initial sensor values (applied before the first node starts).
   virtual void initialSensors(std::vector<SensorChange>& out) = 0;
   // Moves the world's clock to `now` (a multiple of the tick).
