@@ -48,6 +48,9 @@ marie_library(marie_compiler DIRS compiler compiler/format DEPS marie_grammar)
 target_compile_definitions(marie_compiler PRIVATE
   MARIE_SOURCE_STDLIB_DIR="${CMAKE_SOURCE_DIR}/stdlib_macros")
 marie_library(marie_runtime DIRS runtime runtime/hallway DEPS marie_compiler Eigen3::Eigen Threads::Threads)
+# Data files (maps, the standard macros) are found next to the installed binary
+# (../share/marie) or, in a build tree, in the source tree.
+target_compile_definitions(marie_runtime PRIVATE MARIE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 file(GLOB driver_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/driver/*.cpp)
 add_executable(marie ${driver_sources})
@@ -56,6 +59,7 @@ target_compile_definitions(marie PRIVATE MARIE_VERSION="${PROJECT_VERSION}")
 
 install(TARGETS marie RUNTIME DESTINATION bin)
 install(DIRECTORY stdlib_macros/ DESTINATION share/marie/stdlib_macros)
+install(DIRECTORY examples/ DESTINATION share/marie/examples)
 
 if(MARIE_TESTS)
   enable_testing()
