@@ -1,0 +1,173 @@
+// `marie fmt`: prints, checks or rewrites sources in the canonical layout.
+// A file with a syntax error is reported and never rewritten.
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <memory>
+#include <sstream>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "compiler/format/format.hpp"
+#include "driver/command.hpp"
+
+namespace marie::driver {
+namespace {
+
+constexpr const char* kStdinName = "<stdin>";
+
+struct FmtOptions {
+  std::vector<std::string> files;
+  bool check = false;
+  bool inPlace = false;
+};
+
+bool readFile(const std::string& path, std::string& text, std::string& error) {
+  struct stat info {};
+  if (::stat(path.c_str(), &info) == 0 && S_ISDIR(info.st_mode)) {
+    error = "it is a directory";
+    return false;
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    error = std::strerror(errno);
+    return false;
+  }
+  text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (in.bad()) {
+    error = std::strerror(errno);
+    return false;
+  }
+  return true;
+}
+
+// Writes `text` next to `path` and renames it over `path`, so that a reader
+// never sees half a file and a failed write leaves the original intact.
+bool replaceFile(const std::string& path, const std::string& text, std::string& error) {
+  std::string temp = path + ".fmt-XXXXXX";
+  int fd = ::mkstemp(temp.data());
+  if (fd < 0) {
+    error = std::strerror(errno);
+    return false;
+  }
+  struct stat info {};
+  if (::stat(path.c_str(), &info) == 0) ::fchmod(fd, info.st_mode & 07777);
+  std::size_t written = 0;
+  while (written < text.size()) {
+    ssize_t n = ::write(fd, text.data() + written, text.size() - written);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      error = std::strerror(errno);
+      ::close(fd);
+      ::unlink(temp.c_str());
+      return false;
+    }
+    written += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    error = std::strerror(errno);
+    ::unlink(temp.c_str());
+    return false;
+  }
+  if (::rename(temp.c_str(), path.c_str()) != 0) {
+    error = std::strerror(errno);
+    ::unlink(temp.c_str());
+    return false;
+  }
+  return true;
+}
+
+void report(const SourceManager& sources, const Diagnostics& diags) {
+  RenderOptions render;
+  render.colour = colourStderr();
+  std::cerr << renderText(sources, diags, render);
+}
+
+// Formats one input; returns 0, or 1 when it has an error or (with --check) would change.
+int formatOne(const std::string& name, const FmtOptions& options) {
+  bool fromStdin = name == "-";
+  std::string displayName = fromStdin ? kStdinName : name;
+  SourceManager sources;
+  Diagnostics diags;
+  std::string text;
+  if (fromStdin) {
+    std::ostringstream buffer;
+    buffer << std::cin.rdbuf();
+    text = buffer.str();
+  } else {
+    std::string error;
+    if (!readFile(name, text, error)) {
+      diags.cannot_read_file(Span{}, name, error);
+      report(sources, diags);
+      return 1;
+    }
+  }
+  FileId file = sources.add(displayName, text);
+  std::optional<std::string> formatted = format::formatSource(sources, file, diags);
+  if (!formatted) {
+    report(sources, diags);
+    return 1;
+  }
+  const std::string& original = sources.file(file).text;
+  if (options.check) {
+    if (*formatted == original) return 0;
+    std::cout << displayName << '\n';
+    return 1;
+  }
+  if (options.inPlace) {
+    if (*formatted == original) return 0;
+    std::string error;
+    if (!replaceFile(name, *formatted, error)) {
+      Diagnostics writeError;
+      writeError.cannot_read_file(Span{}, name, "cannot write it: " + error);
+      report(sources, writeError);
+      return 1;
+    }
+    return 0;
+  }
+  std::cout << *formatted;
+  return 0;
+}
+
+int runFmt(const FmtOptions& options) {
+  std::vector<std::string> inputs = options.files;
+  if (inputs.empty()) inputs.push_back("-");
+  if (options.check && options.inPlace) {
+    std::cerr << "marie fmt: --check and --in-place exclude each other\n";
+    return kUsageError;
+  }
+  if (options.inPlace) {
+    for (const std::string& input : inputs) {
+      if (input == "-") {
+        std::cerr << "marie fmt: --in-place needs files; standard input is formatted to "
+                     "standard output\n";
+        return kUsageError;
+      }
+    }
+  }
+  int status = 0;
+  for (const std::string& input : inputs) status = std::max(status, formatOne(input, options));
+  std::cout.flush();
+  return status;
+}
+
+const RegisterCommand registerFmt(
+    "fmt", "Format .plan, .macro and .world files in the canonical layout", 20,
+    [](CLI::App& command) -> std::function<int()> {
+      auto options = std::make_shared<FmtOptions>();
+      command.add_option("FILE", options->files,
+                         "Files to format; `-` or none reads standard input and writes standard "
+                         "output");
+      command.add_flag("--check", options->check,
+                       "Print the files that are not formatted and exit 1 if there are any");
+      command.add_flag("-i,--in-place", options->inPlace, "Rewrite the files in place");
+      return [options] { return runFmt(*options); };
+    });
+
+}  // namespace
+}  // namespace marie::driver
