@@ -1,0 +1,28 @@
+// The `exec:COMMAND` world: an external process (a simulator, a robot's
+// bridge) that speaks the world protocol of docs/world-protocol.md, JSON
+// lines in lock-step on its standard input and output.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "compiler/ir.hpp"
+#include "runtime/world.hpp"
+
+namespace marie::runtime {
+
+inline constexpr int kWorldProtocolVersion = 1;
+
+struct ExecWorldOptions {
+  Millis answerTimeoutMs = 10000;  // the longest wait for any one line of an answer
+  Millis exitGraceMs = 1000;       // after `halt`, how long the process may take to exit
+};
+
+// The process is started by bind() (again for each run) with `/bin/sh -c
+// COMMAND`; its standard error passes through. Every failure of the process
+// (it exits, hangs, or writes something the protocol does not allow) throws
+// WorldError naming the offending line, after the process was stopped.
+std::unique_ptr<World> makeExecWorld(const std::string& command, const ir::Program& program,
+                                     const ExecWorldOptions& options = {});
+
+}  // namespace marie::runtime
