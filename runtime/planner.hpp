@@ -35,6 +35,8 @@ struct PlanRequest {
 struct PlanChoice {
   ir::MacroId macro;
   PlanStep step;
+  std::string strategy;  // who chose, when not the planner itself (a remote fallback)
+  std::string note;      // why, for the trace
 };
 
 class Planner {
@@ -43,9 +45,36 @@ class Planner {
   // The strategy's name for the trace (`marie2001`, `first`, ...).
   virtual std::string name() const = 0;
   virtual std::optional<PlanChoice> choose(const PlanRequest& request, Random& random) = 0;
-  // A note for the trace when the strategy had to fall back (remote timeouts).
-  virtual std::string takeNotice() { return {}; }
 };
+
+// The macros of a program with what the strategies ask of them; built once per run.
+class MacroLibrary {
+ public:
+  explicit MacroLibrary(const ir::Program& program);
+  const ir::Program& program() const { return program_; }
+
+  // Macros whose `final` has the goal literal, in library order.
+  const std::vector<ir::MacroId>& achievers(const Goal& goal) const;
+  // The union over goals, in library order, each macro once.
+  std::vector<ir::MacroId> achieversOf(const std::vector<Goal>& goals) const;
+  // Its initial, own during and the context's during hold.
+  bool allowed(ir::MacroId macro, const PlanRequest& request) const;
+  // A non-empty final that already holds: choosing it would do nothing.
+  bool finalHolds(ir::MacroId macro, const std::uint64_t* status) const;
+  // Not excluded, not already achieved, and allowed.
+  bool usable(ir::MacroId macro, const PlanRequest& request) const;
+  // The literals of its initial and during that do not hold.
+  std::vector<Goal> unmetPreconditions(ir::MacroId macro, const std::uint64_t* status) const;
+
+ private:
+  const ir::Program& program_;
+  std::vector<std::vector<ir::MacroId>> achievers_;  // by literal: flag * 2 + value
+};
+
+// The paper's algorithm (figure 5): goal, one step of regression, random.
+// With randomChoice false it takes the first candidate of each step.
+std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanRequest& request,
+                                      Random& random, bool randomChoice);
 
 // `marie2001`, `first`, `regress`, `none`, or `remote:HOST:PORT`. Throws
 // std::invalid_argument naming the valid strategies for an unknown name.

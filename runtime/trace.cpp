@@ -39,6 +39,7 @@ std::string JsonTraceWriter::toJson(const TraceEvent& e) {
       j["macro"] = e.macro;
       j["step"] = e.step;
       j["strategy"] = e.strategy;
+      if (!e.note.empty()) j["note"] = e.note;
       break;
     case EventKind::ReplanFailed:
       j["node"] = e.node;

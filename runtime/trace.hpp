@@ -25,6 +25,7 @@ struct TraceEvent {
   std::string macro;               // Replan
   std::string step;                // Replan: goal, regression, random, remote
   std::string strategy;            // Replan
+  std::string note;                // Replan: why a fallback chose (remote planner timeouts)
   std::string why;                 // ReplanFailed: no_macro, budget
   std::string flag;                // Flag
   bool value = false;              // Flag
