@@ -1,0 +1,75 @@
+#include "driver/live_view.hpp"
+
+#include <string>
+
+#include <fmt/format.h>
+
+namespace marie::driver {
+namespace {
+
+std::string_view lastName(const std::string& path) {
+  auto slash = path.rfind('/');
+  return slash == std::string::npos ? std::string_view(path) : std::string_view(path).substr(slash + 1);
+}
+
+std::string joined(const std::vector<std::string>& items) {
+  std::string out;
+  for (const std::string& item : items) out += (out.empty() ? "" : ", ") + item;
+  return out;
+}
+
+}  // namespace
+
+void LiveView::event(const runtime::TraceEvent& e) {
+  using runtime::EventKind;
+  auto paint = [&](const char* code, std::string_view text) {
+    return colour_ ? fmt::format("\x1b[{}m{}\x1b[0m", code, text) : std::string(text);
+  };
+  std::string time = paint("2", fmt::format("{:8.2f}s", static_cast<double>(e.t) / 1000.0));
+  std::string indent(static_cast<std::size_t>(e.depth) * 2, ' ');
+  std::string line;
+  switch (e.kind) {
+    case EventKind::Start:
+      line = fmt::format("{} {}{} {}", time, indent, paint("1", "▸"), lastName(e.node));
+      break;
+    case EventKind::Success:
+      line = fmt::format("{} {}{} {}", time, indent, paint("32", "✓"), lastName(e.node));
+      break;
+    case EventKind::Skip:
+      line = fmt::format("{} {}{} {} {}", time, indent, paint("2", "↷"), lastName(e.node),
+                         paint("2", "(final already holds)"));
+      break;
+    case EventKind::Failure:
+      line = fmt::format("{} {}{} {} {}", time, indent, paint("31", "✗"), lastName(e.node),
+                         paint("31", fmt::format("({})", e.reason)));
+      break;
+    case EventKind::Replan:
+      line = fmt::format("{} {}  {} planner inserts {} for {} {}", time, indent, paint("36", "⟳"),
+                         paint("1;36", e.macro), joined(e.goals),
+                         paint("2", fmt::format("[{} step, {}]", e.step, e.strategy)));
+      if (!e.note.empty()) line += "\n" + std::string(10, ' ') + indent + "  " + paint("33", e.note);
+      break;
+    case EventKind::ReplanFailed:
+      line = fmt::format("{} {}  {} planner has nothing for {} {}", time, indent, paint("33", "⟳"),
+                         joined(e.goals),
+                         paint("33", e.why == "budget" ? "(replan budget used up)" : "(no macro)"));
+      break;
+    case EventKind::Flag:
+      line = fmt::format("{}   {}", time,
+                         paint("2", fmt::format("{} = {}  (by {})", e.flag, e.value, e.by)));
+      break;
+    case EventKind::Mission: {
+      std::string outcome = e.success ? paint("1;32", "mission succeeded")
+                                      : paint("1;31", "mission failed");
+      line = fmt::format("{} {} after {:.2f} s, {} replan{}{}", time, outcome,
+                         static_cast<double>(e.t) / 1000.0, e.replans, e.replans == 1 ? "" : "s",
+                         e.reason.empty() ? "" : fmt::format(" ({})", e.reason));
+      break;
+    }
+  }
+  line += '\n';
+  std::fwrite(line.data(), 1, line.size(), out_);
+  std::fflush(out_);
+}
+
+}  // namespace marie::driver

@@ -1,0 +1,47 @@
+#include "driver/options.hpp"
+
+#include <cmath>
+#include <iostream>
+
+#include "driver/command.hpp"
+
+namespace marie::driver {
+
+void addCompileOptions(CLI::App& command, compiler::CompileOptions& options) {
+  command.add_option("-I,--include", options.includeDirs,
+                     "Also look for imports in DIR (after the importing file's folder)")
+      ->type_name("DIR");
+  command.add_option("--library", options.libraryFiles,
+                     "Add the macros of FILE to the planner's library (after the program's own)")
+      ->type_name("FILE");
+}
+
+std::optional<compiler::Compilation> compileAndReport(const std::string& path,
+                                                      const compiler::CompileOptions& options) {
+  compiler::Compilation compilation = compiler::compileFile(path, options);
+  if (!compilation.diagnostics.all().empty()) {
+    RenderOptions render;
+    render.colour = colourStderr();
+    std::cerr << renderText(compilation.sources, compilation.diagnostics, render);
+  }
+  if (compilation.diagnostics.hasErrors() || !compilation.program) return std::nullopt;
+  return compilation;
+}
+
+std::optional<runtime::Millis> parseDuration(const std::string& text, const std::string& bareUnit) {
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  std::string unit = text.substr(used);
+  while (!unit.empty() && unit.front() == ' ') unit.erase(0, 1);
+  if (unit.empty()) unit = bareUnit;
+  double scale = unit == "ms" ? 1 : unit == "s" ? 1000 : unit == "min" ? 60000 : -1;
+  if (scale < 0 || !std::isfinite(value) || value < 0 || value * scale > 9.0e15) return std::nullopt;
+  return static_cast<runtime::Millis>(std::llround(value * scale));
+}
+
+}  // namespace marie::driver

@@ -1,0 +1,25 @@
+// Command-line pieces shared by the subcommands that compile a plan.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "compiler/compile.hpp"
+#include "runtime/world.hpp"
+
+namespace marie::driver {
+
+// Adds -I DIR and --library FILE to a subcommand.
+void addCompileOptions(CLI::App& command, compiler::CompileOptions& options);
+
+// Compiles `path`, printing every diagnostic on stderr; nullopt on errors.
+std::optional<compiler::Compilation> compileAndReport(const std::string& path,
+                                                      const compiler::CompileOptions& options);
+
+// A duration on the command line: `250ms`, `0.5s`, `2min`, or a bare number
+// in `bareUnit` ("ms" or "s"). Returns nullopt for anything else.
+std::optional<runtime::Millis> parseDuration(const std::string& text, const std::string& bareUnit);
+
+}  // namespace marie::driver

@@ -1,0 +1,66 @@
+// `marie planner serve`: the on-line planner as a network service, for
+// `marie run --planner remote:HOST:PORT` (the paper's planner ran remotely).
+#include <atomic>
+#include <csignal>
+#include <iostream>
+
+#include "driver/command.hpp"
+#include "driver/options.hpp"
+#include "runtime/remote_planner.hpp"
+
+namespace marie::driver {
+namespace {
+
+std::atomic<bool> stopServing{false};
+extern "C" void onStop(int) { stopServing.store(true); }
+
+struct ServeOptions {
+  std::string plan;
+  runtime::PlannerServerOptions server;
+  compiler::CompileOptions compile;
+};
+
+int serve(ServeOptions& o) {
+  std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
+  if (!compilation) return 2;
+  o.server.stop = &stopServing;
+  o.server.onListening = [](int port, void* context) {
+    auto* options = static_cast<ServeOptions*>(context);
+    std::cout << "marie planner: serving " << options->server.strategy << " for `" << options->plan
+              << "` on " << options->server.host << ":" << port << " (Ctrl-C stops)" << std::endl;
+  };
+  o.server.context = &o;
+  std::signal(SIGINT, onStop);
+  std::signal(SIGTERM, onStop);
+  try {
+    runtime::servePlanner(*compilation->program, o.server);
+  } catch (const std::exception& e) {
+    std::cerr << "marie planner: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}
+
+const RegisterCommand registration{
+    "planner",
+    "Serve the on-line planner over the network (`planner serve`)",
+    70,
+    [](CLI::App& command) -> std::function<int()> {
+      auto options = std::make_shared<ServeOptions>();
+      command.require_subcommand(1);
+      CLI::App* serveCommand = command.add_subcommand(
+          "serve", "Answer `--planner remote:HOST:PORT` requests for the macros of PLAN");
+      serveCommand->add_option("plan", options->plan, "The plan (or macro library) to plan for")
+          ->required();
+      serveCommand->add_option("--host", options->server.host, "IPv4 address to listen on (default 127.0.0.1)");
+      serveCommand->add_option("--port", options->server.port, "TCP port (default 7411; 0: any free port)")
+          ->check(CLI::Range(0, 65535));
+      serveCommand->add_option("--planner", options->server.strategy,
+                               "Strategy that answers: marie2001 (default), first, regress, none");
+      serveCommand->add_option("--seed", options->server.seed, "Seed of the server's generator");
+      addCompileOptions(*serveCommand, options->compile);
+      return [options] { return serve(*options); };
+    }};
+
+}  // namespace
+}  // namespace marie::driver
