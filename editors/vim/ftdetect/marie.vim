@@ -1,0 +1,2 @@
+" MARIE plan language: plans, macro libraries and scripted worlds.
+autocmd BufNewFile,BufRead *.plan,*.macro,*.world setfiletype marie
