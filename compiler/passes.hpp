@@ -1,0 +1,47 @@
+// The passes of the compiler, in the order compile.cpp runs them. Each reads
+// the model built so far, reports into `diags` and adds its own results.
+#pragma once
+
+#include <string>
+
+#include "compiler/compile.hpp"
+#include "compiler/model.hpp"
+
+namespace marie::compiler {
+
+// Reads and parses the root file, its imports (depth first, each file once)
+// and the --library files; checks what kind of file holds what. Returns false
+// when a file could not be loaded or parsed: the later passes would only
+// report the consequences.
+bool loadProgram(const std::string& rootPath, const CompileOptions& options,
+                 Compilation& compilation, Model& model);
+
+// Enters flags, sensors, enums, operations, macros and the mission into the
+// one namespace, and resolves parameter types and defaults.
+void declareSymbols(Model& model, Diagnostics& diags);
+
+// Flattens every mission and macro tree into Model::nodes, resolving flags in
+// conditions and turn lists, operations and their arguments.
+void resolveTrees(Model& model, Diagnostics& diags);
+
+// Which node may stand where, and which clause belongs to which node kind.
+void checkStructure(const Model& model, Diagnostics& diags);
+
+// Turn lists and conditions: sensor flags, both lists, self-contradiction, an
+// `initial` against an inherited `during`.
+void checkConditions(const Model& model, Diagnostics& diags);
+
+// Relaxed reachability of every mission and macro goal.
+void checkReachability(const Model& model, Diagnostics& diags);
+
+// Warnings from three-valued flag analysis along `and` lists, and shadowed
+// `or` successors.
+void checkFlow(const Model& model, Diagnostics& diags);
+
+// Unused declarations of the root file; macros that achieve nothing.
+void checkUsage(const Model& model, Diagnostics& diags);
+
+// The checked model as an IR program; only called when there is no error.
+ir::Program lowerProgram(const Model& model);
+
+}  // namespace marie::compiler

@@ -1,0 +1,236 @@
+// Name resolution: every mission and macro tree flattened into Model::nodes
+// in preorder, with flags resolved in conditions and turn lists, and each
+// leaf's call resolved to its operation with one typed argument per parameter.
+#include <fmt/format.h>
+
+#include "compiler/passes.hpp"
+#include "compiler/values.hpp"
+
+namespace marie::compiler {
+namespace {
+
+ir::NodeKind irKind(ast::NodeKind kind) {
+  switch (kind) {
+    case ast::NodeKind::And:
+      return ir::NodeKind::And;
+    case ast::NodeKind::Or:
+      return ir::NodeKind::Or;
+    case ast::NodeKind::Action:
+      return ir::NodeKind::Action;
+    case ast::NodeKind::Simple:
+      return ir::NodeKind::Simple;
+    case ast::NodeKind::Elementary:
+      return ir::NodeKind::Elementary;
+  }
+  return ir::NodeKind::And;
+}
+
+class Resolver {
+ public:
+  Resolver(Model& model, Diagnostics& diags) : model_(model), diags_(diags) {}
+
+  void run() {
+    for (const FlagSymbol& flag : model_.flags) flagNames_.push_back(flag.name);
+    for (const OperationSymbol& op : model_.operations) operationNames_.push_back(op.name);
+    for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
+      const ast::Tree& tree = *model_.trees[t].ast;
+      ir::NodeId root =
+          addNode(ir::NodeKind::And, nullptr, &tree.clauses, tree.keyword, t, ir::kNone);
+      model_.trees[t].root = root;
+      addSuccessors(root, tree.successors, t);
+    }
+  }
+
+ private:
+  ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast,
+                     const std::vector<ast::Clause>* clauses, Span keyword, std::uint32_t tree,
+                     ir::NodeId parent) {
+    auto id = static_cast<ir::NodeId>(model_.nodes.size());
+    CheckedNode node;
+    node.kind = kind;
+    node.ast = ast;
+    node.tree = tree;
+    node.parent = parent;
+    node.keyword = keyword;
+    node.clauses = clauses;
+    model_.nodes.push_back(node);
+    for (const ast::Clause& clause : *clauses) applyClause(id, clause);
+    if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call);
+    return id;
+  }
+
+  void addSuccessors(ir::NodeId parent, const std::vector<ast::Node>& successors,
+                     std::uint32_t tree) {
+    ir::NodeId previous = ir::kNone;
+    for (const ast::Node& successor : successors) {
+      ir::NodeId id = addNode(irKind(successor.kind), &successor, &successor.clauses,
+                              successor.keyword, tree, parent);
+      if (previous == ir::kNone)
+        model_.nodes[parent].firstChild = id;
+      else
+        model_.nodes[previous].nextSibling = id;
+      previous = id;
+      addSuccessors(id, successor.successors, tree);
+    }
+    model_.nodes[parent].subtreeEnd = static_cast<ir::NodeId>(model_.nodes.size());
+  }
+
+  void applyClause(ir::NodeId id, const ast::Clause& clause) {
+    switch (clause.kind) {
+      case ast::ClauseKind::Initial:
+        model_.nodes[id].initial = resolveCondition(clause.condition);
+        break;
+      case ast::ClauseKind::During:
+        model_.nodes[id].during = resolveCondition(clause.condition);
+        break;
+      case ast::ClauseKind::Final:
+        model_.nodes[id].final = resolveCondition(clause.condition);
+        break;
+      case ast::ClauseKind::TurnOn:
+        model_.nodes[id].turnOn = resolveFlagList(clause.flags, false);
+        break;
+      case ast::ClauseKind::TurnOff:
+        model_.nodes[id].turnOff = resolveFlagList(clause.flags, true);
+        break;
+      case ast::ClauseKind::MaxRetries:
+        model_.nodes[id].maxRetries = clampCount(clause.value.integer);
+        break;
+      case ast::ClauseKind::MaxReplans:
+        model_.nodes[id].maxReplans = clampCount(clause.value.integer);
+        break;
+      case ast::ClauseKind::Concurrency:
+        model_.nodes[id].concurrencyAny = clause.concurrencyAny;
+        break;
+      case ast::ClauseKind::Timeout: {
+        ir::Value duration;
+        if (convertValue(model_, clause.value, ir::Type{ir::TypeKind::Duration, ir::kNone},
+                         "timeout", diags_, duration) &&
+            duration.number >= 0) {
+          double ms = duration.number * 1000.0 + 0.5;
+          model_.nodes[id].timeoutMs = ms >= static_cast<double>(ir::kNoTimeout)
+                                           ? ir::kNoTimeout - 1
+                                           : static_cast<std::uint32_t>(ms);
+        }
+        break;
+      }
+    }
+  }
+
+  // A negative count is reported by the structure pass; it is stored as 0.
+  static std::int32_t clampCount(std::int64_t value) {
+    if (value < 0) return 0;
+    return value > INT32_MAX ? INT32_MAX : static_cast<std::int32_t>(value);
+  }
+
+  LiteralRange resolveCondition(const ast::Condition& condition) {
+    LiteralRange range;
+    range.begin = static_cast<std::uint32_t>(model_.literals.size());
+    for (const ast::Literal& literal : condition.literals) {
+      model_.literals.push_back(Literal{resolveFlag(literal.flag), literal.negated, literal.span});
+    }
+    range.end = static_cast<std::uint32_t>(model_.literals.size());
+    return range;
+  }
+
+  // A turn list as literals: `turn_on: a` sets `a`, `turn_off: a` sets `!a`.
+  LiteralRange resolveFlagList(const std::vector<ast::Ident>& flags, bool off) {
+    LiteralRange range;
+    range.begin = static_cast<std::uint32_t>(model_.literals.size());
+    for (const ast::Ident& flag : flags) {
+      model_.literals.push_back(Literal{resolveFlag(flag), off, flag.span});
+    }
+    range.end = static_cast<std::uint32_t>(model_.literals.size());
+    return range;
+  }
+
+  ir::FlagId resolveFlag(const ast::Ident& name) {
+    auto it = model_.names.find(name.text);
+    if (it != model_.names.end() && it->second.kind == SymbolKind::Flag) return it->second.index;
+    model_.unresolvedFlags = true;
+    Diagnostic& d = diags_.undeclared_flag(name.span, name.text);
+    std::string close = closestName(name.text, flagNames_);
+    if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
+    return ir::kNone;
+  }
+
+  void resolveCall(ir::NodeId id, const ast::Call& call) {
+    auto it = model_.names.find(call.operation.text);
+    if (it == model_.names.end() || it->second.kind != SymbolKind::Operation) {
+      if (it != model_.names.end() && it->second.kind == SymbolKind::Macro) {
+        diags_.macro_called_as_operation(call.operation.span, call.operation.text);
+        return;
+      }
+      Diagnostic& d = diags_.undeclared_operation(call.operation.span, call.operation.text);
+      std::string close = closestName(call.operation.text, operationNames_);
+      if (!close.empty())
+        d.fix(call.operation.span, close, fmt::format("did you mean `{}`?", close));
+      return;
+    }
+    const OperationSymbol& op = model_.operations[it->second.index];
+    auto first = static_cast<std::uint32_t>(model_.arguments.size());
+    model_.arguments.resize(first + op.parameterCount);
+    given_.assign(op.parameterCount, false);
+    for (const ast::Argument& argument : call.arguments) {
+      std::uint32_t slot = findParameter(op, argument.name.text);
+      if (slot == ir::kNone) {
+        reportUnknownArgument(op, argument.name);
+        continue;
+      }
+      if (given_[slot]) {
+        diags_.duplicate_argument(argument.name.span, argument.name.text);
+        continue;
+      }
+      given_[slot] = true;
+      const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
+      if (parameter.typeKnown) {
+        convertValue(model_, argument.value, parameter.type, parameter.name, diags_,
+                     model_.arguments[first + slot]);
+      }
+    }
+    for (std::uint32_t slot = 0; slot < op.parameterCount; ++slot) {
+      if (given_[slot]) continue;
+      const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
+      if (parameter.hasDefault)
+        model_.arguments[first + slot] = parameter.defaultValue;
+      else
+        diags_.missing_argument(call.operation.span, parameter.name, op.name);
+    }
+    model_.nodes[id].operation = it->second.index;
+    model_.nodes[id].firstArgument = first;
+  }
+
+  std::uint32_t findParameter(const OperationSymbol& op, std::string_view name) const {
+    for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
+      if (model_.parameters[op.firstParameter + i].name == name) return i;
+    }
+    return ir::kNone;
+  }
+
+  void reportUnknownArgument(const OperationSymbol& op, const ast::Ident& name) {
+    Diagnostic& d = diags_.unknown_argument(name.span, op.name, name.text);
+    std::vector<std::string_view> candidates;
+    for (std::uint32_t i = 0; i < op.parameterCount; ++i)
+      candidates.push_back(model_.parameters[op.firstParameter + i].name);
+    std::string close = closestName(name.text, candidates);
+    if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
+  }
+
+  Model& model_;
+  Diagnostics& diags_;
+  std::vector<std::string_view> flagNames_;
+  std::vector<std::string_view> operationNames_;
+  std::vector<bool> given_;
+};
+
+}  // namespace
+
+void resolveTrees(Model& model, Diagnostics& diags) {
+  Resolver(model, diags).run();
+}
+
+std::string literalText(const Model& model, const Literal& literal) {
+  std::string_view name = literal.flag == ir::kNone ? "?" : model.flags[literal.flag].name;
+  return literal.negated ? fmt::format("!{}", name) : std::string(name);
+}
+
+}  // namespace marie::compiler

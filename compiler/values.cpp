@@ -1,0 +1,189 @@
+// Type checking of one literal value against a parameter type (section 2 of
+// the language reference), with quantities converted to SI.
+#include "compiler/values.hpp"
+
+#include <array>
+#include <numbers>
+
+#include <fmt/format.h>
+
+namespace marie::compiler {
+namespace {
+
+struct Unit {
+  std::string_view name;
+  ir::TypeKind dimension;
+  double toSi;
+};
+
+constexpr std::array kUnits = {
+    Unit{"m", ir::TypeKind::Length, 1.0},
+    Unit{"cm", ir::TypeKind::Length, 0.01},
+    Unit{"mm", ir::TypeKind::Length, 0.001},
+    Unit{"s", ir::TypeKind::Duration, 1.0},
+    Unit{"ms", ir::TypeKind::Duration, 0.001},
+    Unit{"min", ir::TypeKind::Duration, 60.0},
+    Unit{"deg", ir::TypeKind::Angle, std::numbers::pi / 180.0},
+    Unit{"rad", ir::TypeKind::Angle, 1.0},
+    Unit{"m/s", ir::TypeKind::Speed, 1.0},
+};
+
+const Unit* findUnit(std::string_view name) {
+  for (const Unit& unit : kUnits) {
+    if (unit.name == name) return &unit;
+  }
+  return nullptr;
+}
+
+// `m, cm, mm`: the units of a dimension, for messages.
+std::string unitList(ir::TypeKind dimension) {
+  std::string out;
+  for (const Unit& unit : kUnits) {
+    if (unit.dimension != dimension) continue;
+    if (!out.empty()) out += ", ";
+    out += unit.name;
+  }
+  return out;
+}
+
+std::string expected(const Model& model, const ir::Type& type) {
+  switch (type.kind) {
+    case ir::TypeKind::Bool:
+      return "a `bool` (`true` or `false`)";
+    case ir::TypeKind::Int:
+      return "an `int`";
+    case ir::TypeKind::Number:
+      return "a `number`";
+    case ir::TypeKind::String:
+      return "a `string`";
+    case ir::TypeKind::Enum:
+      return fmt::format("a value of enum `{}`", model.enums[type.enumId].name);
+    default:
+      return fmt::format("a `{}` ({})", typeName(type.kind), unitList(type.kind));
+  }
+}
+
+std::string found(const ast::Value& value) {
+  switch (value.kind) {
+    case ast::Value::Kind::Bool:
+      return fmt::format("`{}`", value.boolean ? "true" : "false");
+    case ast::Value::Kind::Int:
+      return fmt::format("the integer `{}`", value.integer);
+    case ast::Value::Kind::Number:
+      return fmt::format("the number `{}` without a unit", value.number);
+    case ast::Value::Kind::String:
+      return "a string";
+    case ast::Value::Kind::Name:
+      return fmt::format("the name `{}`", value.text);
+    case ast::Value::Kind::Quantity:
+      if (const Unit* unit = findUnit(value.text))
+        return fmt::format("the {} `{} {}`", typeName(unit->dimension), value.number, value.text);
+      return fmt::format("`{} {}`", value.number, value.text);
+  }
+  return "a value";
+}
+
+}  // namespace
+
+std::string_view typeName(ir::TypeKind kind) {
+  switch (kind) {
+    case ir::TypeKind::Bool:
+      return "bool";
+    case ir::TypeKind::Int:
+      return "int";
+    case ir::TypeKind::Number:
+      return "number";
+    case ir::TypeKind::String:
+      return "string";
+    case ir::TypeKind::Length:
+      return "length";
+    case ir::TypeKind::Duration:
+      return "duration";
+    case ir::TypeKind::Angle:
+      return "angle";
+    case ir::TypeKind::Speed:
+      return "speed";
+    case ir::TypeKind::Enum:
+      return "";
+  }
+  return "";
+}
+
+bool builtinType(std::string_view name, ir::TypeKind& kind) {
+  for (ir::TypeKind k :
+       {ir::TypeKind::Bool, ir::TypeKind::Int, ir::TypeKind::Number, ir::TypeKind::String,
+        ir::TypeKind::Length, ir::TypeKind::Duration, ir::TypeKind::Angle, ir::TypeKind::Speed}) {
+    if (typeName(k) == name) {
+      kind = k;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
+                  std::string_view parameter, Diagnostics& diags, ir::Value& out) {
+  out = ir::Value{};
+  out.kind = type.kind;
+  using Kind = ast::Value::Kind;
+  auto mismatch = [&] {
+    diags.type_mismatch(value.span, expected(model, type), parameter, found(value));
+    return false;
+  };
+  if (value.kind == Kind::Quantity && !findUnit(value.text)) {
+    diags.unknown_unit(value.unitSpan, value.text);
+    return false;
+  }
+  switch (type.kind) {
+    case ir::TypeKind::Bool:
+      if (value.kind != Kind::Bool) return mismatch();
+      out.boolean = value.boolean;
+      return true;
+    case ir::TypeKind::Int:
+      if (value.kind != Kind::Int) return mismatch();
+      out.integer = value.integer;
+      return true;
+    case ir::TypeKind::Number:
+      if (value.kind == Kind::Int)
+        out.number = static_cast<double>(value.integer);
+      else if (value.kind == Kind::Number)
+        out.number = value.number;
+      else
+        return mismatch();
+      return true;
+    case ir::TypeKind::String:
+      if (value.kind != Kind::String) return mismatch();
+      out.text = static_cast<ir::StringId>(model.strings.size());
+      model.strings.push_back(value.text);
+      return true;
+    case ir::TypeKind::Enum: {
+      if (value.kind != Kind::Name) return mismatch();
+      const EnumSymbol& symbol = model.enums[type.enumId];
+      for (std::size_t i = 0; i < symbol.values.size(); ++i) {
+        if (symbol.values[i] == value.text) {
+          out.enumValue = static_cast<std::uint32_t>(i);
+          return true;
+        }
+      }
+      Diagnostic& d = diags.undeclared_enum_value(value.span, value.text, symbol.name);
+      std::string close = closestName(value.text, symbol.values);
+      if (!close.empty()) d.fix(value.span, close, fmt::format("did you mean `{}`?", close));
+      return false;
+    }
+    default:
+      break;
+  }
+  // A quantity.
+  if (value.kind != Kind::Quantity) return mismatch();
+  const Unit* unit = findUnit(value.text);
+  if (unit->dimension != type.kind) {
+    diags.wrong_dimension(value.span, fmt::format("{} {}", value.number, value.text),
+                          typeName(unit->dimension), parameter, typeName(type.kind),
+                          unitList(type.kind));
+    return false;
+  }
+  out.number = value.number * unit->toSi;
+  return true;
+}
+
+}  // namespace marie::compiler
