@@ -533,14 +533,17 @@ bool Executor::startAction(std::uint32_t n) {
     fail(n, "exhausted");
     return false;
   }
+  // The check comes first: those that cannot start fail, then the rest start
+  // in order before any outcome is looked at.
   std::vector<bool> can(canStart_);  // starting a child may not reuse the scratch vector
   std::size_t i = 0;
   for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling, ++i) {
-    if (can[i]) {
-      start(c);
-    } else {
-      finish(c, State::Failed, "initial", EventKind::Failure);
-    }
+    if (!can[i]) finish(c, State::Failed, "initial", EventKind::Failure);
+  }
+  i = 0;
+  for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling, ++i) {
+    if (!can[i]) continue;
+    start(c);
     if (!running(n)) {
       nodes_[n].busy = false;
       return false;
