@@ -1,0 +1,335 @@
+// The PEGTL grammar of MARIE sources (.plan, .macro and .world files): one
+// empty struct per production, named and ordered like LANGUAGE.md sections 1-3 and 7.
+// Actions and error messages live in parse.cpp; this header is the grammar alone.
+#pragma once
+
+#include <string_view>
+
+#include <tao/pegtl.hpp>
+#include <tao/pegtl/contrib/analyze_traits.hpp>  // for the custom identifier rule
+
+namespace marie::grammar {
+
+namespace peg = tao::pegtl;
+
+// ---------------------------------------------------------------------------
+// 1. Files: whitespace, comments, identifiers, reserved words, literals
+
+// True for the reserved words of LANGUAGE.md section 1.
+bool isReservedWord(std::string_view word);
+
+// Marks a rule that is one whole token. The parser's control records where
+// the last token began and ended: a syntax error is reported just after it.
+struct token_tag {};
+template <typename Rule>
+struct token : Rule, token_tag {};
+
+struct line_comment : peg::seq<peg::two<'/'>, peg::star<peg::not_one<'\n'>>> {};
+struct block_comment_end : peg::until<peg::string<'*', '/'>> {};
+struct block_comment : peg::if_must<peg::string<'/', '*'>, block_comment_end> {};
+struct comment : peg::sor<line_comment, block_comment> {};
+struct blank : peg::plus<peg::one<' ', '\t', '\n', '\r', '\f', '\v'>> {};
+// Whitespace and comments between tokens; every token rule below consumes
+// the whitespace that follows it.
+struct ws : peg::star<peg::sor<blank, comment>> {};
+
+// `[A-Za-z_][A-Za-z0-9_]*` that is not a reserved word.
+struct name_core {
+  using rule_t = name_core;
+  using subs_t = peg::empty_list;
+
+  template <typename ParseInput>
+  static bool match(ParseInput& in) {
+    const char* begin = in.current();
+    const char* end = in.end();
+    if (begin == end || !isIdentifierStart(*begin)) return false;
+    const char* p = begin + 1;
+    while (p != end && isIdentifierChar(*p)) ++p;
+    if (isReservedWord(std::string_view(begin, static_cast<std::size_t>(p - begin)))) return false;
+    in.bump_in_this_line(static_cast<std::size_t>(p - begin));
+    return true;
+  }
+
+  static bool isIdentifierStart(char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
+  }
+  static bool isIdentifierChar(char c) { return isIdentifierStart(c) || (c >= '0' && c <= '9'); }
+};
+
+template <typename Rule>
+struct padded : peg::seq<token<Rule>, ws> {};
+template <char C>
+struct punct : padded<peg::one<C>> {};
+struct arrow : padded<peg::string<'-', '>'>> {};
+// A word that is a keyword only where it stands (`ok`, `all`, ...) or a reserved word.
+template <typename Keyword>
+struct word : padded<Keyword> {};
+struct name : padded<name_core> {};
+
+#define MARIE_KEYWORD(Name, Text) \
+  struct Name : word<TAO_PEGTL_KEYWORD(Text)> {}
+
+MARIE_KEYWORD(true_keyword, "true");
+MARIE_KEYWORD(false_keyword, "false");
+
+struct digits : peg::plus<peg::digit> {};
+struct fraction : peg::seq<peg::one<'.'>, digits> {};
+struct exponent : peg::seq<peg::one<'e', 'E'>, peg::opt<peg::one<'+', '-'>>, digits> {};
+// `2`, `-2`, `0.4`, `1e3`: an integer unless it has a fraction or an exponent.
+struct number_core
+    : peg::seq<peg::opt<peg::one<'-'>>, digits, peg::opt<fraction>, peg::opt<exponent>> {};
+struct number : padded<number_core> {};
+struct integer_core : peg::seq<peg::opt<peg::one<'-'>>, digits,
+                               peg::not_at<peg::sor<peg::one<'.'>, peg::identifier_other>>> {};
+struct integer : padded<integer_core> {};
+// The unit of a quantity, stored as written (`m`, `m/s`); the compiler knows the units.
+struct unit_core : peg::seq<name_core, peg::opt<peg::one<'/'>, name_core>> {};
+struct unit : padded<unit_core> {};
+
+struct escape_code : peg::one<'"', '\\', 'n', 't'> {};
+struct escape : peg::if_must<peg::one<'\\'>, escape_code> {};
+struct string_char : peg::sor<escape, peg::not_one<'"', '\\', '\n', '\r'>> {};
+struct string_body : peg::seq<peg::star<string_char>, peg::one<'"'>> {};
+struct string_core : peg::if_must<peg::one<'"'>, string_body> {};
+
+struct boolean_literal : peg::sor<true_keyword, false_keyword> {};
+struct quantity : peg::seq<number, unit> {};  // `3 m`, `0.4 m/s`, `90 deg`
+struct string_literal : padded<string_core> {};
+struct bool_value : peg::seq<boolean_literal> {};
+struct quantity_value : peg::seq<quantity> {};
+struct number_value : peg::seq<number> {};
+struct string_value : peg::seq<string_literal> {};
+struct name_value : peg::seq<name> {};  // an enum value
+struct value : peg::sor<bool_value, quantity_value, number_value, string_value, name_value> {};
+
+// ---------------------------------------------------------------------------
+// 2. Declarations
+
+MARIE_KEYWORD(import_keyword, "import");
+struct import_path : peg::seq<string_literal> {};
+struct import_end : punct<';'> {};
+struct import_declaration : peg::if_must<import_keyword, import_path, import_end> {};
+
+MARIE_KEYWORD(flags_keyword, "flags");
+MARIE_KEYWORD(sensors_keyword, "sensors");
+struct flag_name : name {};
+struct flag_equals : punct<'='> {};
+struct flag_initial_value : peg::seq<boolean_literal> {};
+struct flag_declaration
+    : peg::seq<flag_name, peg::opt<peg::if_must<flag_equals, flag_initial_value>>> {};
+struct flag_comma : punct<','> {};
+struct flag_list
+    : peg::seq<flag_declaration, peg::star<peg::if_must<flag_comma, flag_declaration>>> {};
+struct flag_block_open : punct<'{'> {};
+struct flag_block_close : punct<'}'> {};
+struct flag_block : peg::if_must<peg::sor<flags_keyword, sensors_keyword>, flag_block_open,
+                                 peg::opt<flag_list>, flag_block_close> {};
+
+MARIE_KEYWORD(enum_keyword, "enum");
+struct enum_name : name {};
+struct enum_open : punct<'{'> {};
+struct enum_value : name {};
+struct enum_comma : punct<','> {};
+struct enum_values : peg::seq<enum_value, peg::star<peg::if_must<enum_comma, enum_value>>> {};
+struct enum_close : punct<'}'> {};
+struct enum_declaration
+    : peg::if_must<enum_keyword, enum_name, enum_open, peg::opt<enum_values>, enum_close> {};
+
+MARIE_KEYWORD(operation_keyword, "operation");
+struct operation_name : name {};
+struct parameter_list_open : punct<'('> {};
+struct parameter_name : name {};
+struct parameter_colon : punct<':'> {};
+struct parameter_type : name {};
+struct parameter_equals : punct<'='> {};
+struct parameter_default : peg::seq<value> {};
+struct parameter : peg::seq<parameter_name, peg::must<parameter_colon, parameter_type>,
+                            peg::opt<peg::if_must<parameter_equals, parameter_default>>> {};
+struct parameter_comma : punct<','> {};
+struct parameters : peg::seq<parameter, peg::star<peg::if_must<parameter_comma, parameter>>> {};
+struct parameter_list_close : punct<')'> {};
+struct operation_end : punct<';'> {};
+struct operation_declaration
+    : peg::if_must<operation_keyword, operation_name, parameter_list_open, peg::opt<parameters>,
+                   parameter_list_close, operation_end> {};
+
+// ---------------------------------------------------------------------------
+// 3. Nodes: clauses, conditions, calls, leaves, composites, missions and macros
+
+struct clause_colon : punct<':'> {};
+struct clause_end : punct<';'> {};
+
+// COND := LITERAL (',' LITERAL)*    LITERAL := '!'? FLAG
+struct literal_bang : punct<'!'> {};
+struct literal_flag : name {};
+struct literal : peg::sor<peg::if_must<literal_bang, literal_flag>, literal_flag> {};
+struct condition_comma : punct<','> {};
+struct condition : peg::seq<literal, peg::star<peg::if_must<condition_comma, literal>>> {};
+
+struct turn_flag : name {};
+struct turn_comma : punct<','> {};
+struct turn_list : peg::seq<turn_flag, peg::star<peg::if_must<turn_comma, turn_flag>>> {};
+
+struct count_value : integer {};
+MARIE_KEYWORD(all_word, "all");
+MARIE_KEYWORD(any_word, "any");
+struct concurrency_value : peg::sor<all_word, any_word> {};
+struct timeout_value : peg::seq<quantity> {};
+
+MARIE_KEYWORD(initial_keyword, "initial");
+MARIE_KEYWORD(during_keyword, "during");
+MARIE_KEYWORD(final_keyword, "final");
+MARIE_KEYWORD(turn_on_keyword, "turn_on");
+MARIE_KEYWORD(turn_off_keyword, "turn_off");
+MARIE_KEYWORD(max_retries_keyword, "max_retries");
+MARIE_KEYWORD(concurrency_keyword, "concurrency");
+MARIE_KEYWORD(max_replans_keyword, "max_replans");
+MARIE_KEYWORD(timeout_keyword, "timeout");
+
+template <typename Keyword, typename Content>
+struct clause_form : peg::if_must<Keyword, clause_colon, Content, clause_end> {};
+struct initial_clause : clause_form<initial_keyword, condition> {};
+struct during_clause : clause_form<during_keyword, condition> {};
+struct final_clause : clause_form<final_keyword, condition> {};
+struct turn_on_clause : clause_form<turn_on_keyword, turn_list> {};
+struct turn_off_clause : clause_form<turn_off_keyword, turn_list> {};
+struct max_retries_clause : clause_form<max_retries_keyword, count_value> {};
+struct concurrency_clause : clause_form<concurrency_keyword, concurrency_value> {};
+struct max_replans_clause : clause_form<max_replans_keyword, count_value> {};
+struct timeout_clause : clause_form<timeout_keyword, timeout_value> {};
+struct clause
+    : peg::sor<initial_clause, during_clause, final_clause, turn_on_clause, turn_off_clause,
+               max_retries_clause, concurrency_clause, max_replans_clause, timeout_clause> {};
+
+// CALL := IDENT '(' (IDENT ':' VALUE (',' IDENT ':' VALUE)*)? ')'
+struct argument_name : name {};
+struct argument_colon : punct<':'> {};
+struct argument_value : peg::seq<value> {};
+struct argument : peg::seq<argument_name, peg::must<argument_colon, argument_value>> {};
+struct argument_comma : punct<','> {};
+struct arguments : peg::seq<argument, peg::star<peg::if_must<argument_comma, argument>>> {};
+struct call_operation : name {};
+struct call_open : punct<'('> {};
+struct call_close : punct<')'> {};
+struct call : peg::seq<call_operation, peg::must<call_open, peg::opt<arguments>, call_close>> {};
+
+struct node;
+
+// COMPOSITE := ('and' | 'or' | 'action') LABEL? '{' CLAUSE* NODE* '}'
+MARIE_KEYWORD(and_keyword, "and");
+MARIE_KEYWORD(or_keyword, "or");
+MARIE_KEYWORD(action_keyword, "action");
+struct composite_keyword : peg::sor<and_keyword, or_keyword, action_keyword> {};
+struct composite_label : name {};
+struct node_open : punct<'{'> {};
+// Clauses and successors interleave here so that a clause after a successor
+// is reported as `clause_after_successor` rather than as a syntax error.
+struct node_items : peg::star<peg::sor<clause, node>> {};
+struct node_close : punct<'}'> {};
+struct composite : peg::if_must<composite_keyword, peg::opt<composite_label>, node_open, node_items,
+                                node_close> {};
+
+// LEAF := ('simple' | 'elementary') (LABEL ':')? CALL (';' | '{' CLAUSE* '}')
+MARIE_KEYWORD(simple_keyword, "simple");
+MARIE_KEYWORD(elementary_keyword, "elementary");
+struct leaf_keyword : peg::sor<simple_keyword, elementary_keyword> {};
+struct leaf_label_name : name {};
+struct leaf_label_colon : punct<':'> {};
+struct leaf_label : peg::seq<leaf_label_name, leaf_label_colon> {};
+struct leaf_end : punct<';'> {};
+struct leaf_open : punct<'{'> {};
+struct leaf_close : punct<'}'> {};
+struct leaf_body : peg::seq<leaf_open, peg::star<clause>, peg::must<leaf_close>> {};
+struct leaf_tail : peg::sor<leaf_end, leaf_body> {};
+struct leaf : peg::if_must<leaf_keyword, peg::opt<leaf_label>, call, leaf_tail> {};
+
+struct node : peg::sor<composite, leaf> {};
+
+// `mission NAME { CLAUSE* NODE* }` and `macro NAME { CLAUSE* NODE* }`
+MARIE_KEYWORD(mission_keyword, "mission");
+MARIE_KEYWORD(macro_keyword, "macro");
+struct tree_name : name {};
+struct tree_open : punct<'{'> {};
+struct tree_close : punct<'}'> {};
+struct mission : peg::if_must<mission_keyword, tree_name, tree_open, node_items, tree_close> {};
+struct macro : peg::if_must<macro_keyword, tree_name, tree_open, node_items, tree_close> {};
+
+// ---------------------------------------------------------------------------
+// 7. Scripted worlds
+
+struct rule_end : punct<';'> {};
+
+// `obstacle = true`
+struct assignment_flag : name {};
+struct assignment_equals : punct<'='> {};
+struct assignment_value : peg::seq<boolean_literal> {};
+struct assignment : peg::seq<assignment_flag, peg::must<assignment_equals, assignment_value>> {};
+struct assignment_comma : punct<','> {};
+struct assignments : peg::seq<assignment, peg::star<peg::if_must<assignment_comma, assignment>>> {};
+
+// `init: obstacle = false;`
+MARIE_KEYWORD(init_keyword, "init");
+struct init_colon : punct<':'> {};
+struct init_rule : peg::if_must<init_keyword, init_colon, assignments, rule_end> {};
+
+// `at 2 s: obstacle = true;`
+MARIE_KEYWORD(at_keyword, "at");
+struct time_colon : punct<':'> {};
+struct at_time : peg::seq<quantity> {};
+struct at_rule : peg::if_must<at_keyword, at_time, time_colon, assignments, rule_end> {};
+
+// `on drive_path + 1 s: obstacle = true;`
+MARIE_KEYWORD(on_keyword, "on");
+struct on_operation : name {};
+struct on_plus : punct<'+'> {};
+struct on_time : peg::seq<quantity> {};
+struct on_rule
+    : peg::if_must<on_keyword, on_operation, on_plus, on_time, time_colon, assignments, rule_end> {
+};
+
+// `follow_wall -> ok after 5 s @ 0.7 | fail after 2 s, ok;`
+MARIE_KEYWORD(ok_word, "ok");
+MARIE_KEYWORD(fail_word, "fail");
+MARIE_KEYWORD(after_keyword, "after");
+struct outcome_word : peg::sor<ok_word, fail_word> {};
+struct outcome_after : peg::seq<quantity> {};
+struct probability_sign : punct<'@'> {};
+struct outcome_probability : peg::seq<number> {};
+struct outcome : peg::seq<outcome_word, peg::opt<peg::if_must<after_keyword, outcome_after>>,
+                          peg::opt<peg::if_must<probability_sign, outcome_probability>>> {};
+struct choice_bar : punct<'|'> {};
+struct outcome_choice : peg::seq<outcome, peg::star<peg::if_must<choice_bar, outcome>>> {};
+struct sequence_comma : punct<','> {};
+struct outcome_sequence
+    : peg::seq<outcome_choice, peg::star<peg::if_must<sequence_comma, outcome_choice>>> {};
+struct rule_operation : name {};
+struct rule_arguments_open : punct<'('> {};
+struct rule_arguments : peg::if_must<rule_arguments_open, peg::opt<arguments>, call_close> {};
+struct rule_arrow : arrow {};
+struct operation_rule : peg::seq<rule_operation, peg::opt<rule_arguments>,
+                                 peg::must<rule_arrow, outcome_sequence, rule_end>> {};
+
+struct world_item : peg::sor<init_rule, at_rule, on_rule, operation_rule> {};
+MARIE_KEYWORD(world_keyword, "world");
+struct world_name : name {};
+struct world_open : punct<'{'> {};
+struct world_close : punct<'}'> {};
+struct world
+    : peg::if_must<world_keyword, world_name, world_open, peg::star<world_item>, world_close> {};
+
+// ---------------------------------------------------------------------------
+// The file: any declarations in any order (the compiler checks which kinds
+// belong in which file kind).
+
+struct declaration : peg::sor<import_declaration, flag_block, enum_declaration,
+                              operation_declaration, mission, macro, world> {};
+struct file_end : peg::eof {};
+struct file : peg::seq<ws, peg::star<declaration>, peg::must<file_end>> {};
+
+#undef MARIE_KEYWORD
+
+}  // namespace marie::grammar
+
+// The identifier rule consumes input whenever it succeeds.
+template <typename Name>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::name_core> : analyze_any_traits<> {};

@@ -1,0 +1,1048 @@
+// The parser: checks that the bytes are UTF-8 text, runs the PEGTL grammar of
+// grammar.hpp with actions that build the syntax tree directly, and turns the
+// first syntax error into one diagnostic in the language's own terms.
+#include "grammar/parse.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cstring>
+#include <string_view>
+#include <type_traits>
+
+#include "grammar/grammar.hpp"
+
+namespace marie::grammar {
+
+namespace {
+
+constexpr std::array<std::string_view, 28> kReservedWords = {
+    "import",  "flags", "sensors", "enum",     "operation",   "mission",     "macro",
+    "world",   "and",   "or",      "action",   "simple",      "elementary",  "initial",
+    "during",  "final", "turn_on", "turn_off", "max_retries", "concurrency", "max_replans",
+    "timeout", "true",  "false",   "init",     "at",          "on",          "after"};
+
+}  // namespace
+
+bool isReservedWord(std::string_view word) {
+  // Reserved words are 2 to 11 letters long and start with a lowercase letter.
+  if (word.size() < 2 || word.size() > 11 || word[0] < 'a' || word[0] > 'z') return false;
+  return std::find(kReservedWords.begin(), kReservedWords.end(), word) != kReservedWords.end();
+}
+
+namespace {
+
+// ---------------------------------------------------------------------------
+// Errors that stop the parse. Thrown from the control and caught once in parse().
+
+struct ParseStop {
+  DiagKind kind;
+  Span span;
+  std::string message;   // syntax_error only
+  std::string argument;  // the formatted argument of other kinds
+};
+
+// ---------------------------------------------------------------------------
+// The parse state: the file being built, the last token, and scratch values
+// that actions fill and the enclosing production's action consumes.
+
+struct ParseState {
+  ParseState(FileId id, const char* text, ast::File& file, Diagnostics& diagnostics)
+      : file(id), base(text), out(file), diags(diagnostics) {}
+
+  FileId file;
+  const char* base;
+  ast::File& out;
+  Diagnostics& diags;
+
+  std::uint32_t tokenBegin = 0;  // the token being tried
+  std::uint32_t lastBegin = 0;   // the last token that matched
+  std::uint32_t lastEnd = 0;
+  std::uint32_t commentBegin = 0;
+
+  ast::Import import;
+  ast::FlagBlock flagBlock;
+  ast::EnumDeclaration enumeration;
+  ast::OperationDeclaration operation;
+  ast::Tree tree;
+  std::vector<ast::Node> nodes;  // the nodes being built, innermost last
+  ast::Clause clause;
+  bool negated = false;
+  std::uint32_t bangBegin = 0;
+  ast::Ident ident;
+  ast::Ident argumentName;
+  std::vector<ast::Argument> arguments;
+  ast::Value value;
+  std::uint32_t numberBegin = 0;
+  std::uint32_t numberEnd = 0;
+  ast::World world;
+  ast::InitRule init;
+  ast::TimedRule timed;
+  ast::OperationRule rule;
+  std::vector<ast::SensorAssignment> assignments;
+  ast::OutcomeChoice choice;
+  ast::Outcome outcome;
+
+  std::uint32_t offset(const char* p) const { return static_cast<std::uint32_t>(p - base); }
+  Span span(std::uint32_t begin, std::uint32_t end) const { return Span{file, begin, end}; }
+  Span lastSpan() const { return span(lastBegin, lastEnd); }
+  std::string_view lastText() const {
+    return std::string_view(base + lastBegin, lastEnd - lastBegin);
+  }
+  ast::Ident lastIdent() const { return ast::Ident{std::string(lastText()), lastSpan()}; }
+  std::string_view text(Span s) const { return std::string_view(base + s.begin, s.end - s.begin); }
+};
+
+// ---------------------------------------------------------------------------
+// Literal values
+
+std::string unescape(std::string_view quoted) {
+  std::string text;
+  text.reserve(quoted.size());
+  for (std::size_t i = 1; i + 1 < quoted.size(); ++i) {
+    char c = quoted[i];
+    if (c == '\\') {
+      c = quoted[++i];
+      if (c == 'n') c = '\n';
+      if (c == 't') c = '\t';
+    }
+    text.push_back(c);
+  }
+  return text;
+}
+
+bool isIntegerText(std::string_view text) {
+  return text.find_first_of(".eE") == std::string_view::npos;
+}
+
+std::int64_t parseInteger(ParseState& st, std::string_view text, Span where) {
+  std::int64_t result = 0;
+  auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), result);
+  if (error != std::errc() || end != text.data() + text.size()) {
+    st.diags.integer_out_of_range(where, text);
+    return 0;
+  }
+  return result;
+}
+
+double parseNumber(std::string_view text) {
+  double result = 0;
+  std::from_chars(text.data(), text.data() + text.size(), result);
+  return result;
+}
+
+// The number most recently matched, as a value.
+ast::Value numberValue(ParseState& st) {
+  ast::Value v;
+  Span where = st.span(st.numberBegin, st.numberEnd);
+  std::string_view text = st.text(where);
+  v.span = where;
+  if (isIntegerText(text)) {
+    v.kind = ast::Value::Kind::Int;
+    v.integer = parseInteger(st, text, where);
+    v.number = static_cast<double>(v.integer);
+  } else {
+    v.kind = ast::Value::Kind::Number;
+    v.number = parseNumber(text);
+  }
+  return v;
+}
+
+// ---------------------------------------------------------------------------
+// Building the tree
+
+// Clauses belong to the innermost node being built, or to the mission or macro.
+std::vector<ast::Clause>& clauseOwner(ParseState& st, bool& hasSuccessors) {
+  if (!st.nodes.empty()) {
+    hasSuccessors = !st.nodes.back().successors.empty();
+    return st.nodes.back().clauses;
+  }
+  hasSuccessors = !st.tree.successors.empty();
+  return st.tree.clauses;
+}
+
+void finishClause(ParseState& st) {
+  ast::Clause& c = st.clause;
+  c.span = st.span(c.keyword.begin, st.lastEnd);
+  if (!c.condition.literals.empty()) {
+    c.condition.span =
+        st.span(c.condition.literals.front().span.begin, c.condition.literals.back().span.end);
+  }
+  bool hasSuccessors = false;
+  std::vector<ast::Clause>& clauses = clauseOwner(st, hasSuccessors);
+  std::string_view keyword = st.text(c.keyword);
+  if (hasSuccessors) st.diags.clause_after_successor(c.keyword, keyword);
+  for (const ast::Clause& earlier : clauses) {
+    if (earlier.kind == c.kind) {
+      st.diags.duplicate_clause(c.keyword, keyword)
+          .note(earlier.keyword, fmt::format("`{}` is first given here", keyword));
+      return;  // the first one stands
+    }
+  }
+  clauses.push_back(std::move(c));
+}
+
+void startNode(ParseState& st, ast::NodeKind kind) {
+  ast::Node node;
+  node.kind = kind;
+  node.keyword = st.lastSpan();
+  // The mission or macro is level 1; its successors are level 2.
+  if (st.nodes.size() + 2 > kMaxNesting) {
+    throw ParseStop{DiagKind::nesting_too_deep, node.keyword, {}, std::to_string(kMaxNesting)};
+  }
+  st.nodes.push_back(std::move(node));
+}
+
+void finishNode(ParseState& st) {
+  ast::Node node = std::move(st.nodes.back());
+  st.nodes.pop_back();
+  node.span = st.span(node.keyword.begin, st.lastEnd);
+  if (!st.nodes.empty()) {
+    st.nodes.back().successors.push_back(std::move(node));
+  } else {
+    st.tree.successors.push_back(std::move(node));
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Actions: one per production that contributes to the tree.
+
+template <typename Rule>
+struct action : peg::nothing<Rule> {};
+
+template <>
+struct action<comment> {
+  template <typename ActionInput>
+  static void apply(const ActionInput& in, ParseState& st) {
+    std::uint32_t begin = st.offset(in.begin());
+    // A comment is matched again after a backtrack; keep it once.
+    if (!st.out.comments.empty() && st.out.comments.back().span.begin >= begin) return;
+    std::string_view text = in.string_view();
+    bool block = text.size() > 1 && text[1] == '*';
+    if (!block && !text.empty() && text.back() == '\r') text.remove_suffix(1);
+    st.out.comments.push_back(ast::Comment{
+        block, std::string(text), st.span(begin, begin + static_cast<std::uint32_t>(text.size()))});
+  }
+};
+
+// Values: each alternative leaves its result in st.value.
+template <>
+struct action<number> {
+  static void apply0(ParseState& st) {
+    st.numberBegin = st.lastBegin;
+    st.numberEnd = st.lastEnd;
+  }
+};
+template <>
+struct action<bool_value> {
+  static void apply0(ParseState& st) {
+    st.value = ast::Value{};
+    st.value.kind = ast::Value::Kind::Bool;
+    st.value.boolean = st.lastText() == "true";
+    st.value.span = st.lastSpan();
+  }
+};
+template <>
+struct action<quantity> {
+  static void apply0(ParseState& st) {
+    st.value = ast::Value{};
+    st.value.kind = ast::Value::Kind::Quantity;
+    st.value.number = parseNumber(st.text(st.span(st.numberBegin, st.numberEnd)));
+    st.value.text = std::string(st.lastText());
+    st.value.unitSpan = st.lastSpan();
+    st.value.span = st.span(st.numberBegin, st.lastEnd);
+  }
+};
+template <>
+struct action<number_value> {
+  static void apply0(ParseState& st) { st.value = numberValue(st); }
+};
+template <>
+struct action<string_value> {
+  static void apply0(ParseState& st) {
+    st.value = ast::Value{};
+    st.value.kind = ast::Value::Kind::String;
+    st.value.text = unescape(st.lastText());
+    st.value.span = st.lastSpan();
+  }
+};
+template <>
+struct action<name_value> {
+  static void apply0(ParseState& st) {
+    st.value = ast::Value{};
+    st.value.kind = ast::Value::Kind::Name;
+    st.value.text = std::string(st.lastText());
+    st.value.span = st.lastSpan();
+  }
+};
+
+// import "file";
+template <>
+struct action<import_keyword> {
+  static void apply0(ParseState& st) {
+    st.import = ast::Import{};
+    st.import.keyword = st.lastSpan();
+  }
+};
+template <>
+struct action<import_path> {
+  static void apply0(ParseState& st) {
+    st.import.path = unescape(st.lastText());
+    st.import.pathSpan = st.lastSpan();
+  }
+};
+template <>
+struct action<import_declaration> {
+  static void apply0(ParseState& st) {
+    st.import.span = st.span(st.import.keyword.begin, st.lastEnd);
+    st.out.declarations.emplace_back(std::move(st.import));
+  }
+};
+
+// flags { a = true, b }   sensors { obstacle }
+template <bool Sensors>
+struct start_flag_block {
+  static void apply0(ParseState& st) {
+    st.flagBlock = ast::FlagBlock{};
+    st.flagBlock.sensors = Sensors;
+    st.flagBlock.keyword = st.lastSpan();
+  }
+};
+template <>
+struct action<flags_keyword> : start_flag_block<false> {};
+template <>
+struct action<sensors_keyword> : start_flag_block<true> {};
+template <>
+struct action<flag_name> {
+  static void apply0(ParseState& st) {
+    st.flagBlock.flags.push_back(ast::FlagDeclaration{st.lastIdent(), false, std::nullopt});
+  }
+};
+template <>
+struct action<flag_initial_value> {
+  static void apply0(ParseState& st) {
+    st.flagBlock.flags.back().initial = st.lastText() == "true";
+    st.flagBlock.flags.back().initialSpan = st.lastSpan();
+  }
+};
+template <>
+struct action<flag_block> {
+  static void apply0(ParseState& st) {
+    st.flagBlock.span = st.span(st.flagBlock.keyword.begin, st.lastEnd);
+    st.out.declarations.emplace_back(std::move(st.flagBlock));
+  }
+};
+
+// enum place { hall, p2 }
+template <>
+struct action<enum_keyword> {
+  static void apply0(ParseState& st) {
+    st.enumeration = ast::EnumDeclaration{};
+    st.enumeration.keyword = st.lastSpan();
+  }
+};
+template <>
+struct action<enum_name> {
+  static void apply0(ParseState& st) { st.enumeration.name = st.lastIdent(); }
+};
+template <>
+struct action<enum_value> {
+  static void apply0(ParseState& st) { st.enumeration.values.push_back(st.lastIdent()); }
+};
+template <>
+struct action<enum_declaration> {
+  static void apply0(ParseState& st) {
+    st.enumeration.span = st.span(st.enumeration.keyword.begin, st.lastEnd);
+    st.out.declarations.emplace_back(std::move(st.enumeration));
+  }
+};
+
+// operation drive(speed: speed = 0.4 m/s);
+template <>
+struct action<operation_keyword> {
+  static void apply0(ParseState& st) {
+    st.operation = ast::OperationDeclaration{};
+    st.operation.keyword = st.lastSpan();
+  }
+};
+template <>
+struct action<operation_name> {
+  static void apply0(ParseState& st) { st.operation.name = st.lastIdent(); }
+};
+template <>
+struct action<parameter_name> {
+  static void apply0(ParseState& st) {
+    st.operation.parameters.push_back(ast::Parameter{st.lastIdent(), {}, std::nullopt});
+  }
+};
+template <>
+struct action<parameter_type> {
+  static void apply0(ParseState& st) { st.operation.parameters.back().type = st.lastIdent(); }
+};
+template <>
+struct action<parameter_default> {
+  static void apply0(ParseState& st) {
+    st.operation.parameters.back().defaultValue = std::move(st.value);
+  }
+};
+template <>
+struct action<operation_declaration> {
+  static void apply0(ParseState& st) {
+    st.operation.span = st.span(st.operation.keyword.begin, st.lastEnd);
+    st.out.declarations.emplace_back(std::move(st.operation));
+  }
+};
+
+// Clauses
+template <ast::ClauseKind Kind>
+struct start_clause {
+  static void apply0(ParseState& st) {
+    st.clause = ast::Clause{};
+    st.clause.kind = Kind;
+    st.clause.keyword = st.lastSpan();
+  }
+};
+template <>
+struct action<initial_keyword> : start_clause<ast::ClauseKind::Initial> {};
+template <>
+struct action<during_keyword> : start_clause<ast::ClauseKind::During> {};
+template <>
+struct action<final_keyword> : start_clause<ast::ClauseKind::Final> {};
+template <>
+struct action<turn_on_keyword> : start_clause<ast::ClauseKind::TurnOn> {};
+template <>
+struct action<turn_off_keyword> : start_clause<ast::ClauseKind::TurnOff> {};
+template <>
+struct action<max_retries_keyword> : start_clause<ast::ClauseKind::MaxRetries> {};
+template <>
+struct action<concurrency_keyword> : start_clause<ast::ClauseKind::Concurrency> {};
+template <>
+struct action<max_replans_keyword> : start_clause<ast::ClauseKind::MaxReplans> {};
+template <>
+struct action<timeout_keyword> : start_clause<ast::ClauseKind::Timeout> {};
+
+template <>
+struct action<literal_bang> {
+  static void apply0(ParseState& st) {
+    st.negated = true;
+    st.bangBegin = st.lastBegin;
+  }
+};
+template <>
+struct action<literal_flag> {
+  static void apply0(ParseState& st) {
+    std::uint32_t begin = st.negated ? st.bangBegin : st.lastBegin;
+    st.clause.condition.literals.push_back(
+        ast::Literal{st.negated, st.lastIdent(), st.span(begin, st.lastEnd)});
+    st.negated = false;
+  }
+};
+template <>
+struct action<turn_flag> {
+  static void apply0(ParseState& st) { st.clause.flags.push_back(st.lastIdent()); }
+};
+template <>
+struct action<count_value> {
+  static void apply0(ParseState& st) {
+    st.numberBegin = st.lastBegin;
+    st.numberEnd = st.lastEnd;
+    st.clause.value = numberValue(st);
+  }
+};
+template <>
+struct action<concurrency_value> {
+  static void apply0(ParseState& st) {
+    st.clause.concurrencyAny = st.lastText() == "any";
+    st.clause.valueSpan = st.lastSpan();
+  }
+};
+template <>
+struct action<timeout_value> {
+  static void apply0(ParseState& st) { st.clause.value = std::move(st.value); }
+};
+template <>
+struct action<clause> {
+  static void apply0(ParseState& st) { finishClause(st); }
+};
+
+// Calls
+template <>
+struct action<argument_name> {
+  static void apply0(ParseState& st) { st.argumentName = st.lastIdent(); }
+};
+template <>
+struct action<argument> {
+  static void apply0(ParseState& st) {
+    st.arguments.push_back(ast::Argument{std::move(st.argumentName), std::move(st.value)});
+  }
+};
+template <>
+struct action<call_operation> {
+  static void apply0(ParseState& st) {
+    st.nodes.back().call.operation = st.lastIdent();
+    st.arguments.clear();
+  }
+};
+template <>
+struct action<call> {
+  static void apply0(ParseState& st) {
+    ast::Call& call = st.nodes.back().call;
+    call.arguments = std::move(st.arguments);
+    st.arguments.clear();
+    call.span = st.span(call.operation.span.begin, st.lastEnd);
+  }
+};
+
+// Nodes
+template <ast::NodeKind Kind>
+struct start_node {
+  static void apply0(ParseState& st) { startNode(st, Kind); }
+};
+template <>
+struct action<and_keyword> : start_node<ast::NodeKind::And> {};
+template <>
+struct action<or_keyword> : start_node<ast::NodeKind::Or> {};
+template <>
+struct action<action_keyword> : start_node<ast::NodeKind::Action> {};
+template <>
+struct action<simple_keyword> : start_node<ast::NodeKind::Simple> {};
+template <>
+struct action<elementary_keyword> : start_node<ast::NodeKind::Elementary> {};
+template <>
+struct action<composite_label> {
+  static void apply0(ParseState& st) { st.nodes.back().label = st.lastIdent(); }
+};
+template <>
+struct action<leaf_label_name> {
+  static void apply0(ParseState& st) { st.ident = st.lastIdent(); }
+};
+template <>
+struct action<leaf_label> {
+  static void apply0(ParseState& st) { st.nodes.back().label = std::move(st.ident); }
+};
+template <>
+struct action<leaf_open> {
+  static void apply0(ParseState& st) { st.nodes.back().hasBody = true; }
+};
+template <>
+struct action<composite> {
+  static void apply0(ParseState& st) { finishNode(st); }
+};
+template <>
+struct action<leaf> {
+  static void apply0(ParseState& st) { finishNode(st); }
+};
+
+// Missions and macros
+template <bool IsMission>
+struct start_tree {
+  static void apply0(ParseState& st) {
+    st.tree = ast::Tree{};
+    st.tree.isMission = IsMission;
+    st.tree.keyword = st.lastSpan();
+  }
+};
+template <>
+struct action<mission_keyword> : start_tree<true> {};
+template <>
+struct action<macro_keyword> : start_tree<false> {};
+template <>
+struct action<tree_name> {
+  static void apply0(ParseState& st) { st.tree.name = st.lastIdent(); }
+};
+struct finish_tree {
+  static void apply0(ParseState& st) {
+    st.tree.span = st.span(st.tree.keyword.begin, st.lastEnd);
+    st.out.declarations.emplace_back(std::move(st.tree));
+  }
+};
+template <>
+struct action<mission> : finish_tree {};
+template <>
+struct action<macro> : finish_tree {};
+
+// Worlds
+template <>
+struct action<world_keyword> {
+  static void apply0(ParseState& st) {
+    st.world = ast::World{};
+    st.world.keyword = st.lastSpan();
+  }
+};
+template <>
+struct action<world_name> {
+  static void apply0(ParseState& st) { st.world.name = st.lastIdent(); }
+};
+template <>
+struct action<assignment_flag> {
+  static void apply0(ParseState& st) {
+    st.assignments.push_back(ast::SensorAssignment{st.lastIdent(), false, {}});
+  }
+};
+template <>
+struct action<assignment_value> {
+  static void apply0(ParseState& st) {
+    st.assignments.back().value = st.lastText() == "true";
+    st.assignments.back().valueSpan = st.lastSpan();
+  }
+};
+template <>
+struct action<init_keyword> {
+  static void apply0(ParseState& st) {
+    st.init = ast::InitRule{};
+    st.init.keyword = st.lastSpan();
+    st.assignments.clear();
+  }
+};
+template <>
+struct action<init_rule> {
+  static void apply0(ParseState& st) {
+    st.init.assignments = std::move(st.assignments);
+    st.assignments.clear();
+    st.init.span = st.span(st.init.keyword.begin, st.lastEnd);
+    st.world.items.emplace_back(std::move(st.init));
+  }
+};
+template <bool Relative>
+struct start_timed {
+  static void apply0(ParseState& st) {
+    st.timed = ast::TimedRule{};
+    st.timed.relative = Relative;
+    st.timed.keyword = st.lastSpan();
+    st.assignments.clear();
+  }
+};
+template <>
+struct action<at_keyword> : start_timed<false> {};
+template <>
+struct action<on_keyword> : start_timed<true> {};
+template <>
+struct action<on_operation> {
+  static void apply0(ParseState& st) { st.timed.operation = st.lastIdent(); }
+};
+struct set_timed_time {
+  static void apply0(ParseState& st) { st.timed.time = std::move(st.value); }
+};
+template <>
+struct action<at_time> : set_timed_time {};
+template <>
+struct action<on_time> : set_timed_time {};
+struct finish_timed {
+  static void apply0(ParseState& st) {
+    st.timed.assignments = std::move(st.assignments);
+    st.assignments.clear();
+    st.timed.span = st.span(st.timed.keyword.begin, st.lastEnd);
+    st.world.items.emplace_back(std::move(st.timed));
+  }
+};
+template <>
+struct action<at_rule> : finish_timed {};
+template <>
+struct action<on_rule> : finish_timed {};
+template <>
+struct action<rule_operation> {
+  static void apply0(ParseState& st) {
+    st.rule = ast::OperationRule{};
+    st.rule.operation = st.lastIdent();
+    st.arguments.clear();
+    st.choice = ast::OutcomeChoice{};
+  }
+};
+template <>
+struct action<rule_arguments> {
+  static void apply0(ParseState& st) {
+    st.rule.arguments = std::move(st.arguments);
+    st.arguments.clear();
+    st.rule.hasArguments = !st.rule.arguments.empty();
+  }
+};
+template <>
+struct action<outcome_word> {
+  static void apply0(ParseState& st) {
+    st.outcome = ast::Outcome{};
+    st.outcome.ok = st.lastText() == "ok";
+    st.outcome.word = st.lastSpan();
+  }
+};
+template <>
+struct action<outcome_after> {
+  static void apply0(ParseState& st) { st.outcome.after = std::move(st.value); }
+};
+template <>
+struct action<outcome_probability> {
+  static void apply0(ParseState& st) {
+    ast::Value p = numberValue(st);
+    p.kind = ast::Value::Kind::Number;
+    st.outcome.probability = std::move(p);
+  }
+};
+template <>
+struct action<outcome> {
+  static void apply0(ParseState& st) {
+    st.outcome.span = st.span(st.outcome.word.begin, st.lastEnd);
+    st.choice.alternatives.push_back(std::move(st.outcome));
+  }
+};
+template <>
+struct action<outcome_choice> {
+  static void apply0(ParseState& st) {
+    st.choice.span = st.span(st.choice.alternatives.front().span.begin, st.lastEnd);
+    st.rule.sequence.push_back(std::move(st.choice));
+    st.choice = ast::OutcomeChoice{};
+  }
+};
+template <>
+struct action<operation_rule> {
+  static void apply0(ParseState& st) {
+    st.rule.span = st.span(st.rule.operation.span.begin, st.lastEnd);
+    st.world.items.emplace_back(std::move(st.rule));
+  }
+};
+template <>
+struct action<world> {
+  static void apply0(ParseState& st) {
+    st.world.span = st.span(st.world.keyword.begin, st.lastEnd);
+    st.out.declarations.emplace_back(std::move(st.world));
+  }
+};
+
+// ---------------------------------------------------------------------------
+// Error points: each rule that a `must` requires has a message saying what was
+// expected, in the language's terms. The error is placed just after the last
+// token that matched.
+
+enum class Subject : std::uint8_t {
+  None,
+  LastToken,  // `{}` is the text of the last token
+  Clause,     // `{}` is the keyword of the clause being parsed
+  Tree,       // `{}` is `mission` or `macro`
+};
+
+// When a reserved word stands where a name belongs, the error is
+// `reserved_word` instead: always, only right after `{`/`(`, or only right
+// after a keyword.
+enum class NameHere : std::uint8_t { No, Yes, AfterOpen, AfterKeyword };
+
+struct ErrorPoint {
+  std::string_view message;
+  Subject subject = Subject::None;
+  NameHere name = NameHere::No;
+  std::string_view afterOpen = {};  // the message when the last token is `{` or `(`
+};
+
+template <typename Rule>
+inline constexpr ErrorPoint kErrorPoint{};
+
+#define MARIE_ERROR_POINT(Rule, ...)              \
+  template <>                                     \
+  inline constexpr ErrorPoint kErrorPoint<Rule> { \
+    __VA_ARGS__                                   \
+  }
+
+using S = Subject;
+using N = NameHere;
+
+MARIE_ERROR_POINT(file_end,
+                  "expected a declaration: `import`, `flags`, `sensors`, `enum`, `operation`, "
+                  "`mission`, `macro` or `world`");
+MARIE_ERROR_POINT(import_path, "expected a file name in double quotes after `import`");
+MARIE_ERROR_POINT(import_end, "expected `;` after the import");
+MARIE_ERROR_POINT(flag_block_open, "expected `{` after `{}`", S::LastToken);
+MARIE_ERROR_POINT(flag_block_close, "expected `,` or `}` in the flag list", S::None, N::AfterOpen,
+                  "expected a flag name or `}` after `{`");
+MARIE_ERROR_POINT(flag_declaration, "expected a flag name after `,`", S::None, N::Yes);
+MARIE_ERROR_POINT(flag_initial_value, "expected `true` or `false` after `=`");
+MARIE_ERROR_POINT(enum_name, "expected the enum's name after `enum`", S::None, N::Yes);
+MARIE_ERROR_POINT(enum_open, "expected `{` after the enum's name");
+MARIE_ERROR_POINT(enum_value, "expected an enum value after `,`", S::None, N::Yes);
+MARIE_ERROR_POINT(enum_close, "expected `,` or `}` in the enum's values", S::None, N::AfterOpen,
+                  "expected an enum value or `}` after `{`");
+MARIE_ERROR_POINT(operation_name, "expected the operation's name after `operation`", S::None,
+                  N::Yes);
+MARIE_ERROR_POINT(parameter_list_open, "expected `(` after the operation's name");
+MARIE_ERROR_POINT(parameter_colon, "expected `:` after the parameter's name");
+MARIE_ERROR_POINT(parameter_type, "expected a type after `:`");
+MARIE_ERROR_POINT(parameter_default, "expected a default value after `=`");
+MARIE_ERROR_POINT(parameter, "expected a parameter after `,`", S::None, N::Yes);
+MARIE_ERROR_POINT(parameter_list_close, "expected `,` or `)` in the parameter list", S::None,
+                  N::AfterOpen, "expected a parameter or `)` after `(`");
+MARIE_ERROR_POINT(operation_end, "expected `;` after the operation declaration");
+MARIE_ERROR_POINT(clause_colon, "expected `:` after `{}`", S::LastToken);
+MARIE_ERROR_POINT(condition, "expected a condition after `{}:`", S::Clause, N::Yes);
+MARIE_ERROR_POINT(literal, "expected a flag after `,`", S::None, N::Yes);
+MARIE_ERROR_POINT(literal_flag, "expected a flag after `!`", S::None, N::Yes);
+MARIE_ERROR_POINT(turn_list, "expected a list of flags after `{}:`", S::Clause, N::Yes);
+MARIE_ERROR_POINT(turn_flag, "expected a flag after `,`", S::None, N::Yes);
+MARIE_ERROR_POINT(count_value, "expected an integer after `{}:`", S::Clause);
+MARIE_ERROR_POINT(concurrency_value, "expected `all` or `any` after `concurrency:`");
+MARIE_ERROR_POINT(timeout_value, "expected a duration such as `5 s` after `timeout:`");
+MARIE_ERROR_POINT(clause_end, "expected `;` after the `{}` clause", S::Clause);
+MARIE_ERROR_POINT(argument_colon, "expected `:` after the argument's name");
+MARIE_ERROR_POINT(argument_value, "expected a value after `:`");
+MARIE_ERROR_POINT(argument, "expected an argument after `,`", S::None, N::Yes);
+MARIE_ERROR_POINT(call_open, "expected `(` after the operation's name");
+MARIE_ERROR_POINT(call_close, "expected `)` to close the argument list", S::None, N::AfterOpen);
+MARIE_ERROR_POINT(call, "expected an operation call after `{}`", S::LastToken, N::Yes);
+MARIE_ERROR_POINT(node_open, "expected `{` after `{}`", S::LastToken, N::AfterKeyword);
+MARIE_ERROR_POINT(node_close, "expected a clause, a node or `}`");
+MARIE_ERROR_POINT(node_items, "expected a clause, a node or `}`");  // never fails: a star
+MARIE_ERROR_POINT(leaf_tail, "expected `{` or `;` after the call");
+MARIE_ERROR_POINT(leaf_close, "expected a clause or `}` in the leaf's body");
+MARIE_ERROR_POINT(tree_name, "expected a name after `{}`", S::LastToken, N::Yes);
+MARIE_ERROR_POINT(tree_open, "expected `{` after the {}'s name", S::Tree);
+MARIE_ERROR_POINT(tree_close, "expected a clause, a node or `}`");
+MARIE_ERROR_POINT(world_name, "expected the world's name after `world`", S::None, N::Yes);
+MARIE_ERROR_POINT(world_open, "expected `{` after the world's name");
+MARIE_ERROR_POINT(world_close,
+                  "expected a world rule (`init:`, `at`, `on` or `OPERATION -> OUTCOMES;`) or `}`");
+MARIE_ERROR_POINT(world_item, "expected a world rule");
+MARIE_ERROR_POINT(init_colon, "expected `:` after `init`");
+MARIE_ERROR_POINT(time_colon, "expected `:` after the time");
+MARIE_ERROR_POINT(assignments, "expected a sensor assignment such as `obstacle = true` after `:`",
+                  S::None, N::Yes);
+MARIE_ERROR_POINT(assignment, "expected a sensor assignment after `,`", S::None, N::Yes);
+MARIE_ERROR_POINT(assignment_equals, "expected `=` after the sensor's name");
+MARIE_ERROR_POINT(assignment_value, "expected `true` or `false` after `=`");
+MARIE_ERROR_POINT(rule_end, "expected `;` after the world rule");
+MARIE_ERROR_POINT(at_time, "expected a time such as `2 s` after `at`");
+MARIE_ERROR_POINT(on_operation, "expected an operation's name after `on`", S::None, N::Yes);
+MARIE_ERROR_POINT(on_plus, "expected `+` after the operation's name");
+MARIE_ERROR_POINT(on_time, "expected a duration such as `1 s` after `+`");
+MARIE_ERROR_POINT(rule_arrow, "expected `->` after the operation");
+MARIE_ERROR_POINT(outcome_sequence, "expected an outcome (`ok` or `fail`) after `->`");
+MARIE_ERROR_POINT(outcome, "expected an outcome (`ok` or `fail`) after `|`");
+MARIE_ERROR_POINT(outcome_choice, "expected an outcome (`ok` or `fail`) after `,`");
+MARIE_ERROR_POINT(outcome_after, "expected a duration such as `3 s` after `after`");
+MARIE_ERROR_POINT(outcome_probability, "expected a probability such as `0.7` after `@`");
+
+#undef MARIE_ERROR_POINT
+
+// `if_must<keyword, ..., opt<...>, ...>` requires an `opt` or a `star`, which
+// always match: PEGTL instantiates their error point, but it is never reached.
+template <typename... Rules>
+inline constexpr ErrorPoint kErrorPoint<peg::opt<Rules...>>{"unexpected text here"};
+template <typename... Rules>
+inline constexpr ErrorPoint kErrorPoint<peg::star<Rules...>>{"unexpected text here"};
+
+// Skips whitespace and comments forward from `p`, for looking at the next word.
+const char* skipBlanks(const char* p, const char* end) {
+  while (p != end) {
+    if (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r' || *p == '\f' || *p == '\v') {
+      ++p;
+    } else if (end - p >= 2 && p[0] == '/' && p[1] == '/') {
+      while (p != end && *p != '\n') ++p;
+    } else if (end - p >= 2 && p[0] == '/' && p[1] == '*') {
+      const char* close = static_cast<const char*>(memmem(p + 2, end - p - 2, "*/", 2));
+      p = close ? close + 2 : end;
+    } else {
+      break;
+    }
+  }
+  return p;
+}
+
+template <typename Rule, typename ParseInput>
+[[noreturn]] void raiseSyntaxError(const ParseInput& in, ParseState& st) {
+  constexpr ErrorPoint point = kErrorPoint<Rule>;
+  static_assert(!point.message.empty(), "every error point needs a message");
+  std::string_view last = st.lastText();
+  bool afterOpen = last == "{" || last == "(";
+
+  // A reserved word where a name belongs gets its own diagnostic, at the word.
+  bool nameHere = point.name == NameHere::Yes || (point.name == NameHere::AfterOpen && afterOpen) ||
+                  (point.name == NameHere::AfterKeyword && isReservedWord(last));
+  if (nameHere) {
+    const char* next = skipBlanks(st.base + st.lastEnd, in.end());
+    const char* p = next;
+    while (p != in.end() && name_core::isIdentifierChar(*p)) ++p;
+    std::string_view word(next, static_cast<std::size_t>(p - next));
+    if (!word.empty() && name_core::isIdentifierStart(word[0]) && isReservedWord(word)) {
+      throw ParseStop{
+          DiagKind::reserved_word, st.span(st.offset(next), st.offset(p)), {}, std::string(word)};
+    }
+  }
+
+  std::string_view message =
+      afterOpen && !point.afterOpen.empty() ? point.afterOpen : point.message;
+  std::string_view subject;
+  if constexpr (point.subject == Subject::LastToken) subject = last;
+  if constexpr (point.subject == Subject::Clause) subject = st.text(st.clause.keyword);
+  if constexpr (point.subject == Subject::Tree) subject = st.tree.isMission ? "mission" : "macro";
+  // Messages quote braces (`{`), so the placeholder is replaced by hand, not by fmt.
+  std::string text(message);
+  if (auto at = text.find("{}"); at != std::string::npos) text.replace(at, 2, subject);
+  throw ParseStop{DiagKind::syntax_error, st.span(st.lastEnd, st.lastEnd), std::move(text), {}};
+}
+
+// The control: records token positions and turns each error point into a ParseStop.
+template <typename Rule>
+struct control : peg::normal<Rule> {
+  template <typename ParseInput>
+  static void start(const ParseInput& in, ParseState& st) {
+    if constexpr (std::is_base_of_v<token_tag, Rule>) st.tokenBegin = st.offset(in.current());
+    if constexpr (std::is_same_v<Rule, block_comment>) st.commentBegin = st.offset(in.current());
+  }
+
+  template <typename ParseInput>
+  static void success(const ParseInput& in, ParseState& st) {
+    if constexpr (std::is_base_of_v<token_tag, Rule>) {
+      st.lastBegin = st.tokenBegin;
+      st.lastEnd = st.offset(in.current());
+    }
+  }
+
+  template <typename ParseInput>
+  [[noreturn]] static void raise(const ParseInput& in, ParseState& st) {
+    if constexpr (std::is_same_v<Rule, block_comment_end>) {
+      throw ParseStop{
+          DiagKind::unterminated_comment, st.span(st.commentBegin, st.commentBegin + 2), {}, {}};
+    } else if constexpr (std::is_same_v<Rule, string_body>) {
+      throw ParseStop{
+          DiagKind::unterminated_string, st.span(st.tokenBegin, st.tokenBegin + 1), {}, {}};
+    } else if constexpr (std::is_same_v<Rule, escape_code>) {
+      // `in` is just after the backslash.
+      std::uint32_t at = st.offset(in.current());
+      if (in.empty() || *in.current() == '\n' || *in.current() == '\r') {
+        throw ParseStop{
+            DiagKind::unterminated_string, st.span(st.tokenBegin, st.tokenBegin + 1), {}, {}};
+      }
+      std::uint32_t length = 1;
+      // Show the whole character after the backslash, even when it is not ASCII.
+      while (at + length < st.offset(in.end()) &&
+             (static_cast<unsigned char>(st.base[at + length]) & 0xC0) == 0x80) {
+        ++length;
+      }
+      throw ParseStop{DiagKind::syntax_error,
+                      st.span(at - 1, at + length),
+                      fmt::format("unknown escape `\\{}` in a string: use `\\\"`, `\\\\`, `\\n` "
+                                  "or `\\t`",
+                                  std::string_view(st.base + at, length)),
+                      {}};
+    } else {
+      raiseSyntaxError<Rule>(in, st);
+    }
+  }
+};
+
+// ---------------------------------------------------------------------------
+// Text checks before parsing
+
+// Returns the offset of the first byte that is not part of a valid UTF-8
+// character, or of the first NUL byte, or npos.
+std::size_t findInvalidByte(std::string_view text, bool& isNul) {
+  const auto* bytes = reinterpret_cast<const unsigned char*>(text.data());
+  std::size_t size = text.size();
+  std::size_t i = 0;
+  while (i < size) {
+    // Fast path: eight ASCII bytes, none of them NUL.
+    if (i + 8 <= size) {
+      std::uint64_t chunk;
+      std::memcpy(&chunk, bytes + i, 8);
+      constexpr std::uint64_t kOnes = 0x0101010101010101ull;
+      constexpr std::uint64_t kHighs = 0x8080808080808080ull;
+      bool ascii = (chunk & kHighs) == 0;
+      bool hasZero = ((chunk - kOnes) & ~chunk & kHighs) != 0;
+      if (ascii && !hasZero) {
+        i += 8;
+        continue;
+      }
+    }
+    unsigned char c = bytes[i];
+    if (c == 0) {
+      isNul = true;
+      return i;
+    }
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    std::size_t length = 0;
+    std::uint32_t min = 0;
+    std::uint32_t code = 0;
+    if (c >= 0xC2 && c <= 0xDF) {
+      length = 2, min = 0x80, code = c & 0x1F;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      length = 3, min = 0x800, code = c & 0x0F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      length = 4, min = 0x10000, code = c & 0x07;
+    } else {
+      return i;
+    }
+    for (std::size_t k = 1; k < length; ++k) {
+      if (i + k >= size || (bytes[i + k] & 0xC0) != 0x80) return i + k;
+      code = (code << 6) | (bytes[i + k] & 0x3F);
+      // Reject overlong forms, surrogates and code points above U+10FFFF as
+      // soon as the second byte shows them, so that the offending byte is named.
+      if (k == 1) {
+        std::uint32_t top = code << (6 * (length - 2));
+        std::uint32_t highest = top | ((1u << (6 * (length - 2))) - 1);
+        if (highest < min || (top >= 0xD800 && top <= 0xDFFF) || top > 0x10FFFF) return i + 1;
+      }
+    }
+    i += length;
+  }
+  return std::string_view::npos;
+}
+
+}  // namespace
+
+ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
+  ast::File out;
+  out.file = file;
+  const SourceFile& source = sources.file(file);
+  const std::string& text = source.text;
+
+  if (text.size() > kMaxSourceBytes) {
+    diags.file_too_large(Span{file, 0, 0}, source.path, text.size(), kMaxSourceBytes);
+    return out;
+  }
+  bool isNul = false;
+  std::size_t bad = findInvalidByte(text, isNul);
+  if (bad != std::string_view::npos) {
+    auto at = static_cast<std::uint32_t>(bad);
+    if (isNul) {
+      diags.nul_byte(Span{file, at, at + 1});
+    } else {
+      diags.invalid_utf8(Span{file, at, at + 1},
+                         static_cast<unsigned>(static_cast<unsigned char>(text[bad])));
+    }
+    return out;
+  }
+
+  ParseState st(file, text.data(), out, diags);
+  std::size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a byte-order mark
+  st.lastBegin = st.lastEnd = static_cast<std::uint32_t>(start);
+  peg::memory_input<peg::tracking_mode::lazy, peg::eol::lf_crlf, const char*> in(
+      text.data() + start, text.data() + text.size(), source.path.c_str());
+  try {
+    peg::parse<grammar::file, action, control>(in, st);
+  } catch (const ParseStop& stop) {
+    switch (stop.kind) {
+      case DiagKind::syntax_error:
+        diags.syntax_error(stop.span, stop.message);
+        break;
+      case DiagKind::reserved_word:
+        diags.reserved_word(stop.span, stop.argument);
+        break;
+      case DiagKind::nesting_too_deep:
+        diags.nesting_too_deep(stop.span, kMaxNesting);
+        break;
+      case DiagKind::unterminated_comment:
+        diags.unterminated_comment(stop.span);
+        break;
+      case DiagKind::unterminated_string:
+        diags.unterminated_string(stop.span);
+        break;
+      default:
+        diags.syntax_error(stop.span, stop.message);
+        break;
+    }
+  } catch (const peg::parse_error&) {
+    // Every error point raises a ParseStop; this is a safety net that still
+    // speaks the language's terms.
+    diags.syntax_error(Span{file, st.lastEnd, st.lastEnd}, "unexpected text here");
+  }
+  return out;
+}
+
+}  // namespace marie::grammar
