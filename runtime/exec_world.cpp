@@ -38,7 +38,7 @@ constexpr std::size_t kMaxLineBytes = 1u << 20;
 // How much of an offending line an error message quotes.
 constexpr std::size_t kQuotedLineBytes = 200;
 
-std::string quoted(std::string_view line) {
+std::string excerpt(std::string_view line) {
   if (line.size() <= kQuotedLineBytes) return std::string(line);
   return std::string(line.substr(0, kQuotedLineBytes)) + "...";
 }
@@ -384,7 +384,7 @@ class ExecWorld final : public World {
       } else if (n == 0) {
         std::string unfinished =
             buffer_.empty() ? std::string()
-                            : fmt::format(", in the middle of a line (`{}`)", quoted(buffer_));
+                            : fmt::format(", in the middle of a line (`{}`)", excerpt(buffer_));
         processGone(fmt::format("stopped writing while the runtime waited for its answer to `{}`{}",
                                 what, unfinished));
       } else if (errno != EINTR && errno != EAGAIN && errno != EWOULDBLOCK) {
@@ -403,7 +403,7 @@ class ExecWorld final : public World {
 
   [[noreturn]] void badLine(const std::string& line, const std::string& problem) {
     fail(fmt::format("world process `{}`: line {} of its output {}: {}", command_, linesRead_,
-                     problem, quoted(line)));
+                     problem, excerpt(line)));
   }
 
   [[noreturn]] void hung(const std::string& what) {
@@ -419,7 +419,7 @@ class ExecWorld final : public World {
 
   std::string lastLineNote() const {
     if (linesRead_ == 0) return " (it wrote no output)";
-    return fmt::format(" (its last line of output, line {}: {})", linesRead_, quoted(lastLine_));
+    return fmt::format(" (its last line of output, line {}: {})", linesRead_, excerpt(lastLine_));
   }
 
   [[noreturn]] void fail(const std::string& message) {

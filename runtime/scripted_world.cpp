@@ -81,47 +81,43 @@ std::string unitsOf(ir::TypeKind kind) {
   return out;
 }
 
+// Messages word types as the compiler's argument checks do (compiler/values.cpp).
 std::string expectedTypeName(const ir::Type& type, const ir::Program& program) {
   switch (type.kind) {
     case ir::TypeKind::Bool:
-      return "a bool";
+      return "a `bool` (`true` or `false`)";
     case ir::TypeKind::Int:
-      return "an int";
+      return "an `int`";
     case ir::TypeKind::Number:
-      return "a number";
+      return "a `number`";
     case ir::TypeKind::String:
-      return "a string";
-    case ir::TypeKind::Length:
-      return "a length";
-    case ir::TypeKind::Duration:
-      return "a duration";
-    case ir::TypeKind::Angle:
-      return "an angle";
-    case ir::TypeKind::Speed:
-      return "a speed";
+      return "a `string`";
     case ir::TypeKind::Enum:
       if (type.enumId < program.enums.size()) {
         return fmt::format("a value of enum `{}`", program.str(program.enums[type.enumId].name));
       }
       return "an enum value";
+    default:
+      return fmt::format("a `{}` ({})", dimensionName(type.kind), unitsOf(type.kind));
   }
-  return "a value";
 }
 
 std::string foundName(const ast::Value& value) {
   switch (value.kind) {
     case ast::Value::Kind::Bool:
-      return "a bool";
+      return fmt::format("`{}`", value.boolean ? "true" : "false");
     case ast::Value::Kind::Int:
-      return "an int";
+      return fmt::format("the integer `{}`", value.integer);
     case ast::Value::Kind::Number:
-      return "a number";
+      return fmt::format("the number `{}` without a unit", value.number);
     case ast::Value::Kind::String:
       return "a string";
-    case ast::Value::Kind::Quantity: {
-      const Unit* unit = findUnit(value.text);
-      return unit ? "a " + dimensionName(unit->dimension) : "a quantity";
-    }
+    case ast::Value::Kind::Quantity:
+      if (const Unit* unit = findUnit(value.text)) {
+        return fmt::format("the {} `{} {}`", dimensionName(unit->dimension), value.number,
+                           value.text);
+      }
+      return fmt::format("`{} {}`", value.number, value.text);
     case ast::Value::Kind::Name:
       return fmt::format("the name `{}`", value.text);
   }
@@ -443,7 +439,12 @@ class ScriptChecker {
             return out;
           }
         }
-        diags_.undeclared_enum_value(value.span, value.text, program_.str(declared.name));
+        Diagnostic& d =
+            diags_.undeclared_enum_value(value.span, value.text, program_.str(declared.name));
+        std::vector<std::string_view> names;
+        for (ir::StringId v : declared.values) names.push_back(program_.str(v));
+        std::string close = closestName(value.text, names);
+        if (!close.empty()) d.fix(value.span, close, fmt::format("did you mean `{}`?", close));
         return std::nullopt;
       }
       default: {  // a quantity
@@ -467,7 +468,7 @@ class ScriptChecker {
   // A time of the world (`after`, `at`, `on ... +`) in milliseconds.
   std::optional<Millis> duration(const ast::Value& value, std::string_view what) {
     if (value.kind != ast::Value::Kind::Quantity) {
-      diags_.type_mismatch(value.span, "a duration", what, foundName(value));
+      diags_.type_mismatch(value.span, "a `duration` (s, ms, min)", what, foundName(value));
       return std::nullopt;
     }
     const Unit* unit = findUnit(value.text);
@@ -534,7 +535,7 @@ class ScriptChecker {
     } else if (value.kind == ast::Value::Kind::Number) {
       p = value.number;
     } else {
-      diags_.type_mismatch(value.span, "a number", "@", foundName(value));
+      diags_.type_mismatch(value.span, "a `number` in [0, 1]", "@", foundName(value));
       return std::nullopt;
     }
     if (!(p >= 0 && p <= 1)) {
