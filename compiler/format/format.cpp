@@ -294,9 +294,6 @@ std::string quoted(std::string_view text) {
       case '\t':
         out += "\\t";
         break;
-      case '\r':
-        out += "\\r";
-        break;
       default:
         out += c;
     }
