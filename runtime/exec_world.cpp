@@ -255,7 +255,8 @@ class ExecWorld final : public World {
   void readAnswer(std::string_view what, Answer answer) {
     bool greeted = answer != Answer::Hello;
     for (;;) {
-      std::string line = readLine(what);
+      std::string line = readLine(
+          what, answer == Answer::Hello ? options_.startTimeoutMs : options_.answerTimeoutMs);
       if (line.find_first_not_of(" \t") == std::string::npos) continue;  // blank lines are allowed
       Json message = Json::parse(line, nullptr, false);
       if (message.is_discarded()) badLine(line, "is not valid JSON");
@@ -348,14 +349,15 @@ class ExecWorld final : public World {
                          std::strerror(errno)));
       }
       int left = millisUntil(deadline);
-      if (left <= 0) hung(fmt::format("did not read `{}`", what));
+      if (left <= 0) hung(fmt::format("did not read `{}`", what), options_.answerTimeoutMs);
       pollfd pfd{toWorld_, POLLOUT, 0};
-      if (::poll(&pfd, 1, left) == 0) hung(fmt::format("did not read `{}`", what));
+      if (::poll(&pfd, 1, left) == 0)
+        hung(fmt::format("did not read `{}`", what), options_.answerTimeoutMs);
     }
   }
 
-  std::string readLine(std::string_view what) {
-    Clock::time_point deadline = Clock::now() + std::chrono::milliseconds(options_.answerTimeoutMs);
+  std::string readLine(std::string_view what, Millis timeoutMs) {
+    Clock::time_point deadline = Clock::now() + std::chrono::milliseconds(timeoutMs);
     for (;;) {
       std::size_t newline = buffer_.find('\n');
       if (newline != std::string::npos) {
@@ -372,11 +374,11 @@ class ExecWorld final : public World {
         badLine(buffer_, fmt::format("is longer than {} bytes", kMaxLineBytes));
       }
       int left = millisUntil(deadline);
-      if (left <= 0) hung(fmt::format("did not answer `{}`", what));
+      if (left <= 0) hung(fmt::format("did not answer `{}`", what), timeoutMs);
       pollfd pfd{fromWorld_, POLLIN, 0};
       int ready = ::poll(&pfd, 1, left);
       if (ready < 0 && errno == EINTR) continue;
-      if (ready == 0) hung(fmt::format("did not answer `{}`", what));
+      if (ready == 0) hung(fmt::format("did not answer `{}`", what), timeoutMs);
       char chunk[65536];
       ssize_t n = ::read(fromWorld_, chunk, sizeof chunk);
       if (n > 0) {
@@ -406,9 +408,9 @@ class ExecWorld final : public World {
                      problem, excerpt(line)));
   }
 
-  [[noreturn]] void hung(const std::string& what) {
+  [[noreturn]] void hung(const std::string& what, Millis timeoutMs) {
     fail(fmt::format("world process `{}` {} within {} at t = {}{}", command_, what,
-                     seconds(options_.answerTimeoutMs), seconds(now_), lastLineNote()));
+                     seconds(timeoutMs), seconds(now_), lastLineNote()));
   }
 
   [[noreturn]] void processGone(const std::string& what) {

@@ -1,0 +1,293 @@
+// The `exec:` world against tests/worlds/protocol_world.py: a normal session
+// of the protocol, and every way a world process can break it (a crash, a
+// hang, a malformed or unknown line), each a WorldError naming the line, with
+// the process stopped and reaped.
+#include <doctest/doctest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <signal.h>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+
+#include "runtime/exec_world.hpp"
+#include "tests/unit/world_fixtures.hpp"
+
+using namespace marie;
+using namespace marie::testing;
+
+namespace {
+
+struct ExecPlan {
+  ProgramBuilder b;
+  ir::FlagId obstacle = b.flag("obstacle", true);
+  ir::FlagId atGoal = b.flag("at_goal", false);
+  ir::EnumId place = b.enumeration("place", {"hall", "p2"});
+  ir::OperationId wait = b.operation("wait", {});
+  ir::OperationId drive = b.operation(
+      "drive", {{"speed", typeOf(ir::TypeKind::Speed), real(ir::TypeKind::Speed, 0.4)}});
+  ir::OperationId planPath =
+      b.operation("plan_path", {{"target", typeOf(ir::TypeKind::Enum, place), {}}});
+  std::uint32_t waitCall = b.call(wait, {});
+  std::uint32_t driveCall = b.call(drive, {});
+  std::uint32_t planHall = b.call(planPath, {{"target", enumValue(0)}});
+  std::uint32_t planP2 = b.call(planPath, {{"target", enumValue(1)}});
+  const ir::Program& program() const { return b.program; }
+};
+
+// A scratch folder for the world's pid and log files.
+struct Scratch {
+  std::filesystem::path dir;
+  Scratch() {
+    char pattern[] = "/tmp/marie-exec-world-XXXXXX";
+    dir = ::mkdtemp(pattern);
+  }
+  ~Scratch() {
+    std::error_code ignored;
+    std::filesystem::remove_all(dir, ignored);
+  }
+  std::string path(const char* name) const { return (dir / name).string(); }
+};
+
+std::string worldCommand(const std::string& mode, const Scratch& scratch) {
+  return fmt::format("python3 {}/tests/worlds/protocol_world.py {} {} {}", MARIE_SOURCE_DIR, mode,
+                     scratch.path("pid"), scratch.path("log"));
+}
+
+// Children of this process, zombies included, from /proc.
+std::vector<pid_t> children() {
+  std::vector<pid_t> out;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    std::ifstream stat(entry.path() / "stat");
+    std::string text;
+    if (!std::getline(stat, text)) continue;
+    std::size_t close = text.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(text.substr(close + 2));
+    char state = 0;
+    pid_t parent = 0;
+    rest >> state >> parent;
+    if (parent == ::getpid()) out.push_back(std::stoi(entry.path().filename().string()));
+  }
+  return out;
+}
+
+// Whether `pid` still runs (a zombie someone else must reap does not count).
+bool running(pid_t pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text;
+  if (!std::getline(stat, text)) return false;
+  std::size_t close = text.rfind(')');
+  return close != std::string::npos && close + 2 < text.size() && text[close + 2] != 'Z';
+}
+
+// The world process (the python interpreter, whether or not the shell exec'd
+// it) has stopped, and this process has no child left, not even a zombie.
+void checkStopped(const Scratch& scratch) {
+  std::ifstream pidFile(scratch.path("pid"));
+  pid_t pid = 0;
+  pidFile >> pid;
+  REQUIRE(pid > 0);
+  for (int i = 0; i < 200 && running(pid); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  CHECK_FALSE(running(pid));
+  CHECK(children().empty());
+}
+
+std::vector<nlohmann::json> loggedLines(const Scratch& scratch) {
+  std::vector<nlohmann::json> out;
+  std::ifstream log(scratch.path("log"));
+  for (std::string line; std::getline(log, line);) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+// Runs `body` and returns the message of the WorldError it throws.
+template <typename Body>
+std::string worldError(Body&& body) {
+  try {
+    body();
+  } catch (const runtime::WorldError& error) {
+    return error.what();
+  }
+  FAIL("no WorldError was thrown");
+  return {};
+}
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+}  // namespace
+
+TEST_CASE("exec world: a session of the protocol") {
+  ExecPlan plan;
+  Scratch scratch;
+  auto world = runtime::makeExecWorld(worldCommand("normal", scratch), plan.program());
+  runtime::OperationHandle aborted = 0;
+  {
+    WorldDriver run(*world, plan.program());
+    auto initial = run.initial();
+    REQUIRE(initial.size() == 1);
+    CHECK(initial[0].flag == plan.obstacle);
+    CHECK_FALSE(initial[0].value);
+
+    run.advance(0);
+    CHECK(run.sensors(0).empty());
+    CHECK(run.finished(0).empty());
+    CHECK(run.runNow(plan.waitCall, 0) == true);  // finishes within its tick
+    auto drive = run.start(plan.driveCall, 0);
+    for (runtime::Millis t = 100; t < 1000; t += 100) {
+      run.advance(t);
+      auto sensors = run.sensors(t);
+      if (t == 500) {
+        REQUIRE(sensors.size() == 1);
+        CHECK(sensors[0].flag == plan.obstacle);
+        CHECK(sensors[0].value);
+        CHECK(sensors[0].at == 500);
+      } else {
+        CHECK(sensors.empty());
+      }
+      CHECK(run.finished(t).empty());
+    }
+    run.advance(1000);
+    auto done = run.finished(1000);
+    REQUIRE(done.size() == 1);
+    CHECK(done[0].handle == drive);
+    CHECK(done[0].ok);
+
+    CHECK(run.runNow(plan.planP2, 1000) == true);
+    CHECK(run.runNow(plan.planHall, 1000) == false);
+
+    aborted = run.start(plan.driveCall, 1000);
+    run.advance(1100);
+    run.abort(aborted, 1100);
+    for (runtime::Millis t = 1200; t <= 2500; t += 100) {
+      run.advance(t);
+      CHECK(run.finished(t).empty());
+    }
+    world->halt();
+  }
+  checkStopped(scratch);
+
+  auto lines = loggedLines(scratch);
+  REQUIRE(lines.size() >= 4);
+  const auto& hello = lines.front();
+  CHECK(hello["type"] == "hello");
+  CHECK(hello["version"] == runtime::kWorldProtocolVersion);
+  CHECK(hello["sensors"] == nlohmann::json::parse(R"([{"name":"obstacle","initial":false}])"));
+  CHECK(hello["operations"][1] == nlohmann::json::parse(
+                                      R"({"name":"drive","parameters":[{"name":"speed",
+                                          "type":"speed","default":0.4}]})"));
+  CHECK(hello["operations"][2]["parameters"][0]["values"] ==
+        nlohmann::json::parse(R"(["hall","p2"])"));
+  CHECK(lines[1] == nlohmann::json::parse(R"({"type":"tick","t":0.0,"ms":0})"));
+  CHECK(lines[2] == nlohmann::json::parse(
+                        R"({"type":"start","id":1,"operation":"wait","args":{},"t":0.0,"ms":0})"));
+  bool sawTarget = false, sawAbort = false;
+  for (const auto& line : lines) {
+    if (line["type"] == "start" && line["operation"] == "plan_path" &&
+        line["args"]["target"] == "p2") {
+      sawTarget = true;
+    }
+    if (line["type"] == "abort" && line["id"] == aborted && line["ms"] == 1100) sawAbort = true;
+  }
+  CHECK(sawTarget);
+  CHECK(sawAbort);
+  CHECK(lines.back() == nlohmann::json::parse(R"({"type":"halt"})"));
+}
+
+TEST_CASE("exec world: a world that breaks the protocol is a WorldError naming the line") {
+  ExecPlan plan;
+  struct Case {
+    std::string mode;
+    std::vector<std::string> parts;  // what the message must say
+  };
+  std::vector<Case> cases = {
+      {"crash", {"exited with status 3", "answer to `tick`", "line 5: {\"type\": \"done\"}"}},
+      {"malformed", {"line 4 of its output is not valid JSON: {this is not json"}},
+      {"unknown",
+       {"line 4 of its output has the unknown message type `teleport`",
+        "{\"type\": \"teleport\", \"to\": \"p2\"}"}},
+      {"badflag", {"line 6 of its output sets `no_such_sensor`", "not declare as a sensor flag"}},
+      {"badid", {"line 6 of its output finishes operation 4242, which is not running"}},
+      {"version", {"line 1 of its output speaks protocol version 99"}},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.mode);
+    Scratch scratch;
+    runtime::ExecWorldOptions options;
+    options.exitGraceMs = 200;
+    auto world = runtime::makeExecWorld(worldCommand(c.mode, scratch), plan.program(), options);
+    std::string message = worldError([&] {
+      WorldDriver run(*world, plan.program());
+      run.start(plan.waitCall, 0);
+      run.advance(100);
+    });
+    CAPTURE(message);
+    CHECK(contains(message, worldCommand(c.mode, scratch)));
+    for (const std::string& part : c.parts) CHECK(contains(message, part));
+    checkStopped(scratch);
+    // The world stays failed: it does not hang or crash on later calls either.
+    CHECK(worldError([&] { world->advance(200); }) == message);
+    world->halt();
+  }
+}
+
+TEST_CASE("exec world: a world that hangs is stopped after the answer timeout") {
+  ExecPlan plan;
+  Scratch scratch;
+  runtime::ExecWorldOptions options;
+  options.answerTimeoutMs = 300;  // python's start, on a loaded machine, has startTimeoutMs
+  options.exitGraceMs = 100;
+  auto world = runtime::makeExecWorld(worldCommand("hang", scratch), plan.program(), options);
+  auto began = std::chrono::steady_clock::now();
+  std::string message = worldError([&] {
+    WorldDriver run(*world, plan.program());
+    run.advance(100);
+  });
+  auto took = std::chrono::steady_clock::now() - began;
+  CAPTURE(message);
+  CHECK(contains(message, "did not answer `tick` within 0.3 s at t = 0.1 s"));
+  CHECK(contains(message, "line 3: {\"type\": \"done\"}"));
+  CHECK(took < std::chrono::seconds(5));
+  checkStopped(scratch);
+}
+
+TEST_CASE("exec world: a command that cannot run, or exits at once, is a WorldError") {
+  ExecPlan plan;
+  for (const char* command : {"no_such_world_command_here 2>/dev/null", "true", "exit 5"}) {
+    CAPTURE(command);
+    // Repeated, since whether the world has gone before or after `hello` is sent is a race.
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      auto world = runtime::makeExecWorld(command, plan.program());
+      std::string message = worldError([&] { WorldDriver run(*world, plan.program()); });
+      CAPTURE(message);
+      CHECK(contains(message, "(it wrote no output)"));
+    }
+  }
+  CHECK(children().empty());
+}
+
+TEST_CASE("exec world: each bind starts the process anew") {
+  ExecPlan plan;
+  Scratch scratch;
+  auto world = runtime::makeExecWorld(worldCommand("normal", scratch), plan.program());
+  for (int runNumber = 0; runNumber < 2; ++runNumber) {
+    WorldDriver run(*world, plan.program());
+    auto drive = run.start(plan.driveCall, 0);
+    run.advance(1000);
+    CHECK(run.sensors(1000).size() == 1);  // the world's own clock started over too
+    auto done = run.finished(1000);
+    REQUIRE(done.size() == 1);
+    CHECK(done[0].handle == drive);
+  }
+  world.reset();  // destroying the world stops its process
+  checkStopped(scratch);
+}
