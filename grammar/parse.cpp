@@ -7,6 +7,7 @@
 #include <array>
 #include <charconv>
 #include <cstring>
+#include <iterator>
 #include <string_view>
 #include <type_traits>
 
@@ -66,6 +67,16 @@ struct ParseState {
   ast::OperationDeclaration operation;
   ast::Tree tree;
   std::vector<ast::Node> nodes;  // the nodes being built, innermost last
+  // The clauses and successors of the tree (level 0) and of each node being
+  // built (level i + 1 for nodes[i]). Collected here and moved into an exactly
+  // sized vector when the node ends, so that their capacity is reused.
+  struct Level {
+    std::vector<ast::Clause> clauses;
+    std::vector<ast::Node> successors;
+  };
+  std::vector<Level> levels = std::vector<Level>(1);
+  std::vector<ast::Literal> literals;
+  std::vector<ast::Ident> flags;
   ast::Clause clause;
   bool negated = false;
   std::uint32_t bangBegin = 0;
@@ -151,27 +162,31 @@ ast::Value numberValue(ParseState& st) {
 // ---------------------------------------------------------------------------
 // Building the tree
 
+template <typename T>
+std::vector<T> takeExact(std::vector<T>& scratch) {
+  std::vector<T> result(std::make_move_iterator(scratch.begin()),
+                        std::make_move_iterator(scratch.end()));
+  scratch.clear();
+  return result;
+}
+
 // Clauses belong to the innermost node being built, or to the mission or macro.
-std::vector<ast::Clause>& clauseOwner(ParseState& st, bool& hasSuccessors) {
-  if (!st.nodes.empty()) {
-    hasSuccessors = !st.nodes.back().successors.empty();
-    return st.nodes.back().clauses;
-  }
-  hasSuccessors = !st.tree.successors.empty();
-  return st.tree.clauses;
+ParseState::Level& currentLevel(ParseState& st) {
+  return st.levels[st.nodes.size()];
 }
 
 void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.keyword.begin, st.lastEnd);
-  if (!c.condition.literals.empty()) {
-    c.condition.span =
-        st.span(c.condition.literals.front().span.begin, c.condition.literals.back().span.end);
+  if (!st.literals.empty()) {
+    c.condition.span = st.span(st.literals.front().span.begin, st.literals.back().span.end);
+    c.condition.literals = takeExact(st.literals);
   }
-  bool hasSuccessors = false;
-  std::vector<ast::Clause>& clauses = clauseOwner(st, hasSuccessors);
+  if (!st.flags.empty()) c.flags = takeExact(st.flags);
+  ParseState::Level& level = currentLevel(st);
+  std::vector<ast::Clause>& clauses = level.clauses;
   std::string_view keyword = st.text(c.keyword);
-  if (hasSuccessors) st.diags.clause_after_successor(c.keyword, keyword);
+  if (!level.successors.empty()) st.diags.clause_after_successor(c.keyword, keyword);
   for (const ast::Clause& earlier : clauses) {
     if (earlier.kind == c.kind) {
       st.diags.duplicate_clause(c.keyword, keyword)
@@ -191,17 +206,25 @@ void startNode(ParseState& st, ast::NodeKind kind) {
     throw ParseStop{DiagKind::nesting_too_deep, node.keyword, {}, std::to_string(kMaxNesting)};
   }
   st.nodes.push_back(std::move(node));
+  if (st.levels.size() <= st.nodes.size()) st.levels.resize(st.nodes.size() + 1);
 }
 
 void finishNode(ParseState& st) {
-  ast::Node node = std::move(st.nodes.back());
-  st.nodes.pop_back();
+  ParseState::Level& level = currentLevel(st);
+  ast::Node& node = st.nodes.back();
   node.span = st.span(node.keyword.begin, st.lastEnd);
-  if (!st.nodes.empty()) {
-    st.nodes.back().successors.push_back(std::move(node));
-  } else {
-    st.tree.successors.push_back(std::move(node));
-  }
+  if (!level.clauses.empty()) node.clauses = takeExact(level.clauses);
+  if (!level.successors.empty()) node.successors = takeExact(level.successors);
+  st.levels[st.nodes.size() - 1].successors.push_back(std::move(node));
+  st.nodes.pop_back();
+}
+
+void finishTree(ParseState& st) {
+  ParseState::Level& level = st.levels[0];
+  st.tree.span = st.span(st.tree.keyword.begin, st.lastEnd);
+  st.tree.clauses = takeExact(level.clauses);
+  st.tree.successors = takeExact(level.successors);
+  st.out.declarations.emplace_back(std::move(st.tree));
 }
 
 // ---------------------------------------------------------------------------
@@ -398,6 +421,8 @@ template <ast::ClauseKind Kind>
 struct start_clause {
   static void apply0(ParseState& st) {
     st.clause = ast::Clause{};
+    st.literals.clear();
+    st.flags.clear();
     st.clause.kind = Kind;
     st.clause.keyword = st.lastSpan();
   }
@@ -432,14 +457,13 @@ template <>
 struct action<literal_flag> {
   static void apply0(ParseState& st) {
     std::uint32_t begin = st.negated ? st.bangBegin : st.lastBegin;
-    st.clause.condition.literals.push_back(
-        ast::Literal{st.negated, st.lastIdent(), st.span(begin, st.lastEnd)});
+    st.literals.push_back(ast::Literal{st.negated, st.lastIdent(), st.span(begin, st.lastEnd)});
     st.negated = false;
   }
 };
 template <>
 struct action<turn_flag> {
-  static void apply0(ParseState& st) { st.clause.flags.push_back(st.lastIdent()); }
+  static void apply0(ParseState& st) { st.flags.push_back(st.lastIdent()); }
 };
 template <>
 struct action<count_value> {
@@ -487,8 +511,7 @@ template <>
 struct action<call> {
   static void apply0(ParseState& st) {
     ast::Call& call = st.nodes.back().call;
-    call.arguments = std::move(st.arguments);
-    st.arguments.clear();
+    call.arguments = takeExact(st.arguments);
     call.span = st.span(call.operation.span.begin, st.lastEnd);
   }
 };
@@ -551,10 +574,7 @@ struct action<tree_name> {
   static void apply0(ParseState& st) { st.tree.name = st.lastIdent(); }
 };
 struct finish_tree {
-  static void apply0(ParseState& st) {
-    st.tree.span = st.span(st.tree.keyword.begin, st.lastEnd);
-    st.out.declarations.emplace_back(std::move(st.tree));
-  }
+  static void apply0(ParseState& st) { finishTree(st); }
 };
 template <>
 struct action<mission> : finish_tree {};
@@ -651,8 +671,7 @@ struct action<rule_operation> {
 template <>
 struct action<rule_arguments> {
   static void apply0(ParseState& st) {
-    st.rule.arguments = std::move(st.arguments);
-    st.arguments.clear();
+    st.rule.arguments = takeExact(st.arguments);
     st.rule.hasArguments = !st.rule.arguments.empty();
   }
 };
