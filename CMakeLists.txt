@@ -52,9 +52,11 @@ marie_library(marie_runtime DIRS runtime runtime/hallway DEPS marie_compiler Eig
 # (../share/marie) or, in a build tree, in the source tree.
 target_compile_definitions(marie_runtime PRIVATE MARIE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
+marie_library(marie_lsp DIRS lsp DEPS marie_compiler)
+
 file(GLOB driver_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/driver/*.cpp)
 add_executable(marie ${driver_sources})
-target_link_libraries(marie PRIVATE marie_runtime CLI11::CLI11)
+target_link_libraries(marie PRIVATE marie_runtime marie_lsp CLI11::CLI11)
 target_compile_definitions(marie PRIVATE MARIE_VERSION="${PROJECT_VERSION}")
 
 install(TARGETS marie RUNTIME DESTINATION bin)
