@@ -217,27 +217,30 @@ def check_vim(results, program, marie, required):
 
 # --- Emacs
 
-def check_emacs(results):
+def check_emacs(results, marie):
     if shutil.which("emacs") is None:
         results.report(False, "emacs is installed",
                        "`emacs` is not on the PATH: apt-get install emacs-nox")
         return
     with tempfile.TemporaryDirectory(prefix="marie-emacs-") as work:
-        env = dict(os.environ, HOME=work)
+        env = dict(os.environ, HOME=work, MARIE_BINARY=marie)
         done = run(["emacs", "--batch", "-Q", "-L", os.path.join(EDITORS, "emacs"),
                     "-l", os.path.join(EDITORS, "emacs", "test", "marie-mode-test.el"),
                     "-f", "ert-run-tests-batch-and-exit"], env=env, timeout=180)
     output = done.stdout
     count = failures = 0
-    for match in re.finditer(r"^\s*(passed|FAILED)\s+\d+/\d+\s+(\S+)", output, re.M):
+    # A skipped test counts as failed: every test here can run where the suite runs.
+    for match in re.finditer(r"^\s*(passed|FAILED|skipped)\s+\d+/\d+\s+(\S+)", output, re.M):
         count += 1
         name = match.group(2)
         detail = ""
-        if match.group(1) == "FAILED":
+        if match.group(1) == "skipped":
+            detail = "skipped"
+        elif match.group(1) == "FAILED":
             condition = re.search(r"Test " + re.escape(name) + r" condition:\n(.*?)(?:\n\s*FAILED|\Z)",
                                   output, re.S)
             detail = " ".join(condition.group(1).split())[:600] if condition else ""
-        failures += match.group(1) == "FAILED"
+        failures += match.group(1) != "passed"
         results.report(match.group(1) == "passed", f"emacs: {name}", detail)
     if count == 0 or (done.returncode != 0 and failures == 0):
         results.report(False, "emacs ERT run", f"exit {done.returncode}: " + tail(output))
@@ -259,7 +262,7 @@ def main(argv):
         check_snapshots(results, update)
     check_vim(results, "vim", marie, required=True)
     check_vim(results, "nvim", marie, required=False)
-    check_emacs(results)
+    check_emacs(results, marie)
     print(f"{results.passed} passed, {results.failed} failed")
     return 1 if results.failed else 0
 

@@ -174,16 +174,10 @@
     (uncomment-region (point-min) (point-max))
     (should (equal (buffer-string) "mission m {\n  final: done;\n}\n"))))
 
-(ert-deftest marie-mode-test-check-errors ()
-  "The output of `marie check' becomes errors, warnings and notes of `compile'."
+(defun marie-test--compilation-messages (output)
+  "The (FILE LINE COLUMN TYPE) of each message that `compile' finds in OUTPUT."
   (with-temp-buffer
-    (insert "marie check plans/hallway.plan\n"
-            "plans/hallway.plan:21:27: error: undeclared flag `batery_ok` [E0301]\n"
-            "   21 |     simple go() { initial: batery_ok; }\n"
-            "plans/hallway.plan:4:19: note: flags are declared here\n"
-            "help: did you mean `battery_ok`?\n"
-            "plans/hallway.plan:4:30: warning: flag `at_hall` is never used [W0701]\n"
-            "1 error, 1 warning\n")
+    (insert "marie check\n" output)
     (let ((compilation-error-regexp-alist '(marie)))
       (compilation-mode)
       (font-lock-ensure)
@@ -195,16 +189,46 @@
             (when message
               (let ((loc (compilation--message->loc message)))
                 (push (list (car (compilation--file-struct->file-spec
-                                   (compilation--loc->file-struct loc)))
+                                  (compilation--loc->file-struct loc)))
                             (compilation--loc->line loc)
                             (compilation--loc->col loc)
                             (compilation--message->type message))
                       found))))
           (forward-line 1))
-        (should (equal (nreverse found)
-                       '(("plans/hallway.plan" 21 27 2)
-                         ("plans/hallway.plan" 4 19 0)
-                         ("plans/hallway.plan" 4 30 1))))))))
+        (nreverse found)))))
+
+(ert-deftest marie-mode-test-check-errors ()
+  "The output of `marie check' becomes errors, warnings and notes of `compile'."
+  (should (equal (marie-test--compilation-messages
+                  (concat
+                   "plans/hallway.plan:21:27: error: undeclared flag `batery_ok` [E0301]\n"
+                   "   21 |     simple go() { initial: batery_ok; }\n"
+                   "plans/hallway.plan:4:19: note: flags are declared here\n"
+                   "help: did you mean `battery_ok`?\n"
+                   "plans/hallway.plan:4:30: warning: flag `at_hall` is never used [W0701]\n"
+                   "1 error, 1 warning\n"))
+                 '(("plans/hallway.plan" 21 27 2)
+                   ("plans/hallway.plan" 4 19 0)
+                   ("plans/hallway.plan" 4 30 1)))))
+
+(ert-deftest marie-mode-test-check-with-marie ()
+  "The command of `marie-check' run with the real marie, its output read by `compile'.
+The test suite sets MARIE_BINARY."
+  (skip-unless (getenv "MARIE_BINARY"))
+  (let* ((dir (make-temp-file "marie-check-" t))
+         (file (expand-file-name "broken.plan" dir))
+         (marie-executable (getenv "MARIE_BINARY")))
+    (unwind-protect
+        (progn
+          (with-temp-file file
+            (insert "flags { at_goal }\noperation drive();\n\nmission m {\n  final: at_goal;\n"
+                    "  simple drive() { initial: batery_ok; turn_on: at_goal; }\n}\n"))
+          (let ((output (with-temp-buffer
+                          (call-process-shell-command (marie--check-command file) nil t)
+                          (buffer-string))))
+            (should (equal (marie-test--compilation-messages output)
+                           (list (list file 6 29 2))))))
+      (delete-directory dir t))))
 
 (ert-deftest marie-mode-test-compile-command ()
   (marie-test--with-sample "hallway.plan"

@@ -200,12 +200,16 @@ function! s:CheckFormatter() abort
   if v:shell_error != 0
     return s:Report('gq formats through marie fmt -', 0, 'marie fmt failed: ' . join(expected))
   endif
+  let original = readfile(sample)
+  if original ==# expected
+    return s:Report('gq formats through marie fmt -', 0, 'the sample is already formatted')
+  endif
   enew
   setfiletype marie
-  call setline(1, map(readfile(sample), 'substitute(v:val, "^\\s*", "", "")'))
+  call setline(1, original)
   normal! gggqG
   call s:Report('gq formats through marie fmt -', getline(1, '$') ==# expected,
-        \ 'buffer differs from marie fmt output')
+        \ 'buffer differs from marie fmt output: ' . string(getline(1, 3)))
   bwipeout!
   enew
   setfiletype marie
@@ -218,6 +222,24 @@ function! s:CheckFormatter() abort
   call s:Report(':MarieFormat lists the syntax error', len(errors) > 0 && errors[0].lnum > 0
         \ && errors[0].bufnr == bufnr('%'), string(errors))
   bwipeout!
+endfunction
+
+" `:make` through the real `marie check`: the error lands in the quickfix list.
+function! s:CheckMake() abort
+  let dir = tempname()
+  call mkdir(dir, 'p')
+  let file = dir . '/broken.plan'
+  call writefile(['flags { at_goal }', 'operation drive();', '', 'mission m {',
+        \ '  final: at_goal;', '  simple drive() { initial: batery_ok; turn_on: at_goal; }', '}'],
+        \ file)
+  execute 'edit' fnameescape(file)
+  silent make!
+  let got = map(filter(getqflist(), 'v:val.valid'),
+        \ 'printf("%s:%d:%d:%s:%s", fnamemodify(bufname(v:val.bufnr), ":t"), v:val.lnum, v:val.col, v:val.type, v:val.text)')
+  call s:Report(':make runs marie check into the quickfix list',
+        \ len(got) == 1 && got[0] =~# '^broken\.plan:6:29:e:.*batery_ok.*\[E0301\]$', string(got))
+  bwipeout!
+  call delete(dir, 'rf')
 endfunction
 
 function! s:Main() abort
@@ -233,6 +255,7 @@ function! s:Main() abort
     call s:CheckSettings()
     if binary !=# ''
       call s:CheckFormatter()
+      call s:CheckMake()
     endif
   catch
     call s:Report('vim checks ran to the end', 0, v:exception . ' at ' . v:throwpoint)
