@@ -78,7 +78,9 @@
   (replace-regexp-in-string "/\\*\\(?:.\\|\n\\)*?\\*/\\|//[^\n]*" " " text))
 
 (defun marie--text-since (pos stops)
-  "The code between the last character of STOPS in code before POS and POS, trimmed."
+  "The code from the last match of STOPS before POS up to POS, trimmed.
+STOPS is a regexp of single characters; matches in comments and strings
+do not count."
   (save-excursion
     (goto-char pos)
     (let ((start (point-min)))
@@ -233,26 +235,31 @@
 (defun marie-format-buffer ()
   "Replace the buffer by what `marie fmt -' makes of it.
 When the formatter finds an error the buffer stays as it is and the
-diagnostics are shown in the *marie fmt* buffer."
+diagnostics are shown in the *marie fmt* buffer, where `next-error' visits them."
   (interactive)
   (let ((output (generate-new-buffer " *marie fmt output*"))
-        (source (current-buffer)))
+        (errors-file (make-temp-file "marie-fmt-"))
+        (source (current-buffer))
+        (name (or buffer-file-name (buffer-name))))
     (unwind-protect
-        (let ((status (call-process-region (point-min) (point-max) marie-executable nil
-                                           (list output nil) nil "fmt" "-")))
-          (if (eq status 0)
-              (replace-buffer-contents output)
-            (let ((errors (get-buffer-create "*marie fmt*")))
-              (with-current-buffer errors
-                (let ((inhibit-read-only t))
-                  (erase-buffer)
-                  (call-process-region (with-current-buffer source (point-min))
-                                       (with-current-buffer source (point-max))
-                                       marie-executable nil t nil "fmt" "-")
-                  (goto-char (point-min))))
-              (display-buffer errors)
-              (user-error "marie fmt: the buffer has errors"))))
-      (kill-buffer output))))
+        (if (eq 0 (call-process-region (point-min) (point-max) marie-executable nil
+                                       (list output errors-file) nil "fmt" "-"))
+            (replace-buffer-contents output)
+          (with-current-buffer (get-buffer-create "*marie fmt*")
+            (let ((inhibit-read-only t))
+              (erase-buffer)
+              (insert-file-contents errors-file)
+              ;; The formatter read standard input: the errors are this buffer's.
+              (goto-char (point-min))
+              (while (search-forward "<stdin>:" nil t)
+                (replace-match (concat name ":") t t)))
+            (compilation-mode)
+            (setq-local compilation-error-regexp-alist '(marie))
+            (display-buffer (current-buffer)))
+          (with-current-buffer source
+            (user-error "marie fmt: the buffer has errors, see *marie fmt*")))
+      (kill-buffer output)
+      (delete-file errors-file))))
 
 (defvar marie-mode-map
   (let ((map (make-sparse-keymap)))

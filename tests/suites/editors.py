@@ -224,6 +224,13 @@ def check_emacs(results, marie):
         return
     with tempfile.TemporaryDirectory(prefix="marie-emacs-") as work:
         env = dict(os.environ, HOME=work, MARIE_BINARY=marie)
+        # Byte-compile a copy, so that no .elc is left next to the source.
+        copy = os.path.join(work, "marie-mode.el")
+        shutil.copyfile(os.path.join(EDITORS, "emacs", "marie-mode.el"), copy)
+        compiled = run(["emacs", "--batch", "-Q", "--eval", "(setq byte-compile-error-on-warn t)",
+                        "-f", "batch-byte-compile", copy], env=env, timeout=120)
+        results.report(compiled.returncode == 0, "emacs: marie-mode.el byte-compiles without warnings",
+                       tail(compiled.stdout))
         done = run(["emacs", "--batch", "-Q", "-L", os.path.join(EDITORS, "emacs"),
                     "-l", os.path.join(EDITORS, "emacs", "test", "marie-mode-test.el"),
                     "-f", "ert-run-tests-batch-and-exit"], env=env, timeout=180)

@@ -9,6 +9,7 @@
 
 ;;; Code:
 
+(require 'cl-lib)
 (require 'ert)
 (require 'marie-mode)
 
@@ -229,6 +230,26 @@ The test suite sets MARIE_BINARY."
             (should (equal (marie-test--compilation-messages output)
                            (list (list file 6 29 2))))))
       (delete-directory dir t))))
+
+(ert-deftest marie-mode-test-format-with-marie ()
+  "`marie-format-buffer' gives what `marie fmt' prints, and keeps a broken buffer.
+The test suite sets MARIE_BINARY."
+  (skip-unless (getenv "MARIE_BINARY"))
+  (let* ((marie-executable (getenv "MARIE_BINARY"))
+         (sample (expand-file-name "hallway.plan" marie-test--samples))
+         (expected (with-temp-buffer
+                     (should (eq 0 (call-process marie-executable nil t nil "fmt" sample)))
+                     (buffer-string)))
+         (original (with-temp-buffer (insert-file-contents sample) (buffer-string))))
+    (should-not (equal expected original))
+    (marie-test--with-text original
+      (marie-format-buffer)
+      (should (equal (buffer-string) expected)))
+    (marie-test--with-text "mission m {\n  final: done\n}\n"
+      (should-error (marie-format-buffer) :type 'user-error)
+      (should (equal (buffer-string) "mission m {\n  final: done\n}\n"))
+      (with-current-buffer "*marie fmt*"
+        (should (string-match-p ":2:[0-9]+: error: .*\\[E0101\\]" (buffer-string)))))))
 
 (ert-deftest marie-mode-test-compile-command ()
   (marie-test--with-sample "hallway.plan"

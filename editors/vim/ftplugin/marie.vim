@@ -20,8 +20,12 @@ setlocal include=^\\s*import\\>
 setlocal includeexpr=substitute(v:fname,'^\"\\\|\"$','','g')
 setlocal expandtab shiftwidth=2 softtabstop=2
 
-" `gq` pipes the lines through the formatter, which reads standard input.
+" The formatter reads standard input. 'formatexpr' runs the same command but
+" keeps the text as it is when the formatter finds an error (a plain filter
+" would replace the lines by the error messages) and puts the errors in the
+" location list; clear 'formatexpr' to have `gq` use 'formatprg' directly.
 let &l:formatprg = shellescape(s:marie) . ' fmt -'
+setlocal formatexpr=MarieFormatExpr()
 
 " `:make` checks the current file; diagnostics look like
 "   plan.plan:12:5: error: undeclared flag `batery_ok` [E0301]
@@ -34,32 +38,54 @@ setlocal errorformat+=marie:\ %trror:\ %m
 setlocal errorformat+=marie:\ %tarning:\ %m
 setlocal errorformat+=%-G%.%#
 
-" Formats the whole buffer, leaving it untouched (and the errors in the
-" location list) when the formatter rejects it.
-function! s:FormatBuffer() abort
-  let output = systemlist(&l:formatprg, getline(1, '$'))
+" Replaces lines first..last by what the formatter makes of them; returns
+" whether it could.
+function! s:FormatLines(first, last) abort
+  let output = systemlist(&l:formatprg, getline(a:first, a:last))
   if v:shell_error != 0
-    " Diagnostics about standard input name `<stdin>`: they belong to this buffer.
+    " Lines are numbered from the start of the text given to the formatter.
     let efm = '<stdin>:%l:%c: %trror: %m,<stdin>:%l:%c: %tarning: %m,%-G%.%#'
     let items = getqflist({'lines': output, 'efm': efm}).items
-    call map(items, 'extend(v:val, {"bufnr": ' . bufnr('%') . '})')
+    call map(items, 'extend(v:val, {"bufnr": ' . bufnr('%') . ', "lnum": v:val.lnum + '
+          \ . (a:first - 1) . '})')
     call setloclist(0, items, 'r')
     call setloclist(0, [], 'a', {'title': 'marie fmt'})
-    echohl ErrorMsg | echomsg 'marie fmt: the buffer has errors, see :lopen' | echohl None
-    return
+    echohl ErrorMsg
+    echomsg 'marie fmt: ' . (empty(items) ? join(output, ' ') : 'the text has errors, see :lopen')
+    echohl None
+    return 0
   endif
-  if output !=# getline(1, '$')
+  if output !=# getline(a:first, a:last)
     let view = winsaveview()
-    silent keepjumps call deletebufline('%', len(output) + 1, '$')
-    call setline(1, output)
+    let count = a:last - a:first + 1
+    let kept = min([len(output), count])
+    if len(output) < count
+      silent keepjumps execute (a:first + kept) . ',' . a:last . 'delete _'
+    elseif len(output) > count
+      call append(a:last, output[kept :])
+    endif
+    if kept > 0
+      call setline(a:first, output[: kept - 1])
+    endif
     call winrestview(view)
   endif
+  return 1
 endfunction
 
-command! -buffer -bar MarieFormat call s:FormatBuffer()
+function! MarieFormatExpr() abort
+  " While typing, let Vim wrap comments by 'textwidth' itself.
+  if mode() =~# '^[iR]'
+    return 1
+  endif
+  call s:FormatLines(v:lnum, v:lnum + v:count - 1)
+  return 0
+endfunction
+
+command! -buffer -bar MarieFormat call s:FormatLines(1, line('$'))
 
 let b:undo_ftplugin = 'setlocal comments< commentstring< formatoptions< suffixesadd< include<'
-      \ . ' includeexpr< expandtab< shiftwidth< softtabstop< formatprg< makeprg< errorformat<'
+      \ . ' includeexpr< expandtab< shiftwidth< softtabstop< formatprg< formatexpr< makeprg<'
+      \ . ' errorformat<'
       \ . ' | delcommand MarieFormat'
 
 let &cpo = s:cpo_save

@@ -169,6 +169,8 @@ function! s:CheckSettings() abort
   let marie = get(g:, 'marie_executable', 'marie')
   call s:Report('formatprg is marie fmt -', &l:formatprg ==# shellescape(marie) . ' fmt -',
         \ &l:formatprg)
+  call s:Report('formatexpr keeps text the formatter rejects', &l:formatexpr ==# 'MarieFormatExpr()',
+        \ &l:formatexpr)
   call s:Report('makeprg is marie check %', &l:makeprg ==# shellescape(marie) . ' check %:S',
         \ &l:makeprg)
   let output = [
@@ -215,11 +217,15 @@ function! s:CheckFormatter() abort
   setfiletype marie
   let broken = ['mission m {', '  final: done', '}']
   call setline(1, broken)
+  normal! gggqG
+  call s:Report('gq keeps a buffer with a syntax error', getline(1, '$') ==# broken,
+        \ string(getline(1, '$')))
+  call setloclist(0, [], 'r')
   MarieFormat
   let errors = filter(getloclist(0), 'v:val.valid')
   call s:Report(':MarieFormat keeps a buffer with a syntax error', getline(1, '$') ==# broken,
         \ string(getline(1, '$')))
-  call s:Report(':MarieFormat lists the syntax error', len(errors) > 0 && errors[0].lnum > 0
+  call s:Report(':MarieFormat lists the syntax error', len(errors) == 1 && errors[0].lnum == 2
         \ && errors[0].bufnr == bufnr('%'), string(errors))
   bwipeout!
 endfunction
