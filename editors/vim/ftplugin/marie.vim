@@ -41,8 +41,15 @@ setlocal errorformat+=%-G%.%#
 " Replaces lines first..last by what the formatter makes of them; returns
 " whether it could.
 function! s:FormatLines(first, last) abort
-  let output = systemlist(&l:formatprg, getline(a:first, a:last))
-  if v:shell_error != 0
+  " Standard error goes to a file of its own: only standard output is code.
+  let errors_file = tempname()
+  let output = systemlist(&l:formatprg . ' 2>' . shellescape(errors_file),
+        \ getline(a:first, a:last))
+  let failed = v:shell_error != 0
+  let errors = filereadable(errors_file) ? readfile(errors_file) : []
+  call delete(errors_file)
+  if failed
+    let output = errors + output
     " Lines are numbered from the start of the text given to the formatter.
     let efm = '<stdin>:%l:%c: %trror: %m,<stdin>:%l:%c: %tarning: %m,%-G%.%#'
     let items = getqflist({'lines': output, 'efm': efm}).items
