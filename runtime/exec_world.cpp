@@ -30,7 +30,7 @@ extern char** environ;  // NOLINT: the environment the world process inherits
 namespace marie::runtime {
 namespace {
 
-using Json = nlohmann::json;
+using Json = nlohmann::ordered_json;  // keeps `type` first in what the world reads
 using Clock = std::chrono::steady_clock;
 
 // A world that writes a line this long without a newline is broken, not chatty.
