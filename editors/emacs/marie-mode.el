@@ -15,6 +15,7 @@
 
 ;;; Code:
 
+(require 'cl-lib)
 (require 'compile)
 (require 'imenu)
 
@@ -205,10 +206,82 @@ do not count."
   `(("Missions" ,(concat "^\\s-*mission\\s-+\\(" marie--identifier "\\)") 1)
     ("Macros" ,(concat "^\\s-*macro\\s-+\\(" marie--identifier "\\)") 1)
     ("Worlds" ,(concat "^\\s-*world\\s-+\\(" marie--identifier "\\)") 1)
-    ("Operations" ,(concat "\\_<operation\\s-+\\(" marie--identifier "\\)") 1)
-    ("Nodes" ,(concat "\\_<\\(?:and\\|or\\|action\\)\\s-+\\(" marie--identifier "\\)\\s-*{") 1)
-    ("Nodes" ,(concat "\\_<\\(?:simple\\|elementary\\)\\s-+\\(" marie--identifier "\\)\\s-*:") 1))
-  "Imenu entries: missions, macros, worlds, operations and named nodes.")
+    ("Operations" ,(concat "\\_<operation\\s-+\\(" marie--identifier "\\)") 1))
+  "Imenu entries for the declarations; named nodes come from `marie--imenu-nodes'.")
+
+(defconst marie--node-start
+  (concat "\\_<\\(and\\|or\\|action\\|simple\\|elementary\\)\\_>"
+          "\\(?:\\s-*\\(" marie--identifier "\\)\\)?\\(?:\\s-*\\(:\\)\\s-*\\("
+          marie--identifier "\\)\\)?")
+  "A node's keyword, its label or operation, and an operation after a label.")
+
+(defun marie--node-at-point ()
+  "The (NAME . LABELLED) of the node whose keyword matched `marie--node-start'.
+The name is the label, else a leaf's operation, else a composite's kind."
+  (let ((kind (match-string-no-properties 1))
+        (first (match-string-no-properties 2))
+        (after-colon (match-string-no-properties 4)))
+    (cond ((member kind '("and" "or" "action"))
+           (if first (cons first t) (cons kind nil)))
+          (after-colon (cons first t))
+          (t (cons (or first kind) nil)))))
+
+(defun marie--children (open)
+  "The children of the block opening at OPEN: (POSITION NAME LABELLED) each.
+Names are numbered among siblings as node paths are: `name', `name#2', ..."
+  (let ((depth (1+ (car (save-excursion (syntax-ppss open)))))
+        (end (save-excursion (goto-char open) (ignore-errors (forward-sexp)) (point)))
+        (seen (make-hash-table :test #'equal))
+        children)
+    (save-excursion
+      (goto-char (1+ open))
+      (while (re-search-forward marie--node-start end t)
+        (let ((start (match-beginning 0)))
+          (when (let ((ppss (save-excursion (syntax-ppss start))))
+                  (and (not (nth 8 ppss)) (= (car ppss) depth)))
+            (pcase-let* ((`(,name . ,labelled) (marie--node-at-point))
+                         (count (1+ (gethash name seen 0))))
+              (puthash name count seen)
+              (push (list start (if (= count 1) name (format "%s#%d" name count)) labelled)
+                    children)
+              ;; Skip the node's own block: its nodes are not children here.
+              (goto-char (match-end 0))
+              (when (looking-at "[^;{]*{")
+                (goto-char (1- (match-end 0)))
+                (ignore-errors (forward-sexp))))))))
+    (nreverse children)))
+
+(defun marie--imenu-nodes ()
+  "Imenu entries for the named nodes of every mission and macro, by node path."
+  (let (entries)
+    (cl-labels ((walk (open path)
+                  (dolist (child (marie--children open))
+                    (pcase-let ((`(,start ,name ,labelled) child))
+                      (let ((child-path (concat path "/" name)))
+                        (when labelled (push (cons child-path start) entries))
+                        (save-excursion
+                          (goto-char start)
+                          (looking-at marie--node-start)
+                          (goto-char (match-end 0))
+                          (when (looking-at "\\(?:\\s-*([^)]*)\\)?[^;{]*\\({\\)")
+                            (walk (match-beginning 1) child-path))))))))
+      (save-excursion
+        (goto-char (point-min))
+        (while (re-search-forward (concat "\\_<\\(?:mission\\|macro\\)\\s-+\\("
+                                          marie--identifier "\\)[^{;]*{")
+                                  nil t)
+          (when (marie--in-code-p (match-beginning 0))
+            (let ((open (1- (match-end 0))) (root (match-string-no-properties 1)))
+              (walk open root)
+              (goto-char open)
+              (ignore-errors (forward-sexp)))))))
+    (nreverse entries)))
+
+(defun marie-imenu-create-index ()
+  "The imenu index: missions, macros, worlds, operations, and nodes by path."
+  (let ((index (imenu--generic-function marie-imenu-generic-expression))
+        (nodes (marie--imenu-nodes)))
+    (if nodes (append index (list (cons "Nodes" nodes))) index)))
 
 ;;; marie check and marie fmt
 
@@ -284,6 +357,7 @@ diagnostics are shown in the *marie fmt* buffer, where `next-error' visits them.
   (setq-local font-lock-defaults '(marie-font-lock-keywords nil nil))
   (setq-local font-lock-multiline t)
   (setq-local imenu-generic-expression marie-imenu-generic-expression)
+  (setq-local imenu-create-index-function #'marie-imenu-create-index)
   (setq-local imenu-case-fold-search nil)
   (when buffer-file-name
     (setq-local compile-command (marie--check-command buffer-file-name))))

@@ -161,12 +161,27 @@
            (names (lambda (menu) (mapcar #'car (cdr (assoc menu index))))))
       (should (equal (funcall names "Missions") '("hallway")))
       (should (equal (funcall names "Macros") '("replan")))
-      (should (equal (sort (funcall names "Nodes") #'string<) '("go" "move" "plan" "retry")))
+      (should (equal (funcall names "Nodes")
+                     '("hallway/go" "hallway/go/plan" "hallway/go/retry" "hallway/go/move")))
       (should (equal (funcall names "Operations")
                      '("plan_path" "drive_path" "follow_wall" "watch")))))
   (marie-test--with-sample "bumpy.world"
     (should (equal (mapcar #'car (cdr (assoc "Worlds" (funcall imenu-create-index-function))))
                    '("bumpy")))))
+
+(ert-deftest marie-mode-test-imenu-node-paths ()
+  "Nodes are listed by path: unnamed composites by kind, repeated names numbered."
+  (marie-test--with-text
+      (concat "mission m {\n"
+              "  and { simple a: go(); simple go(); simple go(); }\n"
+              "  and { simple a: go(); /* or skipped { */ }\n"
+              "  or pick { action both { elementary w: wait(); elementary w: wait(); } }\n"
+              "}\n"
+              "// and commented { }\n"
+              "macro again { simple b: go(); }\n")
+    (should (equal (mapcar #'car (cdr (assoc "Nodes" (funcall imenu-create-index-function))))
+                   '("m/and/a" "m/and#2/a" "m/pick" "m/pick/both" "m/pick/both/w"
+                     "m/pick/both/w#2" "again/b")))))
 
 (ert-deftest marie-mode-test-comments ()
   (marie-test--with-text "mission m {\n  final: done;\n}\n"
