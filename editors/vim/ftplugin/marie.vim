@@ -17,8 +17,10 @@ setlocal commentstring=//\ %s
 setlocal formatoptions-=t formatoptions+=croql
 setlocal suffixesadd=.macro,.plan
 setlocal include=^\\s*import\\>
-setlocal includeexpr=substitute(v:fname,'^\"\\\|\"$','','g')
-setlocal expandtab shiftwidth=2 softtabstop=2
+" The layout of `marie fmt`: two spaces a level (let g:marie_recommended_style = 0 to keep yours).
+if get(g:, 'marie_recommended_style', 1)
+  setlocal expandtab shiftwidth=2 softtabstop=2
+endif
 
 " The formatter reads standard input. 'formatexpr' runs the same command but
 " keeps the text as it is when the formatter finds an error (a plain filter
@@ -91,7 +93,7 @@ endfunction
 command! -buffer -bar MarieFormat call s:FormatLines(1, line('$'))
 
 let b:undo_ftplugin = 'setlocal comments< commentstring< formatoptions< suffixesadd< include<'
-      \ . ' includeexpr< expandtab< shiftwidth< softtabstop< formatprg< formatexpr< makeprg<'
+      \ . ' expandtab< shiftwidth< softtabstop< formatprg< formatexpr< makeprg<'
       \ . ' errorformat<'
       \ . ' | delcommand MarieFormat'
 
