@@ -1,0 +1,298 @@
+// Reading the map format and querying the map (ray casts, contact tests).
+#include "runtime/hallway/map.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "runtime/world.hpp"
+
+namespace marie::runtime::hallway {
+
+namespace {
+
+constexpr std::string_view kMaterialNames[kMaterialCount] = {"brick", "plaster", "wood", "glass",
+                                                             "metal"};
+
+[[noreturn]] void fail(const std::string& path, int line, const std::string& message) {
+  throw WorldError(path + ":" + std::to_string(line) + ": " + message);
+}
+
+// The whitespace-separated words of a line, without its `#` comment.
+std::vector<std::string> words(std::string_view line) {
+  if (auto hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+  std::vector<std::string> out;
+  std::istringstream in{std::string(line)};
+  for (std::string word; in >> word;) out.push_back(word);
+  return out;
+}
+
+class LineReader {
+ public:
+  LineReader(const std::vector<std::string>& words, const std::string& path, int line)
+      : words_(words), path_(path), line_(line) {}
+
+  [[noreturn]] void fail(const std::string& message) const { hallway::fail(path_, line_, message); }
+
+  double number(std::size_t i, const char* what) const {
+    if (i >= words_.size()) fail(std::string("missing ") + what + " after `" + words_[0] + "`");
+    const std::string& w = words_[i];
+    std::size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(w, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != w.size() || !std::isfinite(value))
+      fail("expected a number for " + std::string(what) + ", found `" + w + "`");
+    if (std::abs(value) > 1e4) fail(std::string(what) + " `" + w + "` is beyond 10 km");
+    return value;
+  }
+  const std::string& word(std::size_t i, const char* what) const {
+    if (i >= words_.size()) fail(std::string("missing ") + what + " after `" + words_[0] + "`");
+    return words_[i];
+  }
+  Material material(std::size_t i) const {
+    const std::string& w = word(i, "material");
+    if (auto m = materialFromName(w)) return *m;
+    fail("unknown material `" + w + "`; expected brick, plaster, wood, glass or metal");
+  }
+  Rect rect(std::size_t i) const {
+    double x1 = number(i, "x1"), y1 = number(i + 1, "y1");
+    double x2 = number(i + 2, "x2"), y2 = number(i + 3, "y2");
+    if (x1 == x2 || y1 == y2) fail("a rectangle needs two distinct corners");
+    return {{std::min(x1, x2), std::min(y1, y2)}, {std::max(x1, x2), std::max(y1, y2)}};
+  }
+  void expectCount(std::size_t n) const {
+    if (words_.size() > n) fail("unexpected `" + words_[n] + "` at the end of `" + words_[0] + "`");
+  }
+  std::size_t size() const { return words_.size(); }
+
+ private:
+  const std::vector<std::string>& words_;
+  const std::string& path_;
+  int line_;
+};
+
+void addBox(Map& map, const Rect& r, Material material) {
+  Vec2 c[4] = {r.min, {r.max.x(), r.min.y()}, r.max, {r.min.x(), r.max.y()}};
+  for (int i = 0; i < 4; ++i) map.walls.push_back({{c[i], c[(i + 1) % 4]}, material, true});
+}
+
+void grow(Rect& bounds, const Vec2& p, bool& first) {
+  if (first) {
+    bounds = {p, p};
+    first = false;
+    return;
+  }
+  bounds.min = bounds.min.cwiseMin(p);
+  bounds.max = bounds.max.cwiseMax(p);
+}
+
+}  // namespace
+
+std::string_view materialName(Material material) {
+  return kMaterialNames[static_cast<int>(material)];
+}
+
+std::optional<Material> materialFromName(std::string_view name) {
+  for (int i = 0; i < kMaterialCount; ++i) {
+    if (kMaterialNames[i] == name) return static_cast<Material>(i);
+  }
+  return std::nullopt;
+}
+
+const NamedPoint* Map::point(std::string_view name) const {
+  for (const NamedPoint& p : points) {
+    if (p.name == name) return &p;
+  }
+  return nullptr;
+}
+
+std::string_view Map::regionOf(const Vec2& p) const {
+  for (const Region& r : regions) {
+    if (r.rect.contains(p)) return r.name;
+  }
+  return {};
+}
+
+int Map::column(double x) const {
+  return std::clamp(static_cast<int>(std::floor((x - bounds.min.x()) / kBucket)), 0, columns_ - 1);
+}
+int Map::row(double y) const {
+  return std::clamp(static_cast<int>(std::floor((y - bounds.min.y()) / kBucket)), 0, rows_ - 1);
+}
+
+void Map::index() {
+  columns_ = std::max(1, static_cast<int>(std::ceil((bounds.max.x() - bounds.min.x()) / kBucket)));
+  rows_ = std::max(1, static_cast<int>(std::ceil((bounds.max.y() - bounds.min.y()) / kBucket)));
+  std::vector<std::vector<std::uint32_t>> buckets(static_cast<std::size_t>(columns_) * rows_);
+  for (std::uint32_t w = 0; w < walls.size(); ++w) {
+    const Segment& s = walls[w].segment;
+    // Conservative: every bucket the segment's bounding box overlaps, tested
+    // against the segment's distance to the bucket centre.
+    int c0 = column(std::min(s.a.x(), s.b.x())), c1 = column(std::max(s.a.x(), s.b.x()));
+    int r0 = row(std::min(s.a.y(), s.b.y())), r1 = row(std::max(s.a.y(), s.b.y()));
+    for (int r = r0; r <= r1; ++r) {
+      for (int c = c0; c <= c1; ++c) {
+        Vec2 centre{bounds.min.x() + (c + 0.5) * kBucket, bounds.min.y() + (r + 0.5) * kBucket};
+        if (pointSegmentDistance(centre, s) <= kBucket * 0.7072)
+          buckets[static_cast<std::size_t>(r) * columns_ + c].push_back(w);
+      }
+    }
+  }
+  bucketStart_.assign(buckets.size() + 1, 0);
+  bucketWalls_.clear();
+  for (std::size_t b = 0; b < buckets.size(); ++b) {
+    bucketStart_[b] = static_cast<std::uint32_t>(bucketWalls_.size());
+    bucketWalls_.insert(bucketWalls_.end(), buckets[b].begin(), buckets[b].end());
+  }
+  bucketStart_[buckets.size()] = static_cast<std::uint32_t>(bucketWalls_.size());
+  visitMark_.assign(walls.size(), 0);
+  query_ = 0;
+}
+
+std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
+                                     double maxRange) const {
+  if (++query_ == 0) {  // the counter wrapped: forget old marks
+    std::fill(visitMark_.begin(), visitMark_.end(), 0);
+    query_ = 1;
+  }
+  std::optional<Hit> best;
+  // Walk the buckets along the ray (Amanatides-Woo traversal).
+  Vec2 local = origin - bounds.min;
+  int c = column(origin.x()), r = row(origin.y());
+  int stepC = direction.x() > 0 ? 1 : -1, stepR = direction.y() > 0 ? 1 : -1;
+  const double inf = std::numeric_limits<double>::infinity();
+  auto boundary = [&](double pos, int cell, int step, double dir) {
+    if (std::abs(dir) < 1e-12) return inf;
+    double edge = (cell + (step > 0 ? 1 : 0)) * kBucket;
+    return (edge - pos) / dir;
+  };
+  double nextC = boundary(local.x(), c, stepC, direction.x());
+  double nextR = boundary(local.y(), r, stepR, direction.y());
+  double deltaC = std::abs(direction.x()) < 1e-12 ? inf : kBucket / std::abs(direction.x());
+  double deltaR = std::abs(direction.y()) < 1e-12 ? inf : kBucket / std::abs(direction.y());
+  double travelled = 0;
+  while (true) {
+    std::size_t b = static_cast<std::size_t>(r) * columns_ + c;
+    for (std::uint32_t i = bucketStart_[b]; i < bucketStart_[b + 1]; ++i) {
+      std::uint32_t w = bucketWalls_[i];
+      if (visitMark_[w] == query_) continue;
+      visitMark_[w] = query_;
+      if (auto t = raySegment(origin, direction, walls[w].segment, maxRange)) {
+        if (!best || *t < best->range) best = Hit{*t, w};
+      }
+    }
+    double exit = std::min(nextC, nextR);
+    if (best && best->range <= exit) break;
+    travelled = exit;
+    if (travelled > maxRange) break;
+    if (nextC < nextR) {
+      c += stepC;
+      nextC += deltaC;
+      if (c < 0 || c >= columns_) break;
+    } else {
+      r += stepR;
+      nextR += deltaR;
+      if (r < 0 || r >= rows_) break;
+    }
+  }
+  return best;
+}
+
+bool Map::touches(const Segment& s) const {
+  int c0 = column(std::min(s.a.x(), s.b.x())), c1 = column(std::max(s.a.x(), s.b.x()));
+  int r0 = row(std::min(s.a.y(), s.b.y())), r1 = row(std::max(s.a.y(), s.b.y()));
+  for (int r = r0; r <= r1; ++r) {
+    for (int c = c0; c <= c1; ++c) {
+      std::size_t b = static_cast<std::size_t>(r) * columns_ + c;
+      for (std::uint32_t i = bucketStart_[b]; i < bucketStart_[b + 1]; ++i) {
+        if (segmentsIntersect(s, walls[bucketWalls_[i]].segment)) return true;
+      }
+    }
+  }
+  return false;
+}
+
+Map parseMap(std::string_view text, const std::string& path) {
+  Map map;
+  bool first = true;
+  int lineNumber = 0;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++lineNumber;
+    std::vector<std::string> w = words(line);
+    if (w.empty()) continue;
+    LineReader in(w, path, lineNumber);
+    const std::string& keyword = w[0];
+    if (keyword == "wall") {
+      // wall MATERIAL x1 y1 x2 y2 [x3 y3 ...]: a polyline of segments
+      Material material = in.material(1);
+      if (in.size() < 6) in.fail("a wall needs a material and at least two points");
+      if ((in.size() - 2) % 2 != 0) in.fail("a wall's coordinates come in x y pairs");
+      Vec2 previous{in.number(2, "x"), in.number(3, "y")};
+      grow(map.bounds, previous, first);
+      for (std::size_t i = 4; i + 1 < in.size(); i += 2) {
+        Vec2 next{in.number(i, "x"), in.number(i + 1, "y")};
+        if ((next - previous).norm() < 1e-6) in.fail("a wall segment of zero length");
+        map.walls.push_back({{previous, next}, material, false});
+        grow(map.bounds, next, first);
+        previous = next;
+      }
+    } else if (keyword == "obstacle") {
+      // obstacle LABEL MATERIAL x1 y1 x2 y2: a box standing in the way
+      const std::string& label = in.word(1, "label");
+      Material material = in.material(2);
+      Rect r = in.rect(3);
+      in.expectCount(7);
+      map.obstacles.push_back({label, r, material});
+      addBox(map, r, material);
+      grow(map.bounds, r.min, first);
+      grow(map.bounds, r.max, first);
+    } else if (keyword == "point") {
+      // point NAME x y [heading in degrees]
+      const std::string& name = in.word(1, "name");
+      if (map.point(name)) in.fail("point `" + name + "` is defined twice");
+      Pose pose{in.number(2, "x"), in.number(3, "y"), 0};
+      if (in.size() > 4) pose.heading = wrapAngle(in.number(4, "heading") * kPi / 180);
+      in.expectCount(5);
+      map.points.push_back({name, pose});
+      grow(map.bounds, pose.position(), first);
+    } else if (keyword == "region") {
+      // region NAME x1 y1 x2 y2
+      const std::string& name = in.word(1, "name");
+      Rect r = in.rect(2);
+      in.expectCount(6);
+      map.regions.push_back({name, r});
+      grow(map.bounds, r.min, first);
+      grow(map.bounds, r.max, first);
+    } else {
+      in.fail("unknown entry `" + keyword + "`; expected wall, obstacle, point or region");
+    }
+  }
+  if (map.walls.empty()) throw WorldError(path + ":1: the map has no walls");
+  if (!map.point("start"))
+    throw WorldError(path + ":" + std::to_string(lineNumber) + ": the map has no `start` point");
+  // A margin so that rays leaving the outermost walls end inside the index.
+  map.bounds.min -= Vec2(1, 1);
+  map.bounds.max += Vec2(1, 1);
+  map.index();
+  return map;
+}
+
+Map loadMap(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw WorldError(path + ": cannot read the hallway map");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parseMap(text.str(), path);
+}
+
+}  // namespace marie::runtime::hallway

@@ -1,0 +1,85 @@
+// The hallway map: wall segments with their material, named points, named
+// regions and obstacles, read from a small text format (docs/hallway.md), and
+// a bucket index over the segments for fast ray casts and collision tests.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "runtime/hallway/geometry.hpp"
+
+namespace marie::runtime::hallway {
+
+enum class Material : std::uint8_t { Brick, Plaster, Wood, Glass, Metal };
+inline constexpr int kMaterialCount = 5;
+
+std::string_view materialName(Material material);
+std::optional<Material> materialFromName(std::string_view name);
+
+struct Wall {
+  Segment segment;
+  Material material;
+  bool obstacle = false;  // an edge of an obstacle box rather than of a wall
+};
+
+struct NamedPoint {
+  std::string name;
+  Pose pose;  // heading in radians; 0 when the file gives none
+};
+
+struct Region {
+  std::string name;
+  Rect rect;
+};
+
+struct Obstacle {
+  std::string label;  // what it is (`extinguisher`, `column`, ...)
+  Rect rect;
+  Material material;
+};
+
+class Map {
+ public:
+  std::vector<Wall> walls;  // obstacle boxes contribute their four edges
+  std::vector<NamedPoint> points;
+  std::vector<Region> regions;
+  std::vector<Obstacle> obstacles;
+  Rect bounds{{0, 0}, {0, 0}};  // of every wall, point and region
+
+  const NamedPoint* point(std::string_view name) const;
+  // The name of the first region holding p, or empty.
+  std::string_view regionOf(const Vec2& p) const;
+
+  // Builds the bucket index; call after the walls are complete.
+  void index();
+
+  struct Hit {
+    double range;
+    std::uint32_t wall;
+  };
+  // The nearest wall a ray meets within maxRange.
+  std::optional<Hit> castRay(const Vec2& origin, const Vec2& direction, double maxRange) const;
+  // Whether a segment touches any wall.
+  bool touches(const Segment& s) const;
+
+ private:
+  static constexpr double kBucket = 0.5;  // metres per bucket side
+  int columns_ = 0, rows_ = 0;
+  std::vector<std::uint32_t> bucketStart_;  // rows_*columns_+1 offsets into bucketWalls_
+  std::vector<std::uint32_t> bucketWalls_;
+  mutable std::vector<std::uint32_t> visitMark_;  // per wall: the query that last tested it
+  mutable std::uint32_t query_ = 0;
+
+  int column(double x) const;
+  int row(double y) const;
+};
+
+// Parses a map; throws WorldError naming `path:line` on a malformed line.
+Map parseMap(std::string_view text, const std::string& path);
+// Reads and parses a map file; throws WorldError when it cannot be read.
+Map loadMap(const std::string& path);
+
+}  // namespace marie::runtime::hallway

@@ -1,0 +1,63 @@
+// The robot's occupancy grid (log-odds, seeded from the floor plan and
+// updated from wide-beam readings) and the A* path planner over it.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "runtime/hallway/map.hpp"
+
+namespace marie::runtime::hallway {
+
+struct GridParameters {
+  double resolution = 0.1;    // metres per cell
+  double wallPrior = 2.0;     // log-odds of a cell on the floor plan's walls
+  double freePrior = -0.5;    // log-odds elsewhere: free on the plan, but furniture moves
+  double hitUpdate = 0.85;    // added on the arc of an echo
+  double passUpdate = -0.4;   // added inside the cone before the echo
+  double clampLogOdds = 2.0;  // bound, so that the map can change its mind
+  double mapRange = 3.0;      // readings are trusted this far
+  double inflation = 0.45;    // robot radius the obstacles grow by
+};
+
+class OccupancyGrid {
+ public:
+  OccupancyGrid() = default;
+  // Seeded from the walls of the floor plan (not from obstacles: those the
+  // robot has to find with its sonars).
+  OccupancyGrid(const Map& map, const GridParameters& parameters);
+
+  // Integrates one reading of a sensor at `pose` with half beam width halfBeam:
+  // free inside the cone up to the reading (at most mapRange), occupied on its
+  // arc. A reading at maxRange (no echo) is ignored.
+  void integrate(const Pose& pose, double halfBeam, double reading, double maxRange);
+
+  bool occupied(int cx, int cy) const { return logOdds_[index(cx, cy)] > 0; }
+  double logOdds(int cx, int cy) const { return logOdds_[index(cx, cy)]; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  const GridParameters& parameters() const { return parameters_; }
+  Vec2 origin() const { return origin_; }
+  Vec2 cellCentre(int cx, int cy) const {
+    return origin_ + Vec2((cx + 0.5) * parameters_.resolution, (cy + 0.5) * parameters_.resolution);
+  }
+  bool cellOf(const Vec2& p, int& cx, int& cy) const;
+
+  // A* (8-connected, octile heuristic) over the occupied cells grown by the
+  // inflation radius. The start cell is always usable (the robot stands
+  // there); returns the path's cell centres from start to goal, empty when
+  // there is no path.
+  std::vector<Vec2> planPath(const Vec2& from, const Vec2& to) const;
+
+  // Marks cells as occupied directly (tests).
+  void setLogOdds(int cx, int cy, double value) { logOdds_[index(cx, cy)] = value; }
+
+ private:
+  std::size_t index(int cx, int cy) const { return static_cast<std::size_t>(cy) * width_ + cx; }
+  GridParameters parameters_;
+  Vec2 origin_{0, 0};
+  int width_ = 0, height_ = 0;
+  std::vector<float> logOdds_;
+};
+
+}  // namespace marie::runtime::hallway

@@ -1,0 +1,97 @@
+// Sonar beam tracing and noise (docs/hallway.md, "Sonar").
+#include "runtime/hallway/sonar.hpp"
+
+#include <cmath>
+#include <random>
+
+namespace marie::runtime::hallway {
+
+namespace {
+
+double degrees(double d) {
+  return d * kPi / 180;
+}
+
+// The incidence angle between a ray and a wall (0 at normal incidence).
+double incidence(const Vec2& direction, const Segment& s) {
+  Vec2 edge = (s.b - s.a).normalized();
+  double along = std::abs(direction.dot(edge));  // sine of the incidence
+  return std::asin(std::min(1.0, along));
+}
+
+Vec2 mirror(const Vec2& direction, const Segment& s) {
+  Vec2 edge = (s.b - s.a).normalized();
+  Vec2 normal{-edge.y(), edge.x()};
+  return direction - 2 * direction.dot(normal) * normal;
+}
+
+// The echo range of one ray, or a negative value when it is lost.
+double traceRay(const Map& map, const Vec2& origin, const Vec2& direction, double maxRange,
+                const Acoustics& acoustics) {
+  auto first = map.castRay(origin, direction, maxRange);
+  if (!first) return -1;
+  const Wall& wall = map.walls[first->wall];
+  if (incidence(direction, wall.segment) <= acoustics.criticalAngle[int(wall.material)])
+    return first->range;
+  // Specular: the sound goes on as from a mirror. It can only come back by
+  // the same route, so the reading is the length of the whole route.
+  Vec2 hitPoint = origin + first->range * direction;
+  Vec2 bounced = mirror(direction, wall.segment);
+  double left = maxRange - first->range;
+  if (left <= 0) return -1;
+  auto second = map.castRay(hitPoint + 1e-6 * bounced, bounced, left);
+  if (!second) return -1;
+  const Wall& other = map.walls[second->wall];
+  if (incidence(bounced, other.segment) > acoustics.criticalAngle[int(other.material)]) return -1;
+  return first->range + second->range;
+}
+
+}  // namespace
+
+Acoustics defaultAcoustics() {
+  Acoustics a{};
+  a.criticalAngle[int(Material::Brick)] = degrees(40);
+  a.criticalAngle[int(Material::Plaster)] = degrees(20);
+  a.criticalAngle[int(Material::Wood)] = degrees(18);
+  a.criticalAngle[int(Material::Glass)] = degrees(8);
+  a.criticalAngle[int(Material::Metal)] = degrees(8);
+  return a;
+}
+
+double traceBeam(const Map& map, const Pose& pose, const SonarSpec& spec,
+                 const Acoustics& acoustics) {
+  double best = spec.maxRange;
+  Vec2 origin = pose.position();
+  for (int i = 0; i < spec.rays; ++i) {
+    double offset = spec.rays == 1 ? 0 : -spec.halfBeam + 2 * spec.halfBeam * i / (spec.rays - 1);
+    double a = pose.heading + offset;
+    double r = traceRay(map, origin, {std::cos(a), std::sin(a)}, spec.maxRange, acoustics);
+    if (r >= 0 && r < best) best = r;
+  }
+  return std::max(best, spec.minRange);
+}
+
+double noisyReading(double tracedRange, const SonarSpec& spec, const BeamNoise& noise,
+                    Random& random) {
+  double total = noise.hit + noise.shortReading + noise.maxReading + noise.random;
+  double pick = drawUnit(random) * total;
+  double reading;
+  if (pick < noise.hit) {
+    if (tracedRange >= spec.maxRange) return spec.maxRange;  // nothing came back
+    std::normal_distribution<double> hit(tracedRange, spec.relativeError * tracedRange);
+    reading = hit(random);
+  } else if ((pick -= noise.hit) < noise.shortReading) {
+    // An echo from something nearer than the surface (cross-talk, a person's
+    // leg): exponential, truncated at the traced range.
+    double limit = std::min(tracedRange, spec.maxRange);
+    double u = drawUnit(random);
+    reading = -std::log(1 - u * (1 - std::exp(-noise.shortRate * limit))) / noise.shortRate;
+  } else if ((pick -= noise.shortReading) < noise.maxReading) {
+    return spec.maxRange;  // the echo was missed
+  } else {
+    reading = drawUnit(random) * spec.maxRange;
+  }
+  return std::clamp(reading, spec.minRange, spec.maxRange);
+}
+
+}  // namespace marie::runtime::hallway

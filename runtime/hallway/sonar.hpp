@@ -1,0 +1,47 @@
+// The ultrasonic range sensors: a beam traced as a fan of rays with a
+// per-material specular reflection model, and the beam-model noise mixture.
+#pragma once
+
+#include <array>
+
+#include "runtime/hallway/map.hpp"
+#include "runtime/random.hpp"
+
+namespace marie::runtime::hallway {
+
+// How a material returns sound: past its critical incidence angle (from the
+// surface normal) it acts as a mirror and sends the echo elsewhere.
+struct Acoustics {
+  std::array<double, kMaterialCount> criticalAngle;  // radians, by Material
+};
+Acoustics defaultAcoustics();
+
+struct SonarSpec {
+  double halfBeam;  // radians
+  int rays;         // the fan that stands for the beam
+  double minRange = 0.15;
+  double maxRange = 10.7;
+  double relativeError = 0.01;  // sigma of a hit, as a fraction of the range
+};
+
+// Probabilistic Robotics' beam model: weights of the four parts of a reading.
+struct BeamNoise {
+  double hit = 0.93;
+  double shortReading = 0.03;
+  double maxReading = 0.02;
+  double random = 0.02;
+  double shortRate = 1.0;  // 1/m, of the exponential short readings
+};
+
+// The range of the first echo that comes back to a sensor at `pose`, or
+// spec.maxRange when none does. A ray that meets a surface within its critical
+// angle echoes; past it the ray is mirrored once, and an echo from the second
+// surface comes back along the same route, reading the whole path length.
+double traceBeam(const Map& map, const Pose& pose, const SonarSpec& spec,
+                 const Acoustics& acoustics);
+
+// A reading drawn from the beam model around the traced range.
+double noisyReading(double tracedRange, const SonarSpec& spec, const BeamNoise& noise,
+                    Random& random);
+
+}  // namespace marie::runtime::hallway
