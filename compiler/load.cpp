@@ -122,7 +122,8 @@ class Loader {
     std::size_t index = compilation_.files.size();
     compilation_.files.push_back(grammar::parse(compilation_.sources, id, diags));
     compilation_.files.back().file = id;
-    if (diags.errorCount() != errorsBefore) ok_ = false;
+    bool parsed = diags.errorCount() == errorsBefore;
+    ok_ = ok_ && parsed;
 
     LoadedFile loaded;
     loaded.isRoot = isRoot;
@@ -130,7 +131,7 @@ class Loader {
     std::string extension = path.extension().string();
     loaded.isWorld = extension == ".world";
     loaded.isPlan = isRoot && extension == ".plan";
-    checkFileKind(compilation_.files[index], loaded, extension, display);
+    checkFileKind(compilation_.files[index], loaded, extension, display, parsed);
 
     // Copy the imports out: loading them grows compilation_.files.
     std::vector<ast::Import> imports;
@@ -196,7 +197,7 @@ class Loader {
   // What each kind of file may hold: a `.plan` root exactly one mission, any
   // other file none; a `world` only in a `.world` file, which holds nothing else.
   void checkFileKind(const ast::File& file, const LoadedFile& loaded, const std::string& extension,
-                     const std::string& display) {
+                     const std::string& display, bool parsed) {
     Diagnostics& diags = compilation_.diagnostics;
     int missions = 0, worlds = 0;
     for (const ast::Declaration& d : file.declarations) {
@@ -221,9 +222,10 @@ class Loader {
         diags.mission_in_library(tree->keyword, extension.empty() ? display : extension);
       }
     }
+    // After a syntax error the mission may be in the part that did not parse.
     Span fileStart{file.file, 0, 0};
-    if (loaded.isPlan && missions == 0) diags.mission_missing(fileStart);
-    if (loaded.isWorld && worlds == 0) diags.world_file_content(fileStart);
+    if (parsed && loaded.isPlan && missions == 0) diags.mission_missing(fileStart);
+    if (parsed && loaded.isWorld && worlds == 0) diags.world_file_content(fileStart);
   }
 
   const CompileOptions& options_;
