@@ -1,0 +1,209 @@
+// The planner strategies of LANGUAGE.md section 5 against hand-set statuses,
+// and the remote planner over loopback.
+#include <atomic>
+#include <thread>
+
+#include <doctest/doctest.h>
+
+#include "runtime/planner.hpp"
+#include "runtime/remote_planner.hpp"
+#include "tests/unit/runtime_support.hpp"
+
+using namespace marie;
+using runtime::Goal;
+using runtime::PlanRequest;
+using runtime::PlanStep;
+
+namespace {
+
+constexpr const char* kLibrary = R"(
+  flags { have_map, path_found, at_goal, tidy }
+  sensors { obstacle }
+  operation op();
+  macro drive_there { initial: path_found; during: !obstacle; final: at_goal; simple op() { turn_on: at_goal; } }
+  macro find_path { initial: have_map; final: path_found; simple op() { turn_on: path_found; } }
+  macro make_map { final: have_map; simple op() { turn_on: have_map; } }
+  macro tidy_up { final: tidy; simple op() { turn_on: tidy; } }
+  macro loiter { simple op(); }
+  mission m { final: at_goal; }
+)";
+
+struct Fixture {
+  std::shared_ptr<compiler::Compilation> compilation = testing::compileInline(kLibrary);
+  const ir::Program& program = *compilation->program;
+  std::vector<std::uint64_t> status = std::vector<std::uint64_t>(program.flagWords, 0);
+  std::vector<std::uint64_t> none = std::vector<std::uint64_t>(program.flagWords, 0);
+
+  ir::FlagId flag(std::string_view name) const {
+    for (ir::FlagId f = 0; f < program.flags.size(); ++f)
+      if (program.str(program.flags[f].name) == name) return f;
+    FAIL("no flag " << name);
+    return 0;
+  }
+  void set(std::string_view name, bool value = true) {
+    ir::FlagId f = flag(name);
+    if (value) status[f / 64] |= std::uint64_t{1} << (f % 64);
+    else status[f / 64] &= ~(std::uint64_t{1} << (f % 64));
+  }
+  PlanRequest request(std::vector<Goal> goals) const {
+    PlanRequest r;
+    r.status = status.data();
+    r.duringMustTrue = none.data();
+    r.duringMustFalse = none.data();
+    r.goals = std::move(goals);
+    r.excluded.assign(program.macros.size(), false);
+    return r;
+  }
+  std::string nameOf(ir::MacroId m) const { return std::string(program.str(program.macros[m].name)); }
+  std::string choose(const std::string& strategy, const PlanRequest& r, std::uint64_t seed = 0) const {
+    auto planner = runtime::makePlanner(strategy, program);
+    runtime::Random random(seed);
+    auto choice = planner->choose(r, random);
+    if (!choice) return "nothing";
+    return nameOf(choice->macro) + " " + std::string(runtime::stepName(choice->step));
+  }
+};
+
+}  // namespace
+
+TEST_CASE("the library index maps each goal literal to the macros that achieve it") {
+  Fixture f;
+  runtime::MacroLibrary library(f.program);
+  REQUIRE(library.achievers({f.flag("at_goal"), true}).size() == 1);
+  CHECK(f.nameOf(library.achievers({f.flag("at_goal"), true})[0]) == "drive_there");
+  CHECK(library.achievers({f.flag("at_goal"), false}).empty());
+}
+
+TEST_CASE("marie2001 and first: goal, one step of regression, then random") {
+  Fixture f;
+  Goal atGoal{f.flag("at_goal"), true};
+  // Nothing holds: drive_there needs path_found, find_path needs have_map:
+  // one step of regression reaches find_path's goal but it is not allowed, so random.
+  CHECK(f.choose("first", f.request({atGoal})) == "make_map random");
+  f.set("have_map");
+  CHECK(f.choose("first", f.request({atGoal})) == "find_path regression");
+  f.set("path_found");
+  CHECK(f.choose("first", f.request({atGoal})) == "drive_there goal");
+  f.set("obstacle");  // drive_there's own during no longer holds
+  CHECK(f.choose("first", f.request({atGoal})) == "tidy_up random");
+}
+
+TEST_CASE("a macro under an instance of itself takes no part in any step") {
+  Fixture f;
+  f.set("have_map");
+  f.set("path_found");
+  PlanRequest r = f.request({{f.flag("at_goal"), true}});
+  runtime::MacroLibrary library(f.program);
+  r.excluded[library.achievers({f.flag("at_goal"), true})[0]] = true;
+  CHECK(f.choose("first", r) == "tidy_up random");
+}
+
+TEST_CASE("the context's during must hold for a macro to be allowed") {
+  Fixture f;
+  f.set("have_map");
+  f.set("path_found");
+  PlanRequest r = f.request({{f.flag("at_goal"), true}});
+  std::vector<std::uint64_t> mustTrue(f.program.flagWords, 0);
+  ir::FlagId tidy = f.flag("tidy");
+  mustTrue[tidy / 64] |= std::uint64_t{1} << (tidy % 64);
+  r.duringMustTrue = mustTrue.data();
+  CHECK(f.choose("first", r) == "nothing");
+}
+
+TEST_CASE("regress finds the start of the shortest chain to a goal") {
+  Fixture f;
+  Goal atGoal{f.flag("at_goal"), true};
+  CHECK(f.choose("regress", f.request({atGoal})) == "make_map regression");
+  f.set("have_map");
+  CHECK(f.choose("regress", f.request({atGoal})) == "find_path regression");
+  f.set("path_found");
+  CHECK(f.choose("regress", f.request({atGoal})) == "drive_there goal");
+}
+
+TEST_CASE("regress cannot loop on cyclic preconditions") {
+  auto compilation = testing::compileInline(R"(
+    flags { a, b, goal }
+    sensors { door }
+    operation op();
+    macro get_a { initial: b; final: a; simple op() { turn_on: a; } }
+    macro get_b { initial: a; final: b; simple op() { turn_on: b; } }
+    macro win { initial: a, door; final: goal; simple op() { turn_on: goal; } }
+    mission m { final: goal; }
+  )");
+  REQUIRE(compilation);
+  const ir::Program& program = *compilation->program;
+  std::vector<std::uint64_t> status(program.flagWords, 0), none(program.flagWords, 0);
+  PlanRequest r;
+  r.status = status.data();
+  r.duringMustTrue = none.data();
+  r.duringMustFalse = none.data();
+  r.goals = {{2, true}};
+  r.excluded.assign(program.macros.size(), false);
+  runtime::Random random(0);
+  CHECK_FALSE(runtime::makePlanner("regress", program)->choose(r, random).has_value());
+}
+
+TEST_CASE("marie2001 chooses uniformly among the candidates of a step") {
+  auto compilation = testing::compileInline(R"(
+    flags { goal }
+    operation op();
+    macro one { final: goal; simple op() { turn_on: goal; } }
+    macro two { final: goal; simple op() { turn_on: goal; } }
+    mission m { final: goal; }
+  )");
+  REQUIRE(compilation);
+  const ir::Program& program = *compilation->program;
+  std::vector<std::uint64_t> status(program.flagWords, 0), none(program.flagWords, 0);
+  PlanRequest r;
+  r.status = status.data();
+  r.duringMustTrue = none.data();
+  r.duringMustFalse = none.data();
+  r.goals = {{0, true}};
+  r.excluded.assign(program.macros.size(), false);
+  auto planner = runtime::makePlanner("marie2001", program);
+  runtime::Random random(7);
+  int counts[2] = {0, 0};
+  for (int i = 0; i < 2000; ++i) ++counts[planner->choose(r, random)->macro];
+  CHECK(counts[0] > 900);
+  CHECK(counts[1] > 900);
+}
+
+TEST_CASE("an unknown strategy is an error naming the valid ones") {
+  Fixture f;
+  CHECK_THROWS_WITH_AS(runtime::makePlanner("best", f.program),
+                       doctest::Contains("marie2001, first, regress, none"), std::invalid_argument);
+  CHECK_THROWS_AS(runtime::makePlanner("remote:nohost", f.program), std::invalid_argument);
+}
+
+TEST_CASE("the remote planner answers over loopback and falls back when nobody answers") {
+  Fixture f;
+  f.set("have_map");
+  PlanRequest r = f.request({{f.flag("at_goal"), true}});
+
+  std::atomic<bool> stop{false};
+  std::atomic<int> port{0};
+  runtime::PlannerServerOptions server;
+  server.port = 0;
+  server.strategy = "first";
+  server.stop = &stop;
+  server.context = &port;
+  server.onListening = [](int bound, void* context) { static_cast<std::atomic<int>*>(context)->store(bound); };
+  std::thread serving([&] { runtime::servePlanner(f.program, server); });
+  while (port.load() == 0) std::this_thread::yield();
+
+  auto remote = runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 2000);
+  runtime::Random random(0);
+  auto choice = remote->choose(r, random);
+  REQUIRE(choice);
+  CHECK(f.nameOf(choice->macro) == "find_path");
+  CHECK(choice->step == PlanStep::Remote);
+  CHECK(choice->note.empty());
+  stop = true;
+  serving.join();
+
+  auto unreachable = runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 200);
+  auto fallback = unreachable->choose(r, random);
+  REQUIRE(fallback);
+  CHECK(fallback->strategy == "marie2001");
+  CHECK(fallback->note.find("did not answer") != std::string::npos);
+}

@@ -1,0 +1,97 @@
+#include "tests/unit/runtime_support.hpp"
+
+#include <cstdio>
+#include <sstream>
+
+#include <doctest/doctest.h>
+#include <fmt/format.h>
+
+#include "grammar/parse.hpp"
+#include "runtime/scripted_world.hpp"
+#include "runtime/worlds.hpp"
+
+namespace marie::testing {
+
+std::shared_ptr<compiler::Compilation> compileInline(const std::string& plan) {
+  compiler::CompileOptions options;
+  options.overlays["/inline/test.plan"] = plan;
+  auto compilation =
+      std::make_shared<compiler::Compilation>(compiler::compileFile("/inline/test.plan", options));
+  if (!compilation->program) {
+    FAIL_CHECK("the plan does not compile:\n" << renderText(compilation->sources, compilation->diagnostics));
+    return nullptr;
+  }
+  return compilation;
+}
+
+std::string describe(const runtime::TraceEvent& e, bool withTime) {
+  using runtime::EventKind;
+  std::string text;
+  switch (e.kind) {
+    case EventKind::Failure: text = fmt::format("failure {} {}", e.node, e.reason); break;
+    case EventKind::Replan: text = fmt::format("replan {} {} {}", e.node, e.macro, e.step); break;
+    case EventKind::ReplanFailed: text = fmt::format("replan_failed {} {}", e.node, e.why); break;
+    case EventKind::Mission: text = e.success ? "mission success" : "mission failure"; break;
+    case EventKind::Flag: text = fmt::format("flag {} {} {}", e.flag, e.value, e.by); break;
+    default: text = fmt::format("{} {}", runtime::eventName(e.kind), e.node); break;
+  }
+  if (withTime) text += fmt::format(" @{}", static_cast<double>(e.t) / 1000.0);
+  return text;
+}
+
+namespace {
+
+class JsonCollector : public runtime::TraceSink {
+ public:
+  void event(const runtime::TraceEvent& e) override {
+    events.push_back(e);
+    json += runtime::JsonTraceWriter::toJson(e);
+    json += '\n';
+  }
+  std::vector<runtime::TraceEvent> events;
+  std::string json;
+};
+
+}  // namespace
+
+InlineRun runInline(const std::string& plan, const InlineOptions& options) {
+  InlineRun out;
+  compiler::CompileOptions compileOptions;
+  compileOptions.overlays["/inline/test.plan"] = plan;
+  compiler::Compilation compilation = compiler::compileFile("/inline/test.plan", compileOptions);
+  if (!compilation.program) {
+    out.diagnostics = renderText(compilation.sources, compilation.diagnostics);
+    return out;
+  }
+  out.compiled = true;
+  const ir::Program& program = *compilation.program;
+
+  std::unique_ptr<runtime::World> world;
+  Diagnostics worldDiags;
+  if (options.world.empty()) {
+    world = runtime::makeDefaultWorld();
+  } else {
+    SourceManager sources;
+    FileId id = sources.add("/inline/test.world", options.world);
+    ast::File file = grammar::parse(sources, id, worldDiags);
+    for (const ast::Declaration& d : file.declarations) {
+      if (const auto* w = std::get_if<ast::World>(&d)) world = runtime::makeScriptedWorld(*w, program, worldDiags);
+    }
+    if (!world) {
+      out.compiled = false;
+      out.diagnostics = renderText(sources, worldDiags);
+      return out;
+    }
+  }
+  auto planner = runtime::makePlanner(options.planner, program);
+  JsonCollector sink;
+  out.result = runtime::runMission(program, *world, *planner, options.run, &sink);
+  out.trace = sink.events;
+  out.json = sink.json;
+  for (const runtime::TraceEvent& e : sink.events) {
+    if (e.kind != runtime::EventKind::Flag) out.events.push_back(describe(e));
+  }
+  return out;
+}
+
+}  // namespace marie::testing
