@@ -254,9 +254,12 @@ class ExecWorld final : public World {
 
   void readAnswer(std::string_view what, Answer answer) {
     bool greeted = answer != Answer::Hello;
+    // One deadline for the whole answer, so that a world cannot stall the run
+    // by writing events forever without `done`.
+    Millis timeoutMs = answer == Answer::Hello ? options_.startTimeoutMs : options_.answerTimeoutMs;
+    Clock::time_point deadline = Clock::now() + std::chrono::milliseconds(timeoutMs);
     for (;;) {
-      std::string line = readLine(
-          what, answer == Answer::Hello ? options_.startTimeoutMs : options_.answerTimeoutMs);
+      std::string line = readLine(what, deadline, timeoutMs);
       if (line.find_first_not_of(" \t") == std::string::npos) continue;  // blank lines are allowed
       Json message = Json::parse(line, nullptr, false);
       if (message.is_discarded()) badLine(line, "is not valid JSON");
@@ -356,8 +359,7 @@ class ExecWorld final : public World {
     }
   }
 
-  std::string readLine(std::string_view what, Millis timeoutMs) {
-    Clock::time_point deadline = Clock::now() + std::chrono::milliseconds(timeoutMs);
+  std::string readLine(std::string_view what, Clock::time_point deadline, Millis timeoutMs) {
     for (;;) {
       std::size_t newline = buffer_.find('\n');
       if (newline != std::string::npos) {

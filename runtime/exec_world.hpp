@@ -14,10 +14,9 @@ namespace marie::runtime {
 inline constexpr int kWorldProtocolVersion = 1;
 
 struct ExecWorldOptions {
-  Millis answerTimeoutMs = 10000;  // the longest wait for any one line of an answer
-  Millis startTimeoutMs =
-      30000;  // the same for the answer to `hello`: a simulator takes a while to start
-  Millis exitGraceMs = 1000;  // after `halt`, how long the process may take to exit
+  Millis answerTimeoutMs = 10000;  // the longest wait for the whole answer to one request
+  Millis startTimeoutMs = 30000;   // the same for `hello`: a simulator takes a while to start
+  Millis exitGraceMs = 1000;       // after `halt`, how long the process may take to exit
 };
 
 // The process is started by bind() (again for each run) with `/bin/sh -c

@@ -240,24 +240,32 @@ TEST_CASE("exec world: a world that breaks the protocol is a WorldError naming t
   }
 }
 
-TEST_CASE("exec world: a world that hangs is stopped after the answer timeout") {
+TEST_CASE("exec world: a world that hangs, or never ends its answer, is stopped in time") {
   ExecPlan plan;
-  Scratch scratch;
-  runtime::ExecWorldOptions options;
-  options.answerTimeoutMs = 300;  // python's start, on a loaded machine, has startTimeoutMs
-  options.exitGraceMs = 100;
-  auto world = runtime::makeExecWorld(worldCommand("hang", scratch), plan.program(), options);
-  auto began = std::chrono::steady_clock::now();
-  std::string message = worldError([&] {
-    WorldDriver run(*world, plan.program());
-    run.advance(100);
-  });
-  auto took = std::chrono::steady_clock::now() - began;
-  CAPTURE(message);
-  CHECK(contains(message, "did not answer `tick` within 0.3 s at t = 0.1 s"));
-  CHECK(contains(message, "line 3: {\"type\": \"done\"}"));
-  CHECK(took < std::chrono::seconds(5));
-  checkStopped(scratch);
+  for (const char* mode : {"hang", "flood"}) {
+    CAPTURE(mode);
+    Scratch scratch;
+    runtime::ExecWorldOptions options;
+    options.answerTimeoutMs = 300;  // python's start, on a loaded machine, has startTimeoutMs
+    options.exitGraceMs = 100;
+    auto world = runtime::makeExecWorld(worldCommand(mode, scratch), plan.program(), options);
+    std::string message;
+    auto took = std::chrono::steady_clock::duration{};
+    {
+      WorldDriver run(*world, plan.program());
+      auto began = std::chrono::steady_clock::now();
+      message = worldError([&] { run.advance(100); });
+      took = std::chrono::steady_clock::now() - began;
+    }
+    CAPTURE(message);
+    CHECK(contains(message, "did not answer `tick` within 0.3 s at t = 0.1 s"));
+    CHECK(
+        contains(message, std::string(mode) == "hang"
+                              ? "line 3: {\"type\": \"done\"}"
+                              : "{\"type\": \"sensor\", \"flag\": \"obstacle\", \"value\": true}"));
+    CHECK(took < std::chrono::seconds(3));
+    checkStopped(scratch);
+  }
 }
 
 TEST_CASE("exec world: a command that cannot run, or exits at once, is a WorldError") {

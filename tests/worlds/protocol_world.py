@@ -10,6 +10,7 @@ The world: `wait` finishes ok at once; `drive` finishes ok 1 s after its start;
   normal     follows the protocol
   crash      exits with status 3 on the first tick
   hang       stops answering on the first tick
+  flood      answers the first tick with sensor events forever, never `done`
   malformed  answers the first start with a line that is not JSON
   unknown    answers the first start with a message type the protocol lacks
   badflag    answers the first tick with a sensor the plan does not have
@@ -63,6 +64,8 @@ for line in sys.stdin:
             sys.exit(3)
         if ticks == 1 and mode == "hang":
             time.sleep(60)
+        while ticks == 1 and mode == "flood":
+            send({"type": "sensor", "flag": "obstacle", "value": True})
         if ticks == 1 and mode == "badflag":
             send({"type": "sensor", "flag": "no_such_sensor", "value": True})
         if ticks == 1 and mode == "badid":
