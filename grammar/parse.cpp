@@ -4,10 +4,8 @@
 #include "grammar/parse.hpp"
 
 #include <algorithm>
-#include <array>
 #include <charconv>
 #include <cstring>
-#include <iterator>
 #include <string_view>
 #include <type_traits>
 
@@ -15,20 +13,36 @@
 
 namespace marie::grammar {
 
-namespace {
-
-constexpr std::array<std::string_view, 28> kReservedWords = {
-    "import",  "flags", "sensors", "enum",     "operation",   "mission",     "macro",
-    "world",   "and",   "or",      "action",   "simple",      "elementary",  "initial",
-    "during",  "final", "turn_on", "turn_off", "max_retries", "concurrency", "max_replans",
-    "timeout", "true",  "false",   "init",     "at",          "on",          "after"};
-
-}  // namespace
-
-bool isReservedWord(std::string_view word) {
-  // Reserved words are 2 to 11 letters long and start with a lowercase letter.
-  if (word.size() < 2 || word.size() > 11 || word[0] < 'a' || word[0] > 'z') return false;
-  return std::find(kReservedWords.begin(), kReservedWords.end(), word) != kReservedWords.end();
+// The reserved words of LANGUAGE.md section 1, dispatched on the first letter
+// because this runs for every identifier.
+bool isReservedWord(std::string_view w) {
+  if (w.size() < 2 || w.size() > 11) return false;
+  switch (w[0]) {
+    case 'a':
+      return w == "and" || w == "action" || w == "at" || w == "after";
+    case 'c':
+      return w == "concurrency";
+    case 'd':
+      return w == "during";
+    case 'e':
+      return w == "enum" || w == "elementary";
+    case 'f':
+      return w == "flags" || w == "final" || w == "false";
+    case 'i':
+      return w == "import" || w == "initial" || w == "init";
+    case 'm':
+      return w == "mission" || w == "macro" || w == "max_retries" || w == "max_replans";
+    case 'o':
+      return w == "operation" || w == "or" || w == "on";
+    case 's':
+      return w == "sensors" || w == "simple";
+    case 't':
+      return w == "turn_on" || w == "turn_off" || w == "timeout" || w == "true";
+    case 'w':
+      return w == "world";
+    default:
+      return false;
+  }
 }
 
 namespace {
@@ -67,16 +81,6 @@ struct ParseState {
   ast::OperationDeclaration operation;
   ast::Tree tree;
   std::vector<ast::Node> nodes;  // the nodes being built, innermost last
-  // The clauses and successors of the tree (level 0) and of each node being
-  // built (level i + 1 for nodes[i]). Collected here and moved into an exactly
-  // sized vector when the node ends, so that their capacity is reused.
-  struct Level {
-    std::vector<ast::Clause> clauses;
-    std::vector<ast::Node> successors;
-  };
-  std::vector<Level> levels = std::vector<Level>(1);
-  std::vector<ast::Literal> literals;
-  std::vector<ast::Ident> flags;
   ast::Clause clause;
   bool negated = false;
   std::uint32_t bangBegin = 0;
@@ -162,31 +166,27 @@ ast::Value numberValue(ParseState& st) {
 // ---------------------------------------------------------------------------
 // Building the tree
 
-template <typename T>
-std::vector<T> takeExact(std::vector<T>& scratch) {
-  std::vector<T> result(std::make_move_iterator(scratch.begin()),
-                        std::make_move_iterator(scratch.end()));
-  scratch.clear();
-  return result;
-}
-
 // Clauses belong to the innermost node being built, or to the mission or macro.
-ParseState::Level& currentLevel(ParseState& st) {
-  return st.levels[st.nodes.size()];
+std::vector<ast::Clause>& clauseOwner(ParseState& st, bool& hasSuccessors) {
+  if (!st.nodes.empty()) {
+    hasSuccessors = !st.nodes.back().successors.empty();
+    return st.nodes.back().clauses;
+  }
+  hasSuccessors = !st.tree.successors.empty();
+  return st.tree.clauses;
 }
 
 void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.keyword.begin, st.lastEnd);
-  if (!st.literals.empty()) {
-    c.condition.span = st.span(st.literals.front().span.begin, st.literals.back().span.end);
-    c.condition.literals = takeExact(st.literals);
+  if (!c.condition.literals.empty()) {
+    c.condition.span =
+        st.span(c.condition.literals.front().span.begin, c.condition.literals.back().span.end);
   }
-  if (!st.flags.empty()) c.flags = takeExact(st.flags);
-  ParseState::Level& level = currentLevel(st);
-  std::vector<ast::Clause>& clauses = level.clauses;
+  bool hasSuccessors = false;
+  std::vector<ast::Clause>& clauses = clauseOwner(st, hasSuccessors);
   std::string_view keyword = st.text(c.keyword);
-  if (!level.successors.empty()) st.diags.clause_after_successor(c.keyword, keyword);
+  if (hasSuccessors) st.diags.clause_after_successor(c.keyword, keyword);
   for (const ast::Clause& earlier : clauses) {
     if (earlier.kind == c.kind) {
       st.diags.duplicate_clause(c.keyword, keyword)
@@ -206,25 +206,17 @@ void startNode(ParseState& st, ast::NodeKind kind) {
     throw ParseStop{DiagKind::nesting_too_deep, node.keyword, {}, std::to_string(kMaxNesting)};
   }
   st.nodes.push_back(std::move(node));
-  if (st.levels.size() <= st.nodes.size()) st.levels.resize(st.nodes.size() + 1);
 }
 
 void finishNode(ParseState& st) {
-  ParseState::Level& level = currentLevel(st);
-  ast::Node& node = st.nodes.back();
-  node.span = st.span(node.keyword.begin, st.lastEnd);
-  if (!level.clauses.empty()) node.clauses = takeExact(level.clauses);
-  if (!level.successors.empty()) node.successors = takeExact(level.successors);
-  st.levels[st.nodes.size() - 1].successors.push_back(std::move(node));
+  ast::Node node = std::move(st.nodes.back());
   st.nodes.pop_back();
-}
-
-void finishTree(ParseState& st) {
-  ParseState::Level& level = st.levels[0];
-  st.tree.span = st.span(st.tree.keyword.begin, st.lastEnd);
-  st.tree.clauses = takeExact(level.clauses);
-  st.tree.successors = takeExact(level.successors);
-  st.out.declarations.emplace_back(std::move(st.tree));
+  node.span = st.span(node.keyword.begin, st.lastEnd);
+  if (!st.nodes.empty()) {
+    st.nodes.back().successors.push_back(std::move(node));
+  } else {
+    st.tree.successors.push_back(std::move(node));
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -421,8 +413,6 @@ template <ast::ClauseKind Kind>
 struct start_clause {
   static void apply0(ParseState& st) {
     st.clause = ast::Clause{};
-    st.literals.clear();
-    st.flags.clear();
     st.clause.kind = Kind;
     st.clause.keyword = st.lastSpan();
   }
@@ -457,13 +447,14 @@ template <>
 struct action<literal_flag> {
   static void apply0(ParseState& st) {
     std::uint32_t begin = st.negated ? st.bangBegin : st.lastBegin;
-    st.literals.push_back(ast::Literal{st.negated, st.lastIdent(), st.span(begin, st.lastEnd)});
+    st.clause.condition.literals.push_back(
+        ast::Literal{st.negated, st.lastIdent(), st.span(begin, st.lastEnd)});
     st.negated = false;
   }
 };
 template <>
 struct action<turn_flag> {
-  static void apply0(ParseState& st) { st.flags.push_back(st.lastIdent()); }
+  static void apply0(ParseState& st) { st.clause.flags.push_back(st.lastIdent()); }
 };
 template <>
 struct action<count_value> {
@@ -511,7 +502,8 @@ template <>
 struct action<call> {
   static void apply0(ParseState& st) {
     ast::Call& call = st.nodes.back().call;
-    call.arguments = takeExact(st.arguments);
+    call.arguments = std::move(st.arguments);
+    st.arguments.clear();
     call.span = st.span(call.operation.span.begin, st.lastEnd);
   }
 };
@@ -574,7 +566,10 @@ struct action<tree_name> {
   static void apply0(ParseState& st) { st.tree.name = st.lastIdent(); }
 };
 struct finish_tree {
-  static void apply0(ParseState& st) { finishTree(st); }
+  static void apply0(ParseState& st) {
+    st.tree.span = st.span(st.tree.keyword.begin, st.lastEnd);
+    st.out.declarations.emplace_back(std::move(st.tree));
+  }
 };
 template <>
 struct action<mission> : finish_tree {};
@@ -671,7 +666,8 @@ struct action<rule_operation> {
 template <>
 struct action<rule_arguments> {
   static void apply0(ParseState& st) {
-    st.rule.arguments = takeExact(st.arguments);
+    st.rule.arguments = std::move(st.arguments);
+    st.arguments.clear();
     st.rule.hasArguments = !st.rule.arguments.empty();
   }
 };

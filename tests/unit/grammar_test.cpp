@@ -61,9 +61,15 @@ TEST_CASE("the grammar has no left recursion and no empty loops") {
 }
 
 TEST_CASE("reserved words") {
-  CHECK(grammar::isReservedWord("and"));
-  CHECK(grammar::isReservedWord("max_replans"));
-  CHECK(grammar::isReservedWord("after"));
+  // LANGUAGE.md section 1.
+  for (const char* word :
+       {"import",  "flags", "sensors", "enum",     "operation",   "mission",     "macro",
+        "world",   "and",   "or",      "action",   "simple",      "elementary",  "initial",
+        "during",  "final", "turn_on", "turn_off", "max_retries", "concurrency", "max_replans",
+        "timeout", "true",  "false",   "init",     "at",          "on",          "after"}) {
+    CAPTURE(word);
+    CHECK(grammar::isReservedWord(word));
+  }
   CHECK_FALSE(grammar::isReservedWord("all"));
   CHECK_FALSE(grammar::isReservedWord("ok"));
   CHECK_FALSE(grammar::isReservedWord("length"));
