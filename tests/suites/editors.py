@@ -14,8 +14,9 @@ usage: editors.py [--update] MARIE
 - Emacs: the ERT tests of editors/emacs/test/marie-mode-test.el.
 
 Needs node and npm (it runs `npm ci` in editors/vscode when node_modules is
-missing), vim and emacs: `apt-get install nodejs npm vim emacs-nox`. A missing
-tool is a failure with a message saying so; only Neovim is optional.
+missing or older than package-lock.json), vim and emacs:
+`apt-get install nodejs npm vim emacs-nox`. A missing tool is a failure with a
+message saying so; only Neovim is optional.
 """
 import os
 import re
@@ -89,7 +90,11 @@ def ensure_node_modules(results):
             results.report(False, f"{tool} is installed",
                            f"`{tool}` is not on the PATH: apt-get install nodejs npm")
             return False
-    if os.path.isdir(os.path.join(VSCODE, "node_modules", "vscode-tmgrammar-test")):
+    # npm records what it installed in node_modules/.package-lock.json: install
+    # again when it is missing or older than the committed lock file.
+    installed = os.path.join(VSCODE, "node_modules", ".package-lock.json")
+    wanted = os.path.join(VSCODE, "package-lock.json")
+    if os.path.exists(installed) and os.path.getmtime(installed) >= os.path.getmtime(wanted):
         return True
     done = run(["npm", "ci", "--no-audit", "--no-fund"], cwd=VSCODE)
     results.report(done.returncode == 0, "npm ci in editors/vscode", tail(done.stdout))
