@@ -8,8 +8,8 @@ const FIXED_LINE = '  simple say(text: "größe 😀") { turn_on: path_found; }'
 
 const lines = [
   '// Find a path to the end of the hallway.',
-  'flags { localized = true, path_found, at_end }',
-  'sensors { obstacle }',
+  'flags {localized = true,path_found, at_end}',
+  'sensors{ obstacle }',
   'enum place { hall, p2 }',
   '',
   'operation plan_path(target: place);',

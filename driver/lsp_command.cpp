@@ -1,0 +1,30 @@
+// `marie lsp`: the language server, over standard input and output.
+#include <csignal>
+
+#include <unistd.h>
+
+#include "driver/command.hpp"
+#include "lsp/server.hpp"
+
+namespace marie::driver {
+namespace {
+
+const RegisterCommand registration{
+    "lsp", "Run the language server over standard input and output (for editors)", 90,
+    [](CLI::App& command) -> std::function<int()> {
+      auto options = std::make_shared<lsp::ServerOptions>();
+      options->version = MARIE_VERSION;
+      command.add_option("-I,--include", options->includeDirs,
+                         "Search this folder for imports (after the importing file's folder)");
+      // Clients such as vscode-languageclient pass --stdio; stdio is the only transport.
+      command.add_flag("--stdio", options->stdio,
+                       "Use standard input and output (the default and only transport)");
+      return [options] {
+        // A client that goes away must end the server through EOF, not a signal.
+        std::signal(SIGPIPE, SIG_IGN);
+        return lsp::runServer(STDIN_FILENO, STDOUT_FILENO, *options);
+      };
+    }};
+
+}  // namespace
+}  // namespace marie::driver

@@ -1,0 +1,373 @@
+// Compiling one open document and indexing its symbols for the editor features.
+#include "lsp/analysis.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+
+namespace marie::lsp {
+namespace fs = std::filesystem;
+
+const char* nodeKindName(ast::NodeKind kind) {
+  switch (kind) {
+    case ast::NodeKind::And: return "and";
+    case ast::NodeKind::Or: return "or";
+    case ast::NodeKind::Action: return "action";
+    case ast::NodeKind::Simple: return "simple";
+    case ast::NodeKind::Elementary: return "elementary";
+  }
+  return "and";
+}
+
+std::string conditionText(const ast::Condition& condition) {
+  std::string text;
+  for (const ast::Literal& literal : condition.literals) {
+    if (!text.empty()) text += ", ";
+    if (literal.negated) text += '!';
+    text += literal.flag.text;
+  }
+  return text;
+}
+
+static bool isLeaf(ast::NodeKind kind) {
+  return kind == ast::NodeKind::Simple || kind == ast::NodeKind::Elementary;
+}
+
+std::vector<std::string> Analysis::siblingNames(const std::vector<ast::Node>& nodes) {
+  std::vector<std::string> names;
+  std::map<std::string, int> seen;
+  for (const ast::Node& node : nodes) {
+    std::string name;
+    if (node.label) {
+      name = node.label->text;
+    } else if (isLeaf(node.kind)) {
+      name = node.call.operation.text;
+    } else {
+      name = nodeKindName(node.kind);
+    }
+    int count = ++seen[name];
+    names.push_back(count == 1 ? name : name + "#" + std::to_string(count));
+  }
+  return names;
+}
+
+Analysis::Analysis(std::string uri, std::string path, const AnalysisOptions& options)
+    : uri_(std::move(uri)), path_(std::move(path)) {
+  compiler::CompileOptions compile;
+  compile.includeDirs = options.includeDirs;
+  compile.stdlibDir = options.stdlibDir;
+  compile.overlays = options.overlays;
+  compilation_ = compiler::compileFile(path_, compile);
+  for (std::size_t id = 0; id < compilation_.sources.size(); ++id) {
+    lines_.push_back(std::make_unique<LineIndex>(
+        compilation_.sources.file(static_cast<FileId>(id)).text));
+  }
+  // The root is read and parsed first, so it is the first file when it was read at all.
+  if (!compilation_.files.empty() && compilation_.files.front().file != kNoFile &&
+      compilation_.sources.file(compilation_.files.front().file).path == path_) {
+    rootFile_ = &compilation_.files.front();
+    root_ = rootFile_->file;
+  }
+  for (const Diagnostic& d : compilation_.diagnostics.all()) {
+    if (d.kind == DiagKind::syntax_error && d.span.file == root_) syntaxError_ = true;
+  }
+  index();
+  resolveImports(options);
+}
+
+std::size_t Analysis::add(Symbol symbol) {
+  symbols_.push_back(std::move(symbol));
+  std::size_t index = symbols_.size() - 1;
+  const Symbol& added = symbols_.back();
+  bool global = added.kind != SymbolKind::EnumValue && added.kind != SymbolKind::Parameter &&
+                added.kind != SymbolKind::Node;
+  if (global) names_.emplace(added.name, index);  // a redeclaration keeps the first
+  if (added.declaration.valid()) mention(added.declaration, index, true);
+  return index;
+}
+
+void Analysis::mention(Span span, std::size_t symbol, bool declaration) {
+  if (span.valid() && symbol != kNoSymbol) occurrences_.push_back({span, symbol, declaration});
+}
+
+std::size_t Analysis::lookup(const std::string& name) const {
+  auto found = names_.find(name);
+  return found == names_.end() ? kNoSymbol : found->second;
+}
+
+std::size_t Analysis::enumValue(std::size_t enumSymbol, const std::string& name) const {
+  if (enumSymbol == kNoSymbol || symbols_[enumSymbol].kind != SymbolKind::Enum) return kNoSymbol;
+  for (std::size_t value : symbols_[enumSymbol].children) {
+    if (symbols_[value].name == name) return value;
+  }
+  return kNoSymbol;
+}
+
+void Analysis::index() {
+  // Declarations first: a name may be used above the line that declares it.
+  for (const ast::File& file : compilation_.files) {
+    for (const ast::Declaration& declaration : file.declarations) {
+      if (auto* block = std::get_if<ast::FlagBlock>(&declaration)) {
+        for (const ast::FlagDeclaration& flag : block->flags) {
+          Symbol symbol;
+          symbol.kind = block->sensors ? SymbolKind::SensorFlag : SymbolKind::PlanFlag;
+          symbol.name = flag.name.text;
+          symbol.declaration = flag.name.span;
+          symbol.flag = &flag;
+          add(std::move(symbol));
+        }
+      } else if (auto* enumeration = std::get_if<ast::EnumDeclaration>(&declaration)) {
+        Symbol symbol;
+        symbol.kind = SymbolKind::Enum;
+        symbol.name = enumeration->name.text;
+        symbol.declaration = enumeration->name.span;
+        symbol.enumeration = enumeration;
+        std::size_t owner = add(std::move(symbol));
+        for (const ast::Ident& value : enumeration->values) {
+          Symbol member;
+          member.kind = SymbolKind::EnumValue;
+          member.name = value.text;
+          member.declaration = value.span;
+          member.parent = owner;
+          member.enumeration = enumeration;
+          std::size_t index = add(std::move(member));
+          symbols_[owner].children.push_back(index);
+        }
+      } else if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
+        Symbol symbol;
+        symbol.kind = SymbolKind::Operation;
+        symbol.name = operation->name.text;
+        symbol.declaration = operation->name.span;
+        symbol.operation = operation;
+        std::size_t owner = add(std::move(symbol));
+        for (const ast::Parameter& parameter : operation->parameters) {
+          Symbol member;
+          member.kind = SymbolKind::Parameter;
+          member.name = parameter.name.text;
+          member.declaration = parameter.name.span;
+          member.parent = owner;
+          member.operation = operation;
+          member.parameter = &parameter;
+          std::size_t index = add(std::move(member));
+          symbols_[owner].children.push_back(index);
+        }
+      } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
+        Symbol symbol;
+        symbol.kind = tree->isMission ? SymbolKind::Mission : SymbolKind::Macro;
+        symbol.name = tree->name.text;
+        symbol.declaration = tree->name.span;
+        symbol.tree = tree;
+        symbol.path = tree->name.text;
+        add(std::move(symbol));
+      }
+    }
+  }
+  // The built-in `enum side { left, right }`, unless the program has its own.
+  if (lookup("side") == kNoSymbol) {
+    Symbol side;
+    side.kind = SymbolKind::Enum;
+    side.name = "side";
+    std::size_t owner = add(std::move(side));
+    for (const char* name : {"left", "right"}) {
+      Symbol member;
+      member.kind = SymbolKind::EnumValue;
+      member.name = name;
+      member.parent = owner;
+      std::size_t index = add(std::move(member));
+      symbols_[owner].children.push_back(index);
+    }
+  }
+
+  for (const ast::File& file : compilation_.files) {
+    for (const ast::Declaration& declaration : file.declarations) {
+      if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
+        for (const ast::Parameter& parameter : operation->parameters) {
+          std::size_t type = lookup(parameter.type.text);
+          if (type == kNoSymbol || symbols_[type].kind != SymbolKind::Enum) continue;
+          mention(parameter.type.span, type);
+          if (parameter.defaultValue && parameter.defaultValue->kind == ast::Value::Kind::Name) {
+            mention(parameter.defaultValue->span, enumValue(type, parameter.defaultValue->text));
+          }
+        }
+      } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
+        indexTree(*tree);
+      }
+    }
+  }
+  std::stable_sort(occurrences_.begin(), occurrences_.end(),
+                   [](const Occurrence& a, const Occurrence& b) {
+                     if (a.span.file != b.span.file) return a.span.file < b.span.file;
+                     return a.span.begin < b.span.begin;
+                   });
+}
+
+void Analysis::indexTree(const ast::Tree& tree) {
+  const std::string& path = tree.name.text;
+  indexClauses(tree.clauses, path);
+  std::vector<std::string> names = siblingNames(tree.successors);
+  for (std::size_t i = 0; i < tree.successors.size(); ++i) {
+    indexNode(tree.successors[i], path + "/" + names[i]);
+  }
+}
+
+void Analysis::indexNode(const ast::Node& node, const std::string& path) {
+  Symbol symbol;
+  symbol.kind = SymbolKind::Node;
+  symbol.name = path.substr(path.rfind('/') + 1);
+  symbol.declaration = node.label ? node.label->span : node.keyword;
+  symbol.node = &node;
+  symbol.path = path;
+  std::size_t index = add(std::move(symbol));
+  if (node.label) mention(node.keyword, index);
+  indexClauses(node.clauses, path);
+  if (isLeaf(node.kind)) indexCall(node.call);
+  std::vector<std::string> names = siblingNames(node.successors);
+  for (std::size_t i = 0; i < node.successors.size(); ++i) {
+    indexNode(node.successors[i], path + "/" + names[i]);
+  }
+}
+
+void Analysis::indexClauses(const std::vector<ast::Clause>& clauses, const std::string& path) {
+  auto flagSymbol = [this](const std::string& name) {
+    std::size_t symbol = lookup(name);
+    if (symbol == kNoSymbol) return kNoSymbol;
+    SymbolKind kind = symbols_[symbol].kind;
+    return kind == SymbolKind::PlanFlag || kind == SymbolKind::SensorFlag ? symbol : kNoSymbol;
+  };
+  for (const ast::Clause& clause : clauses) {
+    switch (clause.kind) {
+      case ast::ClauseKind::Initial:
+      case ast::ClauseKind::During:
+      case ast::ClauseKind::Final:
+        for (const ast::Literal& literal : clause.condition.literals) {
+          mention(literal.flag.span, flagSymbol(literal.flag.text));
+        }
+        break;
+      case ast::ClauseKind::TurnOn:
+      case ast::ClauseKind::TurnOff:
+        for (const ast::Ident& flag : clause.flags) {
+          std::size_t symbol = flagSymbol(flag.text);
+          if (symbol == kNoSymbol) continue;
+          mention(flag.span, symbol);
+          auto& by = clause.kind == ast::ClauseKind::TurnOn ? symbols_[symbol].turnedOnBy
+                                                            : symbols_[symbol].turnedOffBy;
+          by.push_back(path);
+        }
+        break;
+      default:
+        break;
+    }
+  }
+}
+
+void Analysis::indexCall(const ast::Call& call) {
+  std::size_t operation = lookup(call.operation.text);
+  if (operation != kNoSymbol && symbols_[operation].kind != SymbolKind::Operation) {
+    operation = kNoSymbol;
+  }
+  mention(call.operation.span, operation);
+  for (const ast::Argument& argument : call.arguments) {
+    std::size_t parameter = kNoSymbol;
+    if (operation != kNoSymbol) {
+      for (std::size_t child : symbols_[operation].children) {
+        if (symbols_[child].name == argument.name.text) parameter = child;
+      }
+    }
+    mention(argument.name.span, parameter);
+    if (argument.value.kind != ast::Value::Kind::Name) continue;
+    std::size_t value = kNoSymbol;
+    if (parameter != kNoSymbol) {
+      value = enumValue(lookup(symbols_[parameter].parameter->type.text), argument.value.text);
+    } else {
+      // An unknown operation or parameter: any enum value of that name.
+      for (std::size_t i = 0; i < symbols_.size() && value == kNoSymbol; ++i) {
+        if (symbols_[i].kind == SymbolKind::EnumValue && symbols_[i].name == argument.value.text)
+          value = i;
+      }
+    }
+    mention(argument.value.span, value);
+  }
+}
+
+void Analysis::resolveImports(const AnalysisOptions& options) {
+  auto exists = [&](const fs::path& candidate) {
+    if (options.overlays.count(candidate.string())) return true;
+    std::error_code error;
+    return fs::is_regular_file(candidate, error);
+  };
+  for (const ast::File& file : compilation_.files) {
+    if (file.file == kNoFile) continue;
+    fs::path importer = fs::absolute(compilation_.sources.file(file.file).path);
+    for (const ast::Declaration& declaration : file.declarations) {
+      auto* import = std::get_if<ast::Import>(&declaration);
+      if (!import) continue;
+      std::vector<fs::path> candidates;
+      fs::path target(import->path);
+      if (target.is_absolute()) {
+        candidates.push_back(target);
+      } else {
+        candidates.push_back(importer.parent_path() / target);
+        for (const std::string& dir : options.includeDirs) candidates.push_back(fs::path(dir) / target);
+        candidates.push_back(fs::path(options.stdlibDir.empty() ? compiler::defaultStdlibDir()
+                                                                 : options.stdlibDir) /
+                             target);
+      }
+      ImportLink link{import->pathSpan, {}};
+      for (const fs::path& candidate : candidates) {
+        fs::path normal = fs::absolute(candidate).lexically_normal();
+        if (exists(normal)) {
+          link.target = normal.string();
+          break;
+        }
+      }
+      imports_.push_back(std::move(link));
+    }
+  }
+}
+
+const Occurrence* Analysis::occurrenceAt(FileId file, std::uint32_t offset) const {
+  const Occurrence* best = nullptr;
+  bool bestInside = false;
+  for (const Occurrence& occurrence : occurrences_) {
+    const Span& span = occurrence.span;
+    if (span.file != file || offset < span.begin || offset > span.end) continue;
+    bool inside = offset < span.end;
+    std::uint32_t width = span.end - span.begin;
+    if (!best || (inside && !bestInside) ||
+        (inside == bestInside && width < best->span.end - best->span.begin)) {
+      best = &occurrence;
+      bestInside = inside;
+    }
+  }
+  return best;
+}
+
+const ImportLink* Analysis::importAt(FileId file, std::uint32_t offset) const {
+  for (const ImportLink& link : imports_) {
+    if (link.pathSpan.file == file && offset >= link.pathSpan.begin && offset <= link.pathSpan.end)
+      return &link;
+  }
+  return nullptr;
+}
+
+std::vector<Occurrence> Analysis::occurrencesOf(std::size_t symbol) const {
+  std::vector<Occurrence> found;
+  for (const Occurrence& occurrence : occurrences_) {
+    if (occurrence.symbol == symbol) found.push_back(occurrence);
+  }
+  std::stable_partition(found.begin(), found.end(),
+                        [](const Occurrence& o) { return o.declaration; });
+  return found;
+}
+
+std::string Analysis::uriOf(FileId file) const {
+  if (file == root_) return uri_;
+  return pathToUri(fs::absolute(compilation_.sources.file(file).path).lexically_normal().string());
+}
+
+Range Analysis::range(Span span) const {
+  if (!span.valid() || span.file >= lines_.size()) return {};
+  return lines(span.file).range(span.begin, span.end);
+}
+
+}  // namespace marie::lsp

@@ -1,0 +1,135 @@
+// One checked document and what the editor features need from it: the
+// compilation (with the document's imports), and an index of every symbol's
+// declaration and every place that names it, over the parsed (possibly
+// partial) syntax trees, so that a half-typed file still has its symbols.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "compiler/compile.hpp"
+#include "lsp/text.hpp"
+
+namespace marie::lsp {
+
+inline constexpr std::size_t kNoSymbol = static_cast<std::size_t>(-1);
+
+enum class SymbolKind {
+  PlanFlag,
+  SensorFlag,
+  Enum,
+  EnumValue,
+  Operation,
+  Parameter,
+  Macro,
+  Mission,
+  Node,
+};
+
+struct Symbol {
+  SymbolKind kind = SymbolKind::PlanFlag;
+  std::string name;
+  Span declaration;               // the name where declared; invalid for built-ins
+  std::size_t parent = kNoSymbol;  // EnumValue: its enum; Parameter: its operation
+  std::vector<std::size_t> children;  // Enum: its values; Operation: its parameters
+  // What hover shows; the one matching `kind` is set.
+  const ast::FlagDeclaration* flag = nullptr;
+  const ast::EnumDeclaration* enumeration = nullptr;
+  const ast::OperationDeclaration* operation = nullptr;
+  const ast::Parameter* parameter = nullptr;
+  const ast::Tree* tree = nullptr;
+  const ast::Node* node = nullptr;
+  std::string path;  // Node: its path from the mission or macro
+  std::vector<std::string> turnedOnBy, turnedOffBy;  // flags: paths of the nodes
+};
+
+// A place in a source that names a symbol.
+struct Occurrence {
+  Span span;
+  std::size_t symbol = kNoSymbol;
+  bool declaration = false;
+};
+
+// An import string and the file it names, when that was found.
+struct ImportLink {
+  Span pathSpan;
+  std::string target;  // an absolute path; empty when not found
+};
+
+struct AnalysisOptions {
+  std::vector<std::string> includeDirs;
+  std::string stdlibDir;
+  // Every open document by path, so that imports see unsaved text.
+  std::map<std::string, std::string> overlays;
+};
+
+class Analysis {
+ public:
+  // Compiles the document at `path` (its text among the overlays) and indexes it.
+  Analysis(std::string uri, std::string path, const AnalysisOptions& options);
+  Analysis(const Analysis&) = delete;  // the line indexes point into its sources
+  Analysis& operator=(const Analysis&) = delete;
+
+  const std::string& uri() const { return uri_; }
+  const compiler::Compilation& compilation() const { return compilation_; }
+  const SourceManager& sources() const { return compilation_.sources; }
+  // The document's own file id and syntax tree (partial after a syntax error).
+  FileId root() const { return root_; }
+  const ast::File* rootFile() const { return rootFile_; }
+  bool hasSyntaxError() const { return syntaxError_; }
+
+  const std::vector<Symbol>& symbols() const { return symbols_; }
+  const Symbol& symbol(std::size_t index) const { return symbols_[index]; }
+  // A declared name of the program's one namespace (flags, enums, operations,
+  // macros, the mission), or kNoSymbol.
+  std::size_t lookup(const std::string& name) const;
+  // The occurrence under `offset` of `file`: the cursor may stand just after it.
+  const Occurrence* occurrenceAt(FileId file, std::uint32_t offset) const;
+  const ImportLink* importAt(FileId file, std::uint32_t offset) const;
+  // Every occurrence of `symbol`, declarations first.
+  std::vector<Occurrence> occurrencesOf(std::size_t symbol) const;
+
+  // The URI of a source file of the compilation and its positions.
+  std::string uriOf(FileId file) const;
+  const LineIndex& lines(FileId file) const { return *lines_[file]; }
+  Range range(Span span) const;
+
+  // Node names as the language names them: label, else operation or kind;
+  // `name#2` for the second sibling of a name.
+  static std::vector<std::string> siblingNames(const std::vector<ast::Node>& nodes);
+
+ private:
+  void index();
+  void indexTree(const ast::Tree& tree);
+  void indexNode(const ast::Node& node, const std::string& path);
+  void indexClauses(const std::vector<ast::Clause>& clauses, const std::string& path);
+  void indexCall(const ast::Call& call);
+  std::size_t add(Symbol symbol);
+  void mention(Span span, std::size_t symbol, bool declaration = false);
+  std::size_t enumValue(std::size_t enumSymbol, const std::string& name) const;
+  void resolveImports(const AnalysisOptions& options);
+
+  std::string uri_;
+  std::string path_;
+  compiler::Compilation compilation_;
+  FileId root_ = kNoFile;
+  const ast::File* rootFile_ = nullptr;
+  bool syntaxError_ = false;
+  std::vector<std::unique_ptr<LineIndex>> lines_;
+  std::vector<Symbol> symbols_;
+  std::unordered_map<std::string, std::size_t> names_;
+  std::vector<Occurrence> occurrences_;
+  std::vector<ImportLink> imports_;
+};
+
+// A kind's name as written (`and`, `simple`, ...).
+const char* nodeKindName(ast::NodeKind kind);
+// `a, !b` as written.
+std::string conditionText(const ast::Condition& condition);
+
+}  // namespace marie::lsp

@@ -1,0 +1,43 @@
+// JSON-RPC over a byte stream, framed as the LSP base protocol says:
+// `Content-Length: N\r\n` (other headers allowed), a blank line, N bytes.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <string>
+
+namespace marie::lsp {
+
+// Messages larger than this are refused (and skipped), so that a bogus length
+// cannot make the server allocate without bound.
+inline constexpr std::size_t kMaxMessageBytes = 64u << 20;
+
+// Reads framed messages from a source of bytes.
+class MessageReader {
+ public:
+  // `readSome` fills up to `size` bytes and returns how many it read; 0 is the
+  // end of the stream, a negative value an error (taken as the end).
+  using ReadSome = std::function<long(char* buffer, std::size_t size)>;
+  explicit MessageReader(ReadSome readSome) : readSome_(std::move(readSome)) {}
+
+  enum class Status { Message, BadHeader, End };
+  // The next message's body. BadHeader: a header block without a usable
+  // Content-Length (or a too large one); `error` says why, and reading can go on.
+  Status next(std::string& body, std::string& error);
+
+  // Whether a complete message is already buffered (no read would be needed).
+  bool hasCompleteMessage() const;
+
+ private:
+  bool fill();  // reads more bytes; false at the end of the stream
+
+  ReadSome readSome_;
+  std::string buffer_;
+  std::size_t skip_ = 0;  // body bytes of a refused message still to discard
+  bool ended_ = false;
+};
+
+// `body` with its Content-Length header.
+std::string frameMessage(const std::string& body);
+
+}  // namespace marie::lsp
