@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""End-to-end checks of `marie run`: Ctrl-C leaves a complete trace and exits
+130; the same inputs give the same trace byte for byte; exit statuses."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+marie = os.path.abspath(sys.argv[1])
+root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+runs = os.path.join(root, "tests", "runs")
+results = []
+
+
+def check(name, ok, detail=""):
+    results.append(ok)
+    print(("ok   " if ok else "FAIL ") + name + ("" if ok else f": {detail}"))
+
+
+def read_trace(path):
+    with open(path, encoding="utf-8") as f:
+        return [json.loads(line) for line in f]
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    # Interrupt: a real SIGINT while the mission runs in real time.
+    trace = os.path.join(tmp, "interrupted.jsonl")
+    proc = subprocess.Popen([marie, "run", os.path.join(runs, "slow.plan"), "--world",
+                             os.path.join(runs, "slow.world"), "--realtime", "--quiet",
+                             "--trace", trace], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 20
+    while time.time() < deadline:
+        if os.path.exists(trace) and any('"replan"' in l for l in open(trace, encoding="utf-8")):
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    check("Ctrl-C exits 130", proc.returncode == 130, f"exit {proc.returncode}")
+    try:
+        events = read_trace(trace)
+        last = events[-1]
+        check("Ctrl-C leaves a complete trace ending in the mission event",
+              last["event"] == "mission" and last["outcome"] == "failure"
+              and last.get("reason") == "interrupted", json.dumps(last))
+        check("the interrupted trace halts the running nodes first",
+              any(e["event"] == "failure" and e["reason"] == "aborted" for e in events), "")
+    except (ValueError, IndexError, OSError) as error:
+        check("Ctrl-C leaves a complete trace", False, str(error))
+
+    # Determinism: twice the same command, byte for byte.
+    plan = os.path.join(root, "examples", "quickstart", "delivery.plan")
+    world = os.path.join(root, "examples", "quickstart", "delivery.world")
+    traces = []
+    for i in range(2):
+        path = os.path.join(tmp, f"same{i}.jsonl")
+        subprocess.run([marie, "run", plan, "--world", world, "--seed", "7", "--quiet", "--trace", path],
+                       capture_output=True, timeout=60)
+        traces.append(open(path, "rb").read())
+    check("the same inputs give the same trace byte for byte", traces[0] == traces[1] and traces[0] != b"")
+
+    # Exit statuses.
+    bad = os.path.join(tmp, "bad.plan")
+    with open(bad, "w") as f:
+        f.write("flags { a }\nmission m { final: b; }\n")
+    proc = subprocess.run([marie, "run", bad, "--trace", os.path.join(tmp, "none.jsonl")],
+                          capture_output=True, text=True, timeout=60)
+    check("a plan that does not compile exits 2 and writes no trace",
+          proc.returncode == 2 and not os.path.exists(os.path.join(tmp, "none.jsonl")),
+          f"exit {proc.returncode}")
+    proc = subprocess.run([marie, "run", plan, "--world", os.path.join(tmp, "missing.world")],
+                          capture_output=True, text=True, timeout=60)
+    check("a missing world file exits 3 with a message", proc.returncode == 3 and "missing.world" in proc.stderr,
+          f"exit {proc.returncode}: {proc.stderr[-200:]}")
+    proc = subprocess.run([marie, "run", plan, "--planner", "best"], capture_output=True, text=True, timeout=60)
+    check("an unknown planner is a usage error naming the valid ones",
+          proc.returncode == 2 and "marie2001" in proc.stderr, f"exit {proc.returncode}: {proc.stderr[-200:]}")
+    proc = subprocess.run([marie, "run", plan, "--tick", "fast"], capture_output=True, text=True, timeout=60)
+    check("a malformed --tick is a usage error", proc.returncode == 2 and "--tick" in proc.stderr,
+          f"exit {proc.returncode}")
+    proc = subprocess.run([marie, "run", plan, "--world", world], capture_output=True, text=True, timeout=60)
+    check("the live view shows the planner stepping in",
+          proc.returncode == 0 and "planner inserts" in proc.stdout and "\x1b[" not in proc.stdout,
+          proc.stdout[-300:])
+
+passed = sum(results)
+print(f"{passed} passed, {len(results) - passed} failed")
+sys.exit(0 if passed == len(results) else 1)
