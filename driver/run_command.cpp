@@ -11,6 +11,7 @@
 #include "driver/live_view.hpp"
 #include "driver/options.hpp"
 #include "runtime/executor.hpp"
+#include "runtime/report.hpp"
 #include "runtime/worlds.hpp"
 
 namespace marie::driver {
@@ -37,6 +38,7 @@ struct RunCommandOptions {
   int maxReplans = 100;
   std::string maxTime;
   std::string tracePath;
+  std::string svgPath;
   bool realtime = false;
   bool quiet = false;
   compiler::CompileOptions compile;
@@ -91,6 +93,14 @@ int runPlan(const RunCommandOptions& o) {
   }
   if (!world) return kWorldError;
 
+  runtime::report::RunDrawing drawing;  // --svg: the map, both paths, echoes, replans
+  if (!o.svgPath.empty()) {
+    std::string error;
+    if (!drawing.attach(*world, error)) {
+      std::cerr << "marie run: " << error << "\n";
+      return kUsageError;
+    }
+  }
   runtime::TraceFanout sinks;
   std::unique_ptr<runtime::JsonTraceWriter> traceWriter;
   std::FILE* traceFile = nullptr;
@@ -104,6 +114,7 @@ int runPlan(const RunCommandOptions& o) {
     traceWriter = std::make_unique<runtime::JsonTraceWriter>(traceFile);
     sinks.add(traceWriter.get());
   }
+  if (!o.svgPath.empty()) sinks.add(drawing.sink());
   std::unique_ptr<LiveView> live;
   if (!o.quiet && o.tracePath != "-") {
     live = std::make_unique<LiveView>(stdout, colourStdout());
@@ -123,6 +134,14 @@ int runPlan(const RunCommandOptions& o) {
   }
   std::signal(SIGINT, SIG_DFL);
   if (traceFile != nullptr && traceFile != stdout) std::fclose(traceFile);
+  if (!o.svgPath.empty() && status != kWorldError) {
+    std::string error;
+    if (!drawing.write(o.svgPath, o.plan + " (" + o.planner + ", seed " + std::to_string(o.seed) + ")",
+                       error)) {
+      std::cerr << "marie run: " << error << "\n";
+      if (status == 0) status = kUsageError;
+    }
+  }
   return status;
 }
 
@@ -157,6 +176,9 @@ const RegisterCommand registration{
           ->type_name("DURATION");
       command.add_option("--trace", options->tracePath,
                          "Write the JSON-lines trace to FILE (`-`: standard output)")
+          ->type_name("FILE");
+      command.add_option("--svg", options->svgPath,
+                         "Draw the run (hallway world) as an SVG picture in FILE")
           ->type_name("FILE");
       command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
       command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");

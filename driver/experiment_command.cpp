@@ -1,0 +1,424 @@
+// `marie experiment`: the paper's experiment rerun many times on worker
+// threads, summarised per planner strategy, drawn as an HTML report; shards
+// of a large run are merged with `marie experiment merge`.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "driver/command.hpp"
+#include "driver/options.hpp"
+#include "runtime/experiment.hpp"
+#include "runtime/hallway/hallway_world.hpp"
+#include "runtime/planner.hpp"
+#include "runtime/report.hpp"
+#include "runtime/worlds.hpp"
+
+namespace marie::driver {
+namespace {
+
+namespace ex = runtime::experiment;
+
+constexpr int kDidNotCompile = 2;
+constexpr int kWorldError = 3;
+constexpr int kInterrupted = 130;
+
+std::atomic<bool> interrupted{false};
+
+extern "C" void onExperimentInterrupt(int) {
+  interrupted.store(true);
+  std::signal(SIGINT, SIG_DFL);
+}
+
+struct ExperimentOptions {
+  std::string plan;
+  std::string world;
+  std::uint64_t trials = 100;
+  std::string planners = "marie2001";
+  unsigned jobs = 0;
+  std::uint64_t seed = 0;
+  std::string format = "text";
+  std::string reportDir;
+  std::string shard;
+  std::string output;
+  std::string maxTime = "300s";
+  std::string tick = "100ms";
+  int maxReplans = 100;
+  compiler::CompileOptions compile;
+};
+
+struct MergeOptions {
+  std::vector<std::string> files;
+  std::string format = "text";
+  std::string reportDir;
+};
+
+std::vector<std::string> splitList(const std::string& text) {
+  std::vector<std::string> parts;
+  std::stringstream stream(text);
+  std::string part;
+  while (std::getline(stream, part, ',')) {
+    part.erase(0, part.find_first_not_of(" \t"));
+    part.erase(part.find_last_not_of(" \t") + 1);
+    if (!part.empty()) parts.push_back(part);
+  }
+  return parts;
+}
+
+// `K/N` with 1 <= K <= N.
+bool parseShard(const std::string& text, std::uint64_t& k, std::uint64_t& n) {
+  std::size_t slash = text.find('/');
+  if (slash == std::string::npos) return false;
+  try {
+    std::size_t usedK = 0, usedN = 0;
+    std::string left = text.substr(0, slash), right = text.substr(slash + 1);
+    if (left.empty() || right.empty() || left[0] == '-' || right[0] == '-') return false;
+    k = std::stoull(left, &usedK);
+    n = std::stoull(right, &usedN);
+    return usedK == left.size() && usedN == right.size() && k >= 1 && k <= n;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+// The map of a hallway world spec, for the report; null for other worlds.
+std::unique_ptr<runtime::hallway::Map> mapOf(const std::string& worldSpec) {
+  if (worldSpec != "hallway" && !worldSpec.starts_with("hallway:")) return nullptr;
+  std::string path = worldSpec == "hallway" ? runtime::hallway::defaultMapPath()
+                                            : worldSpec.substr(std::string("hallway:").size());
+  return std::make_unique<runtime::hallway::Map>(runtime::hallway::loadMap(path));
+}
+
+// Progress on stderr, redrawn in place: only for a terminal.
+class ProgressBar {
+ public:
+  explicit ProgressBar(std::uint64_t total) : total_(total), began_(Clock::now()) {}
+  void draw(std::uint64_t done) const {
+    double elapsed = std::chrono::duration<double>(Clock::now() - began_).count();
+    double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0;
+    constexpr int kWidth = 30;
+    int filled = total_ == 0 ? kWidth : static_cast<int>(kWidth * done / total_);
+    std::string left = "--";
+    if (rate > 0) {
+      auto seconds = static_cast<long>(static_cast<double>(total_ - done) / rate + 0.5);
+      left = fmt::format("{}:{:02}", seconds / 60, seconds % 60);
+    }
+    std::fprintf(stderr, "\r[%s%s] %llu/%llu trials  %.1f trials/s  %s left \x1b[K",
+                 std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                 std::string(static_cast<std::size_t>(kWidth - filled), ' ').c_str(),
+                 static_cast<unsigned long long>(done), static_cast<unsigned long long>(total_),
+                 rate, left.c_str());
+    std::fflush(stderr);
+  }
+  void finish() const { std::fprintf(stderr, "\r\x1b[K"); }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  std::uint64_t total_;
+  Clock::time_point began_;
+};
+
+std::string commandLine(const ExperimentOptions& o) {
+  std::string line = fmt::format("marie experiment {}", o.plan);
+  if (!o.world.empty()) line += " --world " + o.world;
+  line += fmt::format(" --trials {} --planner {} --seed {}", o.trials, o.planners, o.seed);
+  if (o.maxTime != "300s") line += " --max-time " + o.maxTime;
+  if (!o.shard.empty()) line += " --shard " + o.shard;
+  return line;
+}
+
+int printSummary(const std::vector<std::string>& strategies,
+                 const std::vector<ex::TrialRecord>& records, const std::string& format,
+                 const std::string& reportDir, const std::string& world,
+                 const std::string& command) {
+  std::vector<ex::StrategySummary> summaries = ex::summarize(strategies, records);
+  if (format == "json") {
+    std::cout << ex::summaryJson(summaries).dump(2) << "\n";
+  } else {
+    std::cout << ex::summaryText(summaries);
+  }
+  if (!reportDir.empty()) {
+    try {
+      std::unique_ptr<runtime::hallway::Map> map = mapOf(world);
+      runtime::report::ExperimentReport report{command, summaries, &records, map.get()};
+      runtime::report::writeExperimentReport(reportDir, report);
+    } catch (const std::exception& e) {
+      std::cerr << "marie experiment: cannot write the report: " << e.what() << "\n";
+      return kWorldError;
+    }
+  }
+  return 0;
+}
+
+int runExperiment(const ExperimentOptions& o) {
+  if (o.plan.empty()) {
+    std::cerr
+        << "marie experiment: a PLAN to run is required (or `marie experiment merge FILE...`)\n";
+    return kUsageError;
+  }
+  std::vector<std::string> strategies = splitList(o.planners);
+  if (strategies.empty()) {
+    std::cerr << "marie experiment: --planner expects one or more strategies, such as "
+                 "`none,marie2001,regress`\n";
+    return kUsageError;
+  }
+  std::uint64_t shardIndex = 1, shardCount = 1;
+  if (!o.shard.empty() && !parseShard(o.shard, shardIndex, shardCount)) {
+    std::cerr << "marie experiment: --shard expects K/N with 1 <= K <= N, such as `2/4`, found `"
+              << o.shard << "`\n";
+    return kUsageError;
+  }
+  std::optional<runtime::Millis> maxTime = parseDuration(o.maxTime, "s");
+  if (!maxTime || *maxTime <= 0) {
+    std::cerr << "marie experiment: --max-time expects a positive duration such as `300s` or "
+                 "`5min`, found `"
+              << o.maxTime << "`\n";
+    return kUsageError;
+  }
+  std::optional<runtime::Millis> tick = parseDuration(o.tick, "ms");
+  if (!tick || *tick <= 0) {
+    std::cerr << "marie experiment: --tick expects a positive duration such as `100ms`, found `"
+              << o.tick << "`\n";
+    return kUsageError;
+  }
+
+  std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
+  if (!compilation) return kDidNotCompile;
+  const ir::Program& program = *compilation->program;
+  if (program.mission == ir::kNone) {
+    std::cerr << "marie experiment: `" << o.plan
+              << "` has no mission to run (is it a macro library?)\n";
+    return kDidNotCompile;
+  }
+  for (const std::string& strategy : strategies) {
+    try {
+      runtime::makePlanner(strategy, program);
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "marie experiment: " << e.what() << "\n";
+      return kUsageError;
+    }
+  }
+  // Made once here so that a bad spec is reported once, with its diagnostics.
+  {
+    Diagnostics worldDiags;
+    std::unique_ptr<runtime::World> world =
+        runtime::makeWorld(o.world, program, compilation->sources, worldDiags);
+    if (!worldDiags.all().empty()) {
+      RenderOptions render;
+      render.colour = colourStderr();
+      std::cerr << renderText(compilation->sources, worldDiags, render);
+    }
+    if (!world) return kWorldError;
+  }
+  std::FILE* output = nullptr;
+  if (!o.output.empty()) {
+    output = std::fopen(o.output.c_str(), "w");
+    if (output == nullptr) {
+      std::cerr << "marie experiment: cannot write `" << o.output << "`: " << std::strerror(errno)
+                << "\n";
+      return kUsageError;
+    }
+  }
+
+  ex::PlanIndex index(program, ex::ClassifyOptions{});
+  ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
+    SourceManager sources;  // each trial reads its own copy of a world file
+    Diagnostics diags;
+    return runtime::makeWorld(o.world, program, sources, diags);
+  };
+  struct Job {
+    std::size_t strategy;
+    std::uint64_t trial;
+  };
+  std::vector<Job> jobs;
+  for (std::uint64_t i = shardIndex - 1; i < o.trials; i += shardCount) {
+    for (std::size_t s = 0; s < strategies.size(); ++s) jobs.push_back({s, i});
+  }
+
+  unsigned threads = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
+  threads =
+      static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(1, jobs.size())));
+  std::vector<ex::TrialRecord> records(jobs.size());
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::uint64_t> done{0};
+  std::atomic<bool> failed{false};
+  std::mutex errorMutex;
+  std::string error;
+
+  interrupted.store(false);
+  std::signal(SIGINT, onExperimentInterrupt);
+  auto began = std::chrono::steady_clock::now();
+  auto worker = [&] {
+    for (;;) {
+      if (failed.load() || interrupted.load()) return;
+      std::size_t j = next.fetch_add(1);
+      if (j >= jobs.size()) return;
+      ex::TrialSpec spec;
+      spec.strategy = strategies[jobs[j].strategy];
+      spec.index = jobs[j].trial;
+      spec.experimentSeed = o.seed;
+      spec.maxTimeMs = *maxTime;
+      spec.tickMs = *tick;
+      spec.maxReplans = o.maxReplans;
+      try {
+        records[j] = ex::runTrial(program, index, makeWorld, spec);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(errorMutex);
+        if (error.empty())
+          error = fmt::format("trial {} of `{}`: {}", spec.index, spec.strategy, e.what());
+        failed.store(true);
+        return;
+      }
+      done.fetch_add(1);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
+  std::optional<ProgressBar> bar;
+  if (isatty(STDERR_FILENO) != 0) bar.emplace(jobs.size());
+  while (done.load() < jobs.size() && !failed.load() && !interrupted.load()) {
+    if (bar) bar->draw(done.load());
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  }
+  for (std::thread& t : pool) t.join();
+  std::signal(SIGINT, SIG_DFL);
+  if (bar) bar->finish();
+  double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+
+  if (failed.load()) {
+    if (output != nullptr) std::fclose(output);
+    std::cerr << "marie experiment: world error in " << error << "\n";
+    return kWorldError;
+  }
+  if (interrupted.load()) {
+    if (output != nullptr) std::fclose(output);
+    std::cerr << "marie experiment: interrupted after " << done.load() << " of " << jobs.size()
+              << " trials\n";
+    return kInterrupted;
+  }
+  if (bar) {
+    std::fprintf(stderr, "%zu trials in %.1f s on %u threads\n", jobs.size(), elapsed, threads);
+  }
+  if (output != nullptr) {
+    ex::ExperimentHeader header{o.plan,   o.world, strategies,   o.seed,     o.trials,
+                                *maxTime, *tick,   o.maxReplans, shardIndex, shardCount};
+    std::string text = ex::shardJson(header, records).dump() + "\n";
+    bool ok = std::fwrite(text.data(), 1, text.size(), output) == text.size();
+    ok &= std::fclose(output) == 0;
+    if (!ok) {
+      std::cerr << "marie experiment: cannot write `" << o.output << "`\n";
+      return kWorldError;
+    }
+  }
+  return printSummary(strategies, records, o.format, o.reportDir, o.world, commandLine(o));
+}
+
+int runMerge(const MergeOptions& o) {
+  std::vector<ex::Shard> shards;
+  for (const std::string& path : o.files) {
+    std::ifstream file(path, std::ios::binary);
+    if (!file) {
+      std::cerr << "marie experiment merge: cannot read `" << path << "`\n";
+      return kUsageError;
+    }
+    try {
+      shards.push_back(ex::parseShard(nlohmann::json::parse(file)));
+    } catch (const nlohmann::json::parse_error& e) {
+      std::cerr << "marie experiment merge: " << path << ": not JSON: " << e.what() << "\n";
+      return kUsageError;
+    } catch (const std::exception& e) {
+      std::cerr << "marie experiment merge: " << path << ": " << e.what() << "\n";
+      return kUsageError;
+    }
+  }
+  ex::Merged merged;
+  try {
+    merged = ex::merge(std::move(shards));
+  } catch (const std::exception& e) {
+    std::cerr << "marie experiment merge: " << e.what() << "\n";
+    return kUsageError;
+  }
+  if (!merged.missingShards.empty()) {
+    std::string missing;
+    for (std::uint64_t k : merged.missingShards)
+      missing += fmt::format("{}{}/{}", missing.empty() ? "" : ", ", k, merged.header.shardCount);
+    std::cerr << "marie experiment merge: warning: shards " << missing
+              << " are missing; the summary covers the others only\n";
+  }
+  const ex::ExperimentHeader& h = merged.header;
+  std::string command =
+      fmt::format("marie experiment merge (of {} --world {} --trials {} --seed {})", h.plan,
+                  h.world, h.trials, h.seed);
+  return printSummary(h.strategies, merged.records, o.format, o.reportDir, h.world, command);
+}
+
+const RegisterCommand registration{
+    "experiment", "Run a mission many times and summarise it per planner strategy", 60,
+    [](CLI::App& command) -> std::function<int()> {
+      auto options = std::make_shared<ExperimentOptions>();
+      auto mergeOptions = std::make_shared<MergeOptions>();
+      command.description(
+          "Run the mission of PLAN --trials times per strategy, each trial with its own world,\n"
+          "planner and seed (derived from --seed and the trial number), on --jobs threads.\n"
+          "Prints the summary per strategy (docs/experiment.md defines every figure).\n"
+          "`marie experiment merge FILE...` merges the --output files of --shard runs.");
+      command.add_option("plan", options->plan, "The .plan file to run");
+      command.add_option("--world", options->world, "hallway[:MAP], FILE.world or exec:COMMAND")
+          ->type_name("SPEC");
+      command.add_option("--trials", options->trials, "Trials per strategy (default 100)")
+          ->check(CLI::PositiveNumber);
+      command
+          .add_option("--planner", options->planners,
+                      "Strategies, comma-separated: none,marie2001,regress (default marie2001)")
+          ->type_name("S[,S...]");
+      command.add_option("-j,--jobs", options->jobs, "Worker threads (default: the cores)")
+          ->check(CLI::PositiveNumber);
+      command.add_option("--seed", options->seed, "Seed of the experiment (default 0)");
+      command.add_option("--format", options->format, "text (default) or json")
+          ->check(CLI::IsMember({"text", "json"}));
+      command
+          .add_option("--report", options->reportDir, "Write DIR/index.html with maps and charts")
+          ->type_name("DIR");
+      command
+          .add_option("--shard", options->shard,
+                      "Run only trials i with i % N == K-1 (use with --output, then merge)")
+          ->type_name("K/N");
+      command
+          .add_option("-o,--output", options->output, "Write the per-trial records to FILE (JSON)")
+          ->type_name("FILE");
+      command
+          .add_option("--max-time", options->maxTime,
+                      "Simulated time limit per trial (default 300s; a bare number is s)")
+          ->type_name("DURATION");
+      command.add_option("--tick", options->tick, "Length of a tick (default 100ms)")
+          ->type_name("DURATION");
+      command
+          .add_option("--max-replans", options->maxReplans,
+                      "Macros the planner may insert per mission (default 100)")
+          ->check(CLI::NonNegativeNumber);
+      addCompileOptions(command, options->compile);
+
+      CLI::App* merge = command.add_subcommand("merge", "Merge the --output files of --shard runs");
+      merge->add_option("files", mergeOptions->files, "Shard files")->required();
+      merge->add_option("--format", mergeOptions->format, "text (default) or json")
+          ->check(CLI::IsMember({"text", "json"}));
+      merge->add_option("--report", mergeOptions->reportDir, "Write DIR/index.html")
+          ->type_name("DIR");
+      return [options, mergeOptions, merge] {
+        return merge->parsed() ? runMerge(*mergeOptions) : runExperiment(*options);
+      };
+    }};
+
+}  // namespace
+}  // namespace marie::driver
