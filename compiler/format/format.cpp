@@ -17,6 +17,7 @@ enum class Break : std::uint8_t { None, Space, Line, Blank };
 
 constexpr std::uint32_t kIndentWidth = 2;
 constexpr std::uint32_t kContinuationWidth = 4;
+constexpr std::size_t kTrailingCommentGap = 2;
 constexpr std::uint32_t kEndOfSource = std::numeric_limits<std::uint32_t>::max();
 
 bool isBlank(char c) {
@@ -42,6 +43,12 @@ class Emitter {
     } else {
       keepBlank_ = keepBlank_ || keepBlank;
     }
+  }
+  // A line break before a closing bracket: never after an empty line.
+  void closingLine() {
+    pending_ = std::max(pending_, Break::Line);
+    keepBlank_ = false;
+    continuation_ = false;
   }
   void blank() {
     pending_ = Break::Blank;
@@ -103,6 +110,7 @@ class Emitter {
     line(true);
     flushComments(kEndOfSource);
     if (!out_.empty()) out_ += '\n';
+    alignTrailingComments();
     return std::move(out_);
   }
 
@@ -192,6 +200,7 @@ class Emitter {
 
     bool trailing = !out_.empty() && !newlineBetween(lastEnd_, comment.span.begin);
     if (trailing) {
+      if (!comment.block) trailingLineComments_.push_back(out_.size());
       out_ += ' ';
       out_ += text;
       if (comment.block) {
@@ -221,9 +230,35 @@ class Emitter {
     lastEnd_ = comment.span.end;
   }
 
+  // Line comments that end consecutive lines start in one column, two
+  // spaces after the longest of those lines.
+  void alignTrailingComments() {
+    const std::vector<std::size_t>& at = trailingLineComments_;
+    auto lineStart = [&](std::size_t offset) { return out_.rfind('\n', offset - 1) + 1; };
+    auto nextLineStart = [&](std::size_t offset) { return out_.find('\n', offset) + 1; };
+    std::string aligned;
+    std::size_t copied = 0;
+    for (std::size_t first = 0; first < at.size();) {
+      std::size_t last = first + 1;
+      while (last < at.size() && lineStart(at[last]) == nextLineStart(at[last - 1])) ++last;
+      std::size_t widest = 0;
+      for (std::size_t i = first; i < last; ++i)
+        widest = std::max(widest, at[i] - lineStart(at[i]));
+      for (std::size_t i = first; i < last; ++i) {
+        aligned.append(out_, copied, at[i] - copied);
+        aligned.append(widest - (at[i] - lineStart(at[i])) + kTrailingCommentGap, ' ');
+        copied = at[i] + 1;  // the one space written before the comment
+      }
+      first = last;
+    }
+    aligned.append(out_, copied);
+    out_ = std::move(aligned);
+  }
+
   std::string_view source_;
   const std::vector<ast::Comment>& comments_;
-  std::size_t next_ = 0;  // the first comment not yet written
+  std::vector<std::size_t> trailingLineComments_;  // offsets in out_ of the space before each
+  std::size_t next_ = 0;                           // the first comment not yet written
   std::string out_;
   Break pending_ = Break::Line;  // the start of the file keeps a blank line after a header comment
   bool keepBlank_ = true;
@@ -388,11 +423,31 @@ class Printer {
     em_.line(false);
     em_.flushComments(em_.peek());
     em_.dedent();
-    em_.line(false);
+    em_.closingLine();
     em_.punct(close);
   }
 
   // --- values
+
+  // The end of the number that starts at `begin`: `-`? digits (`.` digits)?
+  // (`e` (`+`|`-`)? digits)?, as the grammar reads it.
+  std::uint32_t numberEnd(std::uint32_t begin) const {
+    auto size = static_cast<std::uint32_t>(source_.size());
+    auto digitsFrom = [&](std::uint32_t at) {
+      while (at < size && source_[at] >= '0' && source_[at] <= '9') ++at;
+      return at;
+    };
+    std::uint32_t at = begin;
+    if (at < size && source_[at] == '-') ++at;
+    at = digitsFrom(at);
+    if (at + 1 < size && source_[at] == '.' && digitsFrom(at + 1) > at + 1) at = digitsFrom(at + 1);
+    if (at < size && (source_[at] == 'e' || source_[at] == 'E')) {
+      std::uint32_t exponent = at + 1;
+      if (exponent < size && (source_[exponent] == '+' || source_[exponent] == '-')) ++exponent;
+      if (digitsFrom(exponent) > exponent) at = digitsFrom(exponent);
+    }
+    return at;
+  }
 
   void value(const ast::Value& v) {
     switch (v.kind) {
@@ -410,9 +465,7 @@ class Printer {
         em_.token(v.text, v.span);
         break;
       case ast::Value::Kind::Quantity: {
-        // The magnitude as written: the text before the unit, without the blanks.
-        std::uint32_t end = v.unitSpan.begin;
-        while (end > v.span.begin && (isBlank(source_[end - 1]) || source_[end - 1] == '\n')) --end;
+        std::uint32_t end = numberEnd(v.span.begin);
         em_.token(text({v.span.file, v.span.begin, end}), {v.span.file, v.span.begin, end});
         em_.space();
         em_.token(v.text, v.unitSpan);
