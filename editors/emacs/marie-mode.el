@@ -127,7 +127,8 @@ do not count."
       'font-lock-constant-face)
      ((string-prefix-p "(" next) 'font-lock-function-name-face)
      ((string-prefix-p "->" next) 'font-lock-function-name-face)
-     ((string-match-p "\\`\\(?:mission\\|macro\\|world\\|enum\\)\\'" head) 'font-lock-type-face)
+     ;; A unit's name, also after a statement that lacks its `;'.
+     ((string-match-p "\\_<\\(?:mission\\|macro\\|world\\|enum\\)\\'" head) 'font-lock-type-face)
      ((string-match-p "\\`\\(?:and\\|or\\|action\\)\\'" head) 'marie-label-face)
      ((and (string-match-p "\\`\\(?:simple\\|elementary\\)\\'" head) (string-prefix-p ":" next))
       'marie-label-face)
