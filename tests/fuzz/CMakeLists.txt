@@ -1,6 +1,7 @@
 # libFuzzer targets, built with -DMARIE_FUZZ=ON and clang (the `fuzz` preset):
 #   cmake --preset fuzz && cmake --build build/fuzz --target parse_check_fuzzer
-#   build/fuzz/parse_check_fuzzer -max_total_time=600 -jobs=1 CORPUS_DIR
+#   build/fuzz/parse_check_fuzzer -dict=tests/fuzz/marie.dict -max_total_time=600 -jobs=1 \
+#       build/fuzz/fuzz_corpus
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "the fuzz targets need clang (libFuzzer): configure with the `fuzz` preset")
 endif()

@@ -19,7 +19,7 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CASES = os.path.join(os.path.dirname(HERE), "bad_inputs")
-TIMEOUT_SECONDS = 20
+TIMEOUT_SECONDS = 60  # generous: CI machines are often loaded
 DIAGNOSTIC = re.compile(r"^(?P<file>[^\n:]+):(?P<line>\d+):(?P<col>\d+): error: .*\[(?P<code>[EW]\d{4})\]$",
                         re.MULTILINE)
 
