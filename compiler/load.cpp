@@ -1,12 +1,13 @@
 // Loading: the root file, its imports depth first (each canonical path once,
 // cycles reported at the import that closes them), then the --library files;
 // and what each kind of file may hold.
-#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
 #include <system_error>
+
+#include <fmt/format.h>
 
 #include "compiler/passes.hpp"
 #include "grammar/parse.hpp"
@@ -176,7 +177,7 @@ class Loader {
     std::string searched;
     for (const fs::path& folder : folders) {
       if (!searched.empty()) searched += ", ";
-      searched += "`" + (folder.empty() ? std::string(".") : folder.generic_string()) + "`";
+      searched += fmt::format("`{}`", folder.empty() ? std::string(".") : folder.generic_string());
     }
     Diagnostic& d = compilation_.diagnostics.import_not_found(import.pathSpan, import.path);
     if (!searched.empty()) d.note(Span{}, "searched in " + searched);

@@ -99,23 +99,42 @@ class Lowering {
   }
 
   // Names every node below `root`, siblings numbered from their second use of
-  // a name: `go`, `go#2`, `go#3`.
+  // a name: `go`, `go#2`, `go#3`. Most nodes have a few successors, so the
+  // names taken are kept in a short list, scanned linearly.
   void nameChildren(ir::NodeId root) {
     std::vector<ir::NodeId> stack{root};
-    std::unordered_map<std::string_view, std::uint32_t> taken;
+    std::vector<std::pair<std::string_view, std::uint32_t>> taken;
+    std::unordered_map<std::string_view, std::uint32_t> takenMany;
     while (!stack.empty()) {
       ir::NodeId parent = stack.back();
       stack.pop_back();
       taken.clear();
+      // clear() costs the map's bucket count, so only a map that was used is cleared.
+      if (!takenMany.empty()) takenMany.clear();
+      std::uint32_t count = 0;
       for (ir::NodeId c = model_.nodes[parent].firstChild; c != ir::kNone;
            c = model_.nodes[c].nextSibling) {
         std::string_view base = baseName(model_.nodes[c]);
-        std::uint32_t uses = ++taken[base];
+        std::uint32_t uses = ++count <= kShortList ? useShort(taken, base) : ++takenMany[base];
+        if (count == kShortList) {  // from now on, look names up in the map
+          for (const auto& [name, n] : taken) takenMany[name] = n;
+        }
         program_.nodes[c].name =
             uses == 1 ? program_.intern(base) : program_.intern(fmt::format("{}#{}", base, uses));
         if (model_.nodes[c].firstChild != ir::kNone) stack.push_back(c);
       }
     }
+  }
+
+  static constexpr std::uint32_t kShortList = 16;
+
+  static std::uint32_t useShort(std::vector<std::pair<std::string_view, std::uint32_t>>& taken,
+                                std::string_view name) {
+    for (auto& [takenName, uses] : taken) {
+      if (takenName == name) return ++uses;
+    }
+    taken.emplace_back(name, 1);
+    return 1;
   }
 
   static std::string_view baseName(const CheckedNode& node) {

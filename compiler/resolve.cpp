@@ -32,6 +32,15 @@ class Resolver {
   void run() {
     for (const FlagSymbol& flag : model_.flags) flagNames_.push_back(flag.name);
     for (const OperationSymbol& op : model_.operations) operationNames_.push_back(op.name);
+    // Sized up front: the node vector of a large plan would otherwise be
+    // copied many times while it grows.
+    Sizes sizes;
+    for (const TreeSymbol& tree : model_.trees) {
+      ++sizes.nodes;
+      count(tree.ast->clauses, tree.ast->successors, sizes);
+    }
+    model_.nodes.reserve(sizes.nodes);
+    model_.literals.reserve(sizes.literals);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       const ast::Tree& tree = *model_.trees[t].ast;
       ir::NodeId root =
@@ -42,6 +51,22 @@ class Resolver {
   }
 
  private:
+  struct Sizes {
+    std::size_t nodes = 0;
+    std::size_t literals = 0;
+  };
+
+  static void count(const std::vector<ast::Clause>& clauses,
+                    const std::vector<ast::Node>& successors, Sizes& sizes) {
+    for (const ast::Clause& clause : clauses) {
+      sizes.literals += clause.condition.literals.size() + clause.flags.size();
+    }
+    for (const ast::Node& node : successors) {
+      ++sizes.nodes;
+      count(node.clauses, node.successors, sizes);
+    }
+  }
+
   ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast,
                      const std::vector<ast::Clause>* clauses, Span keyword, std::uint32_t tree,
                      ir::NodeId parent) {
