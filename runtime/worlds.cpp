@@ -4,15 +4,18 @@
 #include <filesystem>
 #include <string_view>
 
+#include "runtime/hallway/hallway_world.hpp"
 #include "runtime/scripted_world.hpp"
 
 namespace marie::runtime {
 namespace {
 
 constexpr std::string_view kExecPrefix = "exec:";
+constexpr std::string_view kHallway = "hallway";
 constexpr std::string_view kValidForms =
-    "a world is a `.world` file, or `exec:COMMAND` (an external process speaking the world "
-    "protocol)";
+    "a world is a `.world` file, `hallway` or `hallway:MAP` (the simulation of the paper's "
+    "experiment, on its default course or on a map file), or `exec:COMMAND` (an external "
+    "process speaking the world protocol)";
 
 class DefaultWorld final : public World {
  public:
@@ -56,6 +59,15 @@ std::unique_ptr<World> makeWorld(const std::string& spec, const ir::Program& pro
       return nullptr;
     }
     return makeExecWorld(command, program, options.exec);
+  }
+  if (spec == kHallway || spec.starts_with(std::string(kHallway) + ":")) {
+    std::string map = spec.size() > kHallway.size() ? spec.substr(kHallway.size() + 1) : "";
+    try {
+      return makeHallwayWorld(map);  // an empty map: the default course
+    } catch (const WorldError& error) {
+      diags.world_setup_failed(Span{}, kHallway, error.what());
+      return nullptr;
+    }
   }
   if (isWorldFile(spec)) return loadScriptedWorld(spec, program, sources, diags);
   diags.unknown_world(Span{}, spec, kValidForms);

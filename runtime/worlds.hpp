@@ -21,9 +21,10 @@ struct WorldOptions {
 // sensor ever changes.
 std::unique_ptr<World> makeDefaultWorld();
 
-// `spec` is "" (the default world), `exec:COMMAND`, `hallway`, `hallway:MAP`,
-// or the path of a `.world` file. Reports a diagnostic and returns null when
-// the spec is not a known world or the world file has errors.
+// `spec` is "" (the default world), `exec:COMMAND`, `hallway` (the default
+// course), `hallway:MAP`, or the path of a `.world` file. Reports a
+// diagnostic and returns null when the spec is not a known world, the world
+// file has errors, or the hallway map cannot be read.
 std::unique_ptr<World> makeWorld(const std::string& spec, const ir::Program& program,
                                  SourceManager& sources, Diagnostics& diags,
                                  const WorldOptions& options = {});
