@@ -14,6 +14,7 @@
 
 #include "compiler/compile.hpp"
 #include "driver/command.hpp"
+#include "driver/options.hpp"
 #include "runtime/graph.hpp"
 
 extern char** environ;
@@ -25,8 +26,7 @@ struct GraphOptions {
   std::string plan;
   std::string trace;
   std::string output;
-  std::vector<std::string> includeDirs;
-  std::vector<std::string> libraries;
+  compiler::CompileOptions compile;  // -I and --library, as for `marie check`
 };
 
 // The Graphviz output format for the extension of `path`; "dot" writes DOT
@@ -138,17 +138,12 @@ int runGraph(const GraphOptions& options) {
     }
   }
 
-  compiler::CompileOptions compileOptions;
-  compileOptions.includeDirs = options.includeDirs;
-  compileOptions.libraryFiles = options.libraries;
-  compiler::Compilation compilation = compiler::compileFile(options.plan, compileOptions);
-  RenderOptions render;
-  render.colour = colourStderr();
-  std::cerr << renderText(compilation.sources, compilation.diagnostics, render);
-  if (!compilation.program) return 1;
+  std::optional<compiler::Compilation> compilation =
+      compileAndReport(options.plan, options.compile);
+  if (!compilation) return 1;
 
   runtime::PlanGraph graph =
-      runtime::planGraph(*compilation.program, options.trace.empty() ? nullptr : &events);
+      runtime::planGraph(*compilation->program, options.trace.empty() ? nullptr : &events);
   constexpr std::size_t kShownUnknown = 5;
   for (std::size_t i = 0; i < graph.unknownNodes.size() && i < kShownUnknown; ++i) {
     std::cerr << "marie graph: warning: the trace names `" << graph.unknownNodes[i]
@@ -181,14 +176,7 @@ const RegisterCommand registerGraph(
       command.add_option("-o,--output", options->output,
                          "OUT.dot (or .gv) for DOT, OUT.svg, .png or .pdf to render with "
                          "Graphviz `dot`; default: DOT on standard output");
-      command
-          .add_option("-I,--include", options->includeDirs,
-                      "A folder to search for imports, after the importing file's own")
-          ->allow_extra_args(false);
-      command
-          .add_option("--library", options->libraries,
-                      "A macro library for the planner, drawn after the program's macros")
-          ->allow_extra_args(false);
+      addCompileOptions(command, options->compile);
       return [options] { return runGraph(*options); };
     });
 
