@@ -127,7 +127,7 @@ class Executor {
 
   // --- the tick
   void settle(Millis now);
-  void cut(const char* reason);
+  void cut();
   void emit(EventKind kind, std::uint32_t n, const char* reason = nullptr);
   std::string literalText(ir::FlagId flag, bool value) const {
     return (value ? "" : "!") + std::string(program_.str(program_.flags[flag].name));
@@ -157,7 +157,8 @@ class Executor {
   // serial of the start that registered them; stale entries are dropped lazily.
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> watchers_;
   std::vector<std::size_t> watchLimit_;
-  std::vector<std::uint32_t> candidates_;
+  std::vector<std::uint64_t> checking_;  // scratch of checkDuring
+  std::vector<std::uint32_t> failing_;   // scratch of checkDuring
 
   std::vector<std::uint32_t> handleNodes_;  // handle - 1 -> node
   std::priority_queue<Deadline, std::vector<Deadline>, std::greater<>> deadlines_;
@@ -341,11 +342,15 @@ bool Executor::takeChanged() {
 // changed flag and no longer holds (LANGUAGE.md section 5).
 void Executor::checkDuring() {
   while (takeChanged()) {
-    std::vector<std::uint64_t> changed(changed_);
+    // Failing a node may change flags again (its parent reacts): take this
+    // round's changes out first, and loop while there are new ones.
+    checking_.assign(changed_.begin(), changed_.end());
     std::fill(changed_.begin(), changed_.end(), 0);
-    std::vector<std::uint32_t> failing;
+    // A nested check (a failure makes a parent react) finds the scratch taken and makes its own.
+    std::vector<std::uint32_t> failing = std::move(failing_);
+    failing.clear();
     for (std::uint32_t w = 0; w < words_; ++w) {
-      for (std::uint64_t bits = changed[w]; bits != 0; bits &= bits - 1) {
+      for (std::uint64_t bits = checking_[w]; bits != 0; bits &= bits - 1) {
         auto flag = static_cast<std::uint32_t>(w * 64 + __builtin_ctzll(bits));
         auto& list = watchers_[flag];
         std::erase_if(list, [&](const auto& e) {
@@ -356,7 +361,10 @@ void Executor::checkDuring() {
         }
       }
     }
-    if (failing.empty()) continue;
+    if (failing.empty()) {
+      failing_ = std::move(failing);
+      continue;
+    }
     std::sort(failing.begin(), failing.end(), [&](std::uint32_t a, std::uint32_t b) {
       return nodes_[a].depth != nodes_[b].depth ? nodes_[a].depth < nodes_[b].depth : a < b;
     });
@@ -366,6 +374,7 @@ void Executor::checkDuring() {
       fail(n, "during");
       propagate(n);
     }
+    failing_ = std::move(failing);
   }
 }
 
@@ -764,8 +773,8 @@ void Executor::settle(Millis now) {
   }
 }
 
-void Executor::cut(const char* reason) {
-  (void)reason;
+// A run cut short halts every running node, the root included.
+void Executor::cut() {
   if (running(root_)) {
     haltChildren(root_);
     finish(root_, State::Failed, "aborted", EventKind::Failure);
@@ -810,7 +819,7 @@ RunResult Executor::run() {
     world_.advance(now_);
     settle(now_);
   }
-  if (cutReason != nullptr) cut(cutReason);
+  if (cutReason != nullptr) cut();
   world_.halt();
 
   result.success = nodes_[root_].state == State::Succeeded;
