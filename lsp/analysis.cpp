@@ -10,11 +10,16 @@ namespace fs = std::filesystem;
 
 const char* nodeKindName(ast::NodeKind kind) {
   switch (kind) {
-    case ast::NodeKind::And: return "and";
-    case ast::NodeKind::Or: return "or";
-    case ast::NodeKind::Action: return "action";
-    case ast::NodeKind::Simple: return "simple";
-    case ast::NodeKind::Elementary: return "elementary";
+    case ast::NodeKind::And:
+      return "and";
+    case ast::NodeKind::Or:
+      return "or";
+    case ast::NodeKind::Action:
+      return "action";
+    case ast::NodeKind::Simple:
+      return "simple";
+    case ast::NodeKind::Elementary:
+      return "elementary";
   }
   return "and";
 }
@@ -59,8 +64,8 @@ Analysis::Analysis(std::string uri, std::string path, const AnalysisOptions& opt
   compile.overlays = options.overlays;
   compilation_ = compiler::compileFile(path_, compile);
   for (std::size_t id = 0; id < compilation_.sources.size(); ++id) {
-    lines_.push_back(std::make_unique<LineIndex>(
-        compilation_.sources.file(static_cast<FileId>(id)).text));
+    lines_.push_back(
+        std::make_unique<LineIndex>(compilation_.sources.file(static_cast<FileId>(id)).text));
   }
   // The root is read and parsed first, so it is the first file when it was read at all.
   if (!compilation_.files.empty() && compilation_.files.front().file != kNoFile &&
@@ -307,10 +312,11 @@ void Analysis::resolveImports(const AnalysisOptions& options) {
         candidates.push_back(target);
       } else {
         candidates.push_back(importer.parent_path() / target);
-        for (const std::string& dir : options.includeDirs) candidates.push_back(fs::path(dir) / target);
-        candidates.push_back(fs::path(options.stdlibDir.empty() ? compiler::defaultStdlibDir()
-                                                                 : options.stdlibDir) /
-                             target);
+        for (const std::string& dir : options.includeDirs)
+          candidates.push_back(fs::path(dir) / target);
+        candidates.push_back(
+            fs::path(options.stdlibDir.empty() ? compiler::defaultStdlibDir() : options.stdlibDir) /
+            target);
       }
       ImportLink link{import->pathSpan, {}};
       for (const fs::path& candidate : candidates) {

@@ -34,8 +34,8 @@ enum class SymbolKind {
 struct Symbol {
   SymbolKind kind = SymbolKind::PlanFlag;
   std::string name;
-  Span declaration;               // the name where declared; invalid for built-ins
-  std::size_t parent = kNoSymbol;  // EnumValue: its enum; Parameter: its operation
+  Span declaration;                   // the name where declared; invalid for built-ins
+  std::size_t parent = kNoSymbol;     // EnumValue: its enum; Parameter: its operation
   std::vector<std::size_t> children;  // Enum: its values; Operation: its parameters
   // What hover shows; the one matching `kind` is set.
   const ast::FlagDeclaration* flag = nullptr;
@@ -44,7 +44,7 @@ struct Symbol {
   const ast::Parameter* parameter = nullptr;
   const ast::Tree* tree = nullptr;
   const ast::Node* node = nullptr;
-  std::string path;  // Node: its path from the mission or macro
+  std::string path;                                  // Node: its path from the mission or macro
   std::vector<std::string> turnedOnBy, turnedOffBy;  // flags: paths of the nodes
 };
 

@@ -29,8 +29,12 @@ struct Token {
   std::uint32_t end;
 };
 
-bool identStart(char c) { return std::isalpha(static_cast<unsigned char>(c)) || c == '_'; }
-bool identChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+bool identStart(char c) {
+  return std::isalpha(static_cast<unsigned char>(c)) || c == '_';
+}
+bool identChar(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+}
 
 // Tokens of text[0, end): identifiers, punctuation, and the rest (numbers,
 // strings) as Other; comments are dropped.
@@ -45,7 +49,8 @@ std::vector<Token> tokenize(const std::string& text, std::uint32_t end) {
       while (i < end && text[i] != '\n') ++i;
     } else if (c == '/' && i + 1 < end && text[i + 1] == '*') {
       std::size_t close = text.find("*/", i + 2);
-      i = close == std::string::npos || close + 2 > end ? end : static_cast<std::uint32_t>(close + 2);
+      i = close == std::string::npos || close + 2 > end ? end
+                                                        : static_cast<std::uint32_t>(close + 2);
     } else if (c == '"') {
       ++i;
       while (i < end && text[i] != '"' && text[i] != '\n') i += text[i] == '\\' ? 2 : 1;
@@ -130,9 +135,9 @@ class Completer {
     }
     if (first.text == "simple" || first.text == "elementary") {
       // `simple |` or `simple label: |`
-      bool atCall = statement.size() == 1 ||
-                    (statement.size() == 3 && statement[1].kind == Token::Ident &&
-                     statement[2].text == ":");
+      bool atCall =
+          statement.size() == 1 ||
+          (statement.size() == 3 && statement[1].kind == Token::Ident && statement[2].text == ":");
       if (atCall) operations(true);
       return;
     }
@@ -180,7 +185,8 @@ class Completer {
         if (named.count(parameter.name)) continue;
         std::string detail = parameter.parameter->type.text;
         if (parameter.parameter->defaultValue) {
-          detail += " = " + std::string(analysis_.sources().text(parameter.parameter->defaultValue->span));
+          detail += " = " +
+                    std::string(analysis_.sources().text(parameter.parameter->defaultValue->span));
         }
         items_.push_back({{"label", parameter.name},
                           {"kind", kItemField},
@@ -204,7 +210,8 @@ class Completer {
         return;
       }
       std::size_t enumeration = analysis_.lookup(type);
-      if (enumeration == kNoSymbol || analysis_.symbol(enumeration).kind != SymbolKind::Enum) return;
+      if (enumeration == kNoSymbol || analysis_.symbol(enumeration).kind != SymbolKind::Enum)
+        return;
       for (std::size_t value : analysis_.symbol(enumeration).children) {
         items_.push_back({{"label", analysis_.symbol(value).name},
                           {"kind", kItemEnumMember},
@@ -216,8 +223,8 @@ class Completer {
   void statementStart(Block block) {
     switch (block) {
       case Block::Top:
-        for (const char* word : {"import", "flags", "sensors", "enum", "operation", "mission",
-                                 "macro", "world"})
+        for (const char* word :
+             {"import", "flags", "sensors", "enum", "operation", "mission", "macro", "world"})
           keyword(word, "declaration");
         return;
       case Block::Mission:
@@ -280,7 +287,8 @@ class Completer {
   void sensorFlags() {
     for (const Symbol& symbol : analysis_.symbols()) {
       if (symbol.kind != SymbolKind::SensorFlag) continue;
-      items_.push_back({{"label", symbol.name}, {"kind", kItemVariable}, {"detail", "sensor flag"}});
+      items_.push_back(
+          {{"label", symbol.name}, {"kind", kItemVariable}, {"detail", "sensor flag"}});
     }
   }
 
@@ -294,7 +302,8 @@ class Completer {
       int placeholder = 0;
       for (std::size_t child : symbol.children) {
         const ast::Parameter& parameter = *analysis_.symbol(child).parameter;
-        detail += (detail.size() > 1 ? ", " : "") + parameter.name.text + ": " + parameter.type.text;
+        detail +=
+            (detail.size() > 1 ? ", " : "") + parameter.name.text + ": " + parameter.type.text;
         if (parameter.defaultValue) continue;
         if (placeholder++ > 0) snippet += ", ";
         snippet += parameter.name.text + ": ${" + std::to_string(placeholder) + ":" +
@@ -310,11 +319,13 @@ class Completer {
   }
 
   void types() {
-    for (const char* type : {"bool", "int", "number", "string", "length", "duration", "angle", "speed"})
+    for (const char* type :
+         {"bool", "int", "number", "string", "length", "duration", "angle", "speed"})
       items_.push_back({{"label", type}, {"kind", kItemTypeParameter}, {"detail", "type"}});
     for (const Symbol& symbol : analysis_.symbols()) {
       if (symbol.kind == SymbolKind::Enum)
-        items_.push_back({{"label", symbol.name}, {"kind", kItemTypeParameter}, {"detail", "enum"}});
+        items_.push_back(
+            {{"label", symbol.name}, {"kind", kItemTypeParameter}, {"detail", "enum"}});
     }
   }
 
@@ -323,8 +334,10 @@ class Completer {
   }
 
   void clauseKeyword(const std::string& word) {
-    items_.push_back(
-        {{"label", word}, {"kind", kItemKeyword}, {"detail", "clause"}, {"insertText", word + ": "}});
+    items_.push_back({{"label", word},
+                      {"kind", kItemKeyword},
+                      {"detail", "clause"},
+                      {"insertText", word + ": "}});
   }
 
   const Analysis& analysis_;

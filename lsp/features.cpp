@@ -14,7 +14,9 @@ json toJson(const Position& position) {
   return {{"line", position.line}, {"character", position.character}};
 }
 
-json toJson(const Range& range) { return {{"start", toJson(range.start)}, {"end", toJson(range.end)}}; }
+json toJson(const Range& range) {
+  return {{"start", toJson(range.start)}, {"end", toJson(range.end)}};
+}
 
 namespace {
 
@@ -24,9 +26,12 @@ json location(const Analysis& analysis, Span span) {
 
 int severityOf(Severity severity) {
   switch (severity) {
-    case Severity::Error: return lsp_kind::kError;
-    case Severity::Warning: return lsp_kind::kWarning;
-    case Severity::Note: return lsp_kind::kInformation;
+    case Severity::Error:
+      return lsp_kind::kError;
+    case Severity::Warning:
+      return lsp_kind::kWarning;
+    case Severity::Note:
+      return lsp_kind::kInformation;
   }
   return lsp_kind::kError;
 }
@@ -91,6 +96,35 @@ json publishDiagnostics(const Analysis& analysis, std::optional<int> version) {
   return params;
 }
 
+json codeActions(const Analysis& analysis, const Range& range) {
+  json actions = json::array();
+  FileId root = analysis.root();
+  if (root == kNoFile) return actions;
+  auto before = [](const Position& a, const Position& b) {
+    return a.line < b.line || (a.line == b.line && a.character < b.character);
+  };
+  for (const Diagnostic& d : analysis.compilation().diagnostics.all()) {
+    if (d.span.file != root || d.fixes.empty()) continue;
+    Range shown = analysis.range(d.span);
+    if (before(shown.end, range.start) || before(range.end, shown.start)) continue;
+    json diagnostic = {{"range", toJson(shown)},
+                       {"severity", severityOf(d.severity)},
+                       {"code", std::string(info(d.kind).code)},
+                       {"source", "marie"},
+                       {"message", d.message}};
+    for (const FixIt& fix : d.fixes) {
+      if (fix.span.file != root) continue;
+      json edit = {{"range", toJson(analysis.range(fix.span))}, {"newText", fix.replacement}};
+      actions.push_back({{"title", fix.message.empty() ? "apply the fix" : fix.message},
+                         {"kind", "quickfix"},
+                         {"diagnostics", json::array({diagnostic})},
+                         {"isPreferred", d.fixes.size() == 1},
+                         {"edit", {{"changes", {{analysis.uri(), json::array({edit})}}}}}});
+    }
+  }
+  return actions;
+}
+
 namespace {
 
 std::string flagList(const std::vector<std::string>& paths) {
@@ -110,8 +144,7 @@ const ast::Condition* clauseCondition(const std::vector<ast::Clause>& clauses,
 
 std::string conditionOrNone(const std::vector<ast::Clause>& clauses, ast::ClauseKind kind) {
   const ast::Condition* condition = clauseCondition(clauses, kind);
-  return condition && !condition->literals.empty() ? "`" + conditionText(*condition) + "`"
-                                                   : "none";
+  return condition && !condition->literals.empty() ? "`" + conditionText(*condition) + "`" : "none";
 }
 
 std::string parameterText(const Analysis& analysis, const ast::Parameter& parameter) {
@@ -131,14 +164,17 @@ std::string signature(const Analysis& analysis, const ast::OperationDeclaration&
   return text + ");";
 }
 
-std::string codeBlock(const std::string& code) { return "```marie\n" + code + "\n```\n"; }
+std::string codeBlock(const std::string& code) {
+  return "```marie\n" + code + "\n```\n";
+}
 
 std::string hoverText(const Analysis& analysis, const Symbol& symbol) {
   switch (symbol.kind) {
     case SymbolKind::PlanFlag:
       return codeBlock("flags { " + symbol.name + " }") + "plan flag, initially `" +
-             (symbol.flag->initial ? "true" : "false") + "`\n\nturned on by: " +
-             flagList(symbol.turnedOnBy) + "\n\nturned off by: " + flagList(symbol.turnedOffBy);
+             (symbol.flag->initial ? "true" : "false") +
+             "`\n\nturned on by: " + flagList(symbol.turnedOnBy) +
+             "\n\nturned off by: " + flagList(symbol.turnedOffBy);
     case SymbolKind::SensorFlag:
       return codeBlock("sensors { " + symbol.name + " }") + "sensor flag, initially `" +
              (symbol.flag->initial ? "true" : "false") +
@@ -161,10 +197,11 @@ std::string hoverText(const Analysis& analysis, const Symbol& symbol) {
              symbol.operation->name.text + "`" +
              (symbol.parameter->defaultValue ? "; may be left out" : "");
     case SymbolKind::Macro:
-      return codeBlock("macro " + symbol.name) +
-             "preconditions: initial " + conditionOrNone(symbol.tree->clauses, ast::ClauseKind::Initial) +
-             ", during " + conditionOrNone(symbol.tree->clauses, ast::ClauseKind::During) +
-             "\n\nachieves (final): " + conditionOrNone(symbol.tree->clauses, ast::ClauseKind::Final);
+      return codeBlock("macro " + symbol.name) + "preconditions: initial " +
+             conditionOrNone(symbol.tree->clauses, ast::ClauseKind::Initial) + ", during " +
+             conditionOrNone(symbol.tree->clauses, ast::ClauseKind::During) +
+             "\n\nachieves (final): " +
+             conditionOrNone(symbol.tree->clauses, ast::ClauseKind::Final);
     case SymbolKind::Mission:
       return codeBlock("mission " + symbol.name) + "initial " +
              conditionOrNone(symbol.tree->clauses, ast::ClauseKind::Initial) + ", during " +
@@ -198,9 +235,10 @@ json hover(const Analysis& analysis, Position position) {
   }
   const Occurrence* occurrence = analysis.occurrenceAt(analysis.root(), offset);
   if (!occurrence) return nullptr;
-  return {{"contents",
-           {{"kind", "markdown"}, {"value", hoverText(analysis, analysis.symbol(occurrence->symbol))}}},
-          {"range", toJson(analysis.range(occurrence->span))}};
+  return {
+      {"contents",
+       {{"kind", "markdown"}, {"value", hoverText(analysis, analysis.symbol(occurrence->symbol))}}},
+      {"range", toJson(analysis.range(occurrence->span))}};
 }
 
 json definition(const Analysis& analysis, Position position) {
@@ -269,10 +307,9 @@ json nodeSymbols(const Analysis& analysis, const std::vector<ast::Node>& nodes,
     const ast::Node& node = nodes[i];
     std::string path = parentPath + "/" + names[i];
     bool leaf = node.kind == ast::NodeKind::Simple || node.kind == ast::NodeKind::Elementary;
-    json symbol = documentSymbol(analysis, names[i],
-                                 std::string(nodeKindName(node.kind)) + " " + path,
-                                 leaf ? kMethod : kStruct, node.span,
-                                 node.label ? node.label->span : node.keyword);
+    json symbol = documentSymbol(
+        analysis, names[i], std::string(nodeKindName(node.kind)) + " " + path,
+        leaf ? kMethod : kStruct, node.span, node.label ? node.label->span : node.keyword);
     symbol["children"] = nodeSymbols(analysis, node.successors, path);
     children.push_back(std::move(symbol));
   }
@@ -287,19 +324,19 @@ json documentSymbols(const Analysis& analysis) {
   if (!file) return result;
   for (const ast::Declaration& declaration : file->declarations) {
     if (auto* import = std::get_if<ast::Import>(&declaration)) {
-      result.push_back(documentSymbol(analysis, import->path, "import", kFile, import->span,
-                                      import->pathSpan));
+      result.push_back(
+          documentSymbol(analysis, import->path, "import", kFile, import->span, import->pathSpan));
     } else if (auto* block = std::get_if<ast::FlagBlock>(&declaration)) {
       json symbol = documentSymbol(analysis, block->sensors ? "sensors" : "flags", "", kNamespace,
                                    block->span, block->keyword);
       for (const ast::FlagDeclaration& flag : block->flags) {
         Span span = flag.name.span;
         if (flag.initialSpan) span.end = flag.initialSpan->end;
-        symbol["children"].push_back(documentSymbol(
-            analysis, flag.name.text,
-            std::string(block->sensors ? "sensor" : "plan") + " flag = " +
-                (flag.initial ? "true" : "false"),
-            kBoolean, span, flag.name.span));
+        symbol["children"].push_back(
+            documentSymbol(analysis, flag.name.text,
+                           std::string(block->sensors ? "sensor" : "plan") +
+                               " flag = " + (flag.initial ? "true" : "false"),
+                           kBoolean, span, flag.name.span));
       }
       result.push_back(std::move(symbol));
     } else if (auto* enumeration = std::get_if<ast::EnumDeclaration>(&declaration)) {
@@ -320,8 +357,8 @@ json documentSymbols(const Analysis& analysis) {
       symbol["children"] = nodeSymbols(analysis, tree->successors, tree->name.text);
       result.push_back(std::move(symbol));
     } else if (auto* world = std::get_if<ast::World>(&declaration)) {
-      result.push_back(
-          documentSymbol(analysis, world->name.text, "world", kNamespace, world->span, world->name.span));
+      result.push_back(documentSymbol(analysis, world->name.text, "world", kNamespace, world->span,
+                                      world->name.span));
     }
   }
   return result;

@@ -20,6 +20,9 @@ inline constexpr int kError = 1, kWarning = 2, kInformation = 3;
 // information).
 nlohmann::json publishDiagnostics(const Analysis& analysis, std::optional<int> version);
 
+// Quick fixes: the fix-its of the document's diagnostics that touch `range`.
+nlohmann::json codeActions(const Analysis& analysis, const Range& range);
+
 nlohmann::json hover(const Analysis& analysis, Position position);
 nlohmann::json definition(const Analysis& analysis, Position position);
 nlohmann::json references(const Analysis& analysis, Position position, bool includeDeclaration);

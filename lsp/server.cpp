@@ -21,7 +21,9 @@ struct RequestError {
   std::string message;
 };
 
-void log(const std::string& text) { std::cerr << "marie lsp: " << text << std::endl; }
+void log(const std::string& text) {
+  std::cerr << "marie lsp: " << text << std::endl;
+}
 
 const json& member(const json& object, const char* name) {
   if (!object.is_object() || !object.contains(name)) {
@@ -57,7 +59,8 @@ Range rangeOf(const json& value) {
 bool hasExtension(const std::string& path) {
   for (const char* extension : {".plan", ".macro", ".world"}) {
     std::string_view e(extension);
-    if (path.size() >= e.size() && path.compare(path.size() - e.size(), e.size(), e) == 0) return true;
+    if (path.size() >= e.size() && path.compare(path.size() - e.size(), e.size(), e) == 0)
+      return true;
   }
   return false;
 }
@@ -85,8 +88,9 @@ void Server::respondError(const json& id, int code, const std::string& message) 
 }
 
 void Server::notify(const std::string& method, json params) {
-  outgoing_.push_back(json{{"jsonrpc", "2.0"}, {"method", method}, {"params", std::move(params)}}
-                          .dump(-1, ' ', false, json::error_handler_t::replace));
+  outgoing_.push_back(
+      json{{"jsonrpc", "2.0"}, {"method", method}, {"params", std::move(params)}}.dump(
+          -1, ' ', false, json::error_handler_t::replace));
 }
 
 std::vector<std::string> Server::takeOutgoing() {
@@ -134,7 +138,9 @@ void Server::receive(const std::string& body) {
     respondError(replyId, error_code::kInvalidRequest, "`method` must be a string");
     return;
   }
-  json params = message.contains("params") ? message["params"] : json::object();
+  // An absent (or null) `params` is an empty one.
+  json params = message.contains("params") && !message["params"].is_null() ? message["params"]
+                                                                           : json::object();
   if (!params.is_object() && !params.is_array()) {
     respondError(replyId, error_code::kInvalidRequest, "`params` must be an object or an array");
     return;
@@ -210,6 +216,10 @@ json Server::request(const std::string& method, const json& params) {
     std::string uri = uriOf();
     return documentSymbols(analysisOf(uri, document(params)));
   }
+  if (method == "textDocument/codeAction") {
+    std::string uri = uriOf();
+    return codeActions(analysisOf(uri, document(params)), rangeOf(member(params, "range")));
+  }
   if (method == "textDocument/formatting") {
     Document& doc = document(params);
     return formatDocument(doc.path, doc.text);
@@ -251,7 +261,8 @@ json Server::initialize(const json& params) {
             {"referencesProvider", true},
             {"completionProvider", {{"triggerCharacters", completionTriggers}}},
             {"documentSymbolProvider", true},
-            {"documentFormattingProvider", true}}},
+            {"documentFormattingProvider", true},
+            {"codeActionProvider", {{"codeActionKinds", json::array({"quickfix"})}}}}},
           {"serverInfo", {{"name", "marie"}, {"version", options_.version}}}};
 }
 
@@ -278,7 +289,8 @@ void Server::didOpen(const json& params) {
   Document doc;
   doc.path = documentPath(uri);
   doc.text = stringMember(item, "text");
-  if (item.contains("version") && item["version"].is_number_integer()) doc.version = item["version"].get<int>();
+  if (item.contains("version") && item["version"].is_number_integer())
+    doc.version = item["version"].get<int>();
   documents_[uri] = std::move(doc);
   invalidateAll();
 }
@@ -298,7 +310,8 @@ void Server::didChange(const json& params) {
     }
   }
   doc.text = std::move(text);
-  if (item.contains("version") && item["version"].is_number_integer()) doc.version = item["version"].get<int>();
+  if (item.contains("version") && item["version"].is_number_integer())
+    doc.version = item["version"].get<int>();
   invalidateAll();
 }
 
@@ -332,7 +345,8 @@ void Server::publishPending() {
     if (!doc.publishDue) continue;
     doc.publishDue = false;
     try {
-      notify("textDocument/publishDiagnostics", publishDiagnostics(analysisOf(uri, doc), doc.version));
+      notify("textDocument/publishDiagnostics",
+             publishDiagnostics(analysisOf(uri, doc), doc.version));
     } catch (const std::exception& e) {
       log("checking " + uri + " failed: " + e.what());
     }

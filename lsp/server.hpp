@@ -61,8 +61,7 @@ class Server {
     bool publishDue = true;
   };
 
-  void dispatch(const std::string& method, const nlohmann::json& params,
-                const nlohmann::json* id);
+  void dispatch(const std::string& method, const nlohmann::json& params, const nlohmann::json* id);
   nlohmann::json request(const std::string& method, const nlohmann::json& params);
   void notification(const std::string& method, const nlohmann::json& params);
 

@@ -25,7 +25,9 @@ std::uint32_t utf8Length(unsigned char lead) {
   return 1;  // a continuation or invalid byte stands for itself
 }
 
-std::uint32_t utf16Units(std::uint32_t utf8Bytes) { return utf8Bytes == 4 ? 2 : 1; }
+std::uint32_t utf16Units(std::uint32_t utf8Bytes) {
+  return utf8Bytes == 4 ? 2 : 1;
+}
 
 std::uint32_t LineIndex::lineEnd(std::uint32_t line) const {
   std::uint32_t end =

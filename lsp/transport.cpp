@@ -39,7 +39,8 @@ long long contentLength(std::string_view headers, std::string& error) {
     }
     std::string_view name = line.substr(0, colon);
     std::string_view value = line.substr(colon + 1);
-    while (!value.empty() && (value.front() == ' ' || value.front() == '\t')) value.remove_prefix(1);
+    while (!value.empty() && (value.front() == ' ' || value.front() == '\t'))
+      value.remove_prefix(1);
     while (!value.empty() && (value.back() == ' ' || value.back() == '\t')) value.remove_suffix(1);
     if (!equalsIgnoringCase(name, "Content-Length")) continue;
     long long parsed = 0;

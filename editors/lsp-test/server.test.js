@@ -96,6 +96,17 @@ test('didOpen publishes the error at its UTF-16 range', async () => {
   assert.equal(error.relatedInformation[0].location.uri, uri);
 });
 
+test('codeAction offers the fix-it as a quick fix', async () => {
+  const start = find(BROKEN, 'pth_found');
+  const range = { start, end: { line: start.line, character: start.character + 9 } };
+  const actions = await connection.sendRequest(lsp.CodeActionRequest.type, {
+    textDocument: doc, range, context: { diagnostics: [] },
+  });
+  assert.equal(actions.length, 1);
+  assert.equal(actions[0].kind, 'quickfix');
+  assert.deepEqual(actions[0].edit.changes[uri], [{ range, newText: 'path_found' }]);
+});
+
 test('hover on a flag tells its kind, initial value and the nodes that turn it on', async () => {
   const hover = await connection.sendRequest(lsp.HoverRequest.type, at('path_found', 0));
   const text = hover.contents.value;
