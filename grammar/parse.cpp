@@ -810,7 +810,6 @@ MARIE_ERROR_POINT(world_name, "expected the world's name after `world`", S::None
 MARIE_ERROR_POINT(world_open, "expected `{` after the world's name");
 MARIE_ERROR_POINT(world_close,
                   "expected a world rule (`init:`, `at`, `on` or `OPERATION -> OUTCOMES;`) or `}`");
-MARIE_ERROR_POINT(world_item, "expected a world rule");
 MARIE_ERROR_POINT(init_colon, "expected `:` after `init`");
 MARIE_ERROR_POINT(time_colon, "expected `:` after the time");
 MARIE_ERROR_POINT(assignments, "expected a sensor assignment such as `obstacle = true` after `:`",
