@@ -30,6 +30,7 @@ struct RtNode {
   bool hasFinal = false;
   bool hasDuring = false;
   bool hasTurns = false;
+  bool operationLive = false;  // leaf: started in the world and neither finished nor aborted
   std::uint16_t depth = 0;
   std::uint32_t parent = kNone, firstChild = kNone, nextSibling = kNone, lastChild = kNone;
   std::uint32_t source = kNone;  // the IR node it was made from
@@ -115,6 +116,7 @@ class Executor {
   void complete(std::uint32_t n);
   void fail(std::uint32_t n, const char* reason);
   void haltChildren(std::uint32_t n);
+  void abortOperation(std::uint32_t n);
   void finish(std::uint32_t n, State state, const char* reason, EventKind kind);
   void propagate(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
@@ -407,6 +409,7 @@ bool Executor::start(std::uint32_t n) {
       node.handle = handleNodes_.size() + 1;
       handleNodes_.push_back(n);
       if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
+      node.operationLive = true;
       world_.start(OperationStart{node.handle, node.source, &program_.calls[ir.call], now_});
       return true;
     }
@@ -619,7 +622,15 @@ void Executor::complete(std::uint32_t n) {
 
 void Executor::fail(std::uint32_t n, const char* reason) {
   haltChildren(n);
+  abortOperation(n);
   finish(n, State::Failed, reason, EventKind::Failure);
+}
+
+// A leaf that stops before its operation finished stops the operation too.
+void Executor::abortOperation(std::uint32_t n) {
+  if (!nodes_[n].operationLive) return;
+  nodes_[n].operationLive = false;
+  world_.abort(nodes_[n].handle, now_);
 }
 
 // Halts the running nodes below n, deepest first, siblings in order.
@@ -627,7 +638,7 @@ void Executor::haltChildren(std::uint32_t n) {
   for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling) {
     if (!running(c)) continue;
     haltChildren(c);
-    if (ir::isLeaf(nodes_[c].kind)) world_.abort(nodes_[c].handle, now_);
+    abortOperation(c);
     finish(c, State::Failed, "aborted", EventKind::Failure);
   }
 }
@@ -752,6 +763,7 @@ void Executor::settle(Millis now) {
       if (op.handle == 0 || op.handle > handleNodes_.size()) continue;
       std::uint32_t n = handleNodes_[op.handle - 1];
       if (!running(n) || nodes_[n].handle != op.handle) continue;
+      nodes_[n].operationLive = false;
       if (op.ok) {
         complete(n);
       } else {
@@ -765,7 +777,6 @@ void Executor::settle(Millis now) {
       deadlines_.pop();
       if (!running(due.node) || nodes_[due.node].serial != due.serial) continue;
       happened = true;
-      world_.abort(nodes_[due.node].handle, now);
       fail(due.node, "timeout");
       propagate(due.node);
     }

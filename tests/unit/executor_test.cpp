@@ -289,3 +289,44 @@ TEST_CASE("an interrupt halts the running nodes and reports why") {
   CHECK(run.result.reason == "interrupted");
   CHECK(run.trace.back().reason == "interrupted");
 }
+
+namespace {
+
+// Operations never finish; sensor `s` turns true at 1 s. Records the aborts.
+class AbortRecorder : public marie::runtime::World {
+ public:
+  void bind(const marie::ir::Program&, marie::runtime::Random&) override {}
+  void initialSensors(std::vector<marie::runtime::SensorChange>&) override {}
+  void advance(marie::runtime::Millis) override {}
+  void start(const marie::runtime::OperationStart& start) override { started.push_back(start.handle); }
+  void abort(marie::runtime::OperationHandle handle, marie::runtime::Millis) override {
+    aborted.push_back(handle);
+  }
+  void sensorChanges(marie::runtime::Millis now, std::vector<marie::runtime::SensorChange>& out) override {
+    if (now >= 1000 && !sent) {
+      out.push_back({0, true, now});
+      sent = true;
+    }
+  }
+  void finished(marie::runtime::Millis, std::vector<marie::runtime::FinishedOperation>&) override {}
+  void halt() override {}
+  std::vector<marie::runtime::OperationHandle> started, aborted;
+  bool sent = false;
+};
+
+}  // namespace
+
+TEST_CASE("a leaf that fails on its own during or a timeout has its operation aborted") {
+  auto compilation = marie::testing::compileInline(R"(
+    sensors { s }
+    operation drive(); operation wait();
+    mission m { simple drive() { during: !s; } simple wait() { timeout: 1 s; } }
+  )");
+  REQUIRE(compilation);
+  AbortRecorder world;
+  auto planner = marie::runtime::makePlanner("none", *compilation->program);
+  marie::runtime::RunOptions options;
+  marie::runtime::runMission(*compilation->program, world, *planner, options, nullptr);
+  REQUIRE(world.started.size() == 1);
+  CHECK(world.aborted == world.started);
+}
