@@ -316,7 +316,7 @@ class AbortRecorder : public marie::runtime::World {
 
 }  // namespace
 
-TEST_CASE("a leaf that fails on its own during or a timeout has its operation aborted") {
+TEST_CASE("a leaf that fails on its own during has its operation aborted in the world") {
   auto compilation = marie::testing::compileInline(R"(
     sensors { s }
     operation drive(); operation wait();
