@@ -14,8 +14,9 @@ namespace {
 
 constexpr Millis kPhysicsStepMs = 10;
 constexpr Millis kCycleMs = 100;
-constexpr std::string_view kFlagNames[] = {"obstacle_near", "collided", "wall_left", "wall_right"};
-enum FlagIndex { kObstacleNear, kCollided, kWallLeft, kWallRight };
+constexpr std::string_view kFlagNames[] = {"obstacle_near", "collided", "wall_left", "wall_right",
+                                           "map_fresh"};
+enum FlagIndex { kObstacleNear, kCollided, kWallLeft, kWallRight, kMapFresh };
 
 double degrees(double d) {
   return d * kPi / 180;
@@ -212,7 +213,10 @@ void HallwayWorld::senseAll() {
       Vec2 dir{std::cos(sensorPose.heading), std::sin(sensorPose.heading)};
       echoes_.push_back({clock_, s, at, at + r * dir, m.wide, r >= spec.maxRange});
     }
-    if (m.wide && clock_ % parameters_.mapIntervalMs == 0) {
+    // The rear sensors look where the robot has been: they guard backing off
+    // but do not feed the map.
+    bool mapped = m.wide && s != kRear && s != kRearLeft && s != kRearRight;
+    if (mapped && clock_ % parameters_.mapIntervalMs == 0) {
       // The map is built where the robot believes it is.
       Vec2 bAt = belief.toWorld(m.position);
       grid_.integrate({bAt.x(), bAt.y(), belief.heading + m.direction}, spec.halfBeam, r,
@@ -266,6 +270,8 @@ void HallwayWorld::updateFlags() {
   };
   setFlag(kWallLeft, wallBeside(kLeftAhead, kLeftBehind));
   setFlag(kWallRight, wallBeside(kRightAhead, kRightBehind));
+  if (flags_[kMapFresh] && base_.odometer() - scannedAt_ > parameters_.freshDistance)
+    setFlag(kMapFresh, false);
 }
 
 void HallwayWorld::setFlag(int flag, bool value) {
@@ -424,6 +430,7 @@ void HallwayWorld::planTo(Running& r) {
   const NamedPoint* goal = map_.point(r.target);
   path_ = grid_.planPath(base_.estimate().position(), goal->pose.position());
   pathProgress_ = 0;
+  setFlag(kMapFresh, false);  // the fresh map has been used
   finish(r.handle, !path_.empty());
 }
 
@@ -585,6 +592,8 @@ void HallwayWorld::controlScan(Running& r) {
   r.startHeading = heading;
   double remaining = 2 * kPi - r.turned;
   if (remaining < degrees(1)) {
+    setFlag(kMapFresh, true);
+    scannedAt_ = base_.odometer();
     finishMotion(true);
     return;
   }

@@ -73,6 +73,7 @@ struct HallwayParameters {
   double wallAgreement = 0.25;    // m, the pair's readings agree within this
   double wallLostDistance = 2.0;  // m driven without a wall before the follower gives up
   double turnRate = 0.5;          // rad/s, turning and scanning on the spot
+  double freshDistance = 0.5;     // m driven after a scan before the map counts as stale
   double backOffSpeed = 0.2;      // m/s
 };
 
@@ -201,13 +202,14 @@ class HallwayWorld : public World {
   std::vector<SensorChange> changes_;
   OperationHandle nextOwnHandle_ = 1ull << 62;
 
-  // Sensor flags: obstacle_near, collided, wall_left, wall_right.
-  static constexpr int kFlagCount = 4;
+  // Sensor flags: obstacle_near, collided, wall_left, wall_right, map_fresh.
+  static constexpr int kFlagCount = 5;
   std::array<bool, kFlagCount> flags_{};
   std::array<ir::FlagId, kFlagCount> flagIds_;
   std::array<int, 3> obstacleCounts_{};  // front, front left, front right
   int clearCount_ = 0;
   double activeSafety_ = 0.5;
+  double scannedAt_ = 0;  // odometer at the end of the last scan
 
   std::vector<Vec2> path_;
   std::size_t pathProgress_ = 0;

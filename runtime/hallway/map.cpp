@@ -128,6 +128,7 @@ int Map::row(double y) const {
 void Map::index() {
   columns_ = std::max(1, static_cast<int>(std::ceil((bounds.max.x() - bounds.min.x()) / kBucket)));
   rows_ = std::max(1, static_cast<int>(std::ceil((bounds.max.y() - bounds.min.y()) / kBucket)));
+  for (Wall& wall : walls) wall.unit = (wall.segment.b - wall.segment.a).normalized();
   std::vector<std::vector<std::uint32_t>> buckets(static_cast<std::size_t>(columns_) * rows_);
   for (std::uint32_t w = 0; w < walls.size(); ++w) {
     const Segment& s = walls[w].segment;

@@ -23,6 +23,7 @@ struct Wall {
   Segment segment;
   Material material;
   bool obstacle = false;  // an edge of an obstacle box rather than of a wall
+  Vec2 unit{1, 0};        // along the segment, set by Map::index()
 };
 
 struct NamedPoint {

@@ -59,20 +59,28 @@ void OccupancyGrid::integrate(const Pose& pose, double halfBeam, double reading,
   y0 = std::max(y0, 0);
   x1 = std::min(x1, width_ - 1);
   y1 = std::min(y1, height_ - 1);
-  const double cosHalf = std::cos(halfBeam);
-  const Vec2 axis{std::cos(pose.heading), std::sin(pose.heading)};
+  // Squared distances and dot products only: this runs for every wide reading.
+  const double cos2 = std::cos(halfBeam) * std::cos(halfBeam);
+  const double ax = std::cos(pose.heading), ay = std::sin(pose.heading);
+  const double reach2 = reach * reach;
+  const double arcLow2 = echo ? std::pow(std::max(0.0, reading - res), 2) : reach2 + 1;
+  const double arcHigh2 = echo ? std::pow(reading + res, 2) : reach2 + 1;
+  const float hit = float(parameters_.hitUpdate), pass = float(parameters_.passUpdate);
   const float bound = float(parameters_.clampLogOdds);
   for (int cy = y0; cy <= y1; ++cy) {
+    const double dy = origin_.y() + (cy + 0.5) * res - o.y();
+    float* row = &logOdds_[index(0, cy)];
     for (int cx = x0; cx <= x1; ++cx) {
-      Vec2 d = cellCentre(cx, cy) - o;
-      double dist = d.norm();
-      if (dist < 1e-9 || dist > reach) continue;
-      if (d.dot(axis) < cosHalf * dist) continue;  // outside the cone
-      float& cell = logOdds_[index(cx, cy)];
-      if (echo && std::abs(dist - reading) <= res)
-        cell = std::min(bound, cell + float(parameters_.hitUpdate));
-      else if (!echo || dist < reading - res)
-        cell = std::max(-bound, cell + float(parameters_.passUpdate));
+      const double dx = origin_.x() + (cx + 0.5) * res - o.x();
+      const double d2 = dx * dx + dy * dy;
+      if (d2 > reach2 || d2 < 1e-12) continue;
+      const double along = dx * ax + dy * ay;
+      if (along <= 0 || along * along < cos2 * d2) continue;  // outside the cone
+      float& cell = row[cx];
+      if (d2 >= arcLow2 && d2 <= arcHigh2)
+        cell = std::min(bound, cell + hit);
+      else if (d2 < arcLow2)
+        cell = std::max(-bound, cell + pass);
     }
   }
 }
@@ -80,69 +88,76 @@ void OccupancyGrid::integrate(const Pose& pose, double halfBeam, double reading,
 std::vector<Vec2> OccupancyGrid::planPath(const Vec2& from, const Vec2& to) const {
   int sx, sy, gx, gy;
   if (!cellOf(from, sx, sy) || !cellOf(to, gx, gy)) return {};
-  // Grow the occupied cells by the inflation radius.
+  // Search a window around start and goal: a path that leaves it by more
+  // than a few metres is no path the driver should take.
+  const int margin = static_cast<int>(std::ceil(kSearchMargin / parameters_.resolution));
+  const int wx0 = std::max(0, std::min(sx, gx) - margin),
+            wy0 = std::max(0, std::min(sy, gy) - margin);
+  const int wx1 = std::min(width_ - 1, std::max(sx, gx) + margin);
+  const int wy1 = std::min(height_ - 1, std::max(sy, gy) + margin);
+  const int w = wx1 - wx0 + 1, h = wy1 - wy0 + 1;
+  auto local = [&](int x, int y) { return static_cast<std::size_t>(y - wy0) * w + (x - wx0); };
+
+  // Grow the occupied cells by the inflation radius (from just outside the
+  // window too, so that walls at its edge still count).
   const int reach = static_cast<int>(std::ceil(parameters_.inflation / parameters_.resolution));
   const double reach2 = std::pow(parameters_.inflation / parameters_.resolution, 2);
-  std::vector<std::uint8_t> blocked(logOdds_.size(), 0);
-  for (int cy = 0; cy < height_; ++cy) {
-    for (int cx = 0; cx < width_; ++cx) {
+  blocked_.assign(static_cast<std::size_t>(w) * h, 0);
+  for (int cy = std::max(0, wy0 - reach); cy <= std::min(height_ - 1, wy1 + reach); ++cy) {
+    for (int cx = std::max(0, wx0 - reach); cx <= std::min(width_ - 1, wx1 + reach); ++cx) {
       if (!occupied(cx, cy)) continue;
-      for (int dy = -reach; dy <= reach; ++dy) {
-        int y = cy + dy;
-        if (y < 0 || y >= height_) continue;
-        for (int dx = -reach; dx <= reach; ++dx) {
-          int x = cx + dx;
-          if (x < 0 || x >= width_ || dx * dx + dy * dy > reach2) continue;
-          blocked[index(x, y)] = 1;
+      for (int y = std::max(wy0, cy - reach); y <= std::min(wy1, cy + reach); ++y) {
+        for (int x = std::max(wx0, cx - reach); x <= std::min(wx1, cx + reach); ++x) {
+          if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= reach2) blocked_[local(x, y)] = 1;
         }
       }
     }
   }
-  if (blocked[index(gx, gy)]) return {};
-  blocked[index(sx, sy)] = 0;
+  if (blocked_[local(gx, gy)]) return {};
+  blocked_[local(sx, sy)] = 0;
 
   const double diagonal = std::sqrt(2.0);
   auto heuristic = [&](int x, int y) {  // octile distance
     int dx = std::abs(x - gx), dy = std::abs(y - gy);
     return (dx + dy) + (diagonal - 2) * std::min(dx, dy);
   };
-  const std::size_t n = logOdds_.size();
-  std::vector<double> cost(n, std::numeric_limits<double>::infinity());
-  std::vector<std::int32_t> cameFrom(n, -1);
-  std::vector<std::uint8_t> closed(n, 0);
-  using Entry = std::pair<double, std::int32_t>;  // f, cell
+  const std::size_t n = blocked_.size();
+  cost_.assign(n, std::numeric_limits<double>::infinity());
+  cameFrom_.assign(n, -1);
+  closed_.assign(n, 0);
+  using Entry = std::pair<double, std::int32_t>;  // f, cell in the window
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> open;
-  std::size_t start = index(sx, sy), goal = index(gx, gy);
-  cost[start] = 0;
+  const std::size_t start = local(sx, sy), goal = local(gx, gy);
+  cost_[start] = 0;
   open.push({heuristic(sx, sy), static_cast<std::int32_t>(start)});
   static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
   static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
   while (!open.empty()) {
     auto [f, cell] = open.top();
     open.pop();
-    if (closed[cell]) continue;
-    closed[cell] = 1;
+    if (closed_[cell]) continue;
+    closed_[cell] = 1;
     if (static_cast<std::size_t>(cell) == goal) break;
-    int x = cell % width_, y = cell / width_;
+    int x = wx0 + cell % w, y = wy0 + cell / w;
     for (int k = 0; k < 8; ++k) {
       int nx = x + kDx[k], ny = y + kDy[k];
-      if (nx < 0 || ny < 0 || nx >= width_ || ny >= height_) continue;
-      std::size_t next = index(nx, ny);
-      if (blocked[next] || closed[next]) continue;
+      if (nx < wx0 || ny < wy0 || nx > wx1 || ny > wy1) continue;
+      std::size_t next = local(nx, ny);
+      if (blocked_[next] || closed_[next]) continue;
       // No corner cutting: a diagonal step needs both side cells free.
-      if (k >= 4 && (blocked[index(x + kDx[k], y)] || blocked[index(x, y + kDy[k])])) continue;
-      double c = cost[cell] + (k < 4 ? 1.0 : diagonal);
-      if (c < cost[next]) {
-        cost[next] = c;
-        cameFrom[next] = cell;
+      if (k >= 4 && (blocked_[local(nx, y)] || blocked_[local(x, ny)])) continue;
+      double c = cost_[cell] + (k < 4 ? 1.0 : diagonal);
+      if (c < cost_[next]) {
+        cost_[next] = c;
+        cameFrom_[next] = cell;
         open.push({c + heuristic(nx, ny), static_cast<std::int32_t>(next)});
       }
     }
   }
-  if (!closed[goal]) return {};
+  if (!closed_[goal]) return {};
   std::vector<Vec2> path;
-  for (std::int32_t c = static_cast<std::int32_t>(goal); c != -1; c = cameFrom[c])
-    path.push_back(cellCentre(c % width_, c / width_));
+  for (std::int32_t c = static_cast<std::int32_t>(goal); c != -1; c = cameFrom_[c])
+    path.push_back(cellCentre(wx0 + c % w, wy0 + c / w));
   std::reverse(path.begin(), path.end());
   if (path.size() == 1) path.push_back(to);
   path.front() = from;

@@ -54,10 +54,16 @@ class OccupancyGrid {
 
  private:
   std::size_t index(int cx, int cy) const { return static_cast<std::size_t>(cy) * width_ + cx; }
+  static constexpr double kSearchMargin = 3.0;  // metres around start and goal
+
   GridParameters parameters_;
   Vec2 origin_{0, 0};
   int width_ = 0, height_ = 0;
   std::vector<float> logOdds_;
+  // Scratch space of planPath, kept between calls.
+  mutable std::vector<std::uint8_t> blocked_, closed_;
+  mutable std::vector<double> cost_;
+  mutable std::vector<std::int32_t> cameFrom_;
 };
 
 }  // namespace marie::runtime::hallway

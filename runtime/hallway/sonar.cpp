@@ -12,37 +12,30 @@ double degrees(double d) {
   return d * kPi / 180;
 }
 
-// The incidence angle between a ray and a wall (0 at normal incidence).
-double incidence(const Vec2& direction, const Segment& s) {
-  Vec2 edge = (s.b - s.a).normalized();
-  double along = std::abs(direction.dot(edge));  // sine of the incidence
-  return std::asin(std::min(1.0, along));
-}
-
-Vec2 mirror(const Vec2& direction, const Segment& s) {
-  Vec2 edge = (s.b - s.a).normalized();
-  Vec2 normal{-edge.y(), edge.x()};
+Vec2 mirror(const Vec2& direction, const Wall& wall) {
+  Vec2 normal{-wall.unit.y(), wall.unit.x()};
   return direction - 2 * direction.dot(normal) * normal;
 }
 
 // The echo range of one ray, or a negative value when it is lost.
+// `sineLimit` holds the sines of the materials' critical angles.
 double traceRay(const Map& map, const Vec2& origin, const Vec2& direction, double maxRange,
-                const Acoustics& acoustics) {
+                const std::array<double, kMaterialCount>& sineLimit) {
   auto first = map.castRay(origin, direction, maxRange);
   if (!first) return -1;
   const Wall& wall = map.walls[first->wall];
-  if (incidence(direction, wall.segment) <= acoustics.criticalAngle[int(wall.material)])
-    return first->range;
+  // The sine of the incidence angle is the ray's component along the wall.
+  if (std::abs(direction.dot(wall.unit)) <= sineLimit[int(wall.material)]) return first->range;
   // Specular: the sound goes on as from a mirror. It can only come back by
   // the same route, so the reading is the length of the whole route.
   Vec2 hitPoint = origin + first->range * direction;
-  Vec2 bounced = mirror(direction, wall.segment);
+  Vec2 bounced = mirror(direction, wall);
   double left = maxRange - first->range;
   if (left <= 0) return -1;
   auto second = map.castRay(hitPoint + 1e-6 * bounced, bounced, left);
   if (!second) return -1;
   const Wall& other = map.walls[second->wall];
-  if (incidence(bounced, other.segment) > acoustics.criticalAngle[int(other.material)]) return -1;
+  if (std::abs(bounced.dot(other.unit)) > sineLimit[int(other.material)]) return -1;
   return first->range + second->range;
 }
 
@@ -60,13 +53,19 @@ Acoustics defaultAcoustics() {
 
 double traceBeam(const Map& map, const Pose& pose, const SonarSpec& spec,
                  const Acoustics& acoustics) {
+  std::array<double, kMaterialCount> sineLimit;
+  for (int m = 0; m < kMaterialCount; ++m) sineLimit[m] = std::sin(acoustics.criticalAngle[m]);
   double best = spec.maxRange;
   Vec2 origin = pose.position();
+  // The fan's directions by rotating the first one step by step.
+  double first = spec.rays == 1 ? 0 : -spec.halfBeam;
+  double step = spec.rays == 1 ? 0 : 2 * spec.halfBeam / (spec.rays - 1);
+  Vec2 direction{std::cos(pose.heading + first), std::sin(pose.heading + first)};
+  const double c = std::cos(step), s = std::sin(step);
   for (int i = 0; i < spec.rays; ++i) {
-    double offset = spec.rays == 1 ? 0 : -spec.halfBeam + 2 * spec.halfBeam * i / (spec.rays - 1);
-    double a = pose.heading + offset;
-    double r = traceRay(map, origin, {std::cos(a), std::sin(a)}, spec.maxRange, acoustics);
+    double r = traceRay(map, origin, direction, spec.maxRange, sineLimit);
     if (r >= 0 && r < best) best = r;
+    direction = Vec2(c * direction.x() - s * direction.y(), s * direction.x() + c * direction.y());
   }
   return std::max(best, spec.minRange);
 }

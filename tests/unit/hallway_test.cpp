@@ -1,0 +1,326 @@
+// The hallway world: geometry, the sonar model, dead reckoning, A*, the path
+// driver, the wall follower, the map format and the World interface.
+#include <doctest/doctest.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "compiler/compile.hpp"
+#include "runtime/executor.hpp"
+#include "runtime/hallway/hallway_world.hpp"
+#include "runtime/planner.hpp"
+
+namespace marie::runtime::hallway {
+namespace {
+
+double degrees(double d) {
+  return d * kPi / 180;
+}
+
+// A 30 m x 4 m corridor of brick along x, open inside.
+constexpr const char* kCorridor = R"(
+wall brick -1 -2  30 -2  30 2  -1 2  -1 -2
+point start 0 0 0
+point goal  6 0 0
+point far   20 0 0
+region inside -1 -2 30 2
+)";
+
+HallwayParameters exact() {
+  HallwayParameters p;
+  p.drawRunErrors = false;
+  return p;
+}
+
+// Runs the world tick by tick until `handle` finishes or `limit` passes.
+std::optional<bool> runUntil(HallwayWorld& world, OperationHandle handle, Millis limit) {
+  std::vector<FinishedOperation> done;
+  world.finished(world.now(), done);
+  for (Millis t = world.now();; t += 100) {
+    for (const FinishedOperation& f : done) {
+      if (f.handle == handle) return f.ok;
+    }
+    if (t > limit) return std::nullopt;
+    world.advance(t + 100);
+    done.clear();
+    world.finished(t + 100, done);
+  }
+}
+
+TEST_CASE("hallway geometry: rays meet segments, regions hold points") {
+  Segment wall{{2, -1}, {2, 1}};
+  auto hit = raySegment({0, 0}, {1, 0}, wall, 10);
+  REQUIRE(hit);
+  CHECK(*hit == doctest::Approx(2.0));
+  CHECK_FALSE(raySegment({0, 0}, {-1, 0}, wall, 10));  // pointing away
+  CHECK_FALSE(raySegment({0, 0}, {1, 0}, wall, 1.5));  // out of range
+  CHECK_FALSE(raySegment({0, 2}, {1, 0}, wall, 10));   // passes above its end
+  auto slanted = raySegment({0, 0}, Vec2(1, 1).normalized(), {{1, 0}, {1, 3}}, 10);
+  REQUIRE(slanted);
+  CHECK(*slanted == doctest::Approx(std::sqrt(2.0)));
+  CHECK(segmentsIntersect({{0, 0}, {2, 2}}, {{0, 2}, {2, 0}}));
+  CHECK_FALSE(segmentsIntersect({{0, 0}, {1, 0}}, {{0, 1}, {1, 1}}));
+  CHECK(wrapAngle(degrees(270)) == doctest::Approx(degrees(-90)));
+
+  Map map = parseMap(kCorridor, "corridor.map");
+  CHECK(map.regionOf({5, 0}) == "inside");
+  CHECK(map.regionOf({40, 0}).empty());
+  auto cast = map.castRay({0, 0}, {1, 0}, 50);
+  REQUIRE(cast);
+  CHECK(cast->range == doctest::Approx(30.0));
+  CHECK(map.touches({{29, 0}, {31, 0}}));
+  CHECK_FALSE(map.touches({{1, 0}, {2, 0}}));
+}
+
+TEST_CASE("hallway map format: errors name the file and line") {
+  auto message = [](const char* text) {
+    try {
+      parseMap(text, "bad.map");
+    } catch (const WorldError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  CHECK(message("wall brick 0 0 1 0\npoint start 0 0\nwall marble 0 0 1 1\n") ==
+        "bad.map:3: unknown material `marble`; expected brick, plaster, wood, glass or metal");
+  CHECK(message("wall brick 0 0 1\npoint start 0 0\n") ==
+        "bad.map:1: a wall's coordinates come in x y pairs");
+  CHECK(message("wall brick 0 0 1 0\npoint start 0 zero\n") ==
+        "bad.map:2: expected a number for y, found `zero`");
+  CHECK(message("wall brick 0 0 1 0\n\ndoor 1 2\n") ==
+        "bad.map:3: unknown entry `door`; expected wall, obstacle, point or region");
+  CHECK(message("wall brick 0 0 1 0\npoint goal 0 0\n") ==
+        "bad.map:2: the map has no `start` point");
+  CHECK(message("wall brick 0 0 1 0\npoint start 0 0\npoint start 1 1\n") ==
+        "bad.map:3: point `start` is defined twice");
+  CHECK_THROWS_AS(loadMap("/nonexistent/course.map"), WorldError);
+}
+
+TEST_CASE("the default course parses and has the paper's places") {
+  Map map = loadMap(defaultMapPath());
+  for (const char* name : {"start", "hallway", "hall", "p2b", "p2", "p2br"})
+    CHECK_MESSAGE(map.point(name) != nullptr, name);
+  CHECK(map.regionOf(map.point("start")->pose.position()) == "start_room");
+  CHECK(map.regionOf(map.point("p2")->pose.position()) == "hall");
+  CHECK(map.regionOf({1.55, 0.5}) == "first_turn");
+  bool metal = false;
+  for (const Wall& w : map.walls) metal = metal || w.material == Material::Metal;
+  CHECK(metal);
+}
+
+TEST_CASE("sonar: an echo at normal incidence on brick, none past the critical angle on metal") {
+  const SonarSpec narrow{degrees(5), 3};
+  Map brick = parseMap("wall brick 2 -3 2 3\npoint start 0 0\n", "brick.map");
+  CHECK(traceBeam(brick, {0, 0, 0}, narrow, defaultAcoustics()) ==
+        doctest::Approx(2.0).epsilon(0.01));
+  // Rough brick still answers at 30 degrees.
+  CHECK(traceBeam(brick, {0, 0, degrees(30)}, narrow, defaultAcoustics()) < 3.0);
+
+  Map metal = parseMap("wall metal 2 -3 2 3\npoint start 0 0\n", "metal.map");
+  CHECK(traceBeam(metal, {0, 0, 0}, narrow, defaultAcoustics()) ==
+        doctest::Approx(2.0).epsilon(0.01));
+  // At 30 degrees the metal mirrors the sound away: nothing comes back.
+  CHECK(traceBeam(metal, {0, 0, degrees(30)}, narrow, defaultAcoustics()) == narrow.maxRange);
+
+  // A mirrored ray that finds a rough wall comes back by the longer route.
+  Map corner = parseMap("wall metal 2 -3 2 3\nwall brick -3 2 3 2\npoint start 0 0\n", "c.map");
+  SonarSpec one{0, 1};
+  double multipath = traceBeam(corner, {0, 0, degrees(30)}, one, defaultAcoustics());
+  double direct = 2 / std::cos(degrees(30));
+  CHECK(multipath > direct + 0.5);
+
+  // The noise model keeps readings in range and around the traced distance.
+  Random random(7);
+  double sum = 0;
+  int hits = 0;
+  for (int i = 0; i < 1000; ++i) {
+    double r = noisyReading(2.0, narrow, BeamNoise{}, random);
+    CHECK(r >= narrow.minRange);
+    CHECK(r <= narrow.maxRange);
+    if (std::abs(r - 2.0) < 0.1) {
+      sum += r;
+      ++hits;
+    }
+  }
+  CHECK(hits > 850);
+  CHECK(sum / hits == doctest::Approx(2.0).epsilon(0.01));
+}
+
+TEST_CASE("odometry: the estimate drifts from the true pose by decimetres over 15 m") {
+  OdometryErrors errors;
+  errors.diameterRatio = 1.002;
+  errors.wheelbaseRatio = 1.01;
+  Base base(BaseParameters{}, errors, {0, 0, 0}, {0, 0, 0});
+  Random random(11);
+  base.command(0.5, 0);
+  while (base.odometer() < 15) base.step(0.01, random);
+  double apart = (base.truePose().position() - base.estimate().position()).norm();
+  CHECK(base.estimate().x == doctest::Approx(15).epsilon(0.01));
+  CHECK(apart > 0.1);
+  CHECK(apart < 1.0);
+  // With perfect wheels and no slip the estimate is the truth.
+  OdometryErrors perfect{1, 1, 0, 0, 0, 0};
+  Base ideal(BaseParameters{}, perfect, {0, 0, 0}, {0, 0, 0});
+  ideal.command(0.5, 0.2);
+  for (int i = 0; i < 2000; ++i) ideal.step(0.01, random);
+  CHECK((ideal.truePose().position() - ideal.estimate().position()).norm() < 1e-9);
+}
+
+TEST_CASE("A*: a path across an open grid, none through a wall") {
+  Map map = parseMap(kCorridor, "corridor.map");
+  OccupancyGrid grid(map, GridParameters{});
+  auto path = grid.planPath({0, 0}, {6, 1});
+  REQUIRE(path.size() >= 2);
+  CHECK((path.front() - Vec2(0, 0)).norm() < 1e-9);
+  CHECK((path.back() - Vec2(6, 1)).norm() < 1e-9);
+  double length = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) length += (path[i] - path[i - 1]).norm();
+  CHECK(length < 6.5);  // close to the straight line of 6.08 m
+
+  // A wall across the corridor, sensed into the grid.
+  int x0, y0;
+  grid.cellOf({3, 0}, x0, y0);
+  for (int y = 0; y < grid.height(); ++y) grid.setLogOdds(x0, y, 2.0);
+  CHECK(grid.planPath({0, 0}, {6, 1}).empty());
+  // A goal inside the inflated walls cannot be reached either.
+  CHECK(grid.planPath({0, 0}, {0, 1.9}).empty());
+}
+
+TEST_CASE("the path driver reaches its goal; it stops for an obstacle inside its safety distance") {
+  HallwayWorld world(parseMap(kCorridor, "corridor.map"), exact());
+  Random random(3);
+  world.place({0, 0, 0}, random);
+  OperationHandle plan = world.startByName("plan_path", {{"target", 0, "goal"}}, 0);
+  REQUIRE(runUntil(world, plan, 5000) == true);
+  OperationHandle drive =
+      world.startByName("drive_path", {{"speed", 0.4}, {"safety", 0.5}}, world.now());
+  REQUIRE(runUntil(world, drive, 40000) == true);
+  CHECK((world.estimatedPose().position() - Vec2(6, 0)).norm() < 0.2);
+  CHECK((world.truePose().position() - Vec2(6, 0)).norm() < 0.3);
+  CHECK_FALSE(world.collided());
+
+  // A box stands 8 m ahead: beyond the map's range when the path is planned,
+  // so the path runs through it and the driver must stop short of it.
+  std::string blocked = std::string(kCorridor) + "obstacle crate wood 8 -1.5 8.4 1.5\n";
+  HallwayWorld boxed(parseMap(blocked, "blocked.map"), exact());
+  boxed.place({0, 0, 0}, random);
+  plan = boxed.startByName("plan_path", {{"target", 0, "far"}}, 0);
+  REQUIRE(runUntil(boxed, plan, 5000) == true);
+  drive = boxed.startByName("drive_path", {{"speed", 0.4}, {"safety", 0.5}}, boxed.now());
+  CHECK(runUntil(boxed, drive, 60000) == false);
+  CHECK(boxed.sensorFlag("obstacle_near"));
+  CHECK_FALSE(boxed.collided());
+  double front = boxed.truePose().x + boxed.parameters().base.footprint.front;
+  CHECK(front < 8.0);
+  CHECK(front > 7.2);
+}
+
+TEST_CASE("the wall follower holds its distance") {
+  HallwayWorld world(parseMap(kCorridor, "corridor.map"), exact());
+  Random random(5);
+  world.place({0, -0.9, degrees(5)}, random);  // 1.1 m from the right wall, nose off by 5 degrees
+  OperationHandle follow = world.startByName(
+      "follow_wall", {{"side", 0, "right"}, {"distance", 0.8}, {"length", 12}, {"speed", 0.5}}, 0);
+  REQUIRE(runUntil(world, follow, 60000) == true);
+  double wallDistance = world.truePose().y + 2;
+  CHECK(wallDistance == doctest::Approx(0.8).epsilon(0.1));
+  CHECK(std::abs(world.truePose().heading) < degrees(5));
+  CHECK(world.truePose().x > 11);
+  CHECK(world.sensorFlag("wall_right"));
+  CHECK_FALSE(world.sensorFlag("wall_left"));
+}
+
+TEST_CASE("turning, scanning and backing off") {
+  HallwayWorld world(parseMap(kCorridor, "corridor.map"), exact());
+  Random random(9);
+  world.place({5, 0, 0}, random);
+  CHECK_FALSE(world.sensorFlag("map_fresh"));
+  OperationHandle turn = world.startByName("turn", {{"angle", degrees(90)}}, 0);
+  REQUIRE(runUntil(world, turn, 10000) == true);
+  CHECK(world.estimatedPose().heading == doctest::Approx(degrees(90)).epsilon(0.05));
+  OperationHandle scan = world.startByName("scan", {}, world.now());
+  REQUIRE(runUntil(world, scan, 30000) == true);
+  CHECK(world.sensorFlag("map_fresh"));
+  OperationHandle back = world.startByName("back_off", {{"distance", 0.4}}, world.now());
+  REQUIRE(runUntil(world, back, 10000) == true);
+  CHECK(world.estimatedPose().y == doctest::Approx(-0.4).epsilon(0.1));
+  // Without a path the driver fails at once; so does replanning without a target.
+  OperationHandle drive = world.startByName("drive_path", {}, world.now());
+  CHECK(runUntil(world, drive, 0) == false);
+  OperationHandle replan = world.startByName("replan", {}, world.now());
+  CHECK(runUntil(world, replan, 0) == false);
+  CHECK_THROWS_AS(world.startByName("fly", {}, world.now()), WorldError);
+}
+
+// The World interface with a compiled program: the calls' arguments arrive
+// by parameter name, sensor flags by their declared ids.
+TEST_CASE("the hallway world behind the World interface") {
+  compiler::CompileOptions options;
+  options.stdlibDir = std::string(MARIE_SOURCE_DIR) + "/stdlib_macros";
+  options.overlays["test.plan"] = R"(
+import "hallway.macro";
+mission m {
+  final: path_found;
+  simple plan_path(target: hallway) { turn_on: path_found; }
+}
+)";
+  compiler::Compilation compiled = compiler::compileFile("test.plan", options);
+  REQUIRE(compiled.program);
+  const ir::Program& program = *compiled.program;
+
+  std::unique_ptr<World> world = makeHallwayWorld("");
+  Random random(1);
+  world->bind(program, random);
+  std::vector<SensorChange> initial;
+  world->initialSensors(initial);
+  CHECK(initial.size() == 5);  // obstacle_near, collided, wall_left, wall_right, map_fresh
+  for (const SensorChange& c : initial) CHECK(program.flags[c.flag].sensor);
+
+  ir::NodeId leaf = program.nodes[program.mission].firstChild;
+  const ir::Call& call = program.calls[program.nodes[leaf].call];
+  world->start({42, leaf, &call, 0});
+  std::vector<FinishedOperation> done;
+  Millis t = 0;
+  while (done.empty() && t < 10000) {
+    t += 100;
+    world->advance(t);
+    std::vector<SensorChange> changes;
+    world->sensorChanges(t, changes);
+    for (const SensorChange& c : changes) CHECK(c.at <= t);
+    world->finished(t, done);
+  }
+  REQUIRE(done.size() == 1);
+  CHECK(done[0].handle == 42);
+  CHECK(t == 2000);  // the path planner takes its two seconds
+  auto* hallway = dynamic_cast<HallwayWorld*>(world.get());
+  REQUIRE(hallway);
+  CHECK(done[0].ok == !hallway->path().empty());
+  CHECK(hallway->trajectory().size() == 21);  // the first reading and one every 100 ms
+  world->halt();
+}
+
+// The course's mission, run whole: the same seed gives the same run.
+TEST_CASE("the example mission is reproducible") {
+  compiler::CompileOptions options;
+  options.stdlibDir = std::string(MARIE_SOURCE_DIR) + "/stdlib_macros";
+  compiler::Compilation compiled = compiler::compileFile(
+      std::string(MARIE_SOURCE_DIR) + "/examples/hallway/hallway.plan", options);
+  REQUIRE(compiled.program);
+  auto once = [&](std::uint64_t seed) {
+    std::unique_ptr<World> world = makeHallwayWorld("");
+    std::unique_ptr<Planner> planner = makePlanner("marie2001", *compiled.program);
+    RunOptions run;
+    run.seed = seed;
+    run.maxTimeMs = 300000;
+    RunResult result = runMission(*compiled.program, *world, *planner, run, nullptr);
+    auto* hallway = dynamic_cast<HallwayWorld*>(world.get());
+    return std::make_tuple(result.success, result.endTimeMs, hallway->truePose().x,
+                           hallway->truePose().y);
+  };
+  auto first = once(4);
+  CHECK(first == once(4));
+  CHECK(std::get<1>(first) > 20000);  // a real drive, not a shortcut
+}
+
+}  // namespace
+}  // namespace marie::runtime::hallway
