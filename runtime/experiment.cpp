@@ -125,6 +125,8 @@ void TrialObserver::closeInstance(const std::string& path, Millis t) {
     if (!achieved) {
       ++uselessPicks_;
       uselessIntervals_.emplace_back(open_[i].started, t);
+    } else if (!frozen_) {
+      sinceSuccess_.reset();  // a repair that reached a goal: the plan went on
     }
     open_.erase(open_.begin() + static_cast<std::ptrdiff_t>(i));
     return;
@@ -157,8 +159,10 @@ void TrialObserver::event(const TraceEvent& e) {
       break;
     case EventKind::Success:
     case EventKind::Skip: {
-      if (!frozen_) sinceSuccess_.reset();
       const PlanIndex::NodeInfo& node = info(e.node);
+      // Progress of the skeleton plan; inside a macro, only a pick that
+      // reaches one of its goals counts (closeInstance).
+      if (!frozen_ && !node.inMacro) sinceSuccess_.reset();
       if (node.role == PlanIndex::Role::PathPlanner && planFailedThenReplanned_) retry_ = true;
       if (node.role == PlanIndex::Role::Driver && node.inMacro && driveInterruptedThenReplanned_)
         stepByStep_ = true;
@@ -248,7 +252,8 @@ std::uint64_t splitmix64(std::uint64_t x) {
 }  // namespace
 
 std::uint64_t trialSeed(std::uint64_t experimentSeed, std::uint64_t trial) {
-  return splitmix64(splitmix64(experimentSeed) ^ splitmix64(trial));
+  // Not symmetric in its arguments: seed 0 trial 1 and seed 1 trial 0 differ.
+  return splitmix64(splitmix64(experimentSeed) ^ (trial * 0xd1b54a32d192ed03ull + 1));
 }
 
 std::vector<Point> simplify(const std::vector<Point>& points, double tolerance) {

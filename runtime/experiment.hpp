@@ -121,7 +121,7 @@ class TrialObserver : public TraceSink {
   std::vector<bool> flags_;
   std::vector<OpenInstance> open_;
   std::vector<std::pair<Millis, Millis>> uselessIntervals_;
-  std::optional<FailureMark> sinceSuccess_;  // first leaf failure after the last success
+  std::optional<FailureMark> sinceSuccess_;  // first leaf failure since the plan last went on
   bool frozen_ = false;                      // a terminal flag rose: no more resets
   std::string lastReplanFailedNode_, lastReplanFailedWhy_;
   std::string missionNode_;

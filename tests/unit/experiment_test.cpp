@@ -1,0 +1,432 @@
+// `marie experiment`'s parts: the Wilson interval against published values,
+// the classification of hand-made traces (retry, step by step, useless picks,
+// where a trial failed), and shards merged back into a single run's summary.
+#include <doctest/doctest.h>
+
+#include <unistd.h>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "compiler/compile.hpp"
+#include "runtime/experiment.hpp"
+#include "runtime/worlds.hpp"
+
+namespace {
+
+using namespace marie;
+namespace ex = runtime::experiment;
+using runtime::EventKind;
+using runtime::TraceEvent;
+
+// A folder under /tmp removed at the end of the test.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    char pattern[] = "/tmp/marie-experiment-XXXXXX";
+    path = mkdtemp(pattern);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path / name) << text;
+    return (path / name).string();
+  }
+};
+
+constexpr const char* kPlan = R"(
+flags { path_found, at_end }
+sensors { obstacle_near, collided }
+enum place { p2 }
+operation plan_path(target: place);
+operation drive_path();
+operation scan();
+
+macro rescan {
+  initial: !path_found;
+  final: path_found;
+  simple scan();
+  simple plan_path(target: p2) { turn_on: path_found; }
+}
+macro drive_on {
+  initial: path_found;
+  final: at_end;
+  simple drive_path() { during: !obstacle_near; turn_on: at_end; }
+}
+mission trip {
+  during: !collided;
+  final: at_end;
+  max_replans: 2;
+  simple plan_path(target: p2) { turn_on: path_found; }
+  simple drive_path() { during: !obstacle_near; turn_on: at_end; }
+}
+)";
+
+struct Compiled {
+  TempDir dir;
+  compiler::Compilation compilation;
+  explicit Compiled(const char* text)
+      : compilation(compiler::compileFile(dir.write("trip.plan", text))) {
+    REQUIRE_MESSAGE(compilation.program.has_value(), "the test plan must compile");
+  }
+  const ir::Program& program() const { return *compilation.program; }
+};
+
+// Builds traces event by event, as the executor would emit them.
+struct TraceBuilder {
+  std::vector<TraceEvent> events;
+  TraceBuilder& node(EventKind kind, double t, const std::string& path,
+                     const std::string& reason = "") {
+    TraceEvent e;
+    e.kind = kind;
+    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.node = path;
+    e.reason = reason;
+    events.push_back(e);
+    return *this;
+  }
+  TraceBuilder& start(double t, const std::string& path) { return node(EventKind::Start, t, path); }
+  TraceBuilder& ok(double t, const std::string& path) { return node(EventKind::Success, t, path); }
+  TraceBuilder& fail(double t, const std::string& path, const std::string& reason) {
+    return node(EventKind::Failure, t, path, reason);
+  }
+  TraceBuilder& flag(double t, const std::string& name, bool value, const std::string& by) {
+    TraceEvent e;
+    e.kind = EventKind::Flag;
+    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.flag = name;
+    e.value = value;
+    e.by = by;
+    events.push_back(e);
+    return *this;
+  }
+  TraceBuilder& replan(double t, const std::string& path, std::vector<std::string> goals,
+                       const std::string& macro) {
+    TraceEvent e;
+    e.kind = EventKind::Replan;
+    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.node = path;
+    e.goals = std::move(goals);
+    e.macro = macro;
+    e.step = "goal";
+    e.strategy = "marie2001";
+    events.push_back(e);
+    return *this;
+  }
+  TraceBuilder& mission(double t, bool success) {
+    TraceEvent e;
+    e.kind = EventKind::Mission;
+    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.success = success;
+    events.push_back(e);
+    return *this;
+  }
+  ex::TrialRecord classify(const ir::Program& program) const {
+    ex::PlanIndex index(program, ex::ClassifyOptions{});
+    ex::TrialObserver observer(index);
+    for (const TraceEvent& e : events) observer.event(e);
+    ex::TrialRecord record;
+    observer.fill(record);
+    return record;
+  }
+};
+
+}  // namespace
+
+TEST_CASE("experiment: the Wilson score interval matches published values") {
+  ex::Interval none = ex::wilson95(0, 10);
+  CHECK(none.low == doctest::Approx(0.0));
+  CHECK(none.high == doctest::Approx(0.2775).epsilon(1e-3));
+  ex::Interval eight = ex::wilson95(8, 10);
+  CHECK(eight.low == doctest::Approx(0.4902).epsilon(1e-3));
+  CHECK(eight.high == doctest::Approx(0.9433).epsilon(1e-3));
+  ex::Interval seventy = ex::wilson95(700, 1000);
+  CHECK(seventy.low == doctest::Approx(0.6709).epsilon(1e-3));
+  CHECK(seventy.high == doctest::Approx(0.7276).epsilon(1e-3));
+  ex::Interval all = ex::wilson95(1000, 1000);
+  CHECK(all.low == doctest::Approx(0.99617).epsilon(1e-4));
+  CHECK(all.high == doctest::Approx(1.0));
+  ex::Interval empty = ex::wilson95(0, 0);
+  CHECK(empty.low == 0.0);
+  CHECK(empty.high == 1.0);
+}
+
+TEST_CASE("experiment: node paths resolve through macro instances to their operations") {
+  Compiled c(kPlan);
+  ex::PlanIndex index(c.program(), ex::ClassifyOptions{});
+  using Role = ex::PlanIndex::Role;
+  CHECK(index.resolve("trip").role == Role::Composite);
+  CHECK(index.resolve("trip/plan_path").role == Role::PathPlanner);
+  CHECK_FALSE(index.resolve("trip/plan_path").inMacro);
+  CHECK(index.resolve("trip/drive_path").role == Role::Driver);
+  CHECK(index.resolve("trip/rescan#2/scan").role == Role::OtherLeaf);
+  CHECK(index.resolve("trip/drive_on/drive_path").role == Role::Driver);
+  CHECK(index.resolve("trip/drive_on/drive_path").inMacro);
+  CHECK(index.resolve("trip/nowhere").role == Role::Unknown);
+  CHECK(index.resolve("other/plan_path").role == Role::Unknown);
+}
+
+TEST_CASE("experiment: a path found after the planner's macros is a retry") {
+  Compiled c(kPlan);
+  TraceBuilder trace;
+  trace.start(0, "trip")
+      .start(0, "trip/plan_path")
+      .fail(1.5, "trip/plan_path", "operation")
+      .replan(1.5, "trip", {"at_end"}, "drive_on")  // not allowed in reality: a useless pick here
+      .fail(1.5, "trip/drive_on", "initial")
+      .replan(1.5, "trip", {"at_end"}, "rescan")
+      .start(1.5, "trip/rescan")
+      .start(1.5, "trip/rescan/scan")
+      .ok(6.5, "trip/rescan/scan")
+      .start(6.5, "trip/rescan/plan_path")
+      .flag(8.0, "path_found", true, "trip/rescan/plan_path")
+      .ok(8.0, "trip/rescan/plan_path")
+      .ok(8.0, "trip/rescan")
+      .replan(8.0, "trip", {"at_end"}, "drive_on")
+      .start(8.0, "trip/drive_on#2")
+      .start(8.0, "trip/drive_on#2/drive_path")
+      .flag(90.0, "at_end", true, "trip/drive_on#2/drive_path")
+      .ok(90.0, "trip/drive_on#2/drive_path")
+      .ok(90.0, "trip/drive_on#2")
+      .ok(90.0, "trip")
+      .mission(90.0, true);
+  ex::TrialRecord r = trace.classify(c.program());
+  CHECK(r.success);
+  CHECK(r.retry);
+  CHECK_FALSE(r.stepByStep);
+  CHECK(r.picks == 3);
+  // drive_on failed at once and rescan ended without at_end: both useless.
+  CHECK(r.uselessPicks == 2);
+  CHECK(r.uselessTimeMs == 6500);
+  CHECK(r.missionTimeMs == 90000);
+  CHECK(r.failureNode.empty());
+}
+
+TEST_CASE("experiment: a driver interrupted by its during and finished by macros is step by step") {
+  Compiled c(kPlan);
+  TraceBuilder trace;
+  trace.start(0, "trip")
+      .start(0, "trip/plan_path")
+      .flag(1.5, "path_found", true, "trip/plan_path")
+      .ok(1.5, "trip/plan_path")
+      .start(1.5, "trip/drive_path")
+      .flag(40, "obstacle_near", true, "world")
+      .fail(40, "trip/drive_path", "during")
+      .replan(40, "trip", {"at_end"}, "drive_on")
+      .start(40, "trip/drive_on")
+      .fail(40, "trip/drive_on", "during")
+      .flag(42, "obstacle_near", false, "world")
+      .replan(42, "trip", {"at_end"}, "drive_on")
+      .start(42, "trip/drive_on#2")
+      .start(42, "trip/drive_on#2/drive_path")
+      .flag(100, "at_end", true, "trip/drive_on#2/drive_path")
+      .ok(100, "trip/drive_on#2/drive_path")
+      .ok(100, "trip/drive_on#2")
+      .ok(100, "trip")
+      .mission(100, true);
+  ex::TrialRecord r = trace.classify(c.program());
+  CHECK(r.success);
+  CHECK(r.stepByStep);
+  CHECK_FALSE(r.retry);
+  CHECK(r.picks == 2);
+  CHECK(r.uselessPicks == 1);
+  CHECK(r.uselessTimeMs == 0);
+}
+
+TEST_CASE("experiment: a driver that ends by itself after a plain re-run is not step by step") {
+  Compiled c(kPlan);
+  TraceBuilder trace;
+  // The driver fails for want of a path (an operation failure), not its during.
+  trace.start(0, "trip")
+      .start(0, "trip/plan_path")
+      .flag(1.5, "path_found", true, "trip/plan_path")
+      .ok(1.5, "trip/plan_path")
+      .start(1.5, "trip/drive_path")
+      .fail(1.5, "trip/drive_path", "operation")
+      .replan(1.5, "trip", {"at_end"}, "drive_on")
+      .start(1.5, "trip/drive_on")
+      .start(1.5, "trip/drive_on/drive_path")
+      .flag(80, "at_end", true, "trip/drive_on/drive_path")
+      .ok(80, "trip/drive_on/drive_path")
+      .ok(80, "trip/drive_on")
+      .ok(80, "trip")
+      .mission(80, true);
+  ex::TrialRecord r = trace.classify(c.program());
+  CHECK_FALSE(r.stepByStep);
+  CHECK_FALSE(r.retry);
+  CHECK(r.uselessPicks == 0);
+}
+
+TEST_CASE("experiment: a failed trial names the first leaf failure since the plan last went on") {
+  Compiled c(kPlan);
+  SUBCASE("successes inside macros that reach none of their goals repair nothing") {
+    TraceBuilder trace;
+    trace.start(0, "trip")
+        .start(0, "trip/plan_path")
+        .fail(1.5, "trip/plan_path", "operation")
+        .replan(1.5, "trip", {"at_end"}, "rescan")
+        .start(1.5, "trip/rescan")
+        .start(1.5, "trip/rescan/scan")
+        .ok(6, "trip/rescan/scan")
+        .start(6, "trip/rescan/plan_path")
+        .flag(7.5, "path_found", true, "trip/rescan/plan_path")
+        .ok(7.5, "trip/rescan/plan_path")
+        .ok(7.5, "trip/rescan")
+        .replan(7.5, "trip", {"at_end"}, "drive_on")
+        .start(7.5, "trip/drive_on")
+        .start(7.5, "trip/drive_on/drive_path")
+        .fail(30, "trip/drive_on/drive_path", "operation")
+        .fail(30, "trip/drive_on", "exhausted")
+        .fail(30, "trip", "exhausted")
+        .mission(30, false);
+    ex::TrialRecord r = trace.classify(c.program());
+    CHECK_FALSE(r.success);
+    CHECK(r.failureNode == "trip/plan_path");
+    CHECK(r.failureReason == "operation");
+    // Classes are kept for failed trials too; the summary counts them for successes only.
+    CHECK(r.retry);
+    CHECK(r.uselessPicks == 2);
+  }
+  SUBCASE("a success of the skeleton ends an earlier failure") {
+    TraceBuilder trace;
+    trace.start(0, "trip")
+        .start(0, "trip/plan_path")
+        .flag(1.5, "path_found", true, "trip/plan_path")
+        .ok(1.5, "trip/plan_path")
+        .start(1.5, "trip/drive_path")
+        .fail(20, "trip/drive_path", "operation")
+        .replan(20, "trip", {"at_end"}, "drive_on")
+        .start(20, "trip/drive_on")
+        .start(20, "trip/drive_on/drive_path")
+        .fail(25, "trip/drive_on/drive_path", "during")
+        .fail(25, "trip/drive_on", "exhausted")
+        .fail(25, "trip", "exhausted")
+        .mission(25, false);
+    ex::TrialRecord r = trace.classify(c.program());
+    CHECK(r.failureNode == "trip/drive_path");
+    CHECK(r.failureReason == "operation");
+  }
+  SUBCASE("after a collision, later successes repair nothing") {
+    TraceBuilder trace;
+    trace.start(0, "trip")
+        .start(0, "trip/plan_path")
+        .flag(1.5, "path_found", true, "trip/plan_path")
+        .ok(1.5, "trip/plan_path")
+        .start(1.5, "trip/drive_path")
+        .flag(12, "collided", true, "world")
+        .fail(12, "trip/drive_path", "aborted")
+        .fail(12, "trip", "during")
+        .mission(12, false);
+    ex::TrialRecord r = trace.classify(c.program());
+    CHECK(r.failureNode == "trip/drive_path");
+    CHECK(r.failureReason == "aborted");
+  }
+  SUBCASE("no leaf failed: the node whose replan failed") {
+    TraceBuilder trace;
+    trace.start(0, "trip").start(0, "trip/plan_path").ok(1, "trip/plan_path");
+    trace.start(1, "trip/drive_path").ok(2, "trip/drive_path");
+    TraceEvent failed;
+    failed.kind = EventKind::ReplanFailed;
+    failed.t = 2000;
+    failed.node = "trip";
+    failed.goals = {"at_end"};
+    failed.why = "no_macro";
+    trace.events.push_back(failed);
+    trace.fail(2, "trip", "exhausted").mission(2, false);
+    ex::TrialRecord r = trace.classify(c.program());
+    CHECK(r.failureNode == "trip");
+    CHECK(r.failureReason == "no_macro");
+  }
+}
+
+TEST_CASE("experiment: polylines are simplified within their tolerance") {
+  std::vector<ex::Point> line;
+  for (int i = 0; i <= 100; ++i) line.push_back({static_cast<float>(i) * 0.1f, 0.001f * (i % 2)});
+  line.push_back({10, 5});
+  std::vector<ex::Point> kept = ex::simplify(line, 0.01);
+  REQUIRE(kept.size() == 3);
+  CHECK(kept[1].x == doctest::Approx(10.0));
+  CHECK(kept[2].y == doctest::Approx(5.0));
+}
+
+TEST_CASE("experiment: shards merged give the summary of a single run") {
+  Compiled c(kPlan);
+  // A world whose outcomes are drawn from the run's generator: trials differ.
+  std::string worldPath = c.dir.write("random.world", R"(
+world random_trip {
+  plan_path -> ok after 1 s @ 0.6 | fail after 1 s;
+  scan -> ok after 2 s;
+  drive_path -> ok after 20 s @ 0.3 | fail after 5 s;
+}
+)");
+  const ir::Program& program = c.program();
+  ex::PlanIndex index(program, ex::ClassifyOptions{});
+  ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
+    SourceManager sources;
+    Diagnostics diags;
+    return runtime::makeWorld(worldPath, program, sources, diags);
+  };
+  const std::vector<std::string> strategies{"marie2001", "regress"};
+  constexpr std::uint64_t kTrials = 24, kSeed = 7;
+  auto run = [&](std::uint64_t k, std::uint64_t n) {
+    std::vector<ex::TrialRecord> records;
+    for (std::uint64_t i = k - 1; i < kTrials; i += n) {
+      for (const std::string& s : strategies) {
+        ex::TrialSpec spec;
+        spec.strategy = s;
+        spec.index = i;
+        spec.experimentSeed = kSeed;
+        spec.maxTimeMs = 300000;
+        records.push_back(ex::runTrial(program, index, makeWorld, spec));
+      }
+    }
+    return records;
+  };
+  auto withoutTimes = [](nlohmann::ordered_json j) {
+    for (auto& [name, s] : j["strategies"].items()) {
+      s.erase("planner_time_s");
+      s.erase("wall_time_s");
+    }
+    return j;
+  };
+
+  std::vector<ex::TrialRecord> single = run(1, 1);
+  nlohmann::ordered_json expected =
+      withoutTimes(ex::summaryJson(ex::summarize(strategies, single)));
+  // The world's randomness shows: some trials succeed, some fail.
+  CHECK(expected["strategies"]["marie2001"]["successes"].get<int>() > 0);
+  CHECK(expected["strategies"]["marie2001"]["failures"].get<int>() > 0);
+
+  std::vector<ex::Shard> shards;
+  for (std::uint64_t k : {3, 1, 2}) {  // in any order
+    ex::ExperimentHeader header{"trip.plan", worldPath, strategies, kSeed, kTrials,
+                                300000,      100,       100,        k,     3};
+    std::string text = ex::shardJson(header, run(k, 3)).dump();
+    shards.push_back(ex::parseShard(nlohmann::json::parse(text)));
+  }
+  ex::Merged merged = ex::merge(shards);
+  CHECK(merged.missingShards.empty());
+  CHECK(merged.records.size() == single.size());
+  CHECK(withoutTimes(ex::summaryJson(ex::summarize(strategies, merged.records))) == expected);
+
+  SUBCASE("a shard given twice is refused") {
+    std::vector<ex::Shard> twice{shards[0], shards[0]};
+    CHECK_THROWS_WITH_AS(ex::merge(twice), doctest::Contains("given twice"), std::runtime_error);
+  }
+  SUBCASE("shards of another experiment are refused") {
+    std::vector<ex::Shard> mixed{shards[0], shards[1]};
+    mixed[1].header.seed = kSeed + 1;
+    CHECK_THROWS_WITH_AS(ex::merge(mixed), doctest::Contains("seed"), std::runtime_error);
+  }
+  SUBCASE("a missing shard is reported") {
+    std::vector<ex::Shard> two{shards[0], shards[1]};
+    CHECK(ex::merge(two).missingShards == std::vector<std::uint64_t>{2});
+  }
+}
+
+TEST_CASE("experiment: a trial's seed depends on the experiment's seed and the trial only") {
+  CHECK(ex::trialSeed(0, 0) == ex::trialSeed(0, 0));
+  CHECK(ex::trialSeed(0, 0) != ex::trialSeed(0, 1));
+  CHECK(ex::trialSeed(0, 1) != ex::trialSeed(1, 0));
+  CHECK(ex::trialSeed(5, 3) != ex::trialSeed(3, 5));
+}
