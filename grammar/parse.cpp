@@ -983,7 +983,9 @@ std::size_t findInvalidByte(std::string_view text, bool& isNul) {
       return i;
     }
     for (std::size_t k = 1; k < length; ++k) {
-      if (i + k >= size || (bytes[i + k] & 0xC0) != 0x80) return i + k;
+      // A character cut short by the end of the file is named by its first byte.
+      if (i + k >= size) return i;
+      if ((bytes[i + k] & 0xC0) != 0x80) return i + k;
       code = (code << 6) | (bytes[i + k] & 0x3F);
       // Reject overlong forms, surrogates and code points above U+10FFFF as
       // soon as the second byte shows them, so that the offending byte is named.

@@ -40,6 +40,7 @@ EXPECTED_CODES = {
     "invalid_utf8.plan": "E0003",
     "nul_byte.plan": "E0004",
     "random_bytes.plan": "E0003",
+    "utf8_cut_at_end.plan": "E0003",
     "deep_nesting.plan": "E0102",
     "too_large.plan": "E0002",
 }

@@ -634,8 +634,17 @@ TEST_CASE("text that is not UTF-8, NUL bytes and oversized files") {
         "the file is not valid UTF-8: byte 0xff cannot start or continue a character here");
   CHECK(bad.where() == "2:10");
 
+  // A character cut short by the end of the file: the span stays inside the file.
   Parsed truncated = parseText("// \xE2\x82");
   CHECK(truncated.only().kind == DiagKind::invalid_utf8);
+  CHECK(truncated.where() == "1:4");
+  CHECK(truncated.only().span.end <= 5);
+  Parsed cutAtEnd = parseText("1\xC3");  // found by the fuzzer
+  CHECK(cutAtEnd.only().kind == DiagKind::invalid_utf8);
+  CHECK(cutAtEnd.text(cutAtEnd.only().span) == "\xC3");
+
+  Parsed badContinuation = parseText("// \xE2\x28\xA1");
+  CHECK(badContinuation.where() == "1:5");
 
   Parsed overlong = parseText("// \xC0\xAF");
   CHECK(overlong.only().kind == DiagKind::invalid_utf8);
