@@ -64,6 +64,7 @@ class Loader {
   struct Visit {
     bool done = false;
   };
+  mutable std::uintmax_t sizeOfLargeFile_ = 0;  // read() saw a file past the limit
 
   Found probe(const fs::path& path) const {
     if (options_.overlays.count(path.string()) || options_.overlays.count(canonicalKey(path)))
@@ -78,18 +79,31 @@ class Loader {
     auto overlay = options_.overlays.find(path.string());
     if (overlay == options_.overlays.end()) overlay = options_.overlays.find(canonicalKey(path));
     if (overlay != options_.overlays.end()) return overlay->second;
+    // Only regular files: a device or a pipe (`/dev/zero`) could be read forever.
+    std::error_code error;
+    if (!fs::is_regular_file(path, error)) {
+      why = "it is not a regular file";
+      return std::nullopt;
+    }
     std::ifstream in(path, std::ios::binary);
     if (!in) {
       why = "cannot open it";
       return std::nullopt;
     }
-    std::ostringstream text;
-    text << in.rdbuf();
+    // Read one byte past the limit, so that a file too large is seen as such
+    // without reading all of it.
+    std::string text(grammar::kMaxSourceBytes + 1, '\0');
+    in.read(text.data(), static_cast<std::streamsize>(text.size()));
     if (in.bad()) {
       why = "a read error";
       return std::nullopt;
     }
-    return std::move(text).str();
+    text.resize(static_cast<std::size_t>(in.gcount()));
+    if (text.size() > grammar::kMaxSourceBytes) {
+      auto size = fs::file_size(path, error);
+      if (!error) sizeOfLargeFile_ = size;
+    }
+    return text;
   }
 
   // Loads `path` (shown as `display`), then its imports. `from` is the import
@@ -109,8 +123,14 @@ class Loader {
       return;
     }
     if (text->size() > grammar::kMaxSourceBytes) {
-      compilation_.diagnostics.file_too_large(from, display, text->size(),
-                                              grammar::kMaxSourceBytes);
+      // Keep the first line for the diagnostic's snippet, so that it has a place.
+      std::size_t size = sizeOfLargeFile_ != 0 ? sizeOfLargeFile_ : text->size();
+      if (!from.valid()) {
+        std::size_t lineEnd = std::min<std::size_t>(text->find('\n'), 200);
+        FileId id = compilation_.sources.add(display, text->substr(0, lineEnd));
+        from = Span{id, 0, 0};
+      }
+      compilation_.diagnostics.file_too_large(from, display, size, grammar::kMaxSourceBytes);
       ok_ = false;
       return;
     }
