@@ -1,10 +1,10 @@
 // Loading: the root file, its imports depth first (each canonical path once,
 // cycles reported at the import that closes them), then the --library files;
 // and what each kind of file may hold.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <sstream>
 #include <system_error>
 
 #include <fmt/format.h>
