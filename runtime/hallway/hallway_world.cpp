@@ -201,8 +201,14 @@ void HallwayWorld::cycle() {
 void HallwayWorld::senseAll() {
   const Pose& truth = base_.truePose();
   const Pose& belief = base_.estimate();
+  // The ring fires in two groups: the front and the wall-following sensors
+  // every cycle, the side and rear wide beams every other one (a Polaroid
+  // ping to 10.7 m takes 65 ms, so a ring cannot fire all at once).
+  const bool secondGroup = (clock_ / kCycleMs) % 2 == 0;
   for (int s = 0; s < kSensorCount; ++s) {
     const SonarMount& m = ring_[s];
+    bool everyCycle = s == kFront || s == kFrontLeft || s == kFrontRight || !m.wide;
+    if (!everyCycle && !secondGroup) continue;
     const SonarSpec& spec = m.wide ? parameters_.wideBeam : parameters_.narrowBeam;
     Vec2 at = truth.toWorld(m.position);
     Pose sensorPose{at.x(), at.y(), truth.heading + m.direction};

@@ -55,7 +55,7 @@ struct HallwayParameters {
   double startHeadingSigma = 1.5 * kPi / 180;  // rad
 
   Acoustics acoustics = defaultAcoustics();
-  SonarSpec wideBeam{15 * kPi / 180, 7};
+  SonarSpec wideBeam{15 * kPi / 180, 5};
   SonarSpec narrowBeam{5 * kPi / 180, 3};
   BeamNoise noise;
   GridParameters grid;
