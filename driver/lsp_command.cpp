@@ -17,9 +17,11 @@ const RegisterCommand registration{
       command.add_option("-I,--include", options->includeDirs,
                          "Search this folder for imports (after the importing file's folder)");
       // Clients such as vscode-languageclient pass --stdio; stdio is the only transport.
-      command.add_flag("--stdio", options->stdio,
+      auto stdio = std::make_shared<bool>(false);
+      command.add_flag("--stdio", *stdio,
                        "Use standard input and output (the default and only transport)");
-      return [options] {
+      // `stdio` is captured to outlive parsing: CLI11 writes the flag through a reference.
+      return [options, stdio] {
         // A client that goes away must end the server through EOF, not a signal.
         std::signal(SIGPIPE, SIG_IGN);
         return lsp::runServer(STDIN_FILENO, STDOUT_FILENO, *options);

@@ -29,7 +29,6 @@ struct ServerOptions {
   std::string version;                   // reported as serverInfo.version
   std::vector<std::string> includeDirs;  // -I, as for marie check
   std::string stdlibDir;                 // empty: the installed standard macros
-  bool stdio = true;                     // the only transport; `--stdio` is accepted for clients
 };
 
 class Server {
