@@ -41,6 +41,7 @@ struct RunCommandOptions {
   std::string svgPath;
   bool realtime = false;
   bool quiet = false;
+  double worldTimeoutSeconds = 10;
   compiler::CompileOptions compile;
 };
 
@@ -84,8 +85,10 @@ int runPlan(const RunCommandOptions& o) {
   }
 
   Diagnostics worldDiags;
+  runtime::WorldOptions worldOptions;
+  worldOptions.exec.answerTimeoutMs = static_cast<runtime::Millis>(o.worldTimeoutSeconds * 1000);
   std::unique_ptr<runtime::World> world =
-      runtime::makeWorld(o.world, program, compilation->sources, worldDiags);
+      runtime::makeWorld(o.world, program, compilation->sources, worldDiags, worldOptions);
   if (!worldDiags.all().empty()) {
     RenderOptions render;
     render.colour = colourStderr();
@@ -180,6 +183,9 @@ const RegisterCommand registration{
       command.add_option("--svg", options->svgPath,
                          "Draw the run (hallway world) as an SVG picture in FILE")
           ->type_name("FILE");
+      command.add_option("--world-timeout", options->worldTimeoutSeconds,
+                         "exec: worlds: seconds to wait for each answer (default 10)")
+          ->check(CLI::PositiveNumber);
       command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
       command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
       addCompileOptions(command, options->compile);
