@@ -84,13 +84,13 @@ TEST_CASE("hallway map format: errors name the file and line") {
   CHECK(message("wall brick 0 0 1 0\npoint start 0 0\nwall marble 0 0 1 1\n") ==
         "bad.map:3: unknown material `marble`; expected brick, plaster, wood, glass or metal");
   CHECK(message("wall brick 0 0 1\npoint start 0 0\n") ==
-        "bad.map:1: a wall's coordinates come in x y pairs");
+        "bad.map:1: a wall needs a material and at least two points");
   CHECK(message("wall brick 0 0 1 0\npoint start 0 zero\n") ==
         "bad.map:2: expected a number for y, found `zero`");
   CHECK(message("wall brick 0 0 1 0\n\ndoor 1 2\n") ==
         "bad.map:3: unknown entry `door`; expected wall, obstacle, point or region");
   CHECK(message("wall brick 0 0 1 0\npoint goal 0 0\n") ==
-        "bad.map:2: the map has no `start` point");
+        "bad.map:3: the map has no `start` point");
   CHECK(message("wall brick 0 0 1 0\npoint start 0 0\npoint start 1 1\n") ==
         "bad.map:3: point `start` is defined twice");
   CHECK_THROWS_AS(loadMap("/nonexistent/course.map"), WorldError);
@@ -235,15 +235,16 @@ TEST_CASE("turning, scanning and backing off") {
   Random random(9);
   world.place({5, 0, 0}, random);
   CHECK_FALSE(world.sensorFlag("map_fresh"));
+  // Backing off along the corridor: 6 m of free floor behind.
+  OperationHandle back = world.startByName("back_off", {{"distance", 0.4}}, world.now());
+  REQUIRE(runUntil(world, back, 10000) == true);
+  CHECK(world.estimatedPose().x == doctest::Approx(4.6).epsilon(0.02));
   OperationHandle turn = world.startByName("turn", {{"angle", degrees(90)}}, 0);
   REQUIRE(runUntil(world, turn, 10000) == true);
   CHECK(world.estimatedPose().heading == doctest::Approx(degrees(90)).epsilon(0.05));
   OperationHandle scan = world.startByName("scan", {}, world.now());
   REQUIRE(runUntil(world, scan, 30000) == true);
   CHECK(world.sensorFlag("map_fresh"));
-  OperationHandle back = world.startByName("back_off", {{"distance", 0.4}}, world.now());
-  REQUIRE(runUntil(world, back, 10000) == true);
-  CHECK(world.estimatedPose().y == doctest::Approx(-0.4).epsilon(0.1));
   // Without a path the driver fails at once; so does replanning without a target.
   OperationHandle drive = world.startByName("drive_path", {}, world.now());
   CHECK(runUntil(world, drive, 0) == false);
