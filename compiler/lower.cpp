@@ -167,6 +167,8 @@ class Lowering {
   }
 
   void shrink() {
+    // Condition 0, the empty one, exists even in a program without conditions.
+    if (program_.conditionWords.empty()) program_.conditionWords.assign(2 * program_.flagWords, 0);
     program_.conditionWords.shrink_to_fit();
     program_.arguments.shrink_to_fit();
     program_.calls.shrink_to_fit();

@@ -657,7 +657,7 @@ class ScriptedWorld final : public World {
   }
 
   std::uint32_t chooseRule(const OperationScript& script, const ir::Call& call) const {
-    const ir::Value* arguments = &program_->arguments[call.firstArgument];
+    const ir::Value* arguments = program_->arguments.data() + call.firstArgument;
     for (std::uint32_t index : script.argumentRules) {
       const OperationRule& rule = script_.rules[index];
       bool all = std::all_of(
