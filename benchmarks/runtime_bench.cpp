@@ -134,6 +134,7 @@ std::string libraryProgram(int macros) {
                         random() % 2 ? "!" : "", a, a == b ? "" : random() % 2 ? "!" : "", a == b ? a : b,
                         goal, goal);
   }
+  text += "macro reach_goal { final: f0; simple op() { turn_on: f0; } }\n";
   text += "mission m { final: f0; }\n";
   return text;
 }
