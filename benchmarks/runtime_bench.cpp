@@ -128,13 +128,13 @@ std::string libraryProgram(int macros) {
   std::string text = "flags {";
   for (int f = 0; f < 256; ++f) text += fmt::format("{} f{}", f ? "," : "", f);
   text += " }\noperation op();\n";
-  for (int m = 0; m < macros; ++m) {
-    int a = random() % 256, b = random() % 256, goal = random() % 256;
+  // The checker wants every goal reachable: one unconditional macro per flag.
+  for (int f = 0; f < 256; ++f) text += fmt::format("macro set{0} {{ final: f{0}; simple op() {{ turn_on: f{0}; }} }}\n", f);
+  for (int m = 256; m < macros; ++m) {
+    int a = random() % 256, b = (a + 1 + random() % 255) % 256, goal = random() % 256;
     text += fmt::format("macro m{} {{ initial: {}f{}, {}f{}; final: f{}; simple op() {{ turn_on: f{}; }} }}\n", m,
-                        random() % 2 ? "!" : "", a, a == b ? "" : random() % 2 ? "!" : "", a == b ? a : b,
-                        goal, goal);
+                        random() % 2 ? "!" : "", a, random() % 2 ? "!" : "", b, goal, goal);
   }
-  text += "macro reach_goal { final: f0; simple op() { turn_on: f0; } }\n";
   text += "mission m { final: f0; }\n";
   return text;
 }
