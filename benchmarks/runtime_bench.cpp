@@ -33,7 +33,8 @@ std::unique_ptr<compiler::Compilation> compileText(const std::string& text) {
 // flips one sensor at every tick; with `never` no operation finishes.
 class BenchWorld : public runtime::World {
  public:
-  explicit BenchWorld(bool never = false, ir::FlagId toggle = ir::kNone) : never_(never), toggle_(toggle) {}
+  explicit BenchWorld(bool never = false, ir::FlagId toggle = ir::kNone)
+      : never_(never), toggle_(toggle) {}
   void bind(const ir::Program&, runtime::Random&) override {}
   void initialSensors(std::vector<runtime::SensorChange>&) override {}
   void advance(runtime::Millis now) override {
@@ -75,7 +76,8 @@ std::string treeProgram(int nodes) {
     text += group % 3 == 2 ? "  or {\n" : "  and {\n";
     ++made;
     for (int i = 0; i < leaves; ++i, ++made) {
-      text += fmt::format("    simple op(x: {} m) {{ during: !s; turn_on: {}; }}\n", i, "abcd"[i % 4]);
+      text +=
+          fmt::format("    simple op(x: {} m) {{ during: !s; turn_on: {}; }}\n", i, "abcd"[i % 4]);
     }
     text += "  }\n";
     ++group;
@@ -104,7 +106,9 @@ BENCHMARK(BM_ExecutorPerNode)->Arg(1000)->Arg(100000)->Unit(benchmark::kMicrosec
 // 1,000 leaves running at once (an action of elementary leaves whose
 // operations never finish) and one sensor change per tick: the cost of a tick.
 void BM_TickWithRunningLeaves(benchmark::State& state) {
-  std::string text = "flags { done }\nsensors { door, alarm }\noperation op();\nmission m {\n  action all_of_them {\n";
+  std::string text =
+      "flags { done }\nsensors { door, alarm }\noperation op();\nmission m {\n  action all_of_them "
+      "{\n";
   for (int i = 0; i < 1000; ++i) text += "    elementary op() { during: !alarm; }\n";
   text += "  }\n}\n";
   auto compilation = compileText(text);
@@ -129,11 +133,13 @@ std::string libraryProgram(int macros) {
   for (int f = 0; f < 256; ++f) text += fmt::format("{} f{}", f ? "," : "", f);
   text += " }\noperation op();\n";
   // The checker wants every goal reachable: one unconditional macro per flag.
-  for (int f = 0; f < 256; ++f) text += fmt::format("macro set{0} {{ final: f{0}; simple op() {{ turn_on: f{0}; }} }}\n", f);
+  for (int f = 0; f < 256; ++f)
+    text += fmt::format("macro set{0} {{ final: f{0}; simple op() {{ turn_on: f{0}; }} }}\n", f);
   for (int m = 256; m < macros; ++m) {
     int a = random() % 256, b = (a + 1 + random() % 255) % 256, goal = random() % 256;
-    text += fmt::format("macro m{} {{ initial: {}f{}, {}f{}; final: f{}; simple op() {{ turn_on: f{}; }} }}\n", m,
-                        random() % 2 ? "!" : "", a, random() % 2 ? "!" : "", b, goal, goal);
+    text += fmt::format(
+        "macro m{} {{ initial: {}f{}, {}f{}; final: f{}; simple op() {{ turn_on: f{}; }} }}\n", m,
+        random() % 2 ? "!" : "", a, random() % 2 ? "!" : "", b, goal, goal);
   }
   text += "mission m { final: f0; }\n";
   return text;
@@ -143,7 +149,8 @@ void BM_PlannerChoice(benchmark::State& state) {
   auto compilation = compileText(libraryProgram(static_cast<int>(state.range(0))));
   const ir::Program& program = *compilation->program;
   auto planner = runtime::makePlanner("marie2001", program);
-  std::vector<std::uint64_t> status(program.flagWords, 0x5555555555555555ull), none(program.flagWords, 0);
+  std::vector<std::uint64_t> status(program.flagWords, 0x5555555555555555ull),
+      none(program.flagWords, 0);
   runtime::PlanRequest request;
   request.status = status.data();
   request.duringMustTrue = none.data();

@@ -14,9 +14,9 @@
 namespace marie::compiler {
 
 struct CompileOptions {
-  std::vector<std::string> includeDirs;    // -I, searched after the importing file's folder
-  std::string stdlibDir;                   // searched last; empty: the installed stdlib_macros
-  std::vector<std::string> libraryFiles;   // --library: macros appended after the program's
+  std::vector<std::string> includeDirs;   // -I, searched after the importing file's folder
+  std::string stdlibDir;                  // searched last; empty: the installed stdlib_macros
+  std::vector<std::string> libraryFiles;  // --library: macros appended after the program's
   // Documents held in memory (the LSP's open files), by path; read instead of the disk.
   std::map<std::string, std::string> overlays;
 };

@@ -7,13 +7,47 @@ namespace marie::ir {
 
 std::string_view kindName(NodeKind kind) {
   switch (kind) {
-    case NodeKind::And: return "and";
-    case NodeKind::Or: return "or";
-    case NodeKind::Action: return "action";
-    case NodeKind::Simple: return "simple";
-    case NodeKind::Elementary: return "elementary";
+    case NodeKind::And:
+      return "and";
+    case NodeKind::Or:
+      return "or";
+    case NodeKind::Action:
+      return "action";
+    case NodeKind::Simple:
+      return "simple";
+    case NodeKind::Elementary:
+      return "elementary";
   }
   return "and";
+}
+
+std::string_view typeKindName(TypeKind kind) {
+  switch (kind) {
+    case TypeKind::Bool:
+      return "bool";
+    case TypeKind::Int:
+      return "int";
+    case TypeKind::Number:
+      return "number";
+    case TypeKind::String:
+      return "string";
+    case TypeKind::Length:
+      return "length";
+    case TypeKind::Duration:
+      return "duration";
+    case TypeKind::Angle:
+      return "angle";
+    case TypeKind::Speed:
+      return "speed";
+    case TypeKind::Enum:
+      return "";
+  }
+  return "";
+}
+
+std::string Program::typeName(const Type& type) const {
+  if (type.kind != TypeKind::Enum) return std::string(typeKindName(type.kind));
+  return type.enumId < enums.size() ? std::string(str(enums[type.enumId].name)) : "enum";
 }
 
 bool Program::empty(CondId c) const {
@@ -34,7 +68,8 @@ std::vector<std::uint64_t> Program::initialStatus() const {
 }
 
 StringId Program::intern(std::string_view text) {
-  auto [it, inserted] = stringIndex.try_emplace(std::string(text), static_cast<StringId>(strings.size()));
+  auto [it, inserted] =
+      stringIndex.try_emplace(std::string(text), static_cast<StringId>(strings.size()));
   if (inserted) strings.emplace_back(text);
   return it->second;
 }

@@ -30,23 +30,39 @@ inline constexpr std::int32_t kDefaultMaxReplans = 4;
 
 enum class NodeKind : std::uint8_t { And, Or, Action, Simple, Elementary };
 
-inline bool isLeaf(NodeKind kind) { return kind == NodeKind::Simple || kind == NodeKind::Elementary; }
+inline bool isLeaf(NodeKind kind) {
+  return kind == NodeKind::Simple || kind == NodeKind::Elementary;
+}
 std::string_view kindName(NodeKind kind);
 
-enum class TypeKind : std::uint8_t { Bool, Int, Number, String, Length, Duration, Angle, Speed, Enum };
+enum class TypeKind : std::uint8_t {
+  Bool,
+  Int,
+  Number,
+  String,
+  Length,
+  Duration,
+  Angle,
+  Speed,
+  Enum
+};
 
 struct Type {
   TypeKind kind = TypeKind::Int;
   EnumId enumId = kNone;  // Enum only
 };
 
+// A type's name in the language (`length`); empty for TypeKind::Enum, whose
+// name is the enum's (Program::typeName).
+std::string_view typeKindName(TypeKind kind);
+
 // A typed argument value. Quantities are in SI units (m, s, rad, m/s).
 struct Value {
   TypeKind kind = TypeKind::Int;
   bool boolean = false;
-  std::int64_t integer = 0;  // Int
-  double number = 0;         // Number and every quantity, in SI
-  StringId text = kNone;     // String
+  std::int64_t integer = 0;     // Int
+  double number = 0;            // Number and every quantity, in SI
+  StringId text = kNone;        // String
   std::uint32_t enumValue = 0;  // Enum: index into the enum's values
 };
 
@@ -86,19 +102,19 @@ struct Call {
 
 struct Node {
   NodeKind kind = NodeKind::And;
-  bool concurrencyAny = false;       // Action: `concurrency: any`
+  bool concurrencyAny = false;  // Action: `concurrency: any`
   NodeId parent = kNone;
   NodeId firstChild = kNone;
   NodeId nextSibling = kNone;
-  StringId name = kNone;             // unique among siblings: `name#2` already applied
+  StringId name = kNone;  // unique among siblings: `name#2` already applied
   CondId initial = kEmpty;
   CondId during = kEmpty;
   CondId final = kEmpty;
-  CondId turns = kEmpty;             // must-true half: turn_on; must-false half: turn_off
+  CondId turns = kEmpty;                    // must-true half: turn_on; must-false half: turn_off
   std::int32_t maxRetries = kNoRetryLimit;  // Or
   std::int32_t maxReplans = kDefaultMaxReplans;  // And, Or, mission, macro
-  std::uint32_t timeoutMs = kNoTimeout;     // leaves
-  std::uint32_t call = kNone;               // leaves: into Program::calls
+  std::uint32_t timeoutMs = kNoTimeout;          // leaves
+  std::uint32_t call = kNone;                    // leaves: into Program::calls
 };
 
 struct Macro {
@@ -131,7 +147,9 @@ struct Program {
   // --- access
   std::string_view str(StringId id) const { return strings[id]; }
   const std::uint64_t* mustTrue(CondId c) const { return &conditionWords[2 * c * flagWords]; }
-  const std::uint64_t* mustFalse(CondId c) const { return &conditionWords[(2 * c + 1) * flagWords]; }
+  const std::uint64_t* mustFalse(CondId c) const {
+    return &conditionWords[(2 * c + 1) * flagWords];
+  }
   bool empty(CondId c) const;
   // Whether condition c holds in `status` (flagWords words).
   bool holds(CondId c, const std::uint64_t* status) const {
@@ -150,9 +168,12 @@ struct Program {
   // --- building (used by the compiler's lowering pass)
   StringId intern(std::string_view text);
   // Adds a condition from explicit literal lists, reusing an identical one.
-  CondId addCondition(const std::vector<FlagId>& mustBeTrue, const std::vector<FlagId>& mustBeFalse);
+  CondId addCondition(const std::vector<FlagId>& mustBeTrue,
+                      const std::vector<FlagId>& mustBeFalse);
   CondId addCondition(const std::uint64_t* mustBeTrue, const std::uint64_t* mustBeFalse);
 
+  // A parameter type as the language writes it: `length`, or the enum's name.
+  std::string typeName(const Type& type) const;
   // The path of a node from its root (`m/go/plan_path#2`).
   std::string path(NodeId node) const;
   std::size_t memoryBytes() const;  // heap bytes held, for the IR-size benchmark

@@ -86,27 +86,7 @@ std::string found(const ast::Value& value) {
 }  // namespace
 
 std::string_view typeName(ir::TypeKind kind) {
-  switch (kind) {
-    case ir::TypeKind::Bool:
-      return "bool";
-    case ir::TypeKind::Int:
-      return "int";
-    case ir::TypeKind::Number:
-      return "number";
-    case ir::TypeKind::String:
-      return "string";
-    case ir::TypeKind::Length:
-      return "length";
-    case ir::TypeKind::Duration:
-      return "duration";
-    case ir::TypeKind::Angle:
-      return "angle";
-    case ir::TypeKind::Speed:
-      return "speed";
-    case ir::TypeKind::Enum:
-      return "";
-  }
-  return "";
+  return ir::typeKindName(kind);
 }
 
 bool builtinType(std::string_view name, ir::TypeKind& kind) {

@@ -24,9 +24,12 @@ struct Style {
   std::string_view severity(Severity s) const {
     if (!on) return "";
     switch (s) {
-      case Severity::Error: return "\x1b[1;31m";
-      case Severity::Warning: return "\x1b[1;35m";
-      case Severity::Note: return "\x1b[1;36m";
+      case Severity::Error:
+        return "\x1b[1;31m";
+      case Severity::Warning:
+        return "\x1b[1;35m";
+      case Severity::Note:
+        return "\x1b[1;36m";
     }
     return "";
   }
@@ -48,7 +51,8 @@ void appendSnippet(std::string& out, const SourceManager& sources, Span span, co
   std::uint32_t start = at.column - 1;
   for (std::uint32_t i = 0; i < start && i < line.size(); ++i) out += line[i] == '\t' ? '\t' : ' ';
   std::uint32_t width = span.end > span.begin ? span.end - span.begin : 1;
-  if (start + width > line.size()) width = std::max<std::uint32_t>(1, line.size() > start ? line.size() - start : 1);
+  if (start + width > line.size())
+    width = std::max<std::uint32_t>(1, line.size() > start ? line.size() - start : 1);
   out += style.caret();
   out += '^';
   out.append(width - 1, '~');
@@ -80,7 +84,9 @@ nlohmann::json spanJson(const SourceManager& sources, Span span) {
 
 }  // namespace
 
-const DiagKindInfo& info(DiagKind kind) { return kKindInfos[static_cast<std::size_t>(kind)]; }
+const DiagKindInfo& info(DiagKind kind) {
+  return kKindInfos[static_cast<std::size_t>(kind)];
+}
 
 const std::vector<DiagKind>& allDiagKinds() {
   static const std::vector<DiagKind> kinds = [] {
@@ -93,9 +99,12 @@ const std::vector<DiagKind>& allDiagKinds() {
 
 std::string_view severityName(Severity severity) {
   switch (severity) {
-    case Severity::Error: return "error";
-    case Severity::Warning: return "warning";
-    case Severity::Note: return "note";
+    case Severity::Error:
+      return "error";
+    case Severity::Warning:
+      return "warning";
+    case Severity::Note:
+      return "note";
   }
   return "error";
 }

@@ -67,23 +67,31 @@ struct Diagnostic {
 //   diags.undeclared_flag(span, name).fix(span, "battery_ok", "did you mean `battery_ok`?");
 class Diagnostics {
  public:
-#define MARIE_DIAG(Name, Code, Sev, Format)                              \
-  template <typename... Args>                                            \
-  Diagnostic& Name(Span where, Args&&... args) {                         \
+#define MARIE_DIAG(Name, Code, Sev, Format)                                              \
+  template <typename... Args>                                                            \
+  Diagnostic& Name(Span where, Args&&... args) {                                         \
     return add(DiagKind::Name, where, fmt::format(Format, std::forward<Args>(args)...)); \
   }
 #include "diagnostics/kinds.def"
 
   Diagnostic& add(DiagKind kind, Span where, std::string message);
 
-  const std::vector<Diagnostic>& all() const { return items_; }
-  std::vector<Diagnostic>& all() { return items_; }
+  const std::vector<Diagnostic>& all() const {
+    return items_;
+  }
+  std::vector<Diagnostic>& all() {
+    return items_;
+  }
   std::size_t errorCount() const;
   std::size_t warningCount() const;
-  bool hasErrors() const { return errorCount() > 0; }
+  bool hasErrors() const {
+    return errorCount() > 0;
+  }
   // Sorts by file, then position, keeping the emission order of equal positions.
   void sort();
-  void clear() { items_.clear(); }
+  void clear() {
+    items_.clear();
+  }
 
  private:
   std::vector<Diagnostic> items_;

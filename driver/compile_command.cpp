@@ -22,30 +22,6 @@ struct CompileCommandOptions {
   compiler::CompileOptions compile;
 };
 
-std::string typeText(const ir::Program& p, const ir::Type& type) {
-  switch (type.kind) {
-    case ir::TypeKind::Bool:
-      return "bool";
-    case ir::TypeKind::Int:
-      return "int";
-    case ir::TypeKind::Number:
-      return "number";
-    case ir::TypeKind::String:
-      return "string";
-    case ir::TypeKind::Length:
-      return "length";
-    case ir::TypeKind::Duration:
-      return "duration";
-    case ir::TypeKind::Angle:
-      return "angle";
-    case ir::TypeKind::Speed:
-      return "speed";
-    case ir::TypeKind::Enum:
-      return std::string(p.str(p.enums[type.enumId].name));
-  }
-  return "";
-}
-
 // Quantities are in SI units (m, s, rad, m/s); an enum value by its name.
 Json valueJson(const ir::Program& p, const ir::Type& type, const ir::Value& value) {
   switch (type.kind) {
@@ -141,7 +117,7 @@ Json programJson(const ir::Program& p) {
     Json parameters = Json::array();
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
       const ir::Parameter& param = p.parameters[op.firstParameter + i];
-      Json one = {{"name", std::string(p.str(param.name))}, {"type", typeText(p, param.type)}};
+      Json one = {{"name", std::string(p.str(param.name))}, {"type", p.typeName(param.type)}};
       if (param.hasDefault) one["default"] = valueJson(p, param.type, param.defaultValue);
       parameters.push_back(std::move(one));
     }

@@ -9,7 +9,8 @@ namespace {
 
 std::string_view lastName(const std::string& path) {
   auto slash = path.rfind('/');
-  return slash == std::string::npos ? std::string_view(path) : std::string_view(path).substr(slash + 1);
+  return slash == std::string::npos ? std::string_view(path)
+                                    : std::string_view(path).substr(slash + 1);
 }
 
 std::string joined(const std::vector<std::string>& items) {
@@ -47,7 +48,8 @@ void LiveView::event(const runtime::TraceEvent& e) {
       line = fmt::format("{} {}  {} planner inserts {} for {} {}", time, indent, paint("36", "⟳"),
                          paint("1;36", e.macro), joined(e.goals),
                          paint("2", fmt::format("[{} step, {}]", e.step, e.strategy)));
-      if (!e.note.empty()) line += "\n" + std::string(10, ' ') + indent + "  " + paint("33", e.note);
+      if (!e.note.empty())
+        line += "\n" + std::string(10, ' ') + indent + "  " + paint("33", e.note);
       break;
     case EventKind::ReplanFailed:
       line = fmt::format("{} {}  {} planner has nothing for {} {}", time, indent, paint("33", "⟳"),
@@ -59,8 +61,8 @@ void LiveView::event(const runtime::TraceEvent& e) {
                          paint("2", fmt::format("{} = {}  (by {})", e.flag, e.value, e.by)));
       break;
     case EventKind::Mission: {
-      std::string outcome = e.success ? paint("1;32", "mission succeeded")
-                                      : paint("1;31", "mission failed");
+      std::string outcome =
+          e.success ? paint("1;32", "mission succeeded") : paint("1;31", "mission failed");
       line = fmt::format("{} {} after {:.2f} s, {} replan{}{}", time, outcome,
                          static_cast<double>(e.t) / 1000.0, e.replans, e.replans == 1 ? "" : "s",
                          e.reason.empty() ? "" : fmt::format(" ({})", e.reason));

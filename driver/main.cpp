@@ -15,9 +15,15 @@ std::vector<CommandInfo>& commands() {
   return registered;
 }
 
-static bool colourFor(int fd) { return std::getenv("NO_COLOR") == nullptr && isatty(fd) != 0; }
-bool colourStdout() { return colourFor(STDOUT_FILENO); }
-bool colourStderr() { return colourFor(STDERR_FILENO); }
+static bool colourFor(int fd) {
+  return std::getenv("NO_COLOR") == nullptr && isatty(fd) != 0;
+}
+bool colourStdout() {
+  return colourFor(STDOUT_FILENO);
+}
+bool colourStderr() {
+  return colourFor(STDERR_FILENO);
+}
 
 }  // namespace marie::driver
 

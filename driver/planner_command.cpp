@@ -12,7 +12,9 @@ namespace marie::driver {
 namespace {
 
 std::atomic<bool> stopServing{false};
-extern "C" void onStop(int) { stopServing.store(true); }
+extern "C" void onStop(int) {
+  stopServing.store(true);
+}
 
 struct ServeOptions {
   std::string plan;
@@ -42,9 +44,7 @@ int serve(ServeOptions& o) {
 }
 
 const RegisterCommand registration{
-    "planner",
-    "Serve the on-line planner over the network (`planner serve`)",
-    70,
+    "planner", "Serve the on-line planner over the network (`planner serve`)", 70,
     [](CLI::App& command) -> std::function<int()> {
       auto options = std::make_shared<ServeOptions>();
       command.require_subcommand(1);
@@ -52,8 +52,10 @@ const RegisterCommand registration{
           "serve", "Answer `--planner remote:HOST:PORT` requests for the macros of PLAN");
       serveCommand->add_option("plan", options->plan, "The plan (or macro library) to plan for")
           ->required();
-      serveCommand->add_option("--host", options->server.host, "IPv4 address to listen on (default 127.0.0.1)");
-      serveCommand->add_option("--port", options->server.port, "TCP port (default 7411; 0: any free port)")
+      serveCommand->add_option("--host", options->server.host,
+                               "IPv4 address to listen on (default 127.0.0.1)");
+      serveCommand
+          ->add_option("--port", options->server.port, "TCP port (default 7411; 0: any free port)")
           ->check(CLI::Range(0, 65535));
       serveCommand->add_option("--planner", options->server.strategy,
                                "Strategy that answers: marie2001 (default), first, regress, none");

@@ -57,13 +57,13 @@ enum class ClauseKind : std::uint8_t {
 
 struct Clause {
   ClauseKind kind = ClauseKind::Initial;
-  Span keyword;                // the clause's keyword, e.g. `initial`
-  Span span;                   // keyword to `;`
-  Condition condition;         // Initial, During, Final
-  std::vector<Ident> flags;    // TurnOn, TurnOff
-  Value value;                 // MaxRetries, MaxReplans (Int), Timeout (Quantity)
-  bool concurrencyAny = false; // Concurrency: `any` (true) or `all`
-  Span valueSpan;              // Concurrency: the `all`/`any` word
+  Span keyword;                 // the clause's keyword, e.g. `initial`
+  Span span;                    // keyword to `;`
+  Condition condition;          // Initial, During, Final
+  std::vector<Ident> flags;     // TurnOn, TurnOff
+  Value value;                  // MaxRetries, MaxReplans (Int), Timeout (Quantity)
+  bool concurrencyAny = false;  // Concurrency: `any` (true) or `all`
+  Span valueSpan;               // Concurrency: the `all`/`any` word
 };
 
 struct Argument {
@@ -93,7 +93,7 @@ struct Node {
 struct Import {
   std::string path;  // unescaped
   Span keyword;
-  Span pathSpan;     // the string literal, quotes included
+  Span pathSpan;  // the string literal, quotes included
   Span span;
 };
 
@@ -146,8 +146,8 @@ struct Tree {
 // `ok after 3 s @ 0.7`
 struct Outcome {
   bool ok = true;
-  Span word;                      // `ok` or `fail`
-  std::optional<Value> after;     // a duration
+  Span word;                         // `ok` or `fail`
+  std::optional<Value> after;        // a duration
   std::optional<Value> probability;  // a number in [0, 1]
   Span span;
 };
@@ -161,7 +161,8 @@ struct OutcomeChoice {
 // `plan_path(target: p2) -> fail, ok;`
 struct OperationRule {
   Ident operation;
-  bool hasArguments = false;  // `op(a: v)`: matches calls with these arguments; `op` and `op()` match every call
+  bool hasArguments =
+      false;  // `op(a: v)`: matches calls with these arguments; `op` and `op()` match every call
   std::vector<Argument> arguments;
   std::vector<OutcomeChoice> sequence;  // the n-th call takes the n-th; the last repeats
   Span span;

@@ -47,32 +47,6 @@ std::string seconds(Millis ms) {
   return fmt::format("{} s", static_cast<double>(ms) / 1000.0);
 }
 
-std::string typeName(const ir::Type& type, const ir::Program& program) {
-  switch (type.kind) {
-    case ir::TypeKind::Bool:
-      return "bool";
-    case ir::TypeKind::Int:
-      return "int";
-    case ir::TypeKind::Number:
-      return "number";
-    case ir::TypeKind::String:
-      return "string";
-    case ir::TypeKind::Length:
-      return "length";
-    case ir::TypeKind::Duration:
-      return "duration";
-    case ir::TypeKind::Angle:
-      return "angle";
-    case ir::TypeKind::Speed:
-      return "speed";
-    case ir::TypeKind::Enum:
-      return type.enumId < program.enums.size()
-                 ? std::string(program.str(program.enums[type.enumId].name))
-                 : "enum";
-  }
-  return "int";
-}
-
 Json valueJson(const ir::Value& value, const ir::Type& type, const ir::Program& program) {
   switch (type.kind) {
     case ir::TypeKind::Bool:
@@ -213,7 +187,7 @@ class ExecWorld final : public World {
       for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
         const ir::Parameter& parameter = program_->parameters[op.firstParameter + i];
         Json p = {{"name", std::string(program_->str(parameter.name))},
-                  {"type", typeName(parameter.type, *program_)}};
+                  {"type", program_->typeName(parameter.type)}};
         if (parameter.type.kind == ir::TypeKind::Enum &&
             parameter.type.enumId < program_->enums.size()) {
           Json values = Json::array();

@@ -37,12 +37,12 @@ struct RtNode {
   std::uint32_t name = kNone;    // see Executor::nameOf
   CondId effectiveInitial = ir::kEmpty;
   CondId effectiveDuring = ir::kEmpty;
-  std::uint32_t cursor = kNone;      // and: the successor considered last; or: first untried
-  std::uint32_t lastEnded = kNone;   // and/or: the successor that just ended
-  std::int32_t runs = 0;             // or: successors run
+  std::uint32_t cursor = kNone;     // and: the successor considered last; or: first untried
+  std::uint32_t lastEnded = kNone;  // and/or: the successor that just ended
+  std::int32_t runs = 0;            // or: successors run
   std::int32_t replans = 0;
-  ir::MacroId macro = kNone;         // an instance root: the macro it instantiates
-  std::uint32_t serial = 0;          // increments at each start; stale watch entries differ
+  ir::MacroId macro = kNone;  // an instance root: the macro it instantiates
+  std::uint32_t serial = 0;   // increments at each start; stale watch entries differ
   OperationHandle handle = 0;
 };
 
@@ -147,12 +147,12 @@ class Executor {
   std::vector<std::uint64_t> conditions_;  // the program's conditions, then conjunctions made here
   std::unordered_map<std::uint64_t, CondId> conjunctions_;
   std::vector<std::uint64_t> status_;
-  std::vector<std::uint64_t> changed_;     // flags changed since the last during check
+  std::vector<std::uint64_t> changed_;  // flags changed since the last during check
   bool anyChanged_ = false;
 
   std::vector<RtNode> nodes_;
-  std::vector<std::string> extraNames_;    // instance names like `find_path#2`
-  std::vector<std::string> paths_;         // filled on demand for the trace
+  std::vector<std::string> extraNames_;  // instance names like `find_path#2`
+  std::vector<std::string> paths_;       // filled on demand for the trace
   std::uint32_t root_ = kNone;
 
   // watchers_[flag]: running nodes whose own during mentions flag, with the
@@ -185,7 +185,8 @@ CondId Executor::conjunction(CondId a, CondId b) {
   auto id = static_cast<CondId>(conditions_.size() / (2 * words_));
   conditions_.resize(conditions_.size() + 2 * words_);
   for (std::uint32_t w = 0; w < 2 * words_; ++w) {
-    conditions_[2 * id * words_ + w] = conditions_[2 * a * words_ + w] | conditions_[2 * b * words_ + w];
+    conditions_[2 * id * words_ + w] =
+        conditions_[2 * a * words_ + w] | conditions_[2 * b * words_ + w];
   }
   conjunctions_.emplace(key, id);
   return id;
@@ -220,7 +221,8 @@ std::uint32_t Executor::addNode(std::uint32_t source, std::uint32_t parent, std:
   return id;
 }
 
-std::uint32_t Executor::copySubtree(std::uint32_t source, std::uint32_t parent, std::uint32_t name) {
+std::uint32_t Executor::copySubtree(std::uint32_t source, std::uint32_t parent,
+                                    std::uint32_t name) {
   // Iterative pre-order copy: program trees may be deep and wide.
   std::uint32_t top = addNode(source, parent, name);
   std::vector<std::pair<std::uint32_t, std::uint32_t>> stack;  // (IR child, runtime parent)
@@ -569,10 +571,17 @@ bool Executor::evaluateAction(std::uint32_t n) {
   int succeeded = 0, failed = 0, stillRunning = 0;
   for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling) {
     switch (nodes_[c].state) {
-      case State::Succeeded: ++succeeded; break;
-      case State::Failed: ++failed; break;
-      case State::Running: ++stillRunning; break;
-      case State::Idle: break;
+      case State::Succeeded:
+        ++succeeded;
+        break;
+      case State::Failed:
+        ++failed;
+        break;
+      case State::Running:
+        ++stillRunning;
+        break;
+      case State::Idle:
+        break;
     }
   }
   if (!nodes_[n].concurrencyAny) {
@@ -826,7 +835,8 @@ RunResult Executor::run() {
       break;
     }
     now_ += options_.tickMs;
-    if (options_.realtime) std::this_thread::sleep_until(wallStart + std::chrono::milliseconds(now_));
+    if (options_.realtime)
+      std::this_thread::sleep_until(wallStart + std::chrono::milliseconds(now_));
     world_.advance(now_);
     settle(now_);
   }

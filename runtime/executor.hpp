@@ -17,18 +17,18 @@ namespace marie::runtime {
 struct RunOptions {
   std::uint64_t seed = 0;
   Millis tickMs = 100;
-  int maxReplans = 100;          // mission-wide budget of inserted macros
-  Millis maxTimeMs = -1;         // -1: no limit
-  bool realtime = false;         // pace ticks by the wall clock
+  int maxReplans = 100;                          // mission-wide budget of inserted macros
+  Millis maxTimeMs = -1;                         // -1: no limit
+  bool realtime = false;                         // pace ticks by the wall clock
   const std::atomic<bool>* interrupt = nullptr;  // set by a signal handler: stop and report
 };
 
 struct RunResult {
   bool success = false;
-  std::string reason;            // empty, `interrupted` or `max_time`
+  std::string reason;  // empty, `interrupted` or `max_time`
   int replans = 0;
   Millis endTimeMs = 0;
-  double plannerSeconds = 0;     // wall time spent choosing macros
+  double plannerSeconds = 0;  // wall time spent choosing macros
   std::vector<std::uint64_t> finalStatus;
 };
 

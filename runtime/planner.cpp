@@ -12,10 +12,14 @@ namespace marie::runtime {
 
 std::string_view stepName(PlanStep step) {
   switch (step) {
-    case PlanStep::Goal: return "goal";
-    case PlanStep::Regression: return "regression";
-    case PlanStep::Random: return "random";
-    case PlanStep::Remote: return "remote";
+    case PlanStep::Goal:
+      return "goal";
+    case PlanStep::Regression:
+      return "regression";
+    case PlanStep::Random:
+      return "random";
+    case PlanStep::Remote:
+      return "remote";
   }
   return "goal";
 }
@@ -27,7 +31,9 @@ bool testBit(const std::uint64_t* words, ir::FlagId flag) {
 }
 
 // A literal as an index: flag * 2 + (value ? 1 : 0).
-std::uint32_t literalIndex(ir::FlagId flag, bool value) { return flag * 2 + (value ? 1u : 0u); }
+std::uint32_t literalIndex(ir::FlagId flag, bool value) {
+  return flag * 2 + (value ? 1u : 0u);
+}
 
 }  // namespace
 
@@ -154,7 +160,9 @@ class RegressPlanner : public Planner {
       }
       if (!candidates.empty()) {
         return PlanChoice{candidates[drawIndex(random, candidates.size())],
-                          depth == 0 ? PlanStep::Goal : PlanStep::Regression, {}, {}};
+                          depth == 0 ? PlanStep::Goal : PlanStep::Regression,
+                          {},
+                          {}};
       }
       frontier = std::move(next);
     }

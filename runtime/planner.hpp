@@ -24,12 +24,12 @@ enum class PlanStep : std::uint8_t { Goal, Regression, Random, Remote };
 std::string_view stepName(PlanStep step);
 
 struct PlanRequest {
-  const std::uint64_t* status;          // current flags (program.flagWords words)
+  const std::uint64_t* status;  // current flags (program.flagWords words)
   // The effective during of the node the macro would be inserted under.
   const std::uint64_t* duringMustTrue;
   const std::uint64_t* duringMustFalse;
-  std::vector<Goal> goals;              // the node's final literals that do not hold
-  std::vector<bool> excluded;           // by MacroId: macros with an instance among the node's ancestors
+  std::vector<Goal> goals;     // the node's final literals that do not hold
+  std::vector<bool> excluded;  // by MacroId: macros with an instance among the node's ancestors
 };
 
 struct PlanChoice {

@@ -21,7 +21,9 @@ namespace {
 
 using Json = nlohmann::json;
 
-bool bit(const std::uint64_t* words, ir::FlagId f) { return (words[f / 64] >> (f % 64)) & 1u; }
+bool bit(const std::uint64_t* words, ir::FlagId f) {
+  return (words[f / 64] >> (f % 64)) & 1u;
+}
 
 std::string literal(const ir::Program& program, ir::FlagId flag, bool value) {
   return (value ? "" : "!") + std::string(program.str(program.flags[flag].name));
@@ -121,7 +123,8 @@ class RemotePlanner : public Planner {
   std::optional<PlanChoice> choose(const PlanRequest& request, Random& random) override {
     std::string why;
     try {
-      Json answer = Json::parse(exchange(host_, port_, encodeRequest(program_, request), timeoutMs_));
+      Json answer =
+          Json::parse(exchange(host_, port_, encodeRequest(program_, request), timeoutMs_));
       if (answer.at("macro").is_null()) return std::nullopt;
       auto found = macros_.find(answer.at("macro").get<std::string>());
       if (found == macros_.end()) throw std::runtime_error("it chose an unknown macro");
@@ -133,7 +136,8 @@ class RemotePlanner : public Planner {
     std::optional<PlanChoice> choice = fallback_->choose(request, random);
     if (choice) {
       choice->strategy = fallback_->name();
-      choice->note = name() + " did not answer (" + why + "); chose locally with " + fallback_->name();
+      choice->note =
+          name() + " did not answer (" + why + "); chose locally with " + fallback_->name();
     }
     return choice;
   }
@@ -160,7 +164,10 @@ std::string encodeRequest(const ir::Program& program, const PlanRequest& request
   for (ir::MacroId m = 0; m < request.excluded.size(); ++m) {
     if (request.excluded[m]) excluded.push_back(program.str(program.macros[m].name));
   }
-  Json j = {{"version", 1}, {"status", status}, {"goals", goals}, {"during", during},
+  Json j = {{"version", 1},
+            {"status", status},
+            {"goals", goals},
+            {"during", during},
             {"excluded", excluded}};
   return j.dump();
 }
@@ -170,9 +177,11 @@ std::string answerRequest(const ir::Program& program, Planner& local, Random& ra
   try {
     Json j = Json::parse(line);
     std::unordered_map<std::string_view, ir::FlagId> flags;
-    for (ir::FlagId f = 0; f < program.flags.size(); ++f) flags.emplace(program.str(program.flags[f].name), f);
+    for (ir::FlagId f = 0; f < program.flags.size(); ++f)
+      flags.emplace(program.str(program.flags[f].name), f);
     std::unordered_map<std::string_view, ir::MacroId> macros;
-    for (ir::MacroId m = 0; m < program.macros.size(); ++m) macros.emplace(program.str(program.macros[m].name), m);
+    for (ir::MacroId m = 0; m < program.macros.size(); ++m)
+      macros.emplace(program.str(program.macros[m].name), m);
     auto parseLiteral = [&](const std::string& text) {
       bool negated = !text.empty() && text[0] == '!';
       auto found = flags.find(std::string_view(text).substr(negated ? 1 : 0));
@@ -193,7 +202,8 @@ std::string answerRequest(const ir::Program& program, Planner& local, Random& ra
     request.status = status.data();
     request.duringMustTrue = duringTrue.data();
     request.duringMustFalse = duringFalse.data();
-    for (const auto& text : j.at("goals")) request.goals.push_back(parseLiteral(text.get<std::string>()));
+    for (const auto& text : j.at("goals"))
+      request.goals.push_back(parseLiteral(text.get<std::string>()));
     request.excluded.assign(program.macros.size(), false);
     for (const auto& name : j.at("excluded")) {
       auto found = macros.find(name.get<std::string>());

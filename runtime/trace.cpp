@@ -6,14 +6,22 @@ namespace marie::runtime {
 
 std::string_view eventName(EventKind kind) {
   switch (kind) {
-    case EventKind::Start: return "start";
-    case EventKind::Success: return "success";
-    case EventKind::Skip: return "skip";
-    case EventKind::Failure: return "failure";
-    case EventKind::Replan: return "replan";
-    case EventKind::ReplanFailed: return "replan_failed";
-    case EventKind::Flag: return "flag";
-    case EventKind::Mission: return "mission";
+    case EventKind::Start:
+      return "start";
+    case EventKind::Success:
+      return "success";
+    case EventKind::Skip:
+      return "skip";
+    case EventKind::Failure:
+      return "failure";
+    case EventKind::Replan:
+      return "replan";
+    case EventKind::ReplanFailed:
+      return "replan_failed";
+    case EventKind::Flag:
+      return "flag";
+    case EventKind::Mission:
+      return "mission";
   }
   return "start";
 }

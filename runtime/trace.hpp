@@ -12,7 +12,16 @@
 
 namespace marie::runtime {
 
-enum class EventKind : std::uint8_t { Start, Success, Skip, Failure, Replan, ReplanFailed, Flag, Mission };
+enum class EventKind : std::uint8_t {
+  Start,
+  Success,
+  Skip,
+  Failure,
+  Replan,
+  ReplanFailed,
+  Flag,
+  Mission
+};
 
 std::string_view eventName(EventKind kind);
 
@@ -32,8 +41,8 @@ struct TraceEvent {
   std::string by;                  // Flag: a node path, or `world`
   bool success = false;            // Mission
   std::vector<std::pair<std::string, bool>> flags;  // Mission: every flag's final value
-  int replans = 0;                 // Mission
-  int depth = 0;                   // tree depth of `node` (for the live view)
+  int replans = 0;                                  // Mission
+  int depth = 0;                                    // tree depth of `node` (for the live view)
 };
 
 class TraceSink {

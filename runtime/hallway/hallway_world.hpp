@@ -129,8 +129,8 @@ class HallwayWorld : public World {
   // world without a program. Returns the handle; results come from finished().
   struct Argument {
     std::string name;
-    double value = 0;  // SI
-    std::string word;  // enum arguments: `hallway`, `right`
+    double value = 0;       // SI
+    std::string word = {};  // enum arguments: `hallway`, `right`
   };
   OperationHandle startByName(std::string_view operation, const std::vector<Argument>& arguments,
                               Millis now);

@@ -114,10 +114,10 @@ TEST_CASE("an or node skips successors whose initial does not hold and retries a
   )",
                        withWorld("world w { try_b -> fail; }"));
   REQUIRE(run.compiled);
-  CHECK(run.events == lines({"start m", "start m/pick", "start m/pick/try_b",
-                             "failure m/pick/try_b operation", "start m/pick/try_c",
-                             "success m/pick/try_c", "success m/pick", "success m",
-                             "mission success"}));
+  CHECK(run.events ==
+        lines({"start m", "start m/pick", "start m/pick/try_b", "failure m/pick/try_b operation",
+               "start m/pick/try_c", "success m/pick/try_c", "success m/pick", "success m",
+               "mission success"}));
 }
 
 TEST_CASE("max_retries bounds the successors an or node runs") {
@@ -145,19 +145,20 @@ TEST_CASE("action all fails when one successor fails and halts the others") {
 }
 
 TEST_CASE("action any completes with the first success and halts the rest") {
-  auto run = runInline(R"(
+  auto run =
+      runInline(R"(
     flags { done }
     operation follow_wall(side: side, distance: length); operation watch();
     mission m { final: done;
       action move { concurrency: any; turn_on: done;
         elementary follow_wall(side: left, distance: 3 m); elementary watch(); } }
   )",
-                       withWorld("world w { follow_wall -> ok after 2 s; watch -> ok after 5 s; }"));
+                withWorld("world w { follow_wall -> ok after 2 s; watch -> ok after 5 s; }"));
   REQUIRE(run.compiled);
-  CHECK(run.events == lines({"start m", "start m/move", "start m/move/follow_wall",
-                             "start m/move/watch", "success m/move/follow_wall",
-                             "failure m/move/watch aborted", "success m/move", "success m",
-                             "mission success"}));
+  CHECK(run.events ==
+        lines({"start m", "start m/move", "start m/move/follow_wall", "start m/move/watch",
+               "success m/move/follow_wall", "failure m/move/watch aborted", "success m/move",
+               "success m", "mission success"}));
 }
 
 TEST_CASE("action all starts nothing when one successor cannot start") {
@@ -179,10 +180,10 @@ TEST_CASE("a broken during fails the highest node after halting the nodes below 
   )",
                        withWorld("world w { drive -> ok after 5 s; at 1 s: low = true; }"));
   REQUIRE(run.compiled);
-  CHECK(run.events == lines({"start m", "start m/patrol", "start m/patrol/leg",
-                             "start m/patrol/leg/drive", "failure m/patrol/leg/drive aborted",
-                             "failure m/patrol/leg aborted", "failure m/patrol during",
-                             "failure m exhausted", "mission failure"}));
+  CHECK(run.events ==
+        lines({"start m", "start m/patrol", "start m/patrol/leg", "start m/patrol/leg/drive",
+               "failure m/patrol/leg/drive aborted", "failure m/patrol/leg aborted",
+               "failure m/patrol during", "failure m exhausted", "mission failure"}));
 }
 
 TEST_CASE("flags a node turns off are checked against running during conditions after its event") {
@@ -221,8 +222,9 @@ TEST_CASE("without an on-line planner a stopped list fails the mission") {
   )",
                        options);
   REQUIRE(run.compiled);
-  CHECK(run.events == lines({"start m", "start m/plan_path", "failure m/plan_path operation",
-                             "replan_failed m no_macro", "failure m exhausted", "mission failure"}));
+  CHECK(run.events ==
+        lines({"start m", "start m/plan_path", "failure m/plan_path operation",
+               "replan_failed m no_macro", "failure m exhausted", "mission failure"}));
 }
 
 TEST_CASE("instances of one macro are numbered among their siblings, and budgets hold") {
@@ -255,8 +257,8 @@ TEST_CASE("the same program, world and seed give the same trace byte for byte") 
     macro mc { initial: a, b; final: done; simple x() { turn_on: done; } }
     mission m { final: done; }
   )";
-  InlineOptions options = withWorld("world w { x -> ok after 1 s @ 0.5 | fail after 2 s; y -> ok; }",
-                                    "marie2001");
+  InlineOptions options =
+      withWorld("world w { x -> ok after 1 s @ 0.5 | fail after 2 s; y -> ok; }", "marie2001");
   options.run.seed = 42;
   options.run.maxReplans = 20;
   auto first = runInline(plan, options);
@@ -298,11 +300,14 @@ class AbortRecorder : public marie::runtime::World {
   void bind(const marie::ir::Program&, marie::runtime::Random&) override {}
   void initialSensors(std::vector<marie::runtime::SensorChange>&) override {}
   void advance(marie::runtime::Millis) override {}
-  void start(const marie::runtime::OperationStart& start) override { started.push_back(start.handle); }
+  void start(const marie::runtime::OperationStart& start) override {
+    started.push_back(start.handle);
+  }
   void abort(marie::runtime::OperationHandle handle, marie::runtime::Millis) override {
     aborted.push_back(handle);
   }
-  void sensorChanges(marie::runtime::Millis now, std::vector<marie::runtime::SensorChange>& out) override {
+  void sensorChanges(marie::runtime::Millis now,
+                     std::vector<marie::runtime::SensorChange>& out) override {
     if (now >= 1000 && !sent) {
       out.push_back({0, true, now});
       sent = true;

@@ -42,8 +42,10 @@ struct Fixture {
   }
   void set(std::string_view name, bool value = true) {
     ir::FlagId f = flag(name);
-    if (value) status[f / 64] |= std::uint64_t{1} << (f % 64);
-    else status[f / 64] &= ~(std::uint64_t{1} << (f % 64));
+    if (value)
+      status[f / 64] |= std::uint64_t{1} << (f % 64);
+    else
+      status[f / 64] &= ~(std::uint64_t{1} << (f % 64));
   }
   PlanRequest request(std::vector<Goal> goals) const {
     PlanRequest r;
@@ -54,8 +56,11 @@ struct Fixture {
     r.excluded.assign(program.macros.size(), false);
     return r;
   }
-  std::string nameOf(ir::MacroId m) const { return std::string(program.str(program.macros[m].name)); }
-  std::string choose(const std::string& strategy, const PlanRequest& r, std::uint64_t seed = 0) const {
+  std::string nameOf(ir::MacroId m) const {
+    return std::string(program.str(program.macros[m].name));
+  }
+  std::string choose(const std::string& strategy, const PlanRequest& r,
+                     std::uint64_t seed = 0) const {
     auto planner = runtime::makePlanner(strategy, program);
     runtime::Random random(seed);
     auto choice = planner->choose(r, random);
@@ -187,11 +192,14 @@ TEST_CASE("the remote planner answers over loopback and falls back when nobody a
   server.strategy = "first";
   server.stop = &stop;
   server.context = &port;
-  server.onListening = [](int bound, void* context) { static_cast<std::atomic<int>*>(context)->store(bound); };
+  server.onListening = [](int bound, void* context) {
+    static_cast<std::atomic<int>*>(context)->store(bound);
+  };
   std::thread serving([&] { runtime::servePlanner(f.program, server); });
   while (port.load() == 0) std::this_thread::yield();
 
-  auto remote = runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 2000);
+  auto remote =
+      runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 2000);
   runtime::Random random(0);
   auto choice = remote->choose(r, random);
   REQUIRE(choice);
@@ -201,7 +209,8 @@ TEST_CASE("the remote planner answers over loopback and falls back when nobody a
   stop = true;
   serving.join();
 
-  auto unreachable = runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 200);
+  auto unreachable =
+      runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 200);
   auto fallback = unreachable->choose(r, random);
   REQUIRE(fallback);
   CHECK(fallback->strategy == "marie2001");

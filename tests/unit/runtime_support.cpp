@@ -18,7 +18,8 @@ std::shared_ptr<compiler::Compilation> compileInline(const std::string& plan) {
   auto compilation =
       std::make_shared<compiler::Compilation>(compiler::compileFile("/inline/test.plan", options));
   if (!compilation->program) {
-    FAIL_CHECK("the plan does not compile:\n" << renderText(compilation->sources, compilation->diagnostics));
+    FAIL_CHECK("the plan does not compile:\n"
+               << renderText(compilation->sources, compilation->diagnostics));
     return nullptr;
   }
   return compilation;
@@ -28,12 +29,24 @@ std::string describe(const runtime::TraceEvent& e, bool withTime) {
   using runtime::EventKind;
   std::string text;
   switch (e.kind) {
-    case EventKind::Failure: text = fmt::format("failure {} {}", e.node, e.reason); break;
-    case EventKind::Replan: text = fmt::format("replan {} {} {}", e.node, e.macro, e.step); break;
-    case EventKind::ReplanFailed: text = fmt::format("replan_failed {} {}", e.node, e.why); break;
-    case EventKind::Mission: text = e.success ? "mission success" : "mission failure"; break;
-    case EventKind::Flag: text = fmt::format("flag {} {} {}", e.flag, e.value, e.by); break;
-    default: text = fmt::format("{} {}", runtime::eventName(e.kind), e.node); break;
+    case EventKind::Failure:
+      text = fmt::format("failure {} {}", e.node, e.reason);
+      break;
+    case EventKind::Replan:
+      text = fmt::format("replan {} {} {}", e.node, e.macro, e.step);
+      break;
+    case EventKind::ReplanFailed:
+      text = fmt::format("replan_failed {} {}", e.node, e.why);
+      break;
+    case EventKind::Mission:
+      text = e.success ? "mission success" : "mission failure";
+      break;
+    case EventKind::Flag:
+      text = fmt::format("flag {} {} {}", e.flag, e.value, e.by);
+      break;
+    default:
+      text = fmt::format("{} {}", runtime::eventName(e.kind), e.node);
+      break;
   }
   if (withTime) text += fmt::format(" @{}", static_cast<double>(e.t) / 1000.0);
   return text;
@@ -75,7 +88,8 @@ InlineRun runInline(const std::string& plan, const InlineOptions& options) {
     FileId id = sources.add("/inline/test.world", options.world);
     ast::File file = grammar::parse(sources, id, worldDiags);
     for (const ast::Declaration& d : file.declarations) {
-      if (const auto* w = std::get_if<ast::World>(&d)) world = runtime::makeScriptedWorld(*w, program, worldDiags);
+      if (const auto* w = std::get_if<ast::World>(&d))
+        world = runtime::makeScriptedWorld(*w, program, worldDiags);
     }
     if (!world) {
       out.compiled = false;

@@ -14,11 +14,11 @@ namespace marie::testing {
 
 struct InlineRun {
   bool compiled = false;
-  std::string diagnostics;          // rendered, when it did not compile
+  std::string diagnostics;  // rendered, when it did not compile
   runtime::RunResult result;
   std::vector<std::string> events;  // `start m`, `failure m/x during`, `replan m mac goal`...
   std::vector<runtime::TraceEvent> trace;
-  std::string json;                 // the JSON-lines trace
+  std::string json;  // the JSON-lines trace
 };
 
 struct InlineOptions {
