@@ -132,7 +132,9 @@ class Executor {
   void cut();
   void emit(EventKind kind, std::uint32_t n, const char* reason = nullptr);
   std::string literalText(ir::FlagId flag, bool value) const {
-    return (value ? "" : "!") + std::string(program_.str(program_.flags[flag].name));
+    std::string text = value ? "" : "!";  // built in place: GCC 12 misreports `"!" + string`
+    text += program_.str(program_.flags[flag].name);
+    return text;
   }
 
   const ir::Program& program_;

@@ -26,7 +26,9 @@ bool bit(const std::uint64_t* words, ir::FlagId f) {
 }
 
 std::string literal(const ir::Program& program, ir::FlagId flag, bool value) {
-  return (value ? "" : "!") + std::string(program.str(program.flags[flag].name));
+  std::string text = value ? "" : "!";  // built in place: GCC 12 misreports `"!" + string`
+  text += program.str(program.flags[flag].name);
+  return text;
 }
 
 class Socket {
