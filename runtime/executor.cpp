@@ -111,6 +111,7 @@ class Executor {
   bool drive(std::uint32_t n);
   bool driveAnd(std::uint32_t n);
   bool driveOr(std::uint32_t n);
+  std::uint32_t goNoFurther(std::uint32_t n, bool successWithoutFinal);
   bool startAction(std::uint32_t n);
   bool evaluateAction(std::uint32_t n);
   void complete(std::uint32_t n);
@@ -454,23 +455,8 @@ bool Executor::driveAnd(std::uint32_t n) {
     }
     if (next == kNone) {
       // The list stopped or ran out.
-      if (!nodes_[n].hasFinal) {
-        if (nodes_[n].stopped) {
-          fail(n, "exhausted");
-        } else {
-          complete(n);
-        }
-        return false;
-      }
-      if (holds(irNode(n).final)) {
-        complete(n);
-        return false;
-      }
-      next = replan(n);
-      if (next == kNone) {
-        fail(n, "exhausted");
-        return false;
-      }
+      next = goNoFurther(n, !nodes_[n].stopped);
+      if (next == kNone) return false;
     }
     nodes_[n].cursor = next;
     bool childRunning = start(next);
@@ -506,19 +492,8 @@ bool Executor::driveOr(std::uint32_t n) {
       }
     }
     if (next == kNone) {
-      if (!nodes_[n].hasFinal) {
-        fail(n, "exhausted");
-        return false;
-      }
-      if (holds(ir.final)) {
-        complete(n);
-        return false;
-      }
-      next = replan(n);
-      if (next == kNone) {
-        fail(n, "exhausted");
-        return false;
-      }
+      next = goNoFurther(n, false);
+      if (next == kNone) return false;
     }
     nodes_[next].tried = true;
     bool childRunning = start(next);
@@ -526,6 +501,23 @@ bool Executor::driveOr(std::uint32_t n) {
     if (childRunning) return true;
     nodes_[n].lastEnded = next;
   }
+}
+
+// n can go no further with its own successors. With an empty final it ends
+// (completing when `successWithoutFinal`); otherwise the planner gives it a
+// macro instance to run next. Returns that instance, or kNone when n ended.
+std::uint32_t Executor::goNoFurther(std::uint32_t n, bool successWithoutFinal) {
+  if (!nodes_[n].hasFinal || holds(irNode(n).final)) {
+    if (nodes_[n].hasFinal || successWithoutFinal) {
+      complete(n);
+    } else {
+      fail(n, "exhausted");
+    }
+    return kNone;
+  }
+  std::uint32_t instance = replan(n);
+  if (instance == kNone) fail(n, "exhausted");
+  return instance;
 }
 
 bool Executor::startAction(std::uint32_t n) {
