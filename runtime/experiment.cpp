@@ -51,6 +51,22 @@ bool PlanIndex::interruptReason(std::string_view reason) const {
   return std::find(reasons.begin(), reasons.end(), reason) != reasons.end();
 }
 
+std::vector<std::pair<ir::FlagId, bool>> PlanIndex::macroFinal(std::string_view macro) const {
+  std::vector<std::pair<ir::FlagId, bool>> literals;
+  auto found = macros_.find(std::string(macro));
+  if (found == macros_.end()) return literals;
+  ir::CondId final = program_.nodes[program_.macros[found->second].root].final;
+  const std::uint32_t words = program_.flagWords;
+  const std::uint64_t* mustBeTrue = &program_.conditionWords[2 * std::size_t(final) * words];
+  const std::uint64_t* mustBeFalse = mustBeTrue + words;
+  for (ir::FlagId f = 0; f < program_.flags.size(); ++f) {
+    std::uint64_t bit = std::uint64_t(1) << (f % 64);
+    if (mustBeTrue[f / 64] & bit) literals.emplace_back(f, true);
+    if (mustBeFalse[f / 64] & bit) literals.emplace_back(f, false);
+  }
+  return literals;
+}
+
 PlanIndex::NodeInfo PlanIndex::resolve(std::string_view path) const {
   NodeInfo info;
   if (program_.mission == ir::kNone) return info;
@@ -185,10 +201,16 @@ void TrialObserver::event(const TraceEvent& e) {
       driveInterruptedThenReplanned_ |= driveInterrupted_;
       OpenInstance instance;
       instance.path = e.node + "/" + e.macro;
-      for (const std::string& goal : e.goals) {
-        bool negated = !goal.empty() && goal[0] == '!';
-        std::optional<ir::FlagId> flag = index_.flag(negated ? goal.substr(1) : goal);
-        if (flag) instance.goals.emplace_back(*flag, !negated);
+      // A regression step chose the macro for the unmet preconditions it
+      // reaches, which its `final` names; the other steps for the node's goals.
+      if (e.step == "regression") {
+        instance.goals = index_.macroFinal(e.macro);
+      } else {
+        for (const std::string& goal : e.goals) {
+          bool negated = !goal.empty() && goal[0] == '!';
+          std::optional<ir::FlagId> flag = index_.flag(negated ? goal.substr(1) : goal);
+          if (flag) instance.goals.emplace_back(*flag, !negated);
+        }
       }
       instance.started = e.t;
       open_.push_back(std::move(instance));

@@ -80,6 +80,8 @@ class PlanIndex {
   std::optional<ir::FlagId> flag(std::string_view name) const;
   bool terminal(ir::FlagId flag) const { return terminal_[flag]; }
   bool interruptReason(std::string_view reason) const;
+  // The literals of a library macro's `final` (empty for an unknown name).
+  std::vector<std::pair<ir::FlagId, bool>> macroFinal(std::string_view macro) const;
 
  private:
   const ir::Program& program_;

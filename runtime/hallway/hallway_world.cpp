@@ -14,16 +14,17 @@ namespace {
 
 constexpr Millis kPhysicsStepMs = 10;
 constexpr Millis kCycleMs = 100;
-constexpr std::string_view kFlagNames[] = {"obstacle_near", "collided", "wall_left", "wall_right",
-                                           "map_fresh"};
-enum FlagIndex { kObstacleNear, kCollided, kWallLeft, kWallRight, kMapFresh };
+constexpr std::string_view kFlagNames[] = {"obstacle_near", "collided",  "wall_left",
+                                           "wall_right",    "map_fresh", "room_to_turn"};
+enum FlagIndex { kObstacleNear, kCollided, kWallLeft, kWallRight, kMapFresh, kRoomToTurn };
 
 double degrees(double d) {
   return d * kPi / 180;
 }
 
-constexpr std::string_view kOperationNames[] = {
-    "plan_path", "replan", "drive_path", "follow_wall", "turn", "stop", "wait", "scan", "back_off"};
+constexpr std::string_view kOperationNames[] = {"plan_path", "replan", "drive_path", "follow_wall",
+                                                "turn",      "stop",   "wait",       "scan",
+                                                "back_off",  "advance"};
 
 }  // namespace
 
@@ -53,6 +54,7 @@ HallwayWorld::HallwayWorld(Map map, HallwayParameters parameters)
       grid_(map_, parameters.grid) {
   flagIds_.fill(ir::kNone);
   readings_.fill(parameters_.wideBeam.maxRange);
+  previousReadings_ = readings_;
   const NamedPoint* start = map_.point("start");
   Pose p = start ? start->pose : Pose{};
   base_ = Base(parameters_.base, parameters_.odometry, p, p);
@@ -98,7 +100,9 @@ void HallwayWorld::resetRun(const Pose& startPose, bool drawErrors) {
   trajectory_.clear();
   echoes_.clear();
   // A first reading, so that the flags start true to the surroundings.
+  readings_.fill(parameters_.wideBeam.maxRange);
   senseAll();
+  previousReadings_ = readings_;
   obstacleCounts_.fill(parameters_.obstacleConfirmations - 1);
   updateFlags();
   trajectory_.push_back({clock_, base_.truePose(), base_.estimate()});
@@ -214,6 +218,7 @@ void HallwayWorld::senseAll() {
     Pose sensorPose{at.x(), at.y(), truth.heading + m.direction};
     double traced = traceBeam(map_, sensorPose, spec, parameters_.acoustics);
     double r = noisyReading(traced, spec, parameters_.noise, *random_);
+    previousReadings_[s] = readings_[s];
     readings_[s] = r;
     if (recordEchoes_) {
       Vec2 dir{std::cos(sensorPose.heading), std::sin(sensorPose.heading)};
@@ -231,19 +236,43 @@ void HallwayWorld::senseAll() {
   }
 }
 
+// An echo could have come from anywhere on the beam's arc at the reading's
+// range: the zone is broken when the axis or the arc's inner half, towards
+// the chair's own path, lies inside it.
 bool HallwayWorld::inSafetyZone(int sensor, double safety) const {
   const Footprint& f = parameters_.base.footprint;
   double r = readings_[sensor];
   if (r >= parameters_.wideBeam.maxRange) return false;
   const SonarMount& m = ring_[sensor];
-  Vec2 p = m.position + r * Vec2(std::cos(m.direction), std::sin(m.direction));
-  return p.x() <= f.front + safety && std::abs(p.y()) <= f.halfWidth + parameters_.safetyMargin;
+  const double half = parameters_.wideBeam.halfBeam;
+  for (double a : {m.direction, m.direction - std::copysign(half / 2, m.direction)}) {
+    Vec2 p = m.position + r * Vec2(std::cos(a), std::sin(a));
+    if (p.x() >= 0 && p.x() <= f.front + safety &&
+        std::abs(p.y()) <= f.halfWidth + parameters_.safetyMargin)
+      return true;
+  }
+  return false;
+}
+
+// Turning on the spot swings the long front of the chair sideways: the side
+// it swings to needs the room of the front corners' circle.
+bool HallwayWorld::turnBlocked(double turnDirection) const {
+  const Footprint& f = parameters_.base.footprint;
+  double swing = std::hypot(f.front, f.halfWidth) - f.halfWidth + parameters_.safetyMargin;
+  int front = turnDirection > 0 ? kFrontLeft : kFrontRight;
+  int side = turnDirection > 0 ? kLeft : kRight;
+  // Two readings in a row, as for obstacle_near: one short echo is noise.
+  auto near = [&](int sensor) {
+    return std::max(readings_[sensor], previousReadings_[sensor]) < swing;
+  };
+  return near(front) || near(side);
 }
 
 bool HallwayWorld::obstacleBehind() const {
   const Footprint& f = parameters_.base.footprint;
   for (int s : {kRear, kRearLeft, kRearRight}) {
-    double r = readings_[s];
+    // Two readings in a row, as for obstacle_near: one short echo is noise.
+    double r = std::max(readings_[s], previousReadings_[s]);
     if (r >= parameters_.wideBeam.maxRange) continue;
     const SonarMount& m = ring_[s];
     Vec2 p = m.position + r * Vec2(std::cos(m.direction), std::sin(m.direction));
@@ -278,6 +307,7 @@ void HallwayWorld::updateFlags() {
   setFlag(kWallRight, wallBeside(kRightAhead, kRightBehind));
   if (flags_[kMapFresh] && base_.odometer() - scannedAt_ > parameters_.freshDistance)
     setFlag(kMapFresh, false);
+  setFlag(kRoomToTurn, !turnBlocked(1));  // scans turn to the left
 }
 
 void HallwayWorld::setFlag(int flag, bool value) {
@@ -331,7 +361,7 @@ void HallwayWorld::start(const OperationStart& s) {
     throw WorldError("the hallway world has no operation `" +
                      std::string(program.str(program.operations[call.operation].name)) +
                      "`; it knows plan_path, replan, drive_path, follow_wall, turn, stop, wait, "
-                     "scan and back_off");
+                     "scan, back_off and advance");
   Running r{};
   r.handle = s.handle;
   r.op = static_cast<Op>(kind);
@@ -397,8 +427,9 @@ bool HallwayWorld::beginOperation(Running r) {
   r.startOdometer = base_.odometer();
   r.startHeading = base_.estimate().heading;
   motion_ = r;
-  activeSafety_ =
-      (r.op == Op::DrivePath || r.op == Op::FollowWall) ? r.safety : parameters_.defaultSafety;
+  activeSafety_ = (r.op == Op::DrivePath || r.op == Op::FollowWall || r.op == Op::Advance)
+                      ? r.safety
+                      : parameters_.defaultSafety;
   control();  // the first command goes out at once; zero-length work ends here
   return true;
 }
@@ -478,6 +509,9 @@ void HallwayWorld::control() {
     case Op::BackOff:
       controlBackOff(r);
       break;
+    case Op::Advance:
+      controlAdvance(r);
+      break;
     case Op::Stop:
       base_.command(0, 0);
       if (base_.speed() == 0 && base_.turnRate() == 0) finishMotion(true);
@@ -524,6 +558,10 @@ void HallwayWorld::controlDrive(Running& r) {
   Vec2 local = est.toLocal(target);
   double bearing = std::atan2(local.y(), local.x());
   if (std::abs(bearing) > degrees(50)) {  // face the path first
+    if (turnBlocked(bearing)) {
+      finishMotion(false);
+      return;
+    }
     base_.command(0, std::copysign(parameters_.turnRate, bearing));
     return;
   }
@@ -587,6 +625,10 @@ void HallwayWorld::controlTurn(Running& r) {
     finishMotion(true);
     return;
   }
+  if (turnBlocked(remaining)) {
+    finishMotion(false);
+    return;
+  }
   double rate = std::min(parameters_.turnRate, std::max(0.15, 1.5 * std::abs(remaining)));
   base_.command(0, std::copysign(rate, remaining));
 }
@@ -603,6 +645,10 @@ void HallwayWorld::controlScan(Running& r) {
     finishMotion(true);
     return;
   }
+  if (turnBlocked(1)) {
+    finishMotion(false);
+    return;
+  }
   double rate = std::min(parameters_.turnRate, std::max(0.15, 1.5 * remaining));
   base_.command(0, rate);
 }
@@ -617,6 +663,25 @@ void HallwayWorld::controlBackOff(Running& r) {
     return;
   }
   base_.command(-parameters_.backOffSpeed, 0);
+}
+
+// Straight ahead on the dead-reckoned heading it started with, for a
+// distance; stops short of anything inside the safety distance.
+void HallwayWorld::controlAdvance(Running& r) {
+  if (flags_[kObstacleNear]) {
+    finishMotion(false);
+    return;
+  }
+  double left = r.distance - (base_.odometer() - r.startOdometer);
+  if (left <= 0.01) {
+    setFlag(kMapFresh, true);  // the sonars have looked from nearer
+    scannedAt_ = base_.odometer();
+    finishMotion(true);
+    return;
+  }
+  double error = wrapAngle(r.startHeading - base_.estimate().heading);
+  double v = std::min(r.speed, std::max(0.1, std::sqrt(2 * parameters_.base.acceleration * left)));
+  base_.command(v, std::clamp(2.0 * error, -0.3, 0.3));
 }
 
 // --- construction

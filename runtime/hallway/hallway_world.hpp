@@ -49,10 +49,10 @@ struct HallwayParameters {
   // Spread of the per-run draws (tyre pressure and load change them between
   // runs; the operator places the chair on the start mark by hand).
   bool drawRunErrors = true;
-  double diameterRatioSigma = 0.0015;
-  double wheelbaseRatioSigma = 0.01;
+  double diameterRatioSigma = 0.0005;
+  double wheelbaseRatioSigma = 0.003;
   double startPositionSigma = 0.03;            // m
-  double startHeadingSigma = 1.5 * kPi / 180;  // rad
+  double startHeadingSigma = 0.5 * kPi / 180;  // rad
 
   Acoustics acoustics = defaultAcoustics();
   SonarSpec wideBeam{15 * kPi / 180, 5};
@@ -151,7 +151,8 @@ class HallwayWorld : public World {
     Stop,
     Wait,
     Scan,
-    BackOff
+    BackOff,
+    Advance
   };
   struct Running {
     OperationHandle handle;
@@ -177,10 +178,12 @@ class HallwayWorld : public World {
   void controlTurn(Running& r);
   void controlScan(Running& r);
   void controlBackOff(Running& r);
+  void controlAdvance(Running& r);
   void finish(OperationHandle handle, bool ok);
   void finishMotion(bool ok);
   bool inSafetyZone(int sensor, double safety) const;
   bool obstacleBehind() const;
+  bool turnBlocked(double turnDirection) const;
   bool beginOperation(Running r);
   void setFlag(int flag, bool value);
   void planTo(Running& r);
@@ -196,14 +199,16 @@ class HallwayWorld : public World {
 
   Millis clock_ = 0;
   std::array<double, kSensorCount> readings_{};
-  std::vector<Running> timers_;    // planning, at most a few
-  std::optional<Running> motion_;  // the one operation that has the wheels
+  std::array<double, kSensorCount> previousReadings_{};  // each sensor's reading before
+  std::vector<Running> timers_;                          // planning, at most a few
+  std::optional<Running> motion_;                        // the one operation that has the wheels
   std::vector<std::pair<Millis, FinishedOperation>> finished_;
   std::vector<SensorChange> changes_;
   OperationHandle nextOwnHandle_ = 1ull << 62;
 
-  // Sensor flags: obstacle_near, collided, wall_left, wall_right, map_fresh.
-  static constexpr int kFlagCount = 5;
+  // Sensor flags: obstacle_near, collided, wall_left, wall_right, map_fresh,
+  // room_to_turn.
+  static constexpr int kFlagCount = 6;
   std::array<bool, kFlagCount> flags_{};
   std::array<ir::FlagId, kFlagCount> flagIds_;
   std::array<int, 3> obstacleCounts_{};  // front, front left, front right
