@@ -101,14 +101,14 @@ struct TraceBuilder {
     return *this;
   }
   TraceBuilder& replan(double t, const std::string& path, std::vector<std::string> goals,
-                       const std::string& macro) {
+                       const std::string& macro, const std::string& step = "goal") {
     TraceEvent e;
     e.kind = EventKind::Replan;
     e.t = static_cast<runtime::Millis>(t * 1000);
     e.node = path;
     e.goals = std::move(goals);
     e.macro = macro;
-    e.step = "goal";
+    e.step = step;
     e.strategy = "marie2001";
     events.push_back(e);
     return *this;
@@ -255,6 +255,42 @@ TEST_CASE("experiment: a driver that ends by itself after a plain re-run is not 
   CHECK_FALSE(r.stepByStep);
   CHECK_FALSE(r.retry);
   CHECK(r.uselessPicks == 0);
+}
+
+TEST_CASE("experiment: a regression pick is useful when it reaches its own final") {
+  Compiled c(kPlan);
+  // The path planner fails; rescan is picked for path_found, the unmet
+  // precondition of drive_on, and reaches it; then drive_on ends the trip.
+  auto trial = [&](const std::string& step) {
+    TraceBuilder trace;
+    trace.start(0, "trip")
+        .start(0, "trip/plan_path")
+        .fail(2, "trip/plan_path", "operation")
+        .replan(2, "trip", {"at_end"}, "rescan", step)
+        .start(2, "trip/rescan")
+        .start(2, "trip/rescan/scan")
+        .ok(6, "trip/rescan/scan")
+        .start(6, "trip/rescan/plan_path")
+        .flag(8, "path_found", true, "trip/rescan/plan_path")
+        .ok(8, "trip/rescan/plan_path")
+        .ok(8, "trip/rescan")
+        .replan(8, "trip", {"at_end"}, "drive_on")
+        .start(8, "trip/drive_on")
+        .start(8, "trip/drive_on/drive_path")
+        .flag(60, "at_end", true, "trip/drive_on/drive_path")
+        .ok(60, "trip/drive_on/drive_path")
+        .ok(60, "trip/drive_on")
+        .ok(60, "trip")
+        .mission(60, true);
+    return trace.classify(c.program());
+  };
+  ex::TrialRecord regression = trial("regression");
+  CHECK(regression.picks == 2);
+  CHECK(regression.uselessPicks == 0);
+  // Picked at random, rescan served none of the node's goals (at_end).
+  ex::TrialRecord random = trial("random");
+  CHECK(random.uselessPicks == 1);
+  CHECK(random.uselessTimeMs == 6000);
 }
 
 TEST_CASE("experiment: a failed trial names the first leaf failure since the plan last went on") {

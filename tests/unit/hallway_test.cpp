@@ -253,6 +253,30 @@ TEST_CASE("turning, scanning and backing off") {
   CHECK_THROWS_AS(world.startByName("fly", {}, world.now()), WorldError);
 }
 
+TEST_CASE("advancing refreshes the map; a chair next to a wall has no room to turn") {
+  HallwayWorld world(parseMap(kCorridor, "corridor.map"), exact());
+  Random random(11);
+  world.place({2, 0, 0}, random);
+  CHECK(world.sensorFlag("room_to_turn"));  // 2 m of floor on either side
+  CHECK_FALSE(world.sensorFlag("map_fresh"));
+  OperationHandle advance = world.startByName("advance", {{"distance", 1.0}}, world.now());
+  REQUIRE(runUntil(world, advance, 20000) == true);
+  CHECK(world.estimatedPose().x == doctest::Approx(3.0).epsilon(0.02));
+  CHECK(std::abs(world.estimatedPose().y) < 0.02);
+  CHECK(world.sensorFlag("map_fresh"));
+
+  // 0.45 m from the left wall the front corners' circle (0.81 m) does not
+  // fit: a scan, which turns to the left, stops at once without touching it.
+  HallwayWorld tight(parseMap(kCorridor, "corridor.map"), exact());
+  tight.place({5, 2 - 0.315 - 0.45, 0}, random);
+  for (Millis t = 100; t <= 300; t += 100) tight.advance(t);
+  CHECK_FALSE(tight.sensorFlag("room_to_turn"));
+  OperationHandle scan = tight.startByName("scan", {}, tight.now());
+  CHECK(runUntil(tight, scan, 20000) == false);
+  CHECK_FALSE(tight.collided());
+  CHECK(std::abs(tight.truePose().heading) < degrees(10));
+}
+
 // The World interface with a compiled program: the calls' arguments arrive
 // by parameter name, sensor flags by their declared ids.
 TEST_CASE("the hallway world behind the World interface") {
@@ -274,7 +298,8 @@ mission m {
   world->bind(program, random);
   std::vector<SensorChange> initial;
   world->initialSensors(initial);
-  CHECK(initial.size() == 5);  // obstacle_near, collided, wall_left, wall_right, map_fresh
+  // obstacle_near, collided, wall_left, wall_right, map_fresh, room_to_turn
+  CHECK(initial.size() == 6);
   for (const SensorChange& c : initial) CHECK(program.flags[c.flag].sensor);
 
   ir::NodeId leaf = program.nodes[program.mission].firstChild;
