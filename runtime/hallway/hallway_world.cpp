@@ -15,8 +15,17 @@ namespace {
 constexpr Millis kPhysicsStepMs = 10;
 constexpr Millis kCycleMs = 100;
 constexpr std::string_view kFlagNames[] = {"obstacle_near", "collided",  "wall_left",
-                                           "wall_right",    "map_fresh", "room_to_turn"};
-enum FlagIndex { kObstacleNear, kCollided, kWallLeft, kWallRight, kMapFresh, kRoomToTurn };
+                                           "wall_right",    "map_fresh", "room_to_turn",
+                                           "near_path_end"};
+enum FlagIndex {
+  kObstacleNear,
+  kCollided,
+  kWallLeft,
+  kWallRight,
+  kMapFresh,
+  kRoomToTurn,
+  kNearPathEnd
+};
 
 double degrees(double d) {
   return d * kPi / 180;
@@ -308,6 +317,8 @@ void HallwayWorld::updateFlags() {
   if (flags_[kMapFresh] && base_.odometer() - scannedAt_ > parameters_.freshDistance)
     setFlag(kMapFresh, false);
   setFlag(kRoomToTurn, !turnBlocked(1));  // scans turn to the left
+  setFlag(kNearPathEnd, !path_.empty() && (path_.back() - base_.estimate().position()).norm() <
+                                              parameters_.nearPathEnd);
 }
 
 void HallwayWorld::setFlag(int flag, bool value) {

@@ -52,7 +52,7 @@ struct HallwayParameters {
   double diameterRatioSigma = 0.0005;
   double wheelbaseRatioSigma = 0.003;
   double startPositionSigma = 0.03;            // m
-  double startHeadingSigma = 0.5 * kPi / 180;  // rad
+  double startHeadingSigma = 0.3 * kPi / 180;  // rad
 
   Acoustics acoustics = defaultAcoustics();
   SonarSpec wideBeam{15 * kPi / 180, 5};
@@ -75,6 +75,7 @@ struct HallwayParameters {
   double turnRate = 0.5;          // rad/s, turning and scanning on the spot
   double freshDistance = 0.5;     // m driven after a scan before the map counts as stale
   double backOffSpeed = 0.2;      // m/s
+  double nearPathEnd = 1.0;       // m from the path's end (estimated) for near_path_end
 };
 
 struct TrajectorySample {
@@ -207,8 +208,8 @@ class HallwayWorld : public World {
   OperationHandle nextOwnHandle_ = 1ull << 62;
 
   // Sensor flags: obstacle_near, collided, wall_left, wall_right, map_fresh,
-  // room_to_turn.
-  static constexpr int kFlagCount = 6;
+  // room_to_turn, near_path_end.
+  static constexpr int kFlagCount = 7;
   std::array<bool, kFlagCount> flags_{};
   std::array<ir::FlagId, kFlagCount> flagIds_;
   std::array<int, 3> obstacleCounts_{};  // front, front left, front right

@@ -23,7 +23,7 @@ struct OdometryErrors {
   double diameterRatio = 1.0;   // E_d: right wheel diameter over left
   double wheelbaseRatio = 1.0;  // E_b: true wheelbase over the nominal one
   // Variances per unit of motion (the odometry motion model as a random walk).
-  double alpha1 = 2e-4;  // rad^2 of heading per rad turned
+  double alpha1 = 5e-5;  // rad^2 of heading per rad turned
   double alpha2 = 2e-5;  // rad^2 of heading per m driven
   double alpha3 = 1e-4;  // m^2 of distance per m driven
   double alpha4 = 1e-4;  // m^2 of distance per rad turned

@@ -298,8 +298,9 @@ mission m {
   world->bind(program, random);
   std::vector<SensorChange> initial;
   world->initialSensors(initial);
-  // obstacle_near, collided, wall_left, wall_right, map_fresh, room_to_turn
-  CHECK(initial.size() == 6);
+  // obstacle_near, collided, wall_left, wall_right, map_fresh, room_to_turn,
+  // near_path_end
+  CHECK(initial.size() == 7);
   for (const SensorChange& c : initial) CHECK(program.flags[c.flag].sensor);
 
   ir::NodeId leaf = program.nodes[program.mission].firstChild;
