@@ -354,6 +354,8 @@ OperationHandle HallwayWorld::startByName(std::string_view operation,
       r.length = value;
     else if (name == "angle")
       r.angle = value;
+    else if (name == "tolerance")
+      r.tolerance = value;
     else if (name == "duration")
       r.due = now + Millis(std::llround(value * 1000));
     else if (name == "side")
@@ -400,6 +402,8 @@ void HallwayWorld::start(const OperationStart& s) {
       r.length = number;
     else if (name == "angle")
       r.angle = number;
+    else if (name == "tolerance")
+      r.tolerance = number;
     else if (name == "duration")
       r.due = s.now + Millis(std::llround(number * 1000));
   }
@@ -554,7 +558,7 @@ void HallwayWorld::controlDrive(Running& r) {
     }
   }
   double toEnd = (path_.back() - here).norm();
-  if (toEnd < parameters_.goalTolerance) {
+  if (toEnd < (r.tolerance > 0 ? r.tolerance : parameters_.goalTolerance)) {
     pathProgress_ = path_.size() - 1;
     finishMotion(true);
     return;

@@ -162,7 +162,8 @@ class HallwayWorld : public World {
     Millis due = -1;     // timers: when it ends
     std::string target;  // PlanPath
     double speed = 0.4, safety = 0.5, distance = 0.7, length = 1, angle = 0;
-    int side = -1;  // FollowWall: +1 left, -1 right
+    double tolerance = -1;  // DrivePath: how near the end counts as there (else the default)
+    int side = -1;          // FollowWall: +1 left, -1 right
     double startOdometer = 0, startHeading = 0, turned = 0;
     double lostSince = -1;     // FollowWall: odometer when the wall was lost
     double wallDistance = -1;  // FollowWall: filtered distance to the wall

@@ -199,6 +199,13 @@ TEST_CASE("the path driver reaches its goal; it stops for an obstacle inside its
   CHECK((world.truePose().position() - Vec2(6, 0)).norm() < 0.3);
   CHECK_FALSE(world.collided());
 
+  // With a tolerance of 1 m the driver is done a metre before the end.
+  plan = world.startByName("plan_path", {{"target", 0, "far"}}, world.now());
+  REQUIRE(runUntil(world, plan, world.now() + 5000) == true);
+  drive = world.startByName("drive_path", {{"tolerance", 1.0}}, world.now());
+  REQUIRE(runUntil(world, drive, world.now() + 60000) == true);
+  CHECK(world.estimatedPose().x == doctest::Approx(19.0).epsilon(0.01));
+
   // A box stands 8 m ahead: beyond the map's range when the path is planned,
   // so the path runs through it and the driver must stop short of it.
   std::string blocked = std::string(kCorridor) + "obstacle crate wood 8 -1.5 8.4 1.5\n";
