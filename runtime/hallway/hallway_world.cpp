@@ -109,6 +109,7 @@ void HallwayWorld::resetRun(const Pose& startPose, bool drawErrors) {
   trajectory_.clear();
   echoes_.clear();
   // A first reading, so that the flags start true to the surroundings.
+  for (TracedBeam& beam : traced_) beam.valid = false;
   readings_.fill(parameters_.wideBeam.maxRange);
   senseAll();
   previousReadings_ = readings_;
@@ -171,11 +172,17 @@ void HallwayWorld::advance(Millis now) {
 void HallwayWorld::physicsStep(double dt) {
   if (collided_) return;
   Pose before = base_.step(dt, *random_);
+  const Pose& p = base_.truePose();
+  // A chair that did not move touches nothing new.
+  if (p.x == before.x && p.y == before.y && p.heading == before.heading) return;
   // Contact is judged on the true pose against the true map.
   const Footprint& f = parameters_.base.footprint;
-  const Pose& p = base_.truePose();
-  Vec2 c[4] = {p.toWorld({f.front, f.halfWidth}), p.toWorld({-f.rear, f.halfWidth}),
-               p.toWorld({-f.rear, -f.halfWidth}), p.toWorld({f.front, -f.halfWidth})};
+  const double cosH = std::cos(p.heading), sinH = std::sin(p.heading);
+  auto corner = [&](double ahead, double left) {
+    return Vec2(p.x + cosH * ahead - sinH * left, p.y + sinH * ahead + cosH * left);
+  };
+  Vec2 c[4] = {corner(f.front, f.halfWidth), corner(-f.rear, f.halfWidth),
+               corner(-f.rear, -f.halfWidth), corner(f.front, -f.halfWidth)};
   for (int i = 0; i < 4; ++i) {
     if (!map_.touches({c[i], c[(i + 1) % 4]})) continue;
     base_.restore(before);
@@ -225,7 +232,14 @@ void HallwayWorld::senseAll() {
     const SonarSpec& spec = m.wide ? parameters_.wideBeam : parameters_.narrowBeam;
     Vec2 at = truth.toWorld(m.position);
     Pose sensorPose{at.x(), at.y(), truth.heading + m.direction};
-    double traced = traceBeam(map_, sensorPose, spec, parameters_.acoustics);
+    // The geometry of a beam from where the chair stood last time is the
+    // same: only the noise is drawn again.
+    TracedBeam& cached = traced_[s];
+    if (!cached.valid || cached.from.x != truth.x || cached.from.y != truth.y ||
+        cached.from.heading != truth.heading) {
+      cached = {true, truth, traceBeam(map_, sensorPose, spec, parameters_.acoustics)};
+    }
+    double traced = cached.range;
     double r = noisyReading(traced, spec, parameters_.noise, *random_);
     previousReadings_[s] = readings_[s];
     readings_[s] = r;

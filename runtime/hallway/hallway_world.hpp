@@ -202,8 +202,14 @@ class HallwayWorld : public World {
   Millis clock_ = 0;
   std::array<double, kSensorCount> readings_{};
   std::array<double, kSensorCount> previousReadings_{};  // each sensor's reading before
-  std::vector<Running> timers_;                          // planning, at most a few
-  std::optional<Running> motion_;                        // the one operation that has the wheels
+  struct TracedBeam {
+    bool valid = false;
+    Pose from;         // the chair's true pose it was traced from
+    double range = 0;  // before the noise
+  };
+  std::array<TracedBeam, kSensorCount> traced_{};
+  std::vector<Running> timers_;    // planning, at most a few
+  std::optional<Running> motion_;  // the one operation that has the wheels
   std::vector<std::pair<Millis, FinishedOperation>> finished_;
   std::vector<SensorChange> changes_;
   OperationHandle nextOwnHandle_ = 1ull << 62;
