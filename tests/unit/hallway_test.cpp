@@ -305,9 +305,9 @@ mission m {
   world->bind(program, random);
   std::vector<SensorChange> initial;
   world->initialSensors(initial);
-  // obstacle_near, collided, wall_left, wall_right, map_fresh, room_to_turn,
-  // near_path_end
-  CHECK(initial.size() == 7);
+  // obstacle_near, collided, wall_left, wall_right, map_fresh, near_path_end
+  // (room_to_turn is not declared by the stdlib, so it is not reported)
+  CHECK(initial.size() == 6);
   for (const SensorChange& c : initial) CHECK(program.flags[c.flag].sensor);
 
   ir::NodeId leaf = program.nodes[program.mission].firstChild;
