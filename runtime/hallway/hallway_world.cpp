@@ -284,7 +284,7 @@ bool HallwayWorld::turnBlocked(double turnDirection) const {
   double swing = std::hypot(f.front, f.halfWidth) - f.halfWidth + parameters_.safetyMargin;
   int front = turnDirection > 0 ? kFrontLeft : kFrontRight;
   int side = turnDirection > 0 ? kLeft : kRight;
-  // Two readings in a row, as for obstacle_near: one short echo is noise.
+  // Two readings in a row: one short echo is noise.
   auto near = [&](int sensor) {
     return std::max(readings_[sensor], previousReadings_[sensor]) < swing;
   };
@@ -294,7 +294,7 @@ bool HallwayWorld::turnBlocked(double turnDirection) const {
 bool HallwayWorld::obstacleBehind() const {
   const Footprint& f = parameters_.base.footprint;
   for (int s : {kRear, kRearLeft, kRearRight}) {
-    // Two readings in a row, as for obstacle_near: one short echo is noise.
+    // Two readings in a row: one short echo is noise.
     double r = std::max(readings_[s], previousReadings_[s]);
     if (r >= parameters_.wideBeam.maxRange) continue;
     const SonarMount& m = ring_[s];

@@ -67,7 +67,7 @@ struct HallwayParameters {
   double defaultSafety = 0.5;     // m ahead of the front when no driver says
   double safetyMargin = 0.1;      // m beside the footprint the safety zone extends
   double rearSafety = 0.3;        // m behind, when backing off
-  int obstacleConfirmations = 2;  // consecutive cycles with an echo in the zone
+  int obstacleConfirmations = 3;  // consecutive cycles with an echo in the zone
   int obstacleReleases = 3;       // consecutive cycles without one
   double wallRange = 1.5;         // m, a narrow pair this close sees a wall
   double wallAgreement = 0.25;    // m, the pair's readings agree within this
