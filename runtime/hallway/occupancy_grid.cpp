@@ -113,8 +113,28 @@ std::vector<Vec2> OccupancyGrid::planPath(const Vec2& from, const Vec2& to) cons
       }
     }
   }
-  if (blocked_[local(gx, gy)]) return {};
   blocked_[local(sx, sy)] = 0;
+  // A goal the inflated map covers (an echo arc next to it, an estimate a
+  // little off) is replaced by the nearest free cell within goalSlack.
+  bool goalMoved = false;
+  if (blocked_[local(gx, gy)]) {
+    const int slack = static_cast<int>(std::floor(parameters_.goalSlack / parameters_.resolution));
+    int bestX = -1, bestY = -1, bestD2 = slack * slack + 1;
+    for (int y = std::max(wy0, gy - slack); y <= std::min(wy1, gy + slack); ++y) {
+      for (int x = std::max(wx0, gx - slack); x <= std::min(wx1, gx + slack); ++x) {
+        int d2 = (x - gx) * (x - gx) + (y - gy) * (y - gy);
+        if (d2 < bestD2 && !blocked_[local(x, y)]) {
+          bestD2 = d2;
+          bestX = x;
+          bestY = y;
+        }
+      }
+    }
+    if (bestX < 0) return {};
+    gx = bestX;
+    gy = bestY;
+    goalMoved = true;
+  }
 
   const double diagonal = std::sqrt(2.0);
   auto heuristic = [&](int x, int y) {  // octile distance
@@ -159,9 +179,9 @@ std::vector<Vec2> OccupancyGrid::planPath(const Vec2& from, const Vec2& to) cons
   for (std::int32_t c = static_cast<std::int32_t>(goal); c != -1; c = cameFrom_[c])
     path.push_back(cellCentre(wx0 + c % w, wy0 + c / w));
   std::reverse(path.begin(), path.end());
-  if (path.size() == 1) path.push_back(to);
+  if (path.size() == 1) path.push_back(goalMoved ? path.front() : to);
   path.front() = from;
-  path.back() = to;
+  if (!goalMoved) path.back() = to;
   return path;
 }
 

@@ -18,6 +18,7 @@ struct GridParameters {
   double clampLogOdds = 2.0;  // bound, so that the map can change its mind
   double mapRange = 3.0;      // readings are trusted this far
   double inflation = 0.45;    // robot radius the obstacles grow by
+  double goalSlack = 0.3;     // a covered goal moves to a free cell this near
 };
 
 class OccupancyGrid {

@@ -177,6 +177,12 @@ TEST_CASE("A*: a path across an open grid, none through a wall") {
   for (std::size_t i = 1; i < path.size(); ++i) length += (path[i] - path[i - 1]).norm();
   CHECK(length < 6.5);  // close to the straight line of 6.08 m
 
+  // A goal the inflated wall just covers moves to the nearest free cell.
+  auto near = grid.planPath({0, 0}, {6, 1.72});
+  REQUIRE(near.size() >= 2);
+  CHECK((near.back() - Vec2(6, 1.72)).norm() <= 0.3);
+  CHECK(near.back().y() < 1.6);  // outside the 0.45 m inflation of the wall at y = 2
+
   // A wall across the corridor, sensed into the grid.
   int x0, y0;
   grid.cellOf({3, 0}, x0, y0);
