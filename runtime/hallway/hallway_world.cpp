@@ -1,6 +1,6 @@
 // The hallway world: operations of the paper's modules (path planner, path
-// driver, wall follower, turning, waiting, scanning, backing off) driven by
-// the executor's ticks, over the robot, sonar and map models.
+// driver, wall follower, turning, waiting, scanning, backing off, advancing)
+// driven by the executor's ticks, over the robot, sonar and map models.
 #include "runtime/hallway/hallway_world.hpp"
 
 #include <algorithm>
