@@ -284,18 +284,19 @@ bool HallwayWorld::turnBlocked(double turnDirection) const {
   double swing = std::hypot(f.front, f.halfWidth) - f.halfWidth + parameters_.safetyMargin;
   int front = turnDirection > 0 ? kFrontLeft : kFrontRight;
   int side = turnDirection > 0 ? kLeft : kRight;
-  // Two readings in a row: one short echo is noise.
-  auto near = [&](int sensor) {
-    return std::max(readings_[sensor], previousReadings_[sensor]) < swing;
-  };
-  return near(front) || near(side);
+  return confirmedReading(front) < swing || confirmedReading(side) < swing;
+}
+
+// The farther of a sensor's last two readings: something is near only when
+// two readings in a row say so (one short echo is noise).
+double HallwayWorld::confirmedReading(int sensor) const {
+  return std::max(readings_[sensor], previousReadings_[sensor]);
 }
 
 bool HallwayWorld::obstacleBehind() const {
   const Footprint& f = parameters_.base.footprint;
   for (int s : {kRear, kRearLeft, kRearRight}) {
-    // Two readings in a row: one short echo is noise.
-    double r = std::max(readings_[s], previousReadings_[s]);
+    double r = confirmedReading(s);
     if (r >= parameters_.wideBeam.maxRange) continue;
     const SonarMount& m = ring_[s];
     Vec2 p = m.position + r * Vec2(std::cos(m.direction), std::sin(m.direction));
@@ -343,39 +344,49 @@ void HallwayWorld::setFlag(int flag, bool value) {
 
 // --- operations
 
+HallwayWorld::Running HallwayWorld::newOperation(OperationHandle handle, int kind,
+                                                 Millis started) const {
+  Running r{};
+  r.handle = handle;
+  r.op = static_cast<Op>(kind);
+  r.started = started;
+  r.tolerance = parameters_.goalTolerance;
+  return r;
+}
+
+// One argument by parameter name, in SI units; `word` for enum values.
+void HallwayWorld::setArgument(Running& r, std::string_view name, double number,
+                               std::string_view word) const {
+  if (name == "target")
+    r.target = std::string(word);
+  else if (name == "side")
+    r.side = word == "left" ? 1 : -1;
+  else if (name == "speed")
+    r.speed = number;
+  else if (name == "safety")
+    r.safety = number;
+  else if (name == "distance")
+    r.distance = number;
+  else if (name == "length")
+    r.length = number;
+  else if (name == "angle")
+    r.angle = number;
+  else if (name == "tolerance")
+    r.tolerance = number;
+  else if (name == "duration")
+    r.due = r.started + Millis(std::llround(number * 1000));
+}
+
 OperationHandle HallwayWorld::startByName(std::string_view operation,
                                           const std::vector<Argument>& arguments, Millis now) {
-  Running r{};
-  r.handle = nextOwnHandle_++;
-  r.started = now;
   int kind = -1;
   for (int k = 0; k < int(std::size(kOperationNames)); ++k) {
     if (kOperationNames[k] == operation) kind = k;
   }
   if (kind < 0)
     throw WorldError("the hallway world has no operation `" + std::string(operation) + "`");
-  r.op = static_cast<Op>(kind);
-  for (const auto& [name, value, word] : arguments) {
-    if (name == "target")
-      r.target = word;
-    else if (name == "speed")
-      r.speed = value;
-    else if (name == "safety")
-      r.safety = value;
-    else if (name == "distance")
-      r.distance = value;
-    else if (name == "length")
-      r.length = value;
-    else if (name == "angle")
-      r.angle = value;
-    else if (name == "tolerance")
-      r.tolerance = value;
-    else if (name == "duration")
-      r.due = now + Millis(std::llround(value * 1000));
-    else if (name == "side")
-      r.side = word == "left" ? 1 : -1;
-  }
-  if (r.op == Op::Wait && r.due < 0) r.due = now;
+  Running r = newOperation(nextOwnHandle_++, kind, now);
+  for (const auto& [name, value, word] : arguments) setArgument(r, name, value, word);
   beginOperation(r);
   return r.handle;
 }
@@ -389,44 +400,23 @@ void HallwayWorld::start(const OperationStart& s) {
                      std::string(program.str(program.operations[call.operation].name)) +
                      "`; it knows plan_path, replan, drive_path, follow_wall, turn, stop, wait, "
                      "scan, back_off and advance");
-  Running r{};
-  r.handle = s.handle;
-  r.op = static_cast<Op>(kind);
-  r.started = s.now;
+  Running r = newOperation(s.handle, kind, s.now);
   const ir::Operation& op = program.operations[call.operation];
   for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
     const ir::Parameter& parameter = program.parameters[op.firstParameter + i];
     const ir::Value& v = program.arguments[call.firstArgument + i];
-    std::string_view name = program.str(parameter.name);
     std::string_view enumValue;
     if (v.kind == ir::TypeKind::Enum && parameter.type.enumId != ir::kNone)
       enumValue = program.str(program.enums[parameter.type.enumId].values[v.enumValue]);
     double number = v.kind == ir::TypeKind::Int ? double(v.integer) : v.number;
-    if (name == "target")
-      r.target = std::string(enumValue);
-    else if (name == "side")
-      r.side = enumValue == "left" ? 1 : -1;
-    else if (name == "speed")
-      r.speed = number;
-    else if (name == "safety")
-      r.safety = number;
-    else if (name == "distance")
-      r.distance = number;
-    else if (name == "length")
-      r.length = number;
-    else if (name == "angle")
-      r.angle = number;
-    else if (name == "tolerance")
-      r.tolerance = number;
-    else if (name == "duration")
-      r.due = s.now + Millis(std::llround(number * 1000));
+    setArgument(r, program.str(parameter.name), number, enumValue);
   }
-  if (r.op == Op::Wait && r.due < 0) r.due = s.now;
   beginOperation(r);
 }
 
 bool HallwayWorld::beginOperation(Running r) {
   clock_ = std::max(clock_, r.started);
+  if (r.op == Op::Wait && r.due < 0) r.due = r.started;  // no duration: done at once
   switch (r.op) {
     case Op::PlanPath:
       if (!map_.point(r.target))
@@ -572,7 +562,7 @@ void HallwayWorld::controlDrive(Running& r) {
     }
   }
   double toEnd = (path_.back() - here).norm();
-  if (toEnd < (r.tolerance > 0 ? r.tolerance : parameters_.goalTolerance)) {
+  if (toEnd < r.tolerance) {
     pathProgress_ = path_.size() - 1;
     finishMotion(true);
     return;
@@ -645,10 +635,21 @@ void HallwayWorld::controlFollow(Running& r) {
   base_.command(v, w);
 }
 
-void HallwayWorld::controlTurn(Running& r) {
+// Adds what the chair turned since the last cycle, by odometry, to r.turned.
+void HallwayWorld::trackTurn(Running& r) {
   double heading = base_.estimate().heading;
   r.turned += wrapAngle(heading - r.startHeading);
   r.startHeading = heading;
+}
+
+// The sonars have looked again: the map counts as fresh until the chair drives on.
+void HallwayWorld::mapRefreshed() {
+  setFlag(kMapFresh, true);
+  scannedAt_ = base_.odometer();
+}
+
+void HallwayWorld::controlTurn(Running& r) {
+  trackTurn(r);
   double remaining = r.angle - r.turned;
   if (std::abs(remaining) < degrees(1)) {
     finishMotion(true);
@@ -664,13 +665,10 @@ void HallwayWorld::controlTurn(Running& r) {
 
 // A full turn on the spot while the sonars map the surroundings.
 void HallwayWorld::controlScan(Running& r) {
-  double heading = base_.estimate().heading;
-  r.turned += wrapAngle(heading - r.startHeading);
-  r.startHeading = heading;
+  trackTurn(r);
   double remaining = 2 * kPi - r.turned;
   if (remaining < degrees(1)) {
-    setFlag(kMapFresh, true);
-    scannedAt_ = base_.odometer();
+    mapRefreshed();
     finishMotion(true);
     return;
   }
@@ -703,8 +701,7 @@ void HallwayWorld::controlAdvance(Running& r) {
   }
   double left = r.distance - (base_.odometer() - r.startOdometer);
   if (left <= 0.01) {
-    setFlag(kMapFresh, true);  // the sonars have looked from nearer
-    scannedAt_ = base_.odometer();
+    mapRefreshed();  // the sonars have looked from nearer
     finishMotion(true);
     return;
   }

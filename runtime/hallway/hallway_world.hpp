@@ -162,8 +162,8 @@ class HallwayWorld : public World {
     Millis due = -1;     // timers: when it ends
     std::string target;  // PlanPath
     double speed = 0.4, safety = 0.5, distance = 0.7, length = 1, angle = 0;
-    double tolerance = -1;  // DrivePath: how near the end counts as there (else the default)
-    int side = -1;          // FollowWall: +1 left, -1 right
+    double tolerance = 0;  // DrivePath: how near the end counts as there
+    int side = -1;         // FollowWall: +1 left, -1 right
     double startOdometer = 0, startHeading = 0, turned = 0;
     double lostSince = -1;     // FollowWall: odometer when the wall was lost
     double wallDistance = -1;  // FollowWall: filtered distance to the wall
@@ -181,11 +181,16 @@ class HallwayWorld : public World {
   void controlScan(Running& r);
   void controlBackOff(Running& r);
   void controlAdvance(Running& r);
+  void trackTurn(Running& r);
+  void mapRefreshed();
   void finish(OperationHandle handle, bool ok);
   void finishMotion(bool ok);
   bool inSafetyZone(int sensor, double safety) const;
   bool obstacleBehind() const;
   bool turnBlocked(double turnDirection) const;
+  double confirmedReading(int sensor) const;
+  Running newOperation(OperationHandle handle, int kind, Millis started) const;
+  void setArgument(Running& r, std::string_view name, double number, std::string_view word) const;
   bool beginOperation(Running r);
   void setFlag(int flag, bool value);
   void planTo(Running& r);
