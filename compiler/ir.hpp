@@ -151,6 +151,18 @@ struct Program {
     return &conditionWords[(2 * c + 1) * flagWords];
   }
   bool empty(CondId c) const;
+  // Calls visit(flag, value) for each literal of condition c, in flag order
+  // (a flag's must-be-true literal before its must-be-false one).
+  template <class Visit>
+  void forEachLiteral(CondId c, Visit&& visit) const {
+    const std::uint64_t* t = mustTrue(c);
+    const std::uint64_t* f = mustFalse(c);
+    for (FlagId flag = 0; flag < flags.size(); ++flag) {
+      const std::uint64_t bit = std::uint64_t{1} << (flag % 64);
+      if ((t[flag / 64] & bit) != 0) visit(flag, true);
+      if ((f[flag / 64] & bit) != 0) visit(flag, false);
+    }
+  }
   // Whether condition c holds in `status` (flagWords words).
   bool holds(CondId c, const std::uint64_t* status) const {
     const std::uint64_t* t = mustTrue(c);

@@ -55,15 +55,8 @@ std::vector<std::pair<ir::FlagId, bool>> PlanIndex::macroFinal(std::string_view 
   std::vector<std::pair<ir::FlagId, bool>> literals;
   auto found = macros_.find(std::string(macro));
   if (found == macros_.end()) return literals;
-  ir::CondId final = program_.nodes[program_.macros[found->second].root].final;
-  const std::uint32_t words = program_.flagWords;
-  const std::uint64_t* mustBeTrue = &program_.conditionWords[2 * std::size_t(final) * words];
-  const std::uint64_t* mustBeFalse = mustBeTrue + words;
-  for (ir::FlagId f = 0; f < program_.flags.size(); ++f) {
-    std::uint64_t bit = std::uint64_t(1) << (f % 64);
-    if (mustBeTrue[f / 64] & bit) literals.emplace_back(f, true);
-    if (mustBeFalse[f / 64] & bit) literals.emplace_back(f, false);
-  }
+  program_.forEachLiteral(program_.nodes[program_.macros[found->second].root].final,
+                          [&](ir::FlagId flag, bool value) { literals.emplace_back(flag, value); });
   return literals;
 }
 

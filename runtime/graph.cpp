@@ -236,28 +236,22 @@ class GraphBuilder {
   // The literals of condition `c`, in flag declaration order: `a, !b`.
   std::string conditionText(ir::CondId c, bool positive, bool negative) const {
     std::string out;
-    const std::uint64_t* mustTrue = program_.mustTrue(c);
-    const std::uint64_t* mustFalse = program_.mustFalse(c);
-    for (ir::FlagId f = 0; f < program_.flags.size(); ++f) {
-      std::uint64_t bit = std::uint64_t{1} << (f % 64);
-      if (positive && (mustTrue[f / 64] & bit) != 0) {
-        out += (out.empty() ? "" : ", ") + flagName(f);
-      }
-      if (negative && (mustFalse[f / 64] & bit) != 0) {
-        out += (out.empty() ? "!" : ", !") + flagName(f);
-      }
-    }
+    program_.forEachLiteral(c, [&](ir::FlagId f, bool value) {
+      if (!(value ? positive : negative)) return;
+      if (!out.empty()) out += ", ";
+      if (!value) out += '!';
+      out += flagName(f);
+    });
     return out;
   }
 
   std::string turnList(ir::CondId c, bool on) const {
     std::string out;
-    const std::uint64_t* words = on ? program_.mustTrue(c) : program_.mustFalse(c);
-    for (ir::FlagId f = 0; f < program_.flags.size(); ++f) {
-      if ((words[f / 64] & (std::uint64_t{1} << (f % 64))) != 0) {
-        out += (out.empty() ? "" : ", ") + flagName(f);
-      }
-    }
+    program_.forEachLiteral(c, [&](ir::FlagId f, bool value) {
+      if (value != on) return;
+      if (!out.empty()) out += ", ";
+      out += flagName(f);
+    });
     return out;
   }
 

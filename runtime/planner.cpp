@@ -26,10 +26,6 @@ std::string_view stepName(PlanStep step) {
 
 namespace {
 
-bool testBit(const std::uint64_t* words, ir::FlagId flag) {
-  return (words[flag / 64] >> (flag % 64)) & 1u;
-}
-
 // A literal as an index: flag * 2 + (value ? 1 : 0).
 std::uint32_t literalIndex(ir::FlagId flag, bool value) {
   return flag * 2 + (value ? 1u : 0u);
@@ -40,13 +36,9 @@ std::uint32_t literalIndex(ir::FlagId flag, bool value) {
 MacroLibrary::MacroLibrary(const ir::Program& program) : program_(program) {
   achievers_.resize(program.flags.size() * 2);
   for (ir::MacroId m = 0; m < program.macros.size(); ++m) {
-    const ir::Node& root = program.nodes[program.macros[m].root];
-    const std::uint64_t* t = program.mustTrue(root.final);
-    const std::uint64_t* f = program.mustFalse(root.final);
-    for (ir::FlagId flag = 0; flag < program.flags.size(); ++flag) {
-      if (testBit(t, flag)) achievers_[literalIndex(flag, true)].push_back(m);
-      if (testBit(f, flag)) achievers_[literalIndex(flag, false)].push_back(m);
-    }
+    program.forEachLiteral(
+        program.nodes[program.macros[m].root].final,
+        [&](ir::FlagId flag, bool value) { achievers_[literalIndex(flag, value)].push_back(m); });
   }
 }
 
