@@ -48,8 +48,14 @@ void LiveView::event(const runtime::TraceEvent& e) {
       line = fmt::format("{} {}  {} planner inserts {} for {} {}", time, indent, paint("36", "⟳"),
                          paint("1;36", e.macro), joined(e.goals),
                          paint("2", fmt::format("[{} step, {}]", e.step, e.strategy)));
-      if (!e.note.empty())
-        line += "\n" + std::string(10, ' ') + indent + "  " + paint("33", e.note);
+      if (!e.note.empty()) {
+        // Appended piece by piece: GCC 12 misreports `"\n" + std::string` under -O2 (-Wrestrict).
+        line += '\n';
+        line.append(10, ' ');
+        line += indent;
+        line += "  ";
+        line += paint("33", e.note);
+      }
       break;
     case EventKind::ReplanFailed:
       line = fmt::format("{} {}  {} planner has nothing for {} {}", time, indent, paint("33", "⟳"),
