@@ -105,15 +105,7 @@ void BM_ParseAndCheck(benchmark::State& state) {
     Compilation compilation;
     Model model;
     marie::Diagnostics& diags = compilation.diagnostics;
-    if (loadProgram("bench.plan", options, compilation, model)) {
-      declareSymbols(model, diags);
-      resolveTrees(model, diags);
-      checkStructure(model, diags);
-      checkConditions(model, diags);
-      checkReachability(model, diags);
-      checkFlow(model, diags);
-      checkUsage(model, diags);
-    }
+    if (loadProgram("bench.plan", options, compilation, model)) checkProgram(model, diags);
     if (!diags.all().empty()) state.SkipWithError("the generated plan has diagnostics");
     benchmark::DoNotOptimize(model.nodes.data());
   }

@@ -6,6 +6,16 @@
 
 namespace marie::compiler {
 
+void checkProgram(Model& model, Diagnostics& diags) {
+  declareSymbols(model, diags);
+  resolveTrees(model, diags);
+  checkStructure(model, diags);
+  checkConditions(model, diags);
+  checkReachability(model, diags);
+  checkFlow(model, diags);
+  checkUsage(model, diags);
+}
+
 Compilation compileFile(const std::string& path, const CompileOptions& options) {
   Compilation compilation;
   Diagnostics& diags = compilation.diagnostics;
@@ -13,13 +23,7 @@ Compilation compileFile(const std::string& path, const CompileOptions& options) 
   // Semantic checks run only on a program that loaded and parsed completely:
   // on a partial one they would mostly report the consequences.
   if (loadProgram(path, options, compilation, model)) {
-    declareSymbols(model, diags);
-    resolveTrees(model, diags);
-    checkStructure(model, diags);
-    checkConditions(model, diags);
-    checkReachability(model, diags);
-    checkFlow(model, diags);
-    checkUsage(model, diags);
+    checkProgram(model, diags);
     if (!diags.hasErrors()) compilation.program = lowerProgram(model);
   }
   diags.sort();

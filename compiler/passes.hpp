@@ -41,6 +41,10 @@ void checkFlow(const Model& model, Diagnostics& diags);
 // Unused declarations of the root file; macros that achieve nothing.
 void checkUsage(const Model& model, Diagnostics& diags);
 
+// Every pass after loading, declareSymbols to checkUsage, in order, on a
+// program loadProgram read completely.
+void checkProgram(Model& model, Diagnostics& diags);
+
 // The checked model as an IR program; only called when there is no error.
 ir::Program lowerProgram(const Model& model);
 

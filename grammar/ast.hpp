@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
 #include <vector>
 
@@ -78,6 +79,27 @@ struct Call {
 };
 
 enum class NodeKind : std::uint8_t { And, Or, Action, Simple, Elementary };
+
+// The keyword that writes a node of this kind.
+inline std::string_view keyword(NodeKind kind) {
+  switch (kind) {
+    case NodeKind::And:
+      return "and";
+    case NodeKind::Or:
+      return "or";
+    case NodeKind::Action:
+      return "action";
+    case NodeKind::Simple:
+      return "simple";
+    case NodeKind::Elementary:
+      return "elementary";
+  }
+  return "and";
+}
+
+inline bool isLeaf(NodeKind kind) {
+  return kind == NodeKind::Simple || kind == NodeKind::Elementary;
+}
 
 struct Node {
   NodeKind kind = NodeKind::And;

@@ -8,22 +8,6 @@
 namespace marie::lsp {
 namespace fs = std::filesystem;
 
-const char* nodeKindName(ast::NodeKind kind) {
-  switch (kind) {
-    case ast::NodeKind::And:
-      return "and";
-    case ast::NodeKind::Or:
-      return "or";
-    case ast::NodeKind::Action:
-      return "action";
-    case ast::NodeKind::Simple:
-      return "simple";
-    case ast::NodeKind::Elementary:
-      return "elementary";
-  }
-  return "and";
-}
-
 std::string conditionText(const ast::Condition& condition) {
   std::string text;
   for (const ast::Literal& literal : condition.literals) {
@@ -34,10 +18,6 @@ std::string conditionText(const ast::Condition& condition) {
   return text;
 }
 
-static bool isLeaf(ast::NodeKind kind) {
-  return kind == ast::NodeKind::Simple || kind == ast::NodeKind::Elementary;
-}
-
 std::vector<std::string> Analysis::siblingNames(const std::vector<ast::Node>& nodes) {
   std::vector<std::string> names;
   std::map<std::string, int> seen;
@@ -45,10 +25,10 @@ std::vector<std::string> Analysis::siblingNames(const std::vector<ast::Node>& no
     std::string name;
     if (node.label) {
       name = node.label->text;
-    } else if (isLeaf(node.kind)) {
+    } else if (ast::isLeaf(node.kind)) {
       name = node.call.operation.text;
     } else {
-      name = nodeKindName(node.kind);
+      name = std::string(ast::keyword(node.kind));
     }
     int count = ++seen[name];
     names.push_back(count == 1 ? name : name + "#" + std::to_string(count));
@@ -225,7 +205,7 @@ void Analysis::indexNode(const ast::Node& node, const std::string& path) {
   std::size_t index = add(std::move(symbol));
   if (node.label) mention(node.keyword, index);
   indexClauses(node.clauses, path);
-  if (isLeaf(node.kind)) indexCall(node.call);
+  if (ast::isLeaf(node.kind)) indexCall(node.call);
   std::vector<std::string> names = siblingNames(node.successors);
   for (std::size_t i = 0; i < node.successors.size(); ++i) {
     indexNode(node.successors[i], path + "/" + names[i]);

@@ -127,8 +127,6 @@ class Analysis {
   std::vector<ImportLink> imports_;
 };
 
-// A kind's name as written (`and`, `simple`, ...).
-const char* nodeKindName(ast::NodeKind kind);
 // `a, !b` as written.
 std::string conditionText(const ast::Condition& condition);
 

@@ -144,7 +144,12 @@ const ast::Condition* clauseCondition(const std::vector<ast::Clause>& clauses,
 
 std::string conditionOrNone(const std::vector<ast::Clause>& clauses, ast::ClauseKind kind) {
   const ast::Condition* condition = clauseCondition(clauses, kind);
-  return condition && !condition->literals.empty() ? "`" + conditionText(*condition) + "`" : "none";
+  if (!condition || condition->literals.empty()) return "none";
+  // Built in place: GCC 12 misreports `"`" + std::string` under -O2 (-Wrestrict).
+  std::string text = "`";
+  text += conditionText(*condition);
+  text += '`';
+  return text;
 }
 
 std::string parameterText(const Analysis& analysis, const ast::Parameter& parameter) {
@@ -209,7 +214,7 @@ std::string hoverText(const Analysis& analysis, const Symbol& symbol) {
              "\n\ngoals (final): " + conditionOrNone(symbol.tree->clauses, ast::ClauseKind::Final);
     case SymbolKind::Node: {
       const ast::Node& node = *symbol.node;
-      std::string text = codeBlock(std::string(nodeKindName(node.kind)) + " " + symbol.path);
+      std::string text = codeBlock(std::string(ast::keyword(node.kind)) + " " + symbol.path);
       text += "initial " + conditionOrNone(node.clauses, ast::ClauseKind::Initial) + ", during " +
               conditionOrNone(node.clauses, ast::ClauseKind::During) + ", final " +
               conditionOrNone(node.clauses, ast::ClauseKind::Final);
@@ -306,9 +311,9 @@ json nodeSymbols(const Analysis& analysis, const std::vector<ast::Node>& nodes,
   for (std::size_t i = 0; i < nodes.size(); ++i) {
     const ast::Node& node = nodes[i];
     std::string path = parentPath + "/" + names[i];
-    bool leaf = node.kind == ast::NodeKind::Simple || node.kind == ast::NodeKind::Elementary;
+    bool leaf = ast::isLeaf(node.kind);
     json symbol = documentSymbol(
-        analysis, names[i], std::string(nodeKindName(node.kind)) + " " + path,
+        analysis, names[i], std::string(ast::keyword(node.kind)) + " " + path,
         leaf ? kMethod : kStruct, node.span, node.label ? node.label->span : node.keyword);
     symbol["children"] = nodeSymbols(analysis, node.successors, path);
     children.push_back(std::move(symbol));

@@ -292,26 +292,6 @@ std::string_view clauseKeyword(ast::ClauseKind kind) {
   return "initial";
 }
 
-std::string_view nodeKeyword(ast::NodeKind kind) {
-  switch (kind) {
-    case ast::NodeKind::And:
-      return "and";
-    case ast::NodeKind::Or:
-      return "or";
-    case ast::NodeKind::Action:
-      return "action";
-    case ast::NodeKind::Simple:
-      return "simple";
-    case ast::NodeKind::Elementary:
-      return "elementary";
-  }
-  return "and";
-}
-
-bool isLeaf(const ast::Node& node) {
-  return node.kind == ast::NodeKind::Simple || node.kind == ast::NodeKind::Elementary;
-}
-
 // A string literal with the escapes the lexer reads back.
 std::string quoted(std::string_view text) {
   std::string out = "\"";
@@ -644,7 +624,7 @@ class Printer {
   }
 
   void leafHead(const ast::Node& n) {
-    em_.token(nodeKeyword(n.kind), n.keyword);
+    em_.token(ast::keyword(n.kind), n.keyword);
     em_.space();
     if (n.label) {
       ident(*n.label);
@@ -691,11 +671,11 @@ class Printer {
   }
 
   void node(const ast::Node& n) {
-    if (isLeaf(n)) {
+    if (ast::isLeaf(n.kind)) {
       leaf(n);
       return;
     }
-    em_.token(nodeKeyword(n.kind), n.keyword);
+    em_.token(ast::keyword(n.kind), n.keyword);
     if (n.label) {
       em_.space();
       ident(*n.label);
