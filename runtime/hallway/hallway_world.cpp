@@ -60,7 +60,9 @@ HallwayWorld::HallwayWorld(Map map, HallwayParameters parameters)
       parameters_(parameters),
       ring_(defaultSonarRing(parameters.base.footprint)),
       base_(parameters.base, parameters.odometry, {}, {}),
-      grid_(map_, parameters.grid) {
+      grid_(map_, parameters.grid),
+      wideTracer_(parameters.wideBeam, parameters.acoustics),
+      narrowTracer_(parameters.narrowBeam, parameters.acoustics) {
   flagIds_.fill(ir::kNone);
   readings_.fill(parameters_.wideBeam.maxRange);
   previousReadings_ = readings_;
@@ -237,7 +239,7 @@ void HallwayWorld::senseAll() {
     TracedBeam& cached = traced_[s];
     if (!cached.valid || cached.from.x != truth.x || cached.from.y != truth.y ||
         cached.from.heading != truth.heading) {
-      cached = {true, truth, traceBeam(map_, sensorPose, spec, parameters_.acoustics)};
+      cached = {true, truth, (m.wide ? wideTracer_ : narrowTracer_).trace(map_, sensorPose)};
     }
     double traced = cached.range;
     double r = noisyReading(traced, spec, parameters_.noise, *random_);

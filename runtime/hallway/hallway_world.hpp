@@ -213,6 +213,7 @@ class HallwayWorld : public World {
     double range = 0;  // before the noise
   };
   std::array<TracedBeam, kSensorCount> traced_{};
+  BeamTracer wideTracer_, narrowTracer_;
   std::vector<Running> timers_;    // planning, at most a few
   std::optional<Running> motion_;  // the one operation that has the wheels
   std::vector<std::pair<Millis, FinishedOperation>> finished_;

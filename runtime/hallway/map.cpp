@@ -128,7 +128,10 @@ int Map::row(double y) const {
 void Map::index() {
   columns_ = std::max(1, static_cast<int>(std::ceil((bounds.max.x() - bounds.min.x()) / kBucket)));
   rows_ = std::max(1, static_cast<int>(std::ceil((bounds.max.y() - bounds.min.y()) / kBucket)));
-  for (Wall& wall : walls) wall.unit = (wall.segment.b - wall.segment.a).normalized();
+  for (Wall& wall : walls) {
+    wall.edge = wall.segment.b - wall.segment.a;
+    wall.unit = wall.edge.normalized();
+  }
   std::vector<std::vector<std::uint32_t>> buckets(static_cast<std::size_t>(columns_) * rows_);
   for (std::uint32_t w = 0; w < walls.size(); ++w) {
     const Segment& s = walls[w].segment;
@@ -183,9 +186,15 @@ std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
       std::uint32_t w = bucketWalls_[i];
       if (visitMark_[w] == query_) continue;
       visitMark_[w] = query_;
-      if (auto t = raySegment(origin, direction, walls[w].segment, maxRange)) {
-        if (!best || *t < best->range) best = Hit{*t, w};
-      }
+      // raySegment, with the wall's edge vector from the index.
+      const Wall& wall = walls[w];
+      double denom = cross(direction, wall.edge);
+      if (std::abs(denom) < 1e-12) continue;  // parallel
+      Vec2 toA = wall.segment.a - origin;
+      double t = cross(toA, wall.edge) / denom;
+      double u = cross(toA, direction) / denom;
+      if (t <= 1e-9 || t > maxRange || u < 0 || u > 1) continue;
+      if (!best || t < best->range) best = Hit{t, w};
     }
     double exit = std::min(nextC, nextR);
     if (best && best->range <= exit) break;

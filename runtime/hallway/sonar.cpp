@@ -51,23 +51,31 @@ Acoustics defaultAcoustics() {
   return a;
 }
 
-double traceBeam(const Map& map, const Pose& pose, const SonarSpec& spec,
-                 const Acoustics& acoustics) {
-  std::array<double, kMaterialCount> sineLimit;
-  for (int m = 0; m < kMaterialCount; ++m) sineLimit[m] = std::sin(acoustics.criticalAngle[m]);
-  double best = spec.maxRange;
+BeamTracer::BeamTracer(const SonarSpec& spec, const Acoustics& acoustics) : spec_(spec) {
+  for (int m = 0; m < kMaterialCount; ++m) sineLimit_[m] = std::sin(acoustics.criticalAngle[m]);
+  firstOffset_ = spec.rays == 1 ? 0 : -spec.halfBeam;
+  double step = spec.rays == 1 ? 0 : 2 * spec.halfBeam / (spec.rays - 1);
+  stepCos_ = std::cos(step);
+  stepSin_ = std::sin(step);
+}
+
+double BeamTracer::trace(const Map& map, const Pose& pose) const {
+  double best = spec_.maxRange;
   Vec2 origin = pose.position();
   // The fan's directions by rotating the first one step by step.
-  double first = spec.rays == 1 ? 0 : -spec.halfBeam;
-  double step = spec.rays == 1 ? 0 : 2 * spec.halfBeam / (spec.rays - 1);
-  Vec2 direction{std::cos(pose.heading + first), std::sin(pose.heading + first)};
-  const double c = std::cos(step), s = std::sin(step);
-  for (int i = 0; i < spec.rays; ++i) {
-    double r = traceRay(map, origin, direction, spec.maxRange, sineLimit);
+  Vec2 direction{std::cos(pose.heading + firstOffset_), std::sin(pose.heading + firstOffset_)};
+  for (int i = 0; i < spec_.rays; ++i) {
+    double r = traceRay(map, origin, direction, spec_.maxRange, sineLimit_);
     if (r >= 0 && r < best) best = r;
-    direction = Vec2(c * direction.x() - s * direction.y(), s * direction.x() + c * direction.y());
+    direction = Vec2(stepCos_ * direction.x() - stepSin_ * direction.y(),
+                     stepSin_ * direction.x() + stepCos_ * direction.y());
   }
-  return std::max(best, spec.minRange);
+  return std::max(best, spec_.minRange);
+}
+
+double traceBeam(const Map& map, const Pose& pose, const SonarSpec& spec,
+                 const Acoustics& acoustics) {
+  return BeamTracer(spec, acoustics).trace(map, pose);
 }
 
 double noisyReading(double tracedRange, const SonarSpec& spec, const BeamNoise& noise,

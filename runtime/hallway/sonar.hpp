@@ -40,6 +40,20 @@ struct BeamNoise {
 double traceBeam(const Map& map, const Pose& pose, const SonarSpec& spec,
                  const Acoustics& acoustics);
 
+// traceBeam for one sensor type, with the trigonometry that does not depend
+// on the pose worked out once: a world traces thousands of beams a minute.
+class BeamTracer {
+ public:
+  BeamTracer(const SonarSpec& spec, const Acoustics& acoustics);
+  double trace(const Map& map, const Pose& pose) const;
+
+ private:
+  SonarSpec spec_;
+  std::array<double, kMaterialCount> sineLimit_;  // sines of the critical angles
+  double firstOffset_;                            // the fan's first ray, from the axis
+  double stepCos_, stepSin_;                      // the rotation from one ray to the next
+};
+
 // A reading drawn from the beam model around the traced range.
 double noisyReading(double tracedRange, const SonarSpec& spec, const BeamNoise& noise,
                     Random& random);
