@@ -62,7 +62,7 @@ struct HallwayParameters {
 
   Millis mapIntervalMs = 200;     // the map task integrates readings at 5 Hz
   double planSeconds = 2.0;       // path planner computation on the 68030
-  double lookAhead = 0.6;         // pure pursuit, m
+  double lookAhead = 0.75;        // pure pursuit, m (docs/hallway.md, "Operations")
   double goalTolerance = 0.15;    // m, end of a path reached
   double defaultSafety = 0.5;     // m ahead of the front when no driver says
   double safetyMargin = 0.1;      // m beside the footprint the safety zone extends

@@ -17,7 +17,7 @@ struct GridParameters {
   double passUpdate = -0.4;   // added inside the cone before the echo
   double clampLogOdds = 2.0;  // bound, so that the map can change its mind
   double mapRange = 3.0;      // readings are trusted this far
-  double inflation = 0.45;    // robot radius the obstacles grow by
+  double inflation = 0.40;    // half the chair's width and most of a cell: 4 cells
   double goalSlack = 0.3;     // a covered goal moves to a free cell this near
 };
 
