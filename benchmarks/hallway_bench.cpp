@@ -54,6 +54,12 @@ void BM_HallwayMission(benchmark::State& state) {
 }
 BENCHMARK(BM_HallwayMission)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
+// Making one trial's world: the course read and indexed, the grid seeded.
+void BM_MakeWorld(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(runtime::makeHallwayWorld(""));
+}
+BENCHMARK(BM_MakeWorld)->Unit(benchmark::kMicrosecond);
+
 // One wide beam (5 rays, mirror bounces) from the lab towards the door.
 void BM_SonarBeam(benchmark::State& state) {
   std::unique_ptr<runtime::hallway::HallwayWorld> world = runtime::hallway::makeHallway("");
