@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`marie experiment` end to end: a 30-trial run of the hallway example checked
+"""`marie experiment` end to end: a 50-trial run of the hallway example checked
 against loose bounds, shards merged back into the single run's summary, the
 HTML report, `marie run --svg`, and the usage errors.
 
@@ -36,9 +36,8 @@ def check(condition, message):
         raise AssertionError(message)
 
 
-def case_thirty_trials(marie):
-    # 30 rather than 50 trials: 50 took about a minute in a Debug build.
-    summary = experiment_json(marie, "--trials", "30", "--planner", "none,marie2001", "--seed", "1")
+def case_fifty_trials(marie):
+    summary = experiment_json(marie, "--trials", "50", "--planner", "none,marie2001", "--seed", "1")
     check(list(summary) == ["strategies"], f"top-level keys {list(summary)}")
     strategies = summary["strategies"]
     check(list(strategies) == ["none", "marie2001"], f"strategies {list(strategies)}")
@@ -48,7 +47,7 @@ def case_thirty_trials(marie):
                     "useless_pick_share", "useless_time_s", "median_mission_time_s",
                     "planner_time_s", "wall_time_s"):
             check(key in s, f"{name}: no `{key}`")
-        check(s["trials"] == 30, f"{name}: {s['trials']} trials")
+        check(s["trials"] == 50, f"{name}: {s['trials']} trials")
         low, high = s["success_ci95"]
         check(0 <= low <= s["success_rate"] <= high <= 1, f"{name}: interval {low}..{high}")
         failures = s["trials"] - s["successes"]
@@ -59,16 +58,20 @@ def case_thirty_trials(marie):
     none, paper = strategies["none"], strategies["marie2001"]
     # Loose bounds on what the models give (docs/experiment.md has the
     # measured figures): the off-line planner almost never arrives, the
-    # on-line planner picks macros and does not do worse, and a success takes
-    # a minute or a few of simulated time.
+    # on-line planner makes most runs arrive, some of its picks are useless,
+    # its failures are mostly at the first turn, and a success takes a
+    # minute or two of simulated time.
     check(none["success_rate"] <= 0.2, f"none succeeded {none['success_rate']:.2f}")
     check(none["picks"] == 0, "the off-line planner picked macros")
     check(none["success_classes"]["none"] == none["successes"], "none has repaired successes")
     check(paper["picks"] > 0, "marie2001 never picked a macro")
-    check(paper["success_rate"] >= none["success_rate"],
-          f"marie2001 {paper['success_rate']:.2f} below none {none['success_rate']:.2f}")
-    check(paper["successes"] > 0, "marie2001 never succeeded in 30 trials")
-    check(40 <= paper["median_mission_time_s"] <= 250,
+    check(paper["success_rate"] >= 0.5, f"marie2001 succeeded {paper['success_rate']:.2f}")
+    check(0.2 <= paper["useless_pick_share"] <= 0.8,
+          f"marie2001 useless picks {paper['useless_pick_share']:.2f}")
+    failures = paper["trials"] - paper["successes"]
+    check(paper["failures_by_region"].get("first_turn", 0) >= failures / 2,
+          f"marie2001 failures by region {paper['failures_by_region']}")
+    check(60 <= paper["median_mission_time_s"] <= 200,
           f"marie2001 median time {paper['median_mission_time_s']}")
     regions = {"start_room", "first_turn", "hallway", "hall", "outside"}
     for name, s in strategies.items():
@@ -139,7 +142,7 @@ def main():
         return 2
     marie = os.path.abspath(sys.argv[1])
     passed = failed = 0
-    for case in (case_thirty_trials, case_shards_merge, case_report, case_usage_errors):
+    for case in (case_fifty_trials, case_shards_merge, case_report, case_usage_errors):
         try:
             note = case(marie)
             print(f"PASS {case.__name__}: {note}")

@@ -354,12 +354,24 @@ TEST_CASE("the example mission is reproducible") {
     run.maxTimeMs = 300000;
     RunResult result = runMission(*compiled.program, *world, *planner, run, nullptr);
     auto* hallway = dynamic_cast<HallwayWorld*>(world.get());
-    return std::make_tuple(result.success, result.endTimeMs, hallway->truePose().x,
+    return std::make_tuple(result.success, result.endTimeMs, result.replans, hallway->truePose().x,
                            hallway->truePose().y);
   };
   auto first = once(4);
   CHECK(first == once(4));
   CHECK(std::get<1>(first) > 20000);  // a real drive, not a shortcut
+  // The outcomes `marie run examples/hallway/hallway.plan --world hallway
+  // --seed N` shows; a change to the models or the stdlib that moves them
+  // has to say so here.
+  auto [arrived, endMs, replans, x, y] = once(1);
+  CHECK(arrived);
+  CHECK(endMs == 88600);
+  CHECK(replans == 3);
+  CHECK(x > 19);  // at p2, in the hall
+  auto [arrived5, endMs5, replans5, x5, y5] = once(5);
+  CHECK_FALSE(arrived5);  // lost in the first turn
+  CHECK(endMs5 == 21500);
+  CHECK(y5 < 1);
 }
 
 }  // namespace
