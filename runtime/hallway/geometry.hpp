@@ -48,18 +48,23 @@ struct Segment {
   Vec2 b;
 };
 
-// Distance along a ray (origin, unit direction) to a segment, if the ray meets
-// it within maxRange. A ray that starts on the segment's line does not hit it.
-inline std::optional<double> raySegment(const Vec2& origin, const Vec2& direction, const Segment& s,
-                                        double maxRange) {
-  Vec2 edge = s.b - s.a;
+// Distance along a ray (origin, unit direction) to the segment from `a` along
+// `edge`, if the ray meets it within maxRange. A ray that starts on the
+// segment's line does not hit it.
+inline std::optional<double> raySegment(const Vec2& origin, const Vec2& direction, const Vec2& a,
+                                        const Vec2& edge, double maxRange) {
   double denom = cross(direction, edge);
   if (std::abs(denom) < 1e-12) return std::nullopt;  // parallel
-  Vec2 toA = s.a - origin;
+  Vec2 toA = a - origin;
   double t = cross(toA, edge) / denom;       // along the ray
   double u = cross(toA, direction) / denom;  // along the segment
   if (t <= 1e-9 || t > maxRange || u < 0 || u > 1) return std::nullopt;
   return t;
+}
+
+inline std::optional<double> raySegment(const Vec2& origin, const Vec2& direction, const Segment& s,
+                                        double maxRange) {
+  return raySegment(origin, direction, s.a, s.b - s.a, maxRange);
 }
 
 // Whether two segments cross or touch.

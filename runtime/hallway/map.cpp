@@ -186,15 +186,10 @@ std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
       std::uint32_t w = bucketWalls_[i];
       if (visitMark_[w] == query_) continue;
       visitMark_[w] = query_;
-      // raySegment, with the wall's edge vector from the index.
       const Wall& wall = walls[w];
-      double denom = cross(direction, wall.edge);
-      if (std::abs(denom) < 1e-12) continue;  // parallel
-      Vec2 toA = wall.segment.a - origin;
-      double t = cross(toA, wall.edge) / denom;
-      double u = cross(toA, direction) / denom;
-      if (t <= 1e-9 || t > maxRange || u < 0 || u > 1) continue;
-      if (!best || t < best->range) best = Hit{t, w};
+      if (auto t = raySegment(origin, direction, wall.segment.a, wall.edge, maxRange)) {
+        if (!best || *t < best->range) best = Hit{*t, w};
+      }
     }
     double exit = std::min(nextC, nextR);
     if (best && best->range <= exit) break;
