@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
@@ -71,6 +72,34 @@ void BM_SonarBeam(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SonarBeam);
+
+// Wide and narrow beams along the course's route, in eight headings each: a
+// ray cast's cost depends on how far it goes and how many walls it passes.
+void BM_SonarSweep(benchmark::State& state) {
+  using runtime::hallway::Pose;
+  std::unique_ptr<runtime::hallway::HallwayWorld> world = runtime::hallway::makeHallway("");
+  const runtime::hallway::HallwayParameters& p = world->parameters();
+  const runtime::hallway::BeamTracer wide(p.wideBeam, p.acoustics);
+  const runtime::hallway::BeamTracer narrow(p.narrowBeam, p.acoustics);
+  std::vector<Pose> poses;
+  auto along = [&](double x0, double y0, double x1, double y1) {
+    for (double f = 0; f <= 1; f += 0.05) {
+      for (int h = 0; h < 8; ++h)
+        poses.push_back({x0 + f * (x1 - x0), y0 + f * (y1 - y0), h * runtime::hallway::kPi / 4});
+    }
+  };
+  along(1.55, -3.3, 1.55, 0.8);  // out of the lab
+  along(1.55, 0.8, 18.0, 0.8);   // the main hallway
+  along(18.0, 0.8, 20.0, 3.4);   // into the hall
+  for (auto _ : state) {
+    double sum = 0;
+    for (const Pose& pose : poses)
+      sum += wide.trace(world->map(), pose) + narrow.trace(world->map(), pose);
+    benchmark::DoNotOptimize(sum);
+  }
+  state.counters["beams"] = benchmark::Counter(double(2 * poses.size()));
+}
+BENCHMARK(BM_SonarSweep)->Unit(benchmark::kMicrosecond);
 
 // One wide reading integrated into the occupancy grid.
 void BM_GridIntegrate(benchmark::State& state) {

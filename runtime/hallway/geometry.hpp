@@ -55,11 +55,16 @@ inline std::optional<double> raySegment(const Vec2& origin, const Vec2& directio
                                         const Vec2& edge, double maxRange) {
   double denom = cross(direction, edge);
   if (std::abs(denom) < 1e-12) return std::nullopt;  // parallel
+  // The bounds are tested on the numerators, scaled to a positive
+  // denominator: most tests miss, and then no division is needed.
+  const double size = std::abs(denom);
   Vec2 toA = a - origin;
-  double t = cross(toA, edge) / denom;       // along the ray
-  double u = cross(toA, direction) / denom;  // along the segment
-  if (t <= 1e-9 || t > maxRange || u < 0 || u > 1) return std::nullopt;
-  return t;
+  if (denom < 0) toA = -toA;
+  const double along = cross(toA, edge);        // t * size, along the ray
+  const double across = cross(toA, direction);  // u * size, along the segment
+  if (across < 0 || across > size || along <= 1e-9 * size || along > maxRange * size)
+    return std::nullopt;
+  return along / size;
 }
 
 inline std::optional<double> raySegment(const Vec2& origin, const Vec2& direction, const Segment& s,

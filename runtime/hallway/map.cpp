@@ -118,42 +118,49 @@ std::string_view Map::regionOf(const Vec2& p) const {
   return {};
 }
 
-int Map::column(double x) const {
-  return std::clamp(static_cast<int>(std::floor((x - bounds.min.x()) / kBucket)), 0, columns_ - 1);
+int Map::Buckets::column(double x) const {
+  return std::clamp(static_cast<int>(std::floor((x - origin.x()) / size)), 0, columns - 1);
 }
-int Map::row(double y) const {
-  return std::clamp(static_cast<int>(std::floor((y - bounds.min.y()) / kBucket)), 0, rows_ - 1);
+int Map::Buckets::row(double y) const {
+  return std::clamp(static_cast<int>(std::floor((y - origin.y()) / size)), 0, rows - 1);
 }
 
-void Map::index() {
-  columns_ = std::max(1, static_cast<int>(std::ceil((bounds.max.x() - bounds.min.x()) / kBucket)));
-  rows_ = std::max(1, static_cast<int>(std::ceil((bounds.max.y() - bounds.min.y()) / kBucket)));
-  for (Wall& wall : walls) {
-    wall.edge = wall.segment.b - wall.segment.a;
-    wall.unit = wall.edge.normalized();
-  }
-  std::vector<std::vector<std::uint32_t>> buckets(static_cast<std::size_t>(columns_) * rows_);
-  for (std::uint32_t w = 0; w < walls.size(); ++w) {
-    const Segment& s = walls[w].segment;
+void Map::Buckets::build(const std::vector<Wall>& all, const Rect& bounds, double bucketSize) {
+  size = bucketSize;
+  origin = bounds.min;
+  columns = std::max(1, static_cast<int>(std::ceil((bounds.max.x() - bounds.min.x()) / size)));
+  rows = std::max(1, static_cast<int>(std::ceil((bounds.max.y() - bounds.min.y()) / size)));
+  std::vector<std::vector<std::uint32_t>> lists(static_cast<std::size_t>(columns) * rows);
+  for (std::uint32_t w = 0; w < all.size(); ++w) {
+    const Segment& s = all[w].segment;
     // Conservative: every bucket the segment's bounding box overlaps, tested
     // against the segment's distance to the bucket centre.
     int c0 = column(std::min(s.a.x(), s.b.x())), c1 = column(std::max(s.a.x(), s.b.x()));
     int r0 = row(std::min(s.a.y(), s.b.y())), r1 = row(std::max(s.a.y(), s.b.y()));
     for (int r = r0; r <= r1; ++r) {
       for (int c = c0; c <= c1; ++c) {
-        Vec2 centre{bounds.min.x() + (c + 0.5) * kBucket, bounds.min.y() + (r + 0.5) * kBucket};
-        if (pointSegmentDistance(centre, s) <= kBucket * 0.7072)
-          buckets[static_cast<std::size_t>(r) * columns_ + c].push_back(w);
+        Vec2 centre{origin.x() + (c + 0.5) * size, origin.y() + (r + 0.5) * size};
+        if (pointSegmentDistance(centre, s) <= size * 0.7072)
+          lists[static_cast<std::size_t>(r) * columns + c].push_back(w);
       }
     }
   }
-  bucketStart_.assign(buckets.size() + 1, 0);
-  bucketWalls_.clear();
-  for (std::size_t b = 0; b < buckets.size(); ++b) {
-    bucketStart_[b] = static_cast<std::uint32_t>(bucketWalls_.size());
-    bucketWalls_.insert(bucketWalls_.end(), buckets[b].begin(), buckets[b].end());
+  start.assign(lists.size() + 1, 0);
+  walls.clear();
+  for (std::size_t b = 0; b < lists.size(); ++b) {
+    start[b] = static_cast<std::uint32_t>(walls.size());
+    walls.insert(walls.end(), lists[b].begin(), lists[b].end());
   }
-  bucketStart_[buckets.size()] = static_cast<std::uint32_t>(bucketWalls_.size());
+  start[lists.size()] = static_cast<std::uint32_t>(walls.size());
+}
+
+void Map::index() {
+  for (Wall& wall : walls) {
+    wall.edge = wall.segment.b - wall.segment.a;
+    wall.unit = wall.edge.normalized();
+  }
+  rayBuckets_.build(walls, bounds, kRayBucket);
+  contactBuckets_.build(walls, bounds, kContactBucket);
   visitMark_.assign(walls.size(), 0);
   query_ = 0;
 }
@@ -165,57 +172,64 @@ std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
     query_ = 1;
   }
   std::optional<Hit> best;
+  double reach = maxRange;  // the nearest hit so far bounds the rest of the search
   // Walk the buckets along the ray (Amanatides-Woo traversal).
-  Vec2 local = origin - bounds.min;
-  int c = column(origin.x()), r = row(origin.y());
+  const Buckets& grid = rayBuckets_;
+  const double size = grid.size;
+  Vec2 local = origin - grid.origin;
+  int c = grid.column(origin.x()), r = grid.row(origin.y());
   int stepC = direction.x() > 0 ? 1 : -1, stepR = direction.y() > 0 ? 1 : -1;
   const double inf = std::numeric_limits<double>::infinity();
-  auto boundary = [&](double pos, int cell, int step, double dir) {
-    if (std::abs(dir) < 1e-12) return inf;
-    double edge = (cell + (step > 0 ? 1 : 0)) * kBucket;
-    return (edge - pos) / dir;
+  // 1/|component|, infinite along an axis.
+  const double inverseC = std::abs(direction.x()) < 1e-12 ? inf : 1 / std::abs(direction.x());
+  const double inverseR = std::abs(direction.y()) < 1e-12 ? inf : 1 / std::abs(direction.y());
+  // The distance to the first bucket boundary crossed, across columns and rows.
+  auto firstCrossing = [&](double pos, int cell, int step, double inverse) {
+    if (inverse == inf) return inf;
+    return (step > 0 ? (cell + 1) * size - pos : pos - cell * size) * inverse;
   };
-  double nextC = boundary(local.x(), c, stepC, direction.x());
-  double nextR = boundary(local.y(), r, stepR, direction.y());
-  double deltaC = std::abs(direction.x()) < 1e-12 ? inf : kBucket / std::abs(direction.x());
-  double deltaR = std::abs(direction.y()) < 1e-12 ? inf : kBucket / std::abs(direction.y());
-  double travelled = 0;
+  double nextC = firstCrossing(local.x(), c, stepC, inverseC);
+  double nextR = firstCrossing(local.y(), r, stepR, inverseR);
+  const double deltaC = size * inverseC, deltaR = size * inverseR;
   while (true) {
-    std::size_t b = static_cast<std::size_t>(r) * columns_ + c;
-    for (std::uint32_t i = bucketStart_[b]; i < bucketStart_[b + 1]; ++i) {
-      std::uint32_t w = bucketWalls_[i];
+    std::size_t b = static_cast<std::size_t>(r) * grid.columns + c;
+    for (std::uint32_t i = grid.start[b]; i < grid.start[b + 1]; ++i) {
+      std::uint32_t w = grid.walls[i];
       if (visitMark_[w] == query_) continue;
       visitMark_[w] = query_;
       const Wall& wall = walls[w];
-      if (auto t = raySegment(origin, direction, wall.segment.a, wall.edge, maxRange)) {
-        if (!best || *t < best->range) best = Hit{*t, w};
+      if (auto t = raySegment(origin, direction, wall.segment.a, wall.edge, reach)) {
+        if (!best || *t < best->range) {
+          best = Hit{*t, w};
+          reach = *t;
+        }
       }
     }
     double exit = std::min(nextC, nextR);
     if (best && best->range <= exit) break;
-    travelled = exit;
-    if (travelled > maxRange) break;
+    if (exit > maxRange) break;
     if (nextC < nextR) {
       c += stepC;
       nextC += deltaC;
-      if (c < 0 || c >= columns_) break;
+      if (c < 0 || c >= grid.columns) break;
     } else {
       r += stepR;
       nextR += deltaR;
-      if (r < 0 || r >= rows_) break;
+      if (r < 0 || r >= grid.rows) break;
     }
   }
   return best;
 }
 
 bool Map::touches(const Segment& s) const {
-  int c0 = column(std::min(s.a.x(), s.b.x())), c1 = column(std::max(s.a.x(), s.b.x()));
-  int r0 = row(std::min(s.a.y(), s.b.y())), r1 = row(std::max(s.a.y(), s.b.y()));
+  const Buckets& grid = contactBuckets_;
+  int c0 = grid.column(std::min(s.a.x(), s.b.x())), c1 = grid.column(std::max(s.a.x(), s.b.x()));
+  int r0 = grid.row(std::min(s.a.y(), s.b.y())), r1 = grid.row(std::max(s.a.y(), s.b.y()));
   for (int r = r0; r <= r1; ++r) {
     for (int c = c0; c <= c1; ++c) {
-      std::size_t b = static_cast<std::size_t>(r) * columns_ + c;
-      for (std::uint32_t i = bucketStart_[b]; i < bucketStart_[b + 1]; ++i) {
-        if (segmentsIntersect(s, walls[bucketWalls_[i]].segment)) return true;
+      std::size_t b = static_cast<std::size_t>(r) * grid.columns + c;
+      for (std::uint32_t i = grid.start[b]; i < grid.start[b + 1]; ++i) {
+        if (segmentsIntersect(s, walls[grid.walls[i]].segment)) return true;
       }
     }
   }

@@ -68,15 +68,25 @@ class Map {
   bool touches(const Segment& s) const;
 
  private:
-  static constexpr double kBucket = 0.5;  // metres per bucket side
-  int columns_ = 0, rows_ = 0;
-  std::vector<std::uint32_t> bucketStart_;  // rows_*columns_+1 offsets into bucketWalls_
-  std::vector<std::uint32_t> bucketWalls_;
+  // Walls by square bucket: every bucket lists the walls that pass within it.
+  struct Buckets {
+    double size = 1;  // metres per side
+    Vec2 origin{0, 0};
+    int columns = 0, rows = 0;
+    std::vector<std::uint32_t> start;  // columns*rows+1 offsets into `walls`
+    std::vector<std::uint32_t> walls;
+
+    void build(const std::vector<Wall>& all, const Rect& bounds, double bucketSize);
+    int column(double x) const;
+    int row(double y) const;
+  };
+  // Long rays cross fewer buckets when they are large; the contact test, of
+  // short segments, tests fewer walls when they are small.
+  static constexpr double kRayBucket = 1.0;
+  static constexpr double kContactBucket = 0.5;
+  Buckets rayBuckets_, contactBuckets_;
   mutable std::vector<std::uint32_t> visitMark_;  // per wall: the query that last tested it
   mutable std::uint32_t query_ = 0;
-
-  int column(double x) const;
-  int row(double y) const;
 };
 
 // Parses a map; throws WorldError naming `path:line` on a malformed line.
