@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <mutex>
 #include <random>
 
 namespace marie::runtime::hallway {
@@ -716,18 +718,43 @@ void HallwayWorld::controlAdvance(Running& r) {
 
 std::string defaultMapPath() {
   namespace fs = std::filesystem;
-  std::error_code error;
-  fs::path self = fs::read_symlink("/proc/self/exe", error);
-  if (!error) {
-    fs::path installed =
-        self.parent_path() / ".." / "share" / "marie" / "examples" / "hallway" / "course.map";
-    if (fs::exists(installed, error)) return installed.lexically_normal().string();
-  }
-  return std::string(MARIE_SOURCE_DIR) + "/examples/hallway/course.map";
+  static const std::string path = [] {
+    std::error_code error;
+    fs::path self = fs::read_symlink("/proc/self/exe", error);
+    if (!error) {
+      fs::path installed =
+          self.parent_path() / ".." / "share" / "marie" / "examples" / "hallway" / "course.map";
+      if (fs::exists(installed, error)) return installed.lexically_normal().string();
+    }
+    return std::string(MARIE_SOURCE_DIR) + "/examples/hallway/course.map";
+  }();
+  return path;
 }
 
+namespace {
+
+// An experiment makes a world per trial: each map file is read and indexed
+// once, and again only when it has changed since.
+Map cachedMap(const std::string& path) {
+  namespace fs = std::filesystem;
+  static std::mutex mutex;
+  static std::map<std::string, std::pair<fs::file_time_type, Map>, std::less<>> maps;
+  std::error_code error;
+  const fs::file_time_type written = fs::last_write_time(path, error);
+  std::lock_guard lock(mutex);
+  if (!error) {
+    auto found = maps.find(path);
+    if (found != maps.end() && found->second.first == written) return found->second.second;
+  }
+  Map map = loadMap(path);
+  if (!error) maps.insert_or_assign(path, std::pair{written, map});
+  return map;
+}
+
+}  // namespace
+
 std::unique_ptr<HallwayWorld> makeHallway(const std::string& mapPath) {
-  return std::make_unique<HallwayWorld>(loadMap(mapPath.empty() ? defaultMapPath() : mapPath));
+  return std::make_unique<HallwayWorld>(cachedMap(mapPath.empty() ? defaultMapPath() : mapPath));
 }
 
 }  // namespace marie::runtime::hallway
