@@ -101,13 +101,15 @@ void BM_SonarSweep(benchmark::State& state) {
 }
 BENCHMARK(BM_SonarSweep)->Unit(benchmark::kMicrosecond);
 
-// One wide reading integrated into the occupancy grid.
+// One wide reading integrated into the occupancy grid, the beam turned by a
+// sixteenth of a circle each time (a diagonal cone covers more of its box).
 void BM_GridIntegrate(benchmark::State& state) {
   std::unique_ptr<runtime::hallway::HallwayWorld> world = runtime::hallway::makeHallway("");
   runtime::hallway::OccupancyGrid grid = world->grid();
-  runtime::hallway::Pose sensor{1.55, -2.55, runtime::hallway::kPi / 2};
   const double halfBeam = world->parameters().wideBeam.halfBeam;
+  int turn = 0;
   for (auto _ : state) {
+    runtime::hallway::Pose sensor{1.55, -2.55, (turn++ % 16) * runtime::hallway::kPi / 8};
     grid.integrate(sensor, halfBeam, 2.4, 10.7);
     benchmark::ClobberMemory();
   }

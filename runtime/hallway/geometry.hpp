@@ -105,6 +105,35 @@ struct Rect {
   }
 };
 
+// Distance from a segment to an axis-aligned box; 0 when they meet.
+inline double segmentBoxDistance(const Segment& s, const Rect& box) {
+  // Clip the segment against the box's slabs (Liang-Barsky): a part left
+  // inside means they meet.
+  const Vec2 d = s.b - s.a;
+  double enter = 0, leave = 1;
+  bool meets = true;
+  for (int axis = 0; axis < 2 && meets; ++axis) {
+    const double from = s.a[axis], step = d[axis];
+    if (std::abs(step) < 1e-15) {
+      meets = from >= box.min[axis] && from <= box.max[axis];
+      continue;
+    }
+    double t0 = (box.min[axis] - from) / step, t1 = (box.max[axis] - from) / step;
+    if (t0 > t1) std::swap(t0, t1);
+    enter = std::max(enter, t0);
+    leave = std::min(leave, t1);
+    meets = enter <= leave;
+  }
+  if (meets) return 0;
+  // Apart: the nearest pair has an end of the segment or a corner of the box.
+  auto toBox = [&](const Vec2& p) { return (p - p.cwiseMax(box.min).cwiseMin(box.max)).norm(); };
+  double best = std::min(toBox(s.a), toBox(s.b));
+  for (const Vec2& corner :
+       {box.min, box.max, Vec2(box.min.x(), box.max.y()), Vec2(box.max.x(), box.min.y())})
+    best = std::min(best, pointSegmentDistance(corner, s));
+  return best;
+}
+
 // The robot's footprint: a rectangle in its own frame (x forward, y left).
 struct Footprint {
   double rear = 0.30;   // behind the drive axle

@@ -16,6 +16,9 @@ namespace {
 
 constexpr Millis kPhysicsStepMs = 10;
 constexpr Millis kCycleMs = 100;
+// How far from the footprint the physics step looks for walls, so that steps
+// that cannot reach one skip the contact test.
+constexpr double kClearanceMargin = 0.5;
 constexpr std::string_view kFlagNames[] = {"obstacle_near", "collided",  "wall_left",
                                            "wall_right",    "map_fresh", "room_to_turn",
                                            "near_path_end"};
@@ -64,7 +67,10 @@ HallwayWorld::HallwayWorld(Map map, HallwayParameters parameters)
       base_(parameters.base, parameters.odometry, {}, {}),
       grid_(map_, parameters.grid),
       wideTracer_(parameters.wideBeam, parameters.acoustics),
-      narrowTracer_(parameters.narrowBeam, parameters.acoustics) {
+      narrowTracer_(parameters.narrowBeam, parameters.acoustics),
+      footprintRadius_(
+          std::hypot(std::max(parameters.base.footprint.front, parameters.base.footprint.rear),
+                     parameters.base.footprint.halfWidth)) {
   flagIds_.fill(ir::kNone);
   readings_.fill(parameters_.wideBeam.maxRange);
   previousReadings_ = readings_;
@@ -110,6 +116,7 @@ void HallwayWorld::resetRun(const Pose& startPose, bool drawErrors) {
   lastTarget_.clear();
   collided_ = false;
   collisionTime_ = -1;
+  clearance_ = 0;  // unknown: the first step that moves tests for contact
   trajectory_.clear();
   echoes_.clear();
   // A first reading, so that the flags start true to the surroundings.
@@ -179,8 +186,13 @@ void HallwayWorld::physicsStep(double dt) {
   const Pose& p = base_.truePose();
   // A chair that did not move touches nothing new.
   if (p.x == before.x && p.y == before.y && p.heading == before.heading) return;
-  // Contact is judged on the true pose against the true map.
   const Footprint& f = parameters_.base.footprint;
+  // Nor does one that has not moved as far as the clearance last measured:
+  // no point of the footprint has gone farther than this.
+  const double moved = (p.position() - clearanceFrom_.position()).norm() +
+                       std::abs(p.heading - clearanceFrom_.heading) * footprintRadius_;
+  if (moved < clearance_) return;
+  // Contact is judged on the true pose against the true map.
   const double cosH = std::cos(p.heading), sinH = std::sin(p.heading);
   auto corner = [&](double ahead, double left) {
     return Vec2(p.x + cosH * ahead - sinH * left, p.y + sinH * ahead + cosH * left);
@@ -201,6 +213,8 @@ void HallwayWorld::physicsStep(double dt) {
     clock_ = at;
     return;
   }
+  clearanceFrom_ = p;
+  clearance_ = map_.clearance(p, f, kClearanceMargin);
 }
 
 void HallwayWorld::cycle() {

@@ -236,6 +236,10 @@ class HallwayWorld : public World {
 
   bool collided_ = false;
   Vec2 collisionPoint_{0, 0};
+  // The footprint was this far from every wall at clearanceFrom_ (true pose).
+  double clearance_ = 0;
+  Pose clearanceFrom_;
+  double footprintRadius_;  // the farthest point of the footprint from the axle
   Millis collisionTime_ = -1;
 
   std::vector<TrajectorySample> trajectory_;

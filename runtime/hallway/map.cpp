@@ -236,6 +236,39 @@ bool Map::touches(const Segment& s) const {
   return false;
 }
 
+double Map::clearance(const Pose& pose, const Footprint& f, double margin) const {
+  const Buckets& grid = contactBuckets_;
+  const Rect box{{-f.rear, -f.halfWidth}, {f.front, f.halfWidth}};
+  // The walls of the buckets within `margin` of the rectangle's bounding circle.
+  const double reach = std::hypot(std::max(f.front, f.rear), f.halfWidth) + margin;
+  int c0 = grid.column(pose.x - reach), c1 = grid.column(pose.x + reach);
+  int r0 = grid.row(pose.y - reach), r1 = grid.row(pose.y + reach);
+  if (++query_ == 0) {
+    std::fill(visitMark_.begin(), visitMark_.end(), 0);
+    query_ = 1;
+  }
+  const double cosH = std::cos(pose.heading), sinH = std::sin(pose.heading);
+  auto local = [&](const Vec2& p) {
+    const double dx = p.x() - pose.x, dy = p.y() - pose.y;
+    return Vec2(cosH * dx + sinH * dy, -sinH * dx + cosH * dy);
+  };
+  double best = margin;
+  for (int r = r0; r <= r1; ++r) {
+    for (int c = c0; c <= c1; ++c) {
+      std::size_t b = static_cast<std::size_t>(r) * grid.columns + c;
+      for (std::uint32_t i = grid.start[b]; i < grid.start[b + 1]; ++i) {
+        std::uint32_t w = grid.walls[i];
+        if (visitMark_[w] == query_) continue;
+        visitMark_[w] = query_;
+        const Segment& s = walls[w].segment;
+        best = std::min(best, segmentBoxDistance({local(s.a), local(s.b)}, box));
+        if (best == 0) return 0;
+      }
+    }
+  }
+  return best;
+}
+
 Map parseMap(std::string_view text, const std::string& path) {
   Map map;
   bool first = true;

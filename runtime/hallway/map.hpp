@@ -66,6 +66,9 @@ class Map {
   std::optional<Hit> castRay(const Vec2& origin, const Vec2& direction, double maxRange) const;
   // Whether a segment touches any wall.
   bool touches(const Segment& s) const;
+  // The distance from the rectangle [-rear, front] x [-halfWidth, halfWidth]
+  // of a robot at `pose` to the nearest wall, or `margin` when none is nearer.
+  double clearance(const Pose& pose, const Footprint& footprint, double margin) const;
 
  private:
   // Walls by square bucket: every bucket lists the walls that pass within it.
