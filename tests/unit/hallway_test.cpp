@@ -72,6 +72,24 @@ TEST_CASE("hallway geometry: rays meet segments, regions hold points") {
   CHECK_FALSE(map.touches({{1, 0}, {2, 0}}));
 }
 
+TEST_CASE("hallway clearance: the footprint's distance to the nearest wall") {
+  const Rect box{{-1, -1}, {1, 1}};
+  CHECK(segmentBoxDistance({{3, -5}, {3, 5}}, box) == doctest::Approx(2.0));  // beside
+  CHECK(segmentBoxDistance({{2, 3}, {5, 3}}, box) == doctest::Approx(std::hypot(1.0, 2.0)));
+  CHECK(segmentBoxDistance({{-3, 0}, {3, 0}}, box) == 0);     // across
+  CHECK(segmentBoxDistance({{0, 0}, {0.5, 0.5}}, box) == 0);  // inside
+  CHECK(segmentBoxDistance({{0, 3}, {3, 0}}, box) == doctest::Approx(0.5 * std::sqrt(2.0)));
+
+  // The corridor's walls are 2 m either side of its axis; the chair's
+  // footprint is 0.315 m either side of its own.
+  Map map = parseMap(kCorridor, "corridor.map");
+  Footprint f;
+  CHECK(map.clearance({5, 0, 0}, f, 10) == doctest::Approx(2 - f.halfWidth));
+  CHECK(map.clearance({5, 0, 0}, f, 0.5) == doctest::Approx(0.5));  // nothing within the margin
+  CHECK(map.clearance({5, 0, kPi / 2}, f, 10) == doctest::Approx(2 - f.front));
+  CHECK(map.clearance({29.5, 0, 0}, f, 10) == 0);  // its front is through the end wall
+}
+
 TEST_CASE("hallway map format: errors name the file and line") {
   auto message = [](const char* text) {
     try {
