@@ -1,6 +1,7 @@
 // Sonar beam tracing and noise (docs/hallway.md, "Sonar").
 #include "runtime/hallway/sonar.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -17,11 +18,12 @@ Vec2 mirror(const Vec2& direction, const Wall& wall) {
   return direction - 2 * direction.dot(normal) * normal;
 }
 
-// The echo range of one ray, or a negative value when it is lost.
-// `sineLimit` holds the sines of the materials' critical angles.
-double traceRay(const Map& map, const Vec2& origin, const Vec2& direction, double maxRange,
+// The echo range of one ray if it is shorter than `limit`, or a negative
+// value (lost, or no nearer than the limit). `sineLimit` holds the sines of
+// the materials' critical angles.
+double traceRay(const Map& map, const Vec2& origin, const Vec2& direction, double limit,
                 const std::array<double, kMaterialCount>& sineLimit) {
-  auto first = map.castRay(origin, direction, maxRange);
+  auto first = map.castRay(origin, direction, limit);
   if (!first) return -1;
   const Wall& wall = map.walls[first->wall];
   // The sine of the incidence angle is the ray's component along the wall.
@@ -30,7 +32,7 @@ double traceRay(const Map& map, const Vec2& origin, const Vec2& direction, doubl
   // the same route, so the reading is the length of the whole route.
   Vec2 hitPoint = origin + first->range * direction;
   Vec2 bounced = mirror(direction, wall);
-  double left = maxRange - first->range;
+  double left = limit - first->range;
   if (left <= 0) return -1;
   auto second = map.castRay(hitPoint + 1e-6 * bounced, bounced, left);
   if (!second) return -1;
@@ -52,9 +54,10 @@ Acoustics defaultAcoustics() {
 }
 
 BeamTracer::BeamTracer(const SonarSpec& spec, const Acoustics& acoustics) : spec_(spec) {
+  spec_.rays = std::clamp(spec.rays, 1, kMaxRays);
   for (int m = 0; m < kMaterialCount; ++m) sineLimit_[m] = std::sin(acoustics.criticalAngle[m]);
-  firstOffset_ = spec.rays == 1 ? 0 : -spec.halfBeam;
-  double step = spec.rays == 1 ? 0 : 2 * spec.halfBeam / (spec.rays - 1);
+  firstOffset_ = spec_.rays == 1 ? 0 : -spec.halfBeam;
+  double step = spec_.rays == 1 ? 0 : 2 * spec.halfBeam / (spec_.rays - 1);
   stepCos_ = std::cos(step);
   stepSin_ = std::sin(step);
 }
@@ -62,13 +65,21 @@ BeamTracer::BeamTracer(const SonarSpec& spec, const Acoustics& acoustics) : spec
 double BeamTracer::trace(const Map& map, const Pose& pose) const {
   double best = spec_.maxRange;
   Vec2 origin = pose.position();
-  // The fan's directions by rotating the first one step by step.
-  Vec2 direction{std::cos(pose.heading + firstOffset_), std::sin(pose.heading + firstOffset_)};
-  for (int i = 0; i < spec_.rays; ++i) {
-    double r = traceRay(map, origin, direction, spec_.maxRange, sineLimit_);
+  // The fan's directions by rotating the first one step by step, then traced
+  // from the axis outwards: the nearest echo so far bounds every later ray,
+  // and the axis is the likeliest to find a near one.
+  std::array<Vec2, kMaxRays> directions;
+  const int rays = spec_.rays;
+  directions[0] = {std::cos(pose.heading + firstOffset_), std::sin(pose.heading + firstOffset_)};
+  for (int i = 1; i < rays; ++i) {
+    const Vec2& d = directions[i - 1];
+    directions[i] = {stepCos_ * d.x() - stepSin_ * d.y(), stepSin_ * d.x() + stepCos_ * d.y()};
+  }
+  const int middle = (rays - 1) / 2;
+  for (int k = 0; k < rays; ++k) {
+    const int i = middle + (k % 2 ? (k + 1) / 2 : -(k / 2));  // middle, +1, -1, +2, ...
+    double r = traceRay(map, origin, directions[i], best, sineLimit_);
     if (r >= 0 && r < best) best = r;
-    direction = Vec2(stepCos_ * direction.x() - stepSin_ * direction.y(),
-                     stepSin_ * direction.x() + stepCos_ * direction.y());
   }
   return std::max(best, spec_.minRange);
 }

@@ -16,9 +16,11 @@ struct Acoustics {
 };
 Acoustics defaultAcoustics();
 
+inline constexpr int kMaxRays = 16;
+
 struct SonarSpec {
   double halfBeam;  // radians
-  int rays;         // the fan that stands for the beam
+  int rays;         // the fan that stands for the beam, 1 to kMaxRays
   double minRange = 0.15;
   double maxRange = 10.7;
   double relativeError = 0.01;  // sigma of a hit, as a fraction of the range
