@@ -102,14 +102,21 @@ std::vector<Vec2> OccupancyGrid::planPath(const Vec2& from, const Vec2& to) cons
   // window too, so that walls at its edge still count).
   const int reach = static_cast<int>(std::ceil(parameters_.inflation / parameters_.resolution));
   const double reach2 = std::pow(parameters_.inflation / parameters_.resolution, 2);
+  // The disc, row by row: how far it reaches either side at each offset.
+  std::vector<int> halfSpan(2 * reach + 1);
+  for (int dy = -reach; dy <= reach; ++dy) {
+    int dx = 0;
+    while (dx < reach && (dx + 1) * (dx + 1) + dy * dy <= reach2) ++dx;
+    halfSpan[dy + reach] = dy * dy <= reach2 ? dx : -1;
+  }
   blocked_.assign(static_cast<std::size_t>(w) * h, 0);
   for (int cy = std::max(0, wy0 - reach); cy <= std::min(height_ - 1, wy1 + reach); ++cy) {
     for (int cx = std::max(0, wx0 - reach); cx <= std::min(width_ - 1, wx1 + reach); ++cx) {
       if (!occupied(cx, cy)) continue;
       for (int y = std::max(wy0, cy - reach); y <= std::min(wy1, cy + reach); ++y) {
-        for (int x = std::max(wx0, cx - reach); x <= std::min(wx1, cx + reach); ++x) {
-          if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= reach2) blocked_[local(x, y)] = 1;
-        }
+        const int half = halfSpan[y - cy + reach];
+        const int x0 = std::max(wx0, cx - half), x1 = std::min(wx1, cx + half);
+        if (x0 <= x1) std::fill(&blocked_[local(x0, y)], &blocked_[local(x1, y)] + 1, 1);
       }
     }
   }
