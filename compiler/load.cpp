@@ -90,15 +90,21 @@ class Loader {
       why = "cannot open it";
       return std::nullopt;
     }
-    // Read one byte past the limit, so that a file too large is seen as such
-    // without reading all of it.
-    std::string text(grammar::kMaxSourceBytes + 1, '\0');
-    in.read(text.data(), static_cast<std::streamsize>(text.size()));
+    // Read in blocks, up to one byte past the limit, so that a file too large
+    // is seen as such without reading all of it (and a small one costs no
+    // more than its size).
+    std::string text;
+    constexpr std::size_t kBlock = 64 * 1024;
+    while (in && text.size() <= grammar::kMaxSourceBytes) {
+      const std::size_t had = text.size();
+      text.resize(had + std::min(kBlock, grammar::kMaxSourceBytes + 1 - had));
+      in.read(text.data() + had, static_cast<std::streamsize>(text.size() - had));
+      text.resize(had + static_cast<std::size_t>(in.gcount()));
+    }
     if (in.bad()) {
       why = "a read error";
       return std::nullopt;
     }
-    text.resize(static_cast<std::size_t>(in.gcount()));
     if (text.size() > grammar::kMaxSourceBytes) {
       auto size = fs::file_size(path, error);
       if (!error) sizeOfLargeFile_ = size;

@@ -1,6 +1,9 @@
 // The compiler's checks and lowering, on sources held inline and handed to
 // compileFile through CompileOptions::overlays.
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <numbers>
 #include <string>
@@ -545,6 +548,24 @@ TEST_CASE("--library files come after the program's own macros") {
 TEST_CASE("a file that cannot be read is an error without a location") {
   Compilation c = compileWith("missing.plan", Files{});
   CHECK(found(c) == Found{"cannot_read_file -"});
+}
+
+TEST_CASE("a file longer than a read block is read whole") {
+  // 200,000 bytes of comments, then an error on the last line: the position
+  // shows that every byte before it was read.
+  std::string text;
+  while (text.size() < 200000) text += "// a comment line to make the file long\n";
+  const std::size_t lines = std::count(text.begin(), text.end(), '\n');
+  text += "mission m { final: undeclared; }\n";
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "marie_long_file.plan").string();
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+  }
+  Compilation c = compileWith(path, Files{});
+  std::filesystem::remove(path);
+  CHECK(found(c) == Found{"undeclared_flag " + std::to_string(lines + 1) + ":20"});
 }
 
 }  // namespace
