@@ -32,14 +32,27 @@ bool OccupancyGrid::cellOf(const Vec2& p, int& cx, int& cy) const {
   return cx >= 0 && cy >= 0 && cx < width_ && cy < height_;
 }
 
+namespace {
+
+// What the cone of a reading covers: how far it reaches, whether it places
+// an arc, and its bounding box.
+struct Cone {
+  bool echo;     // the reading is near enough to place its arc
+  double reach;  // metres from the sensor
+};
+
+Cone coneOf(double reading, const GridParameters& p) {
+  bool echo = reading <= p.mapRange;  // too far to place the arc, but free before it
+  return {echo, echo ? reading + p.resolution : p.mapRange};
+}
+
+}  // namespace
+
 void OccupancyGrid::integrate(const Pose& pose, double halfBeam, double reading, double maxRange) {
   // A beam that heard nothing says nothing: the sound may have been mirrored
   // away by the very wall it should have found.
   if (reading >= maxRange) return;
-  const double res = parameters_.resolution;
-  bool echo = reading <= parameters_.mapRange;  // too far to place the arc, but free before it
-  double reach = echo ? reading + res : parameters_.mapRange;
-  // Visit the cells of the cone's bounding box.
+  const double reach = coneOf(reading, parameters_).reach;
   Vec2 o = pose.position();
   double lo = pose.heading - halfBeam, hi = pose.heading + halfBeam;
   Vec2 corners[3] = {o, o + reach * Vec2(std::cos(lo), std::sin(lo)),
@@ -52,19 +65,44 @@ void OccupancyGrid::integrate(const Pose& pose, double halfBeam, double reading,
   Vec2 tip = o + reach * Vec2(std::cos(pose.heading), std::sin(pose.heading));
   bmin = bmin.cwiseMin(tip);
   bmax = bmax.cwiseMax(tip);
-  int x0, y0, x1, y1;
-  cellOf(bmin, x0, y0);
-  cellOf(bmax, x1, y1);
-  x0 = std::max(x0, 0);
-  y0 = std::max(y0, 0);
-  x1 = std::min(x1, width_ - 1);
-  y1 = std::min(y1, height_ - 1);
+  CellBox cells;
+  cellOf(bmin, cells.x0, cells.y0);
+  cellOf(bmax, cells.x1, cells.y1);
+  cells.x0 = std::max(cells.x0, 0);
+  cells.y0 = std::max(cells.y0, 0);
+  cells.x1 = std::min(cells.x1, width_ - 1);
+  cells.y1 = std::min(cells.y1, height_ - 1);
+  if (cells.x0 > cells.x1 || cells.y0 > cells.y1) return;  // off the grid
+  pending_.push_back({pose, halfBeam, reading, cells, {}});
+}
+
+void OccupancyGrid::settle(const CellBox& window) const {
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < pending_.size(); ++i) {
+    PendingReading& r = pending_[i];
+    if (r.cells.meets(window)) {
+      apply(r, window);
+      if (window.covers(r.cells)) continue;  // integrated everywhere: dropped
+      r.done.push_back(window);
+    }
+    if (kept != i) pending_[kept] = std::move(r);
+    ++kept;
+  }
+  pending_.resize(kept);
+}
+
+void OccupancyGrid::apply(const PendingReading& r, const CellBox& window) const {
+  const double res = parameters_.resolution;
+  const auto [echo, reach] = coneOf(r.reading, parameters_);
+  const Vec2 o = r.pose.position();
+  const int x0 = std::max(r.cells.x0, window.x0), x1 = std::min(r.cells.x1, window.x1);
+  const int y0 = std::max(r.cells.y0, window.y0), y1 = std::min(r.cells.y1, window.y1);
   // Squared distances and dot products only: this runs for every wide reading.
-  const double cos2 = std::cos(halfBeam) * std::cos(halfBeam);
-  const double ax = std::cos(pose.heading), ay = std::sin(pose.heading);
+  const double cos2 = std::cos(r.halfBeam) * std::cos(r.halfBeam);
+  const double ax = std::cos(r.pose.heading), ay = std::sin(r.pose.heading);
   const double reach2 = reach * reach;
-  const double arcLow2 = echo ? std::pow(std::max(0.0, reading - res), 2) : reach2 + 1;
-  const double arcHigh2 = echo ? std::pow(reading + res, 2) : reach2 + 1;
+  const double arcLow2 = echo ? std::pow(std::max(0.0, r.reading - res), 2) : reach2 + 1;
+  const double arcHigh2 = echo ? std::pow(r.reading + res, 2) : reach2 + 1;
   const float hit = float(parameters_.hitUpdate), pass = float(parameters_.passUpdate);
   const float bound = float(parameters_.clampLogOdds);
   for (int cy = y0; cy <= y1; ++cy) {
@@ -76,6 +114,9 @@ void OccupancyGrid::integrate(const Pose& pose, double halfBeam, double reading,
       if (d2 > reach2 || d2 < 1e-12) continue;
       const double along = dx * ax + dy * ay;
       if (along <= 0 || along * along < cos2 * d2) continue;  // outside the cone
+      if (!r.done.empty() && std::any_of(r.done.begin(), r.done.end(),
+                                         [&](const CellBox& b) { return b.holds(cx, cy); }))
+        continue;  // updated by this reading before
       float& cell = row[cx];
       if (d2 >= arcLow2 && d2 <= arcHigh2)
         cell = std::min(bound, cell + hit);
@@ -109,10 +150,13 @@ std::vector<Vec2> OccupancyGrid::planPath(const Vec2& from, const Vec2& to) cons
     while (dx < reach && (dx + 1) * (dx + 1) + dy * dy <= reach2) ++dx;
     halfSpan[dy + reach] = dy * dy <= reach2 ? dx : -1;
   }
+  const CellBox read{std::max(0, wx0 - reach), std::max(0, wy0 - reach),
+                     std::min(width_ - 1, wx1 + reach), std::min(height_ - 1, wy1 + reach)};
+  settle(read);
   blocked_.assign(static_cast<std::size_t>(w) * h, 0);
-  for (int cy = std::max(0, wy0 - reach); cy <= std::min(height_ - 1, wy1 + reach); ++cy) {
-    for (int cx = std::max(0, wx0 - reach); cx <= std::min(width_ - 1, wx1 + reach); ++cx) {
-      if (!occupied(cx, cy)) continue;
+  for (int cy = read.y0; cy <= read.y1; ++cy) {
+    for (int cx = read.x0; cx <= read.x1; ++cx) {
+      if (logOdds_[index(cx, cy)] <= 0) continue;
       for (int y = std::max(wy0, cy - reach); y <= std::min(wy1, cy + reach); ++y) {
         const int half = halfSpan[y - cy + reach];
         const int x0 = std::max(wx0, cx - half), x1 = std::min(wx1, cx + half);

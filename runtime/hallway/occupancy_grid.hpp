@@ -31,10 +31,17 @@ class OccupancyGrid {
   // Integrates one reading of a sensor at `pose` with half beam width halfBeam:
   // free inside the cone up to the reading (at most mapRange), occupied on its
   // arc. A reading at maxRange (no echo) is ignored.
+  //
+  // The update is made when a cell under the cone is first looked at: most
+  // readings fall where no later search looks. Every cell still receives
+  // every reading that covers it, in the order they came.
   void integrate(const Pose& pose, double halfBeam, double reading, double maxRange);
 
-  bool occupied(int cx, int cy) const { return logOdds_[index(cx, cy)] > 0; }
-  double logOdds(int cx, int cy) const { return logOdds_[index(cx, cy)]; }
+  bool occupied(int cx, int cy) const { return logOdds(cx, cy) > 0; }
+  double logOdds(int cx, int cy) const {
+    if (!pending_.empty()) settleAll();
+    return logOdds_[index(cx, cy)];
+  }
   int width() const { return width_; }
   int height() const { return height_; }
   const GridParameters& parameters() const { return parameters_; }
@@ -51,16 +58,45 @@ class OccupancyGrid {
   std::vector<Vec2> planPath(const Vec2& from, const Vec2& to) const;
 
   // Marks cells as occupied directly (tests).
-  void setLogOdds(int cx, int cy, double value) { logOdds_[index(cx, cy)] = value; }
+  void setLogOdds(int cx, int cy, double value) {
+    settleAll();
+    logOdds_[index(cx, cy)] = value;
+  }
 
  private:
+  struct CellBox {
+    int x0, y0, x1, y1;  // inclusive
+    bool meets(const CellBox& o) const {
+      return x0 <= o.x1 && o.x0 <= x1 && y0 <= o.y1 && o.y0 <= y1;
+    }
+    bool covers(const CellBox& o) const {
+      return x0 <= o.x0 && o.x1 <= x1 && y0 <= o.y0 && o.y1 <= y1;
+    }
+    bool holds(int x, int y) const { return x >= x0 && x <= x1 && y >= y0 && y <= y1; }
+  };
+  struct PendingReading {
+    Pose pose;
+    double halfBeam;
+    double reading;
+    CellBox cells;              // the cone's bounding box, within the grid
+    std::vector<CellBox> done;  // windows it has been integrated in already
+  };
+  // Integrates the pending readings in the cells of `window`, in order.
+  void settle(const CellBox& window) const;
+  void settleAll() const { settle({0, 0, width_ - 1, height_ - 1}); }
+  // One reading's update of the cells of `window` it covers, except those of
+  // the windows it was integrated in before.
+  void apply(const PendingReading& r, const CellBox& window) const;
+
   std::size_t index(int cx, int cy) const { return static_cast<std::size_t>(cy) * width_ + cx; }
   static constexpr double kSearchMargin = 3.0;  // metres around start and goal
 
   GridParameters parameters_;
   Vec2 origin_{0, 0};
   int width_ = 0, height_ = 0;
-  std::vector<float> logOdds_;
+  // Updated lazily by settle(), from const readers too.
+  mutable std::vector<float> logOdds_;
+  mutable std::vector<PendingReading> pending_;
   // Scratch space of planPath, kept between calls.
   mutable std::vector<std::uint8_t> blocked_, closed_;
   mutable std::vector<double> cost_;

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <random>
 
 #include "compiler/compile.hpp"
 #include "runtime/executor.hpp"
@@ -208,6 +209,35 @@ TEST_CASE("A*: a path across an open grid, none through a wall") {
   CHECK(grid.planPath({0, 0}, {6, 1}).empty());
   // A goal inside the inflated walls cannot be reached either.
   CHECK(grid.planPath({0, 0}, {0, 1.9}).empty());
+}
+
+TEST_CASE("occupancy grid: readings integrated when looked at give the grid of integrating each") {
+  // The same readings into two grids: one is read after every reading (so
+  // each is integrated at once), the other only searched in a window now and
+  // then and read at the end. Cells covered by many readings, in both orders
+  // of the clamp, must come out the same.
+  Map map = parseMap(kCorridor, "corridor.map");
+  OccupancyGrid eager(map, GridParameters{}), lazy(map, GridParameters{});
+  Random random(11);
+  std::uniform_real_distribution<double> x(0, 12), y(-1.8, 1.8), heading(-kPi, kPi),
+      range(0.2, 4.0);
+  for (int i = 0; i < 400; ++i) {
+    Pose sensor{x(random), y(random), heading(random)};
+    double reading = i % 7 == 0 ? 10.7 : range(random);  // some heard nothing
+    eager.integrate(sensor, 15 * kPi / 180, reading, 10.7);
+    lazy.integrate(sensor, 15 * kPi / 180, reading, 10.7);
+    (void)eager.logOdds(0, 0);  // reads the grid, so integrates the reading
+    if (i % 50 == 49) {         // a search reads only around its start and goal
+      Vec2 from{x(random), 0}, to{x(random), 0};
+      CHECK(eager.planPath(from, to) == lazy.planPath(from, to));
+    }
+  }
+  int differing = 0;
+  for (int cy = 0; cy < eager.height(); ++cy) {
+    for (int cx = 0; cx < eager.width(); ++cx)
+      differing += eager.logOdds(cx, cy) != lazy.logOdds(cx, cy);
+  }
+  CHECK(differing == 0);
 }
 
 TEST_CASE("the path driver reaches its goal; it stops for an obstacle inside its safety distance") {
