@@ -48,23 +48,31 @@ struct Segment {
   Vec2 b;
 };
 
+// raySegment on plain numbers (ray origin o and direction d, segment start a
+// and edge e), for flat wall tables: the distance, or -1 for no hit.
+inline double rayHit(double ox, double oy, double dx, double dy, double ax, double ay, double ex,
+                     double ey, double maxRange) {
+  const double denom = dx * ey - dy * ex;
+  if (std::abs(denom) < 1e-12) return -1;  // parallel
+  // The bounds are tested on the numerators, scaled to a positive
+  // denominator: most tests miss, and then no division is needed.
+  const double size = std::abs(denom);
+  const double tx = denom < 0 ? ox - ax : ax - ox, ty = denom < 0 ? oy - ay : ay - oy;
+  const double along = tx * ey - ty * ex;   // t * size, along the ray
+  const double across = tx * dy - ty * dx;  // u * size, along the segment
+  if (across < 0 || across > size || along <= 1e-9 * size || along > maxRange * size) return -1;
+  return along / size;
+}
+
 // Distance along a ray (origin, unit direction) to the segment from `a` along
 // `edge`, if the ray meets it within maxRange. A ray that starts on the
 // segment's line does not hit it.
 inline std::optional<double> raySegment(const Vec2& origin, const Vec2& direction, const Vec2& a,
                                         const Vec2& edge, double maxRange) {
-  double denom = cross(direction, edge);
-  if (std::abs(denom) < 1e-12) return std::nullopt;  // parallel
-  // The bounds are tested on the numerators, scaled to a positive
-  // denominator: most tests miss, and then no division is needed.
-  const double size = std::abs(denom);
-  Vec2 toA = a - origin;
-  if (denom < 0) toA = -toA;
-  const double along = cross(toA, edge);        // t * size, along the ray
-  const double across = cross(toA, direction);  // u * size, along the segment
-  if (across < 0 || across > size || along <= 1e-9 * size || along > maxRange * size)
-    return std::nullopt;
-  return along / size;
+  double t = rayHit(origin.x(), origin.y(), direction.x(), direction.y(), a.x(), a.y(), edge.x(),
+                    edge.y(), maxRange);
+  if (t < 0) return std::nullopt;
+  return t;
 }
 
 inline std::optional<double> raySegment(const Vec2& origin, const Vec2& direction, const Segment& s,

@@ -159,6 +159,9 @@ void Map::index() {
     wall.edge = wall.segment.b - wall.segment.a;
     wall.unit = wall.edge.normalized();
   }
+  rayWalls_.clear();
+  for (const Wall& wall : walls)
+    rayWalls_.push_back({wall.segment.a.x(), wall.segment.a.y(), wall.edge.x(), wall.edge.y()});
   rayBuckets_.build(walls, bounds, kRayBucket);
   contactBuckets_.build(walls, bounds, kContactBucket);
   visitMark_.assign(walls.size(), 0);
@@ -171,8 +174,11 @@ std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
     std::fill(visitMark_.begin(), visitMark_.end(), 0);
     query_ = 1;
   }
-  std::optional<Hit> best;
-  double reach = maxRange;  // the nearest hit so far bounds the rest of the search
+  // The nearest hit so far, which also bounds the rest of the search.
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  double bestRange = maxRange;
+  std::uint32_t bestWall = kNone;
+  const double ox = origin.x(), oy = origin.y(), dx = direction.x(), dy = direction.y();
   // Walk the buckets along the ray (Amanatides-Woo traversal).
   const Buckets& grid = rayBuckets_;
   const double size = grid.size;
@@ -197,16 +203,16 @@ std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
       std::uint32_t w = grid.walls[i];
       if (visitMark_[w] == query_) continue;
       visitMark_[w] = query_;
-      const Wall& wall = walls[w];
-      if (auto t = raySegment(origin, direction, wall.segment.a, wall.edge, reach)) {
-        if (!best || *t < best->range) {
-          best = Hit{*t, w};
-          reach = *t;
-        }
+      const RayWall& s = rayWalls_[w];
+      const double t = rayHit(ox, oy, dx, dy, s.ax, s.ay, s.ex, s.ey, bestRange);
+      if (t < 0) continue;
+      if (bestWall == kNone || t < bestRange) {
+        bestRange = t;
+        bestWall = w;
       }
     }
     double exit = std::min(nextC, nextR);
-    if (best && best->range <= exit) break;
+    if (bestWall != kNone && bestRange <= exit) break;
     if (exit > maxRange) break;
     if (nextC < nextR) {
       c += stepC;
@@ -218,7 +224,8 @@ std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
       if (r < 0 || r >= grid.rows) break;
     }
   }
-  return best;
+  if (bestWall == kNone) return std::nullopt;
+  return Hit{bestRange, bestWall};
 }
 
 bool Map::touches(const Segment& s) const {

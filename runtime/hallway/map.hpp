@@ -88,6 +88,10 @@ class Map {
   static constexpr double kRayBucket = 1.0;
   static constexpr double kContactBucket = 0.5;
   Buckets rayBuckets_, contactBuckets_;
+  struct RayWall {
+    double ax, ay, ex, ey;  // a wall's start and edge, packed for the ray cast
+  };
+  std::vector<RayWall> rayWalls_;
   mutable std::vector<std::uint32_t> visitMark_;  // per wall: the query that last tested it
   mutable std::uint32_t query_ = 0;
 };
