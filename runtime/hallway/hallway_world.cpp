@@ -40,6 +40,11 @@ constexpr std::string_view kOperationNames[] = {"plan_path", "replan", "drive_pa
                                                 "turn",      "stop",   "wait",       "scan",
                                                 "back_off",  "advance"};
 
+// The rear sensors guard backing off and nothing else.
+bool isRear(int sensor) {
+  return sensor == kRear || sensor == kRearLeft || sensor == kRearRight;
+}
+
 }  // namespace
 
 std::array<SonarMount, kSensorCount> defaultSonarRing(const Footprint& f) {
@@ -237,43 +242,52 @@ void HallwayWorld::cycle() {
 // --- sensing
 
 void HallwayWorld::senseAll() {
-  const Pose& truth = base_.truePose();
-  const Pose& belief = base_.estimate();
-  // The ring fires in two groups: the front and the wall-following sensors
-  // every cycle, the side and rear wide beams every other one (a Polaroid
-  // ping to 10.7 m takes 65 ms, so a ring cannot fire all at once).
+  // The ring fires in groups: the front and the wall-following sensors
+  // every cycle, the side wide beams every other one (a Polaroid ping to
+  // 10.7 m takes 65 ms, so a ring cannot fire all at once), and the rear
+  // ones, which only guard backing off, every other cycle while it does.
   const bool secondGroup = (clock_ / kCycleMs) % 2 == 0;
+  const bool backingOff = motion_ && motion_->op == Op::BackOff;
   for (int s = 0; s < kSensorCount; ++s) {
     const SonarMount& m = ring_[s];
     bool everyCycle = s == kFront || s == kFrontLeft || s == kFrontRight || !m.wide;
     if (!everyCycle && !secondGroup) continue;
-    const SonarSpec& spec = m.wide ? parameters_.wideBeam : parameters_.narrowBeam;
-    Vec2 at = truth.toWorld(m.position);
-    Pose sensorPose{at.x(), at.y(), truth.heading + m.direction};
-    // The geometry of a beam from where the chair stood last time is the
-    // same: only the noise is drawn again.
-    TracedBeam& cached = traced_[s];
-    if (!cached.valid || cached.from.x != truth.x || cached.from.y != truth.y ||
-        cached.from.heading != truth.heading) {
-      cached = {true, truth, (m.wide ? wideTracer_ : narrowTracer_).trace(map_, sensorPose)};
+    if (isRear(s) && !backingOff) {
+      readings_[s] = previousReadings_[s] = parameters_.wideBeam.maxRange;  // silent
+      continue;
     }
-    double traced = cached.range;
-    double r = noisyReading(traced, spec, parameters_.noise, *random_);
-    previousReadings_[s] = readings_[s];
-    readings_[s] = r;
-    if (recordEchoes_) {
-      Vec2 dir{std::cos(sensorPose.heading), std::sin(sensorPose.heading)};
-      echoes_.push_back({clock_, s, at, at + r * dir, m.wide, r >= spec.maxRange});
-    }
-    // The rear sensors look where the robot has been: they guard backing off
-    // but do not feed the map.
-    bool mapped = m.wide && s != kRear && s != kRearLeft && s != kRearRight;
-    if (mapped && clock_ % parameters_.mapIntervalMs == 0) {
-      // The map is built where the robot believes it is.
-      Vec2 bAt = belief.toWorld(m.position);
-      grid_.integrate({bAt.x(), bAt.y(), belief.heading + m.direction}, spec.halfBeam, r,
-                      spec.maxRange);
-    }
+    readSensor(s);
+  }
+}
+
+void HallwayWorld::readSensor(int s) {
+  const Pose& truth = base_.truePose();
+  const SonarMount& m = ring_[s];
+  const SonarSpec& spec = m.wide ? parameters_.wideBeam : parameters_.narrowBeam;
+  Vec2 at = truth.toWorld(m.position);
+  Pose sensorPose{at.x(), at.y(), truth.heading + m.direction};
+  // The geometry of a beam from where the chair stood last time is the
+  // same: only the noise is drawn again.
+  TracedBeam& cached = traced_[s];
+  if (!cached.valid || cached.from.x != truth.x || cached.from.y != truth.y ||
+      cached.from.heading != truth.heading) {
+    cached = {true, truth, (m.wide ? wideTracer_ : narrowTracer_).trace(map_, sensorPose)};
+  }
+  double r = noisyReading(cached.range, spec, parameters_.noise, *random_);
+  previousReadings_[s] = readings_[s];
+  readings_[s] = r;
+  if (recordEchoes_) {
+    Vec2 dir{std::cos(sensorPose.heading), std::sin(sensorPose.heading)};
+    echoes_.push_back({clock_, s, at, at + r * dir, m.wide, r >= spec.maxRange});
+  }
+  // The rear sensors look where the robot has been: they guard backing off
+  // but do not feed the map.
+  if (m.wide && !isRear(s) && clock_ % parameters_.mapIntervalMs == 0) {
+    // The map is built where the robot believes it is.
+    const Pose& belief = base_.estimate();
+    Vec2 bAt = belief.toWorld(m.position);
+    grid_.integrate({bAt.x(), bAt.y(), belief.heading + m.direction}, spec.halfBeam, r,
+                    spec.maxRange);
   }
 }
 
@@ -463,6 +477,13 @@ bool HallwayWorld::beginOperation(Running r) {
   }
   r.startOdometer = base_.odometer();
   r.startHeading = base_.estimate().heading;
+  if (r.op == Op::BackOff) {
+    // The rear group wakes before the wheels turn: two pings each, so that
+    // what is behind is confirmed as the back-off begins.
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int s : {kRear, kRearLeft, kRearRight}) readSensor(s);
+    }
+  }
   motion_ = r;
   activeSafety_ = (r.op == Op::DrivePath || r.op == Op::FollowWall || r.op == Op::Advance)
                       ? r.safety

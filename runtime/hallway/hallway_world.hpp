@@ -173,6 +173,7 @@ class HallwayWorld : public World {
   void physicsStep(double dt);
   void cycle();
   void senseAll();
+  void readSensor(int sensor);  // one ping: trace, noise, and the map when it feeds it
   void updateFlags();
   void control();
   void controlDrive(Running& r);

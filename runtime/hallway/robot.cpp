@@ -62,7 +62,7 @@ Pose Base::step(double dt, Random& random) {
   double r1 = trueRot / 2, r2 = trueRot / 2;
   auto noisy = [&](double mean, double variance) {
     if (variance <= 0) return mean;
-    return std::normal_distribution<double>(mean, std::sqrt(variance))(random);
+    return mean + std::sqrt(variance) * slip_(random);
   };
   double at = std::abs(trueTrans);
   double nr1 = noisy(r1, errors_.alpha1 * std::abs(r1) + errors_.alpha2 * at / 2);

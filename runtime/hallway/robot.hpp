@@ -3,6 +3,8 @@
 // diameter and wheelbase errors, random slip).
 #pragma once
 
+#include <random>
+
 #include "runtime/hallway/geometry.hpp"
 #include "runtime/random.hpp"
 
@@ -57,6 +59,8 @@ class Base {
   double speed_ = 0, turnRate_ = 0;  // actual, after the acceleration limits
   double speedCommand_ = 0, turnCommand_ = 0;
   double odometer_ = 0, turned_ = 0;
+  // One standard normal source for the slip: it draws its values in pairs.
+  std::normal_distribution<double> slip_{0.0, 1.0};
 };
 
 }  // namespace marie::runtime::hallway

@@ -314,6 +314,23 @@ TEST_CASE("turning, scanning and backing off") {
   CHECK_THROWS_AS(world.startByName("fly", {}, world.now()), WorldError);
 }
 
+TEST_CASE("the rear sonars wake for a back-off and stop it short of a wall") {
+  HallwayWorld world(parseMap(kCorridor, "corridor.map"), exact());
+  Random random(13);
+  world.place({1.0, 0, 0}, random);  // the corridor's end wall 1.7 m behind the chair
+  for (Millis t = 100; t <= 300; t += 100) world.advance(t);
+  const double silent = world.parameters().wideBeam.maxRange;
+  CHECK(world.reading(kRear) == silent);  // silent while no back-off runs
+  CHECK(world.reading(kLeft) < silent);   // the side ones do
+  OperationHandle back = world.startByName("back_off", {{"distance", 3.0}}, world.now());
+  CHECK(world.reading(kRear) == doctest::Approx(1.7).epsilon(0.05));  // pinged as it starts
+  CHECK(runUntil(world, back, 30000) == false);                       // stopped by what is behind
+  CHECK_FALSE(world.collided());
+  const double rearEdge = world.truePose().x - world.parameters().base.footprint.rear;
+  CHECK(rearEdge > -1.0);
+  CHECK(rearEdge < -1.0 + 0.5);
+}
+
 TEST_CASE("advancing refreshes the map; a chair next to a wall has no room to turn") {
   HallwayWorld world(parseMap(kCorridor, "corridor.map"), exact());
   Random random(11);
@@ -413,13 +430,13 @@ TEST_CASE("the example mission is reproducible") {
   // has to say so here.
   auto [arrived, endMs, replans, x, y] = once(1);
   CHECK(arrived);
-  CHECK(endMs == 88600);
+  CHECK(endMs == 88400);
   CHECK(replans == 3);
   CHECK(x > 19);  // at p2, in the hall
-  auto [arrived5, endMs5, replans5, x5, y5] = once(5);
-  CHECK_FALSE(arrived5);  // lost in the first turn
-  CHECK(endMs5 == 21500);
-  CHECK(y5 < 1);
+  auto [arrived2, endMs2, replans2, x2, y2] = once(2);
+  CHECK_FALSE(arrived2);  // lost in the first turn
+  CHECK(endMs2 == 22200);
+  CHECK(y2 < 1);
 }
 
 }  // namespace
