@@ -11,6 +11,7 @@
 
 #include "compiler/compile.hpp"
 #include "runtime/executor.hpp"
+#include "runtime/experiment.hpp"
 #include "runtime/hallway/hallway_world.hpp"
 #include "runtime/planner.hpp"
 
@@ -36,6 +37,7 @@ const compiler::Compilation& examplePlan() {
 // Whole missions, seed after seed; the counter is CPU time per simulated minute.
 void BM_HallwayMission(benchmark::State& state) {
   const ir::Program& program = *examplePlan().program;
+  runtime::experiment::keepMemoryBetweenTrials();  // as `marie experiment` runs its trials
   std::uint64_t seed = 1;
   double simulatedSeconds = 0;
   for (auto _ : state) {
@@ -103,6 +105,7 @@ BENCHMARK(BM_SonarSweep)->Unit(benchmark::kMicrosecond);
 
 // One wide reading integrated into the occupancy grid, the beam turned by a
 // sixteenth of a circle each time (a diagonal cone covers more of its box).
+// Reading a cell makes the grid integrate what it holds back.
 void BM_GridIntegrate(benchmark::State& state) {
   std::unique_ptr<runtime::hallway::HallwayWorld> world = runtime::hallway::makeHallway("");
   runtime::hallway::OccupancyGrid grid = world->grid();
@@ -111,7 +114,7 @@ void BM_GridIntegrate(benchmark::State& state) {
   for (auto _ : state) {
     runtime::hallway::Pose sensor{1.55, -2.55, (turn++ % 16) * runtime::hallway::kPi / 8};
     grid.integrate(sensor, halfBeam, 2.4, 10.7);
-    benchmark::ClobberMemory();
+    benchmark::DoNotOptimize(grid.logOdds(0, 0));
   }
 }
 BENCHMARK(BM_GridIntegrate);

@@ -246,6 +246,7 @@ int runExperiment(const ExperimentOptions& o) {
     for (std::size_t s = 0; s < strategies.size(); ++s) jobs.push_back({s, i});
   }
 
+  ex::keepMemoryBetweenTrials();
   unsigned threads = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
   threads =
       static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(1, jobs.size())));

@@ -8,6 +8,10 @@
 #include <set>
 #include <stdexcept>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <fmt/format.h>
 
 #include "runtime/hallway/hallway_world.hpp"
@@ -303,6 +307,17 @@ std::vector<Point> simplify(const std::vector<Point>& points, double tolerance) 
     if (keep[i]) kept.push_back(points[i]);
   }
   return kept;
+}
+
+void keepMemoryBetweenTrials() {
+#if defined(__GLIBC__)
+  // Blocks up to 32 MiB come from the heap rather than from their own
+  // mappings, the heap grows 16 MiB at a time, and it is not trimmed until
+  // 64 MiB at its top are free.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
+#endif
 }
 
 TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,

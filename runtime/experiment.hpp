@@ -152,6 +152,12 @@ struct TrialSpec {
   int maxReplans = 100;
 };
 
+// Has the allocator keep freed memory for the next trial instead of handing
+// it back to the system: each trial builds and drops a world of a few hundred
+// kilobytes, and every fresh page costs a fault (with glibc; elsewhere this
+// does nothing). Call once, before the trials start.
+void keepMemoryBetweenTrials();
+
 // Runs one trial with its own world and planner. Throws WorldError when the
 // world fails and std::invalid_argument for an unknown strategy.
 TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
