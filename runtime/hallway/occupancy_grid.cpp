@@ -34,8 +34,8 @@ bool OccupancyGrid::cellOf(const Vec2& p, int& cx, int& cy) const {
 
 namespace {
 
-// What the cone of a reading covers: how far it reaches, whether it places
-// an arc, and its bounding box.
+// What the cone of a reading covers: how far it reaches, and whether it
+// places an arc.
 struct Cone {
   bool echo;     // the reading is near enough to place its arc
   double reach;  // metres from the sensor
