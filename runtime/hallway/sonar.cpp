@@ -18,9 +18,9 @@ Vec2 mirror(const Vec2& direction, const Wall& wall) {
   return direction - 2 * direction.dot(normal) * normal;
 }
 
-// The echo range of one ray if it is shorter than `limit`, or a negative
-// value (lost, or no nearer than the limit). `sineLimit` holds the sines of
-// the materials' critical angles.
+// The echo range of one ray if it comes back within `limit`, else a negative
+// value (lost, or farther). `sineLimit` holds the sines of the materials'
+// critical angles.
 double traceRay(const Map& map, const Vec2& origin, const Vec2& direction, double limit,
                 const std::array<double, kMaterialCount>& sineLimit) {
   auto first = map.castRay(origin, direction, limit);
