@@ -155,13 +155,12 @@ void Map::Buckets::build(const std::vector<Wall>& all, const Rect& bounds, doubl
 }
 
 void Map::index() {
-  for (Wall& wall : walls) {
-    wall.edge = wall.segment.b - wall.segment.a;
-    wall.unit = wall.edge.normalized();
-  }
   rayWalls_.clear();
-  for (const Wall& wall : walls)
-    rayWalls_.push_back({wall.segment.a.x(), wall.segment.a.y(), wall.edge.x(), wall.edge.y()});
+  for (Wall& wall : walls) {
+    const Vec2 edge = wall.segment.b - wall.segment.a;
+    wall.unit = edge.normalized();
+    rayWalls_.push_back({wall.segment.a.x(), wall.segment.a.y(), edge.x(), edge.y()});
+  }
   rayBuckets_.build(walls, bounds, kRayBucket);
   contactBuckets_.build(walls, bounds, kContactBucket);
   visitMark_.assign(walls.size(), 0);

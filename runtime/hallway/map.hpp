@@ -24,7 +24,6 @@ struct Wall {
   Material material;
   bool obstacle = false;  // an edge of an obstacle box rather than of a wall
   Vec2 unit{1, 0};        // along the segment, set by Map::index()
-  Vec2 edge{0, 0};        // segment.b - segment.a, set by Map::index()
 };
 
 struct NamedPoint {
