@@ -106,7 +106,7 @@ void HallwayWorld::resetRun(const Pose& startPose, bool drawErrors) {
   }
   // The robot believes it stands exactly on the mark.
   base_ = Base(parameters_.base, errors, truePose, startPose);
-  grid_ = OccupancyGrid(map_, parameters_.grid);
+  grid_.seed(map_);
   clock_ = 0;
   timers_.clear();
   motion_.reset();

@@ -13,7 +13,13 @@ OccupancyGrid::OccupancyGrid(const Map& map, const GridParameters& parameters)
   double r = parameters.resolution;
   width_ = static_cast<int>(std::ceil((map.bounds.max.x() - map.bounds.min.x()) / r));
   height_ = static_cast<int>(std::ceil((map.bounds.max.y() - map.bounds.min.y()) / r));
-  logOdds_.assign(static_cast<std::size_t>(width_) * height_, float(parameters.freePrior));
+  seed(map);
+}
+
+void OccupancyGrid::seed(const Map& map) {
+  const double r = parameters_.resolution;
+  logOdds_.assign(static_cast<std::size_t>(width_) * height_, float(parameters_.freePrior));
+  pending_.clear();
   for (const Wall& wall : map.walls) {
     if (wall.obstacle) continue;
     const Segment& s = wall.segment;
@@ -21,7 +27,7 @@ OccupancyGrid::OccupancyGrid(const Map& map, const GridParameters& parameters)
     for (int i = 0; i <= steps; ++i) {
       int cx, cy;
       if (cellOf(s.a + (s.b - s.a) * (double(i) / steps), cx, cy))
-        logOdds_[index(cx, cy)] = float(parameters.wallPrior);
+        logOdds_[index(cx, cy)] = float(parameters_.wallPrior);
     }
   }
 }

@@ -27,6 +27,9 @@ class OccupancyGrid {
   // Seeded from the walls of the floor plan (not from obstacles: those the
   // robot has to find with its sonars).
   OccupancyGrid(const Map& map, const GridParameters& parameters);
+  // Back to the floor plan of `map` (the one it was made from), every reading
+  // forgotten; in place, so that a new run needs no new memory.
+  void seed(const Map& map);
 
   // Integrates one reading of a sensor at `pose` with half beam width halfBeam:
   // free inside the cone up to the reading (at most mapRange), occupied on its
