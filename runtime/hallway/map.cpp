@@ -167,12 +167,16 @@ void Map::index() {
   query_ = 0;
 }
 
-std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
-                                     double maxRange) const {
+void Map::beginQuery() const {
   if (++query_ == 0) {  // the counter wrapped: forget old marks
     std::fill(visitMark_.begin(), visitMark_.end(), 0);
     query_ = 1;
   }
+}
+
+std::optional<Map::Hit> Map::castRay(const Vec2& origin, const Vec2& direction,
+                                     double maxRange) const {
+  beginQuery();
   // The nearest hit so far, which also bounds the rest of the search.
   constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   double bestRange = maxRange;
@@ -249,10 +253,7 @@ double Map::clearance(const Pose& pose, const Footprint& f, double margin) const
   const double reach = std::hypot(std::max(f.front, f.rear), f.halfWidth) + margin;
   int c0 = grid.column(pose.x - reach), c1 = grid.column(pose.x + reach);
   int r0 = grid.row(pose.y - reach), r1 = grid.row(pose.y + reach);
-  if (++query_ == 0) {
-    std::fill(visitMark_.begin(), visitMark_.end(), 0);
-    query_ = 1;
-  }
+  beginQuery();
   const double cosH = std::cos(pose.heading), sinH = std::sin(pose.heading);
   auto local = [&](const Vec2& p) {
     const double dx = p.x() - pose.x, dy = p.y() - pose.y;

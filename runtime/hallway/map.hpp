@@ -93,6 +93,7 @@ class Map {
   std::vector<RayWall> rayWalls_;
   mutable std::vector<std::uint32_t> visitMark_;  // per wall: the query that last tested it
   mutable std::uint32_t query_ = 0;
+  void beginQuery() const;  // a new query_: every wall unvisited
 };
 
 // Parses a map; throws WorldError naming `path:line` on a malformed line.
