@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(marie VERSION 0.1.0 LANGUAGES CXX)
+project(marie VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -9,6 +9,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(MARIE_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(MARIE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(MARIE_TESTS "Build the test suite" ON)
+
+include(GNUInstallDirs)
 
 # Every dependency is a Debian package (tools/install-deps installs them).
 find_package(pegtl 3.2 REQUIRED)
@@ -20,48 +22,72 @@ find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
-# The binary lands at the top of the build folder: build/<preset>/marie.
+# Programs land at the top of the build folder: build/<preset>/marie.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
-# Sources are found by folder so that adding a file needs no CMake edit.
-function(marie_library name)
-  cmake_parse_arguments(ARG "" "" "DIRS;DEPS" ${ARGN})
+# Data files are found relative to the running program (docs/embedding.md,
+# "Data files"): an installed program looks in ../share/marie, a program of
+# the build tree in share/marie beside it, which links back to the sources.
+set(MARIE_BUILD_DATA_DIR ${CMAKE_BINARY_DIR}/share/marie)
+file(MAKE_DIRECTORY ${MARIE_BUILD_DATA_DIR})
+foreach(data stdlib_macros examples)
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${data} ${MARIE_BUILD_DATA_DIR}/${data} SYMBOLIC)
+endforeach()
+
+# The version header of the public API.
+configure_file(include/marie/version.hpp.in ${CMAKE_BINARY_DIR}/include/marie/version.hpp @ONLY)
+
+# One static library per layer; sources are found by folder so that adding a
+# file needs no CMake edit. A layer sees the public headers (include/) and,
+# inside the build only, the internal headers of the layers below it.
+# Header-only dependencies are kept out of the installed link interface: a
+# program that links an installed layer needs none of their headers.
+set(MARIE_LAYERS)
+function(marie_layer name)
+  cmake_parse_arguments(ARG "" "" "DIRS;DEPS;PRIVATE_DEPS" ${ARGN})
   set(sources)
   foreach(dir ${ARG_DIRS})
     file(GLOB dir_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${dir}/*.cpp)
     list(APPEND sources ${dir_sources})
   endforeach()
-  if(sources)
-    add_library(${name} STATIC ${sources})
-    target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
-    target_link_libraries(${name} PUBLIC ${ARG_DEPS})
-  else()  # a phase whose sources are not written yet
-    add_library(${name} INTERFACE)
-    target_include_directories(${name} INTERFACE ${CMAKE_SOURCE_DIR})
-    target_link_libraries(${name} INTERFACE ${ARG_DEPS})
-  endif()
+  add_library(marie_${name} STATIC ${sources})
+  add_library(marie::${name} ALIAS marie_${name})
+  set_target_properties(marie_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME marie_${name})
+  target_include_directories(marie_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/include>
+    $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(marie_${name} PUBLIC ${ARG_DEPS})
+  foreach(dep ${ARG_PRIVATE_DEPS})
+    target_link_libraries(marie_${name} PRIVATE $<BUILD_INTERFACE:${dep}>)
+  endforeach()
+  set(MARIE_LAYERS ${MARIE_LAYERS} marie_${name} PARENT_SCOPE)
 endfunction()
 
-marie_library(marie_diagnostics DIRS diagnostics DEPS fmt::fmt nlohmann_json::nlohmann_json)
-marie_library(marie_grammar DIRS grammar DEPS marie_diagnostics taocpp::pegtl)
-marie_library(marie_compiler DIRS compiler compiler/format DEPS marie_grammar)
-target_compile_definitions(marie_compiler PRIVATE
-  MARIE_SOURCE_STDLIB_DIR="${CMAKE_SOURCE_DIR}/stdlib_macros")
-marie_library(marie_runtime DIRS runtime runtime/hallway DEPS marie_compiler Eigen3::Eigen Threads::Threads)
-# Data files (maps, the standard macros) are found next to the installed binary
-# (../share/marie) or, in a build tree, in the source tree.
-target_compile_definitions(marie_runtime PRIVATE MARIE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-
-marie_library(marie_lsp DIRS lsp DEPS marie_compiler)
+# The layers, each depending only on those above it (docs/embedding.md, "Layers").
+marie_layer(diagnostics DIRS diagnostics DEPS fmt::fmt PRIVATE_DEPS nlohmann_json::nlohmann_json)
+marie_layer(ir DIRS ir DEPS marie_diagnostics PRIVATE_DEPS nlohmann_json::nlohmann_json)
+marie_layer(grammar DIRS grammar DEPS marie_diagnostics PRIVATE_DEPS taocpp::pegtl)
+marie_layer(compiler DIRS compiler DEPS marie_ir marie_grammar)
+marie_layer(format DIRS format DEPS marie_grammar)
+marie_layer(runtime DIRS runtime DEPS marie_ir PRIVATE_DEPS nlohmann_json::nlohmann_json)
+marie_layer(worlds DIRS worlds worlds/hallway DEPS marie_runtime marie_compiler Threads::Threads
+            PRIVATE_DEPS Eigen3::Eigen nlohmann_json::nlohmann_json)
+marie_layer(remote DIRS remote DEPS marie_runtime PRIVATE_DEPS nlohmann_json::nlohmann_json)
+marie_layer(study DIRS study DEPS marie_worlds PRIVATE_DEPS nlohmann_json::nlohmann_json)
+marie_layer(lsp DIRS lsp DEPS marie_compiler marie_format PRIVATE_DEPS nlohmann_json::nlohmann_json)
+# The headers of these layers include Eigen and nlohmann/json; the layers
+# that use them inside the build get them too.
+target_link_libraries(marie_worlds INTERFACE $<BUILD_INTERFACE:Eigen3::Eigen>)
+target_link_libraries(marie_lsp INTERFACE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
 file(GLOB driver_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/driver/*.cpp)
 add_executable(marie ${driver_sources})
-target_link_libraries(marie PRIVATE marie_runtime marie_lsp CLI11::CLI11)
-target_compile_definitions(marie PRIVATE MARIE_VERSION="${PROJECT_VERSION}")
+target_link_libraries(marie PRIVATE marie_study marie_remote marie_lsp CLI11::CLI11
+                                    nlohmann_json::nlohmann_json)
 
-install(TARGETS marie RUNTIME DESTINATION bin)
-install(DIRECTORY stdlib_macros/ DESTINATION share/marie/stdlib_macros)
-install(DIRECTORY examples/ DESTINATION share/marie/examples)
+include(cmake/install.cmake)
 
 if(MARIE_TESTS)
   enable_testing()

@@ -11,8 +11,8 @@
 
 #include "compiler/compile.hpp"
 #include "runtime/executor.hpp"
-#include "runtime/experiment.hpp"
-#include "runtime/hallway/hallway_world.hpp"
+#include "study/experiment.hpp"
+#include "worlds/hallway/hallway_world.hpp"
 #include "runtime/planner.hpp"
 
 using namespace marie;
@@ -37,11 +37,11 @@ const compiler::Compilation& examplePlan() {
 // Whole missions, seed after seed; the counter is CPU time per simulated minute.
 void BM_HallwayMission(benchmark::State& state) {
   const ir::Program& program = *examplePlan().program;
-  runtime::experiment::keepMemoryBetweenTrials();  // as `marie experiment` runs its trials
+  study::experiment::keepMemoryBetweenTrials();  // as `marie experiment` runs its trials
   std::uint64_t seed = 1;
   double simulatedSeconds = 0;
   for (auto _ : state) {
-    std::unique_ptr<runtime::World> world = runtime::makeHallwayWorld("");
+    std::unique_ptr<runtime::World> world = worlds::makeHallwayWorld("");
     std::unique_ptr<runtime::Planner> planner = runtime::makePlanner("marie2001", program);
     runtime::RunOptions options;
     options.seed = seed++;
@@ -59,18 +59,18 @@ BENCHMARK(BM_HallwayMission)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 // Making one trial's world: the course read and indexed, the grid seeded.
 void BM_MakeWorld(benchmark::State& state) {
-  for (auto _ : state) benchmark::DoNotOptimize(runtime::makeHallwayWorld(""));
+  for (auto _ : state) benchmark::DoNotOptimize(worlds::makeHallwayWorld(""));
 }
 BENCHMARK(BM_MakeWorld)->Unit(benchmark::kMicrosecond);
 
 // One wide beam (5 rays, mirror bounces) from the lab towards the door.
 void BM_SonarBeam(benchmark::State& state) {
-  std::unique_ptr<runtime::hallway::HallwayWorld> world = runtime::hallway::makeHallway("");
-  const runtime::hallway::HallwayParameters& p = world->parameters();
-  runtime::hallway::Pose sensor{1.55, -2.55, runtime::hallway::kPi / 2};
+  std::unique_ptr<worlds::hallway::HallwayWorld> world = worlds::hallway::makeHallway("");
+  const worlds::hallway::HallwayParameters& p = world->parameters();
+  worlds::hallway::Pose sensor{1.55, -2.55, worlds::hallway::kPi / 2};
   for (auto _ : state) {
     benchmark::DoNotOptimize(
-        runtime::hallway::traceBeam(world->map(), sensor, p.wideBeam, p.acoustics));
+        worlds::hallway::traceBeam(world->map(), sensor, p.wideBeam, p.acoustics));
   }
 }
 BENCHMARK(BM_SonarBeam);
@@ -78,16 +78,16 @@ BENCHMARK(BM_SonarBeam);
 // Wide and narrow beams along the course's route, in eight headings each: a
 // ray cast's cost depends on how far it goes and how many walls it passes.
 void BM_SonarSweep(benchmark::State& state) {
-  using runtime::hallway::Pose;
-  std::unique_ptr<runtime::hallway::HallwayWorld> world = runtime::hallway::makeHallway("");
-  const runtime::hallway::HallwayParameters& p = world->parameters();
-  const runtime::hallway::BeamTracer wide(p.wideBeam, p.acoustics);
-  const runtime::hallway::BeamTracer narrow(p.narrowBeam, p.acoustics);
+  using worlds::hallway::Pose;
+  std::unique_ptr<worlds::hallway::HallwayWorld> world = worlds::hallway::makeHallway("");
+  const worlds::hallway::HallwayParameters& p = world->parameters();
+  const worlds::hallway::BeamTracer wide(p.wideBeam, p.acoustics);
+  const worlds::hallway::BeamTracer narrow(p.narrowBeam, p.acoustics);
   std::vector<Pose> poses;
   auto along = [&](double x0, double y0, double x1, double y1) {
     for (double f = 0; f <= 1; f += 0.05) {
       for (int h = 0; h < 8; ++h)
-        poses.push_back({x0 + f * (x1 - x0), y0 + f * (y1 - y0), h * runtime::hallway::kPi / 4});
+        poses.push_back({x0 + f * (x1 - x0), y0 + f * (y1 - y0), h * worlds::hallway::kPi / 4});
     }
   };
   along(1.55, -3.3, 1.55, 0.8);  // out of the lab
@@ -107,12 +107,12 @@ BENCHMARK(BM_SonarSweep)->Unit(benchmark::kMicrosecond);
 // sixteenth of a circle each time (a diagonal cone covers more of its box).
 // Reading a cell makes the grid integrate what it holds back.
 void BM_GridIntegrate(benchmark::State& state) {
-  std::unique_ptr<runtime::hallway::HallwayWorld> world = runtime::hallway::makeHallway("");
-  runtime::hallway::OccupancyGrid grid = world->grid();
+  std::unique_ptr<worlds::hallway::HallwayWorld> world = worlds::hallway::makeHallway("");
+  worlds::hallway::OccupancyGrid grid = world->grid();
   const double halfBeam = world->parameters().wideBeam.halfBeam;
   int turn = 0;
   for (auto _ : state) {
-    runtime::hallway::Pose sensor{1.55, -2.55, (turn++ % 16) * runtime::hallway::kPi / 8};
+    worlds::hallway::Pose sensor{1.55, -2.55, (turn++ % 16) * worlds::hallway::kPi / 8};
     grid.integrate(sensor, halfBeam, 2.4, 10.7);
     benchmark::DoNotOptimize(grid.logOdds(0, 0));
   }

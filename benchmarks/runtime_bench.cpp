@@ -37,18 +37,18 @@ class BenchWorld : public runtime::World {
       : never_(never), toggle_(toggle) {}
   void bind(const ir::Program&, runtime::Random&) override {}
   void initialSensors(std::vector<runtime::SensorChange>&) override {}
-  void advance(runtime::Millis now) override {
+  void advance(marie::Millis now) override {
     if (toggle_ != ir::kNone && now > 0) pending_.push_back({toggle_, (now / 100) % 2 == 1, now});
   }
   void start(const runtime::OperationStart& start) override {
     if (!never_) done_.push_back({start.handle, true});
   }
-  void abort(runtime::OperationHandle, runtime::Millis) override {}
-  void sensorChanges(runtime::Millis, std::vector<runtime::SensorChange>& out) override {
+  void abort(runtime::OperationHandle, marie::Millis) override {}
+  void sensorChanges(marie::Millis, std::vector<runtime::SensorChange>& out) override {
     out.insert(out.end(), pending_.begin(), pending_.end());
     pending_.clear();
   }
-  void finished(runtime::Millis, std::vector<runtime::FinishedOperation>& out) override {
+  void finished(marie::Millis, std::vector<runtime::FinishedOperation>& out) override {
     out.insert(out.end(), done_.begin(), done_.end());
     done_.clear();
   }
@@ -167,9 +167,9 @@ BENCHMARK(BM_PlannerChoice)->Arg(100)->Arg(10000)->Arg(100000)->Unit(benchmark::
 
 void BM_TraceEvent(benchmark::State& state) {
   std::FILE* sink = std::fopen("/dev/null", "w");
-  runtime::JsonTraceWriter writer(sink);
-  runtime::TraceEvent event;
-  event.kind = runtime::EventKind::Failure;
+  marie::JsonTraceWriter writer(sink);
+  marie::TraceEvent event;
+  event.kind = marie::EventKind::Failure;
   event.t = 12300;
   event.node = "hallway/go/drive_on#2/drive_path";
   event.reason = "during";

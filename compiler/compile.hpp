@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "compiler/ir.hpp"
+#include "ir/ir.hpp"
 #include "diagnostics/diagnostic.hpp"
 #include "grammar/ast.hpp"
 

@@ -9,6 +9,8 @@
 
 #include <fmt/format.h>
 
+#include <marie/data.hpp>
+
 #include "compiler/passes.hpp"
 #include "grammar/parse.hpp"
 
@@ -16,13 +18,8 @@ namespace marie::compiler {
 namespace fs = std::filesystem;
 
 std::string defaultStdlibDir() {
-  std::error_code error;
-  fs::path binary = fs::read_symlink("/proc/self/exe", error);
-  if (!error) {
-    fs::path installed = binary.parent_path() / ".." / "share" / "marie" / "stdlib_macros";
-    if (fs::is_directory(installed, error)) return installed.lexically_normal().string();
-  }
-  return MARIE_SOURCE_STDLIB_DIR;
+  const std::string data = dataDirectory();
+  return data.empty() ? std::string() : data + "/stdlib_macros";
 }
 
 namespace {

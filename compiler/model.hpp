@@ -10,7 +10,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "compiler/ir.hpp"
+#include "ir/ir.hpp"
 #include "diagnostics/diagnostic.hpp"
 #include "grammar/ast.hpp"
 

@@ -19,16 +19,16 @@
 
 #include "driver/command.hpp"
 #include "driver/options.hpp"
-#include "runtime/experiment.hpp"
-#include "runtime/hallway/hallway_world.hpp"
+#include "study/experiment.hpp"
+#include "worlds/hallway/hallway_world.hpp"
 #include "runtime/planner.hpp"
-#include "runtime/report.hpp"
-#include "runtime/worlds.hpp"
+#include "study/report.hpp"
+#include "worlds/worlds.hpp"
 
 namespace marie::driver {
 namespace {
 
-namespace ex = runtime::experiment;
+namespace ex = study::experiment;
 
 constexpr int kDidNotCompile = 2;
 constexpr int kWorldError = 3;
@@ -93,11 +93,11 @@ bool parseShard(const std::string& text, std::uint64_t& k, std::uint64_t& n) {
 }
 
 // The map of a hallway world spec, for the report; null for other worlds.
-std::unique_ptr<runtime::hallway::Map> mapOf(const std::string& worldSpec) {
+std::unique_ptr<worlds::hallway::Map> mapOf(const std::string& worldSpec) {
   if (worldSpec != "hallway" && !worldSpec.starts_with("hallway:")) return nullptr;
-  std::string path = worldSpec == "hallway" ? runtime::hallway::defaultMapPath()
+  std::string path = worldSpec == "hallway" ? worlds::hallway::defaultMapPath()
                                             : worldSpec.substr(std::string("hallway:").size());
-  return std::make_unique<runtime::hallway::Map>(runtime::hallway::loadMap(path));
+  return std::make_unique<worlds::hallway::Map>(worlds::hallway::loadMap(path));
 }
 
 // Progress on stderr, redrawn in place: only for a terminal.
@@ -150,9 +150,9 @@ int printSummary(const std::vector<std::string>& strategies,
   }
   if (!reportDir.empty()) {
     try {
-      std::unique_ptr<runtime::hallway::Map> map = mapOf(world);
-      runtime::report::ExperimentReport report{command, summaries, &records, map.get()};
-      runtime::report::writeExperimentReport(reportDir, report);
+      std::unique_ptr<worlds::hallway::Map> map = mapOf(world);
+      study::report::ExperimentReport report{command, summaries, &records, map.get()};
+      study::report::writeExperimentReport(reportDir, report);
     } catch (const std::exception& e) {
       std::cerr << "marie experiment: cannot write the report: " << e.what() << "\n";
       return kWorldError;
@@ -179,14 +179,14 @@ int runExperiment(const ExperimentOptions& o) {
               << o.shard << "`\n";
     return kUsageError;
   }
-  std::optional<runtime::Millis> maxTime = parseDuration(o.maxTime, "s");
+  std::optional<marie::Millis> maxTime = parseDuration(o.maxTime, "s");
   if (!maxTime || *maxTime <= 0) {
     std::cerr << "marie experiment: --max-time expects a positive duration such as `300s` or "
                  "`5min`, found `"
               << o.maxTime << "`\n";
     return kUsageError;
   }
-  std::optional<runtime::Millis> tick = parseDuration(o.tick, "ms");
+  std::optional<marie::Millis> tick = parseDuration(o.tick, "ms");
   if (!tick || *tick <= 0) {
     std::cerr << "marie experiment: --tick expects a positive duration such as `100ms`, found `"
               << o.tick << "`\n";
@@ -213,7 +213,7 @@ int runExperiment(const ExperimentOptions& o) {
   {
     Diagnostics worldDiags;
     std::unique_ptr<runtime::World> world =
-        runtime::makeWorld(o.world, program, compilation->sources, worldDiags);
+        worlds::makeWorld(o.world, program, compilation->sources, worldDiags);
     if (!worldDiags.all().empty()) {
       RenderOptions render;
       render.colour = colourStderr();
@@ -235,7 +235,7 @@ int runExperiment(const ExperimentOptions& o) {
   ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
     SourceManager sources;  // each trial reads its own copy of a world file
     Diagnostics diags;
-    return runtime::makeWorld(o.world, program, sources, diags);
+    return worlds::makeWorld(o.world, program, sources, diags);
   };
   struct Job {
     std::size_t strategy;

@@ -13,7 +13,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "compiler/format/format.hpp"
+#include "format/format.hpp"
 #include "driver/command.hpp"
 
 namespace marie::driver {

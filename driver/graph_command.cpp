@@ -15,7 +15,7 @@
 #include "compiler/compile.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
-#include "runtime/graph.hpp"
+#include "study/graph.hpp"
 
 extern char** environ;
 
@@ -121,7 +121,7 @@ int runGraph(const GraphOptions& options) {
     return kUsageError;
   }
 
-  std::vector<runtime::TraceEvent> events;
+  std::vector<marie::TraceEvent> events;
   if (!options.trace.empty()) {
     std::ifstream in(options.trace, std::ios::binary);
     if (!in) {
@@ -131,8 +131,8 @@ int runGraph(const GraphOptions& options) {
     }
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     try {
-      events = runtime::parseTraceJsonLines(text);
-    } catch (const runtime::TraceReadError& e) {
+      events = study::parseTraceJsonLines(text);
+    } catch (const study::TraceReadError& e) {
       std::cerr << options.trace << ':' << e.line << ": error: " << e.what() << '\n';
       return 1;
     }
@@ -142,8 +142,8 @@ int runGraph(const GraphOptions& options) {
       compileAndReport(options.plan, options.compile);
   if (!compilation) return 1;
 
-  runtime::PlanGraph graph =
-      runtime::planGraph(*compilation->program, options.trace.empty() ? nullptr : &events);
+  study::PlanGraph graph =
+      study::planGraph(*compilation->program, options.trace.empty() ? nullptr : &events);
   constexpr std::size_t kShownUnknown = 5;
   for (std::size_t i = 0; i < graph.unknownNodes.size() && i < kShownUnknown; ++i) {
     std::cerr << "marie graph: warning: the trace names `" << graph.unknownNodes[i]

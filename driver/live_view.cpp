@@ -21,8 +21,8 @@ std::string joined(const std::vector<std::string>& items) {
 
 }  // namespace
 
-void LiveView::event(const runtime::TraceEvent& e) {
-  using runtime::EventKind;
+void LiveView::event(const marie::TraceEvent& e) {
+  using marie::EventKind;
   auto paint = [&](const char* code, std::string_view text) {
     return colour_ ? fmt::format("\x1b[{}m{}\x1b[0m", code, text) : std::string(text);
   };

@@ -8,10 +8,10 @@
 
 namespace marie::driver {
 
-class LiveView : public runtime::TraceSink {
+class LiveView : public marie::TraceSink {
  public:
   LiveView(std::FILE* out, bool colour) : out_(out), colour_(colour) {}
-  void event(const runtime::TraceEvent& event) override;
+  void event(const marie::TraceEvent& event) override;
 
  private:
   std::FILE* out_;

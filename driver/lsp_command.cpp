@@ -3,6 +3,8 @@
 
 #include <unistd.h>
 
+#include <marie/version.hpp>
+
 #include "driver/command.hpp"
 #include "lsp/server.hpp"
 
@@ -13,7 +15,7 @@ const RegisterCommand registration{
     "lsp", "Run the language server over standard input and output (for editors)", 90,
     [](CLI::App& command) -> std::function<int()> {
       auto options = std::make_shared<lsp::ServerOptions>();
-      options->version = MARIE_VERSION;
+      options->version = MARIE_VERSION_STRING;
       command.add_option("-I,--include", options->includeDirs,
                          "Search this folder for imports (after the importing file's folder)");
       // Clients such as vscode-languageclient pass --stdio; stdio is the only transport.

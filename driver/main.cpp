@@ -6,6 +6,8 @@
 
 #include <unistd.h>
 
+#include <marie/version.hpp>
+
 #include "driver/command.hpp"
 
 namespace marie::driver {
@@ -34,7 +36,7 @@ int main(int argc, char** argv) {
       "Write plan trees that repair themselves while they run: check them, format them,\n"
       "run them against a simulated world with the on-line planner, and study them.",
       "marie"};
-  app.set_version_flag("--version", std::string("marie ") + MARIE_VERSION);
+  app.set_version_flag("--version", std::string("marie ") + MARIE_VERSION_STRING);
   app.require_subcommand(1);
   app.fallthrough(false);
 

@@ -30,7 +30,7 @@ std::optional<compiler::Compilation> compileAndReport(const std::string& path,
   return compilation;
 }
 
-std::optional<runtime::Millis> parseDuration(const std::string& text, const std::string& bareUnit) {
+std::optional<marie::Millis> parseDuration(const std::string& text, const std::string& bareUnit) {
   std::size_t used = 0;
   double value = 0;
   try {
@@ -44,7 +44,7 @@ std::optional<runtime::Millis> parseDuration(const std::string& text, const std:
   double scale = unit == "ms" ? 1 : unit == "s" ? 1000 : unit == "min" ? 60000 : -1;
   if (scale < 0 || !std::isfinite(value) || value < 0 || value * scale > 9.0e15)
     return std::nullopt;
-  return static_cast<runtime::Millis>(std::llround(value * scale));
+  return static_cast<marie::Millis>(std::llround(value * scale));
 }
 
 }  // namespace marie::driver

@@ -20,6 +20,6 @@ std::optional<compiler::Compilation> compileAndReport(const std::string& path,
 
 // A duration on the command line: `250ms`, `0.5s`, `2min`, or a bare number
 // in `bareUnit` ("ms" or "s"). Returns nullopt for anything else.
-std::optional<runtime::Millis> parseDuration(const std::string& text, const std::string& bareUnit);
+std::optional<marie::Millis> parseDuration(const std::string& text, const std::string& bareUnit);
 
 }  // namespace marie::driver

@@ -6,7 +6,7 @@
 
 #include "driver/command.hpp"
 #include "driver/options.hpp"
-#include "runtime/remote_planner.hpp"
+#include "remote/remote_planner.hpp"
 
 namespace marie::driver {
 namespace {
@@ -18,7 +18,7 @@ extern "C" void onStop(int) {
 
 struct ServeOptions {
   std::string plan;
-  runtime::PlannerServerOptions server;
+  remote::PlannerServerOptions server;
   compiler::CompileOptions compile;
 };
 
@@ -35,7 +35,7 @@ int serve(ServeOptions& o) {
   std::signal(SIGINT, onStop);
   std::signal(SIGTERM, onStop);
   try {
-    runtime::servePlanner(*compilation->program, o.server);
+    remote::servePlanner(*compilation->program, o.server);
   } catch (const std::exception& e) {
     std::cerr << "marie planner: " << e.what() << "\n";
     return 3;

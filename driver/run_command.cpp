@@ -11,8 +11,8 @@
 #include "driver/live_view.hpp"
 #include "driver/options.hpp"
 #include "runtime/executor.hpp"
-#include "runtime/report.hpp"
-#include "runtime/worlds.hpp"
+#include "study/report.hpp"
+#include "worlds/worlds.hpp"
 
 namespace marie::driver {
 namespace {
@@ -46,7 +46,7 @@ struct RunCommandOptions {
 };
 
 int runPlan(const RunCommandOptions& o) {
-  std::optional<runtime::Millis> tick = parseDuration(o.tick, "ms");
+  std::optional<marie::Millis> tick = parseDuration(o.tick, "ms");
   if (!tick || *tick <= 0) {
     std::cerr << "marie run: --tick expects a positive duration such as `100ms` or `0.05s`, found `"
               << o.tick << "`\n";
@@ -59,7 +59,7 @@ int runPlan(const RunCommandOptions& o) {
   run.realtime = o.realtime;
   run.interrupt = &interrupted;
   if (!o.maxTime.empty()) {
-    std::optional<runtime::Millis> limit = parseDuration(o.maxTime, "s");
+    std::optional<marie::Millis> limit = parseDuration(o.maxTime, "s");
     if (!limit) {
       std::cerr << "marie run: --max-time expects a duration such as `120s` or `2min`, found `"
                 << o.maxTime << "`\n";
@@ -85,10 +85,10 @@ int runPlan(const RunCommandOptions& o) {
   }
 
   Diagnostics worldDiags;
-  runtime::WorldOptions worldOptions;
-  worldOptions.exec.answerTimeoutMs = static_cast<runtime::Millis>(o.worldTimeoutSeconds * 1000);
+  worlds::WorldOptions worldOptions;
+  worldOptions.exec.answerTimeoutMs = static_cast<marie::Millis>(o.worldTimeoutSeconds * 1000);
   std::unique_ptr<runtime::World> world =
-      runtime::makeWorld(o.world, program, compilation->sources, worldDiags, worldOptions);
+      worlds::makeWorld(o.world, program, compilation->sources, worldDiags, worldOptions);
   if (!worldDiags.all().empty()) {
     RenderOptions render;
     render.colour = colourStderr();
@@ -96,7 +96,7 @@ int runPlan(const RunCommandOptions& o) {
   }
   if (!world) return kWorldError;
 
-  runtime::report::RunDrawing drawing;  // --svg: the map, both paths, echoes, replans
+  study::report::RunDrawing drawing;  // --svg: the map, both paths, echoes, replans
   if (!o.svgPath.empty()) {
     std::string error;
     if (!drawing.attach(*world, error)) {
@@ -104,8 +104,8 @@ int runPlan(const RunCommandOptions& o) {
       return kUsageError;
     }
   }
-  runtime::TraceFanout sinks;
-  std::unique_ptr<runtime::JsonTraceWriter> traceWriter;
+  marie::TraceFanout sinks;
+  std::unique_ptr<marie::JsonTraceWriter> traceWriter;
   std::FILE* traceFile = nullptr;
   if (!o.tracePath.empty()) {
     traceFile = o.tracePath == "-" ? stdout : std::fopen(o.tracePath.c_str(), "w");
@@ -114,7 +114,7 @@ int runPlan(const RunCommandOptions& o) {
                 << "`: " << std::strerror(errno) << "\n";
       return kUsageError;
     }
-    traceWriter = std::make_unique<runtime::JsonTraceWriter>(traceFile);
+    traceWriter = std::make_unique<marie::JsonTraceWriter>(traceFile);
     sinks.add(traceWriter.get());
   }
   if (!o.svgPath.empty()) sinks.add(drawing.sink());

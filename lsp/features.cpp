@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "compiler/format/format.hpp"
+#include "format/format.hpp"
 
 namespace marie::lsp {
 namespace fs = std::filesystem;

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "compiler/ir.hpp"
+#include "ir/ir.hpp"
 #include "runtime/planner.hpp"
 #include "runtime/trace.hpp"
 #include "runtime/world.hpp"

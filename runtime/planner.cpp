@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "runtime/remote_planner.hpp"
 
 namespace marie::runtime {
 
@@ -209,14 +208,18 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
   return std::nullopt;
 }
 
-std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program& program) {
+std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program& program,
+                                     std::span<const PlannerMaker> extra) {
   if (name == "marie2001") return std::make_unique<PaperPlanner>(program, true);
   if (name == "first") return std::make_unique<PaperPlanner>(program, false);
   if (name == "regress") return std::make_unique<RegressPlanner>(program);
   if (name == "none") return std::make_unique<OfflinePlanner>();
-  if (name.rfind("remote:", 0) == 0) return makeRemotePlanner(name.substr(7), program);
-  throw std::invalid_argument("unknown planner `" + name +
-                              "`: expected marie2001, first, regress, none or remote:HOST:PORT");
+  std::string expected = "marie2001, first, regress, none";
+  for (const PlannerMaker& maker : extra) {
+    if (name.starts_with(maker.prefix)) return maker.make(name.substr(maker.prefix.size()), program);
+    expected += ", " + maker.usage;
+  }
+  throw std::invalid_argument("unknown planner `" + name + "`: expected " + expected);
 }
 
 }  // namespace marie::runtime

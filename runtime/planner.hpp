@@ -3,12 +3,14 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
-#include "compiler/ir.hpp"
+#include "ir/ir.hpp"
 #include "runtime/random.hpp"
 
 namespace marie::runtime {
@@ -76,8 +78,18 @@ class MacroLibrary {
 std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanRequest& request,
                                       Random& random, bool randomChoice);
 
-// `marie2001`, `first`, `regress`, `none`, or `remote:HOST:PORT`. Throws
-// std::invalid_argument naming the valid strategies for an unknown name.
-std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program& program);
+// A family of strategies that a layer above the runtime provides, such as
+// `remote:HOST:PORT` (remote/remote_planner.hpp): a name that starts with
+// `prefix` is made by `make` from the rest of the name.
+struct PlannerMaker {
+  std::string prefix;  // `remote:`
+  std::string usage;   // `remote:HOST:PORT`, for the error of an unknown name
+  std::function<std::unique_ptr<Planner>(const std::string& argument, const ir::Program&)> make;
+};
+
+// `marie2001`, `first`, `regress`, `none`, or a name of one of `extra`.
+// Throws std::invalid_argument naming the valid strategies for an unknown name.
+std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program& program,
+                                     std::span<const PlannerMaker> extra = {});
 
 }  // namespace marie::runtime

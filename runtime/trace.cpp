@@ -2,7 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace marie::runtime {
+namespace marie {
 
 std::string_view eventName(EventKind kind) {
   switch (kind) {
@@ -79,4 +79,4 @@ void JsonTraceWriter::event(const TraceEvent& event) {
   std::fflush(out_);
 }
 
-}  // namespace marie::runtime
+}  // namespace marie

@@ -8,12 +8,12 @@
 #include <string>
 #include <vector>
 
-#include "compiler/ir.hpp"
+#include "ir/ir.hpp"
 #include "runtime/random.hpp"
+#include "runtime/trace.hpp"  // Millis
 
 namespace marie::runtime {
 
-using Millis = std::int64_t;
 using OperationHandle = std::uint64_t;  // unique per start within a run
 
 struct OperationStart {

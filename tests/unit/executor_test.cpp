@@ -299,21 +299,21 @@ class AbortRecorder : public marie::runtime::World {
  public:
   void bind(const marie::ir::Program&, marie::runtime::Random&) override {}
   void initialSensors(std::vector<marie::runtime::SensorChange>&) override {}
-  void advance(marie::runtime::Millis) override {}
+  void advance(marie::Millis) override {}
   void start(const marie::runtime::OperationStart& start) override {
     started.push_back(start.handle);
   }
-  void abort(marie::runtime::OperationHandle handle, marie::runtime::Millis) override {
+  void abort(marie::runtime::OperationHandle handle, marie::Millis) override {
     aborted.push_back(handle);
   }
-  void sensorChanges(marie::runtime::Millis now,
+  void sensorChanges(marie::Millis now,
                      std::vector<marie::runtime::SensorChange>& out) override {
     if (now >= 1000 && !sent) {
       out.push_back({0, true, now});
       sent = true;
     }
   }
-  void finished(marie::runtime::Millis, std::vector<marie::runtime::FinishedOperation>&) override {}
+  void finished(marie::Millis, std::vector<marie::runtime::FinishedOperation>&) override {}
   void halt() override {}
   std::vector<marie::runtime::OperationHandle> started, aborted;
   bool sent = false;

@@ -10,15 +10,15 @@
 #include <string>
 
 #include "compiler/compile.hpp"
-#include "runtime/experiment.hpp"
-#include "runtime/worlds.hpp"
+#include "study/experiment.hpp"
+#include "worlds/worlds.hpp"
 
 namespace {
 
 using namespace marie;
-namespace ex = runtime::experiment;
-using runtime::EventKind;
-using runtime::TraceEvent;
+namespace ex = study::experiment;
+using marie::EventKind;
+using marie::TraceEvent;
 
 // A folder under /tmp removed at the end of the test.
 struct TempDir {
@@ -79,7 +79,7 @@ struct TraceBuilder {
                      const std::string& reason = "") {
     TraceEvent e;
     e.kind = kind;
-    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.t = static_cast<marie::Millis>(t * 1000);
     e.node = path;
     e.reason = reason;
     events.push_back(e);
@@ -93,7 +93,7 @@ struct TraceBuilder {
   TraceBuilder& flag(double t, const std::string& name, bool value, const std::string& by) {
     TraceEvent e;
     e.kind = EventKind::Flag;
-    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.t = static_cast<marie::Millis>(t * 1000);
     e.flag = name;
     e.value = value;
     e.by = by;
@@ -104,7 +104,7 @@ struct TraceBuilder {
                        const std::string& macro, const std::string& step = "goal") {
     TraceEvent e;
     e.kind = EventKind::Replan;
-    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.t = static_cast<marie::Millis>(t * 1000);
     e.node = path;
     e.goals = std::move(goals);
     e.macro = macro;
@@ -116,7 +116,7 @@ struct TraceBuilder {
   TraceBuilder& mission(double t, bool success) {
     TraceEvent e;
     e.kind = EventKind::Mission;
-    e.t = static_cast<runtime::Millis>(t * 1000);
+    e.t = static_cast<marie::Millis>(t * 1000);
     e.success = success;
     events.push_back(e);
     return *this;
@@ -400,7 +400,7 @@ world random_trip {
   ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
     SourceManager sources;
     Diagnostics diags;
-    return runtime::makeWorld(worldPath, program, sources, diags);
+    return worlds::makeWorld(worldPath, program, sources, diags);
   };
   const std::vector<std::string> strategies{"marie2001", "regress"};
   constexpr std::uint64_t kTrials = 24, kSeed = 7;

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "compiler/format/format.hpp"
+#include "format/format.hpp"
 #include "grammar/parse.hpp"
 
 namespace {

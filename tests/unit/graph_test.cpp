@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "runtime/graph.hpp"
+#include "study/graph.hpp"
 
 namespace {
 
@@ -102,19 +102,19 @@ std::size_t countOf(const std::string& text, const std::string& what) {
   return count;
 }
 
-runtime::TraceEvent event(runtime::EventKind kind, double seconds, std::string node,
+marie::TraceEvent event(marie::EventKind kind, double seconds, std::string node,
                           std::string detail = {}) {
-  runtime::TraceEvent e;
+  marie::TraceEvent e;
   e.kind = kind;
-  e.t = static_cast<runtime::Millis>(seconds * 1000);
+  e.t = static_cast<marie::Millis>(seconds * 1000);
   e.node = std::move(node);
-  if (kind == runtime::EventKind::Failure) e.reason = detail;
-  if (kind == runtime::EventKind::Replan) {
+  if (kind == marie::EventKind::Failure) e.reason = detail;
+  if (kind == marie::EventKind::Replan) {
     e.macro = detail;
     e.step = "goal";
     e.goals = {"a"};
   }
-  if (kind == runtime::EventKind::ReplanFailed) e.why = detail;
+  if (kind == marie::EventKind::ReplanFailed) e.why = detail;
   return e;
 }
 
@@ -122,7 +122,7 @@ runtime::TraceEvent event(runtime::EventKind kind, double seconds, std::string n
 
 TEST_CASE("graph: every node is drawn with its kind, call, conditions and turn lists") {
   Fixture f;
-  std::string dot = runtime::planGraph(f.program).dot;
+  std::string dot = study::planGraph(f.program).dot;
   CHECK(dot.starts_with("digraph marie {"));
   CHECK(dot.find("subgraph cluster_mission") != std::string::npos);
   CHECK(dot.find("label=\"mission m\"") != std::string::npos);
@@ -143,7 +143,7 @@ TEST_CASE("graph: every node is drawn with its kind, call, conditions and turn l
 
 TEST_CASE("graph: edges run from parent to successor in the successors' order") {
   Fixture f;
-  std::string dot = runtime::planGraph(f.program).dot;
+  std::string dot = study::planGraph(f.program).dot;
   CHECK(dot.find("ordering=out") != std::string::npos);
   std::string m = nodeId(dot, "m");
   std::string pick = nodeId(dot, "m/pick");
@@ -163,9 +163,9 @@ TEST_CASE("graph: edges run from parent to successor in the successors' order") 
 }
 
 TEST_CASE("graph: a trace colours outcomes and draws the inserted macro instances") {
-  using runtime::EventKind;
+  using marie::EventKind;
   Fixture f;
-  std::vector<runtime::TraceEvent> trace{
+  std::vector<marie::TraceEvent> trace{
       event(EventKind::Start, 0, "m"),
       event(EventKind::Failure, 0, "m/drive", "initial"),
       event(EventKind::Replan, 0, "m", "fix"),
@@ -178,7 +178,7 @@ TEST_CASE("graph: a trace colours outcomes and draws the inserted macro instance
       event(EventKind::ReplanFailed, 1.5, "m", "budget"),
       event(EventKind::Failure, 1.5, "m", "exhausted"),
   };
-  runtime::PlanGraph graph = runtime::planGraph(f.program, &trace);
+  study::PlanGraph graph = study::planGraph(f.program, &trace);
   const std::string& dot = graph.dot;
   CHECK(graph.unknownNodes.empty());
 
@@ -211,11 +211,11 @@ TEST_CASE("graph: a trace colours outcomes and draws the inserted macro instance
 }
 
 TEST_CASE("graph: a trace of another plan is reported, not drawn") {
-  using runtime::EventKind;
+  using marie::EventKind;
   Fixture f;
-  std::vector<runtime::TraceEvent> trace{event(EventKind::Start, 0, "other/node"),
+  std::vector<marie::TraceEvent> trace{event(EventKind::Start, 0, "other/node"),
                                          event(EventKind::Replan, 0, "m", "no_such_macro")};
-  runtime::PlanGraph graph = runtime::planGraph(f.program, &trace);
+  study::PlanGraph graph = study::planGraph(f.program, &trace);
   REQUIRE(graph.unknownNodes.size() == 2);
   CHECK(graph.unknownNodes[0] == "other/node");
   CHECK(graph.unknownNodes[1].find("no_such_macro") != std::string::npos);
@@ -230,27 +230,27 @@ TEST_CASE("graph: traces are read from JSON lines, with the line of a bad one") 
       "{\"t\":0.3,\"event\":\"failure\",\"node\":\"m/fix\",\"reason\":\"during\"}\n"
       "{\"t\":0.3,\"event\":\"mission\",\"outcome\":\"failure\",\"flags\":{\"a\":false},"
       "\"replans\":1}\n";
-  std::vector<runtime::TraceEvent> events = runtime::parseTraceJsonLines(text);
+  std::vector<marie::TraceEvent> events = study::parseTraceJsonLines(text);
   REQUIRE(events.size() == 4);
-  CHECK(events[1].kind == runtime::EventKind::Replan);
+  CHECK(events[1].kind == marie::EventKind::Replan);
   CHECK(events[1].t == 200);
   CHECK(events[1].macro == "fix");
   CHECK(events[2].reason == "during");
   CHECK(events[3].replans == 1);
 
   Fixture f;
-  std::string dot = runtime::planGraph(f.program, &events).dot;
+  std::string dot = study::planGraph(f.program, &events).dot;
   CHECK(dot.find("label=\"mission failure, 1 replan\"") != std::string::npos);
   CHECK(nodeLine(dot, "m/fix").find("failure: during at 0.3 s") != std::string::npos);
 
   try {
-    runtime::parseTraceJsonLines("{\"t\":0,\"event\":\"start\",\"node\":\"m\"}\nnot json\n");
+    study::parseTraceJsonLines("{\"t\":0,\"event\":\"start\",\"node\":\"m\"}\nnot json\n");
     FAIL("a bad line must throw");
-  } catch (const runtime::TraceReadError& e) {
+  } catch (const study::TraceReadError& e) {
     CHECK(e.line == 2);
   }
-  CHECK_THROWS_AS(runtime::parseTraceJsonLines("{\"t\":0,\"event\":\"teleport\",\"node\":\"m\"}"),
-                  runtime::TraceReadError);
-  CHECK_THROWS_AS(runtime::parseTraceJsonLines("{\"t\":0,\"event\":\"start\"}"),
-                  runtime::TraceReadError);
+  CHECK_THROWS_AS(study::parseTraceJsonLines("{\"t\":0,\"event\":\"teleport\",\"node\":\"m\"}"),
+                  study::TraceReadError);
+  CHECK_THROWS_AS(study::parseTraceJsonLines("{\"t\":0,\"event\":\"start\"}"),
+                  study::TraceReadError);
 }

@@ -8,10 +8,10 @@
 
 #include "compiler/compile.hpp"
 #include "runtime/executor.hpp"
-#include "runtime/hallway/hallway_world.hpp"
+#include "worlds/hallway/hallway_world.hpp"
 #include "runtime/planner.hpp"
 
-namespace marie::runtime::hallway {
+namespace marie::worlds::hallway {
 namespace {
 
 double degrees(double d) {
@@ -413,11 +413,11 @@ TEST_CASE("the example mission is reproducible") {
   REQUIRE(compiled.program);
   auto once = [&](std::uint64_t seed) {
     std::unique_ptr<World> world = makeHallwayWorld("");
-    std::unique_ptr<Planner> planner = makePlanner("marie2001", *compiled.program);
-    RunOptions run;
+    std::unique_ptr<runtime::Planner> planner = runtime::makePlanner("marie2001", *compiled.program);
+    runtime::RunOptions run;
     run.seed = seed;
     run.maxTimeMs = 300000;
-    RunResult result = runMission(*compiled.program, *world, *planner, run, nullptr);
+    runtime::RunResult result = runtime::runMission(*compiled.program, *world, *planner, run, nullptr);
     auto* hallway = dynamic_cast<HallwayWorld*>(world.get());
     return std::make_tuple(result.success, result.endTimeMs, result.replans, hallway->truePose().x,
                            hallway->truePose().y);
@@ -440,4 +440,4 @@ TEST_CASE("the example mission is reproducible") {
 }
 
 }  // namespace
-}  // namespace marie::runtime::hallway
+}  // namespace marie::worlds::hallway

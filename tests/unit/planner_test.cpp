@@ -6,7 +6,7 @@
 #include <doctest/doctest.h>
 
 #include "runtime/planner.hpp"
-#include "runtime/remote_planner.hpp"
+#include "remote/remote_planner.hpp"
 #include "tests/unit/runtime_support.hpp"
 
 using namespace marie;
@@ -187,7 +187,7 @@ TEST_CASE("the remote planner answers over loopback and falls back when nobody a
 
   std::atomic<bool> stop{false};
   std::atomic<int> port{0};
-  runtime::PlannerServerOptions server;
+  remote::PlannerServerOptions server;
   server.port = 0;
   server.strategy = "first";
   server.stop = &stop;
@@ -195,11 +195,11 @@ TEST_CASE("the remote planner answers over loopback and falls back when nobody a
   server.onListening = [](int bound, void* context) {
     static_cast<std::atomic<int>*>(context)->store(bound);
   };
-  std::thread serving([&] { runtime::servePlanner(f.program, server); });
+  std::thread serving([&] { remote::servePlanner(f.program, server); });
   while (port.load() == 0) std::this_thread::yield();
 
   auto remote =
-      runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 2000);
+      remote::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 2000);
   runtime::Random random(0);
   auto choice = remote->choose(r, random);
   REQUIRE(choice);
@@ -210,7 +210,7 @@ TEST_CASE("the remote planner answers over loopback and falls back when nobody a
   serving.join();
 
   auto unreachable =
-      runtime::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 200);
+      remote::makeRemotePlanner("127.0.0.1:" + std::to_string(port.load()), f.program, 200);
   auto fallback = unreachable->choose(r, random);
   REQUIRE(fallback);
   CHECK(fallback->strategy == "marie2001");

@@ -7,8 +7,8 @@
 #include <fmt/format.h>
 
 #include "grammar/parse.hpp"
-#include "runtime/scripted_world.hpp"
-#include "runtime/worlds.hpp"
+#include "worlds/scripted_world.hpp"
+#include "worlds/worlds.hpp"
 
 namespace marie::testing {
 
@@ -25,8 +25,8 @@ std::shared_ptr<compiler::Compilation> compileInline(const std::string& plan) {
   return compilation;
 }
 
-std::string describe(const runtime::TraceEvent& e, bool withTime) {
-  using runtime::EventKind;
+std::string describe(const marie::TraceEvent& e, bool withTime) {
+  using marie::EventKind;
   std::string text;
   switch (e.kind) {
     case EventKind::Failure:
@@ -45,7 +45,7 @@ std::string describe(const runtime::TraceEvent& e, bool withTime) {
       text = fmt::format("flag {} {} {}", e.flag, e.value, e.by);
       break;
     default:
-      text = fmt::format("{} {}", runtime::eventName(e.kind), e.node);
+      text = fmt::format("{} {}", marie::eventName(e.kind), e.node);
       break;
   }
   if (withTime) text += fmt::format(" @{}", static_cast<double>(e.t) / 1000.0);
@@ -54,14 +54,14 @@ std::string describe(const runtime::TraceEvent& e, bool withTime) {
 
 namespace {
 
-class JsonCollector : public runtime::TraceSink {
+class JsonCollector : public marie::TraceSink {
  public:
-  void event(const runtime::TraceEvent& e) override {
+  void event(const marie::TraceEvent& e) override {
     events.push_back(e);
-    json += runtime::JsonTraceWriter::toJson(e);
+    json += marie::JsonTraceWriter::toJson(e);
     json += '\n';
   }
-  std::vector<runtime::TraceEvent> events;
+  std::vector<marie::TraceEvent> events;
   std::string json;
 };
 
@@ -82,14 +82,14 @@ InlineRun runInline(const std::string& plan, const InlineOptions& options) {
   std::unique_ptr<runtime::World> world;
   Diagnostics worldDiags;
   if (options.world.empty()) {
-    world = runtime::makeDefaultWorld();
+    world = worlds::makeDefaultWorld();
   } else {
     SourceManager sources;
     FileId id = sources.add("/inline/test.world", options.world);
     ast::File file = grammar::parse(sources, id, worldDiags);
     for (const ast::Declaration& d : file.declarations) {
       if (const auto* w = std::get_if<ast::World>(&d))
-        world = runtime::makeScriptedWorld(*w, program, worldDiags);
+        world = worlds::makeScriptedWorld(*w, program, worldDiags);
     }
     if (!world) {
       out.compiled = false;
@@ -102,8 +102,8 @@ InlineRun runInline(const std::string& plan, const InlineOptions& options) {
   out.result = runtime::runMission(program, *world, *planner, options.run, &sink);
   out.trace = sink.events;
   out.json = sink.json;
-  for (const runtime::TraceEvent& e : sink.events) {
-    if (e.kind != runtime::EventKind::Flag) out.events.push_back(describe(e));
+  for (const marie::TraceEvent& e : sink.events) {
+    if (e.kind != marie::EventKind::Flag) out.events.push_back(describe(e));
   }
   return out;
 }

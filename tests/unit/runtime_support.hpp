@@ -17,7 +17,7 @@ struct InlineRun {
   std::string diagnostics;  // rendered, when it did not compile
   runtime::RunResult result;
   std::vector<std::string> events;  // `start m`, `failure m/x during`, `replan m mac goal`...
-  std::vector<runtime::TraceEvent> trace;
+  std::vector<marie::TraceEvent> trace;
   std::string json;  // the JSON-lines trace
 };
 
@@ -34,6 +34,6 @@ InlineRun runInline(const std::string& plan, const InlineOptions& options = {});
 std::shared_ptr<compiler::Compilation> compileInline(const std::string& plan);
 
 // `start m`, `failure m/a during @1.5` (with time when `withTime`).
-std::string describe(const runtime::TraceEvent& event, bool withTime = false);
+std::string describe(const marie::TraceEvent& event, bool withTime = false);
 
 }  // namespace marie::testing

@@ -16,7 +16,7 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
-#include "runtime/exec_world.hpp"
+#include "worlds/exec_world.hpp"
 #include "tests/unit/world_fixtures.hpp"
 
 using namespace marie;
@@ -129,7 +129,7 @@ bool contains(const std::string& text, const std::string& part) {
 TEST_CASE("exec world: a session of the protocol") {
   ExecPlan plan;
   Scratch scratch;
-  auto world = runtime::makeExecWorld(worldCommand("normal", scratch), plan.program());
+  auto world = worlds::makeExecWorld(worldCommand("normal", scratch), plan.program());
   runtime::OperationHandle aborted = 0;
   {
     WorldDriver run(*world, plan.program());
@@ -143,7 +143,7 @@ TEST_CASE("exec world: a session of the protocol") {
     CHECK(run.finished(0).empty());
     CHECK(run.runNow(plan.waitCall, 0) == true);  // finishes within its tick
     auto drive = run.start(plan.driveCall, 0);
-    for (runtime::Millis t = 100; t < 1000; t += 100) {
+    for (marie::Millis t = 100; t < 1000; t += 100) {
       run.advance(t);
       auto sensors = run.sensors(t);
       if (t == 500) {
@@ -168,7 +168,7 @@ TEST_CASE("exec world: a session of the protocol") {
     aborted = run.start(plan.driveCall, 1000);
     run.advance(1100);
     run.abort(aborted, 1100);
-    for (runtime::Millis t = 1200; t <= 2500; t += 100) {
+    for (marie::Millis t = 1200; t <= 2500; t += 100) {
       run.advance(t);
       CHECK(run.finished(t).empty());
     }
@@ -180,7 +180,7 @@ TEST_CASE("exec world: a session of the protocol") {
   REQUIRE(lines.size() >= 4);
   const auto& hello = lines.front();
   CHECK(hello["type"] == "hello");
-  CHECK(hello["version"] == runtime::kWorldProtocolVersion);
+  CHECK(hello["version"] == worlds::kWorldProtocolVersion);
   CHECK(hello["sensors"] == nlohmann::json::parse(R"([{"name":"obstacle","initial":false}])"));
   CHECK(hello["operations"][1] == nlohmann::json::parse(
                                       R"({"name":"drive","parameters":[{"name":"speed",
@@ -222,9 +222,9 @@ TEST_CASE("exec world: a world that breaks the protocol is a WorldError naming t
   for (const Case& c : cases) {
     CAPTURE(c.mode);
     Scratch scratch;
-    runtime::ExecWorldOptions options;
+    worlds::ExecWorldOptions options;
     options.exitGraceMs = 200;
-    auto world = runtime::makeExecWorld(worldCommand(c.mode, scratch), plan.program(), options);
+    auto world = worlds::makeExecWorld(worldCommand(c.mode, scratch), plan.program(), options);
     std::string message = worldError([&] {
       WorldDriver run(*world, plan.program());
       run.start(plan.waitCall, 0);
@@ -245,10 +245,10 @@ TEST_CASE("exec world: a world that hangs, or never ends its answer, is stopped 
   for (const char* mode : {"hang", "flood"}) {
     CAPTURE(mode);
     Scratch scratch;
-    runtime::ExecWorldOptions options;
+    worlds::ExecWorldOptions options;
     options.answerTimeoutMs = 300;  // python's start, on a loaded machine, has startTimeoutMs
     options.exitGraceMs = 100;
-    auto world = runtime::makeExecWorld(worldCommand(mode, scratch), plan.program(), options);
+    auto world = worlds::makeExecWorld(worldCommand(mode, scratch), plan.program(), options);
     std::string message;
     auto took = std::chrono::steady_clock::duration{};
     {
@@ -274,7 +274,7 @@ TEST_CASE("exec world: a command that cannot run, or exits at once, is a WorldEr
     CAPTURE(command);
     // Repeated, since whether the world has gone before or after `hello` is sent is a race.
     for (int attempt = 0; attempt < 5; ++attempt) {
-      auto world = runtime::makeExecWorld(command, plan.program());
+      auto world = worlds::makeExecWorld(command, plan.program());
       std::string message = worldError([&] { WorldDriver run(*world, plan.program()); });
       CAPTURE(message);
       CHECK(contains(message, "(it wrote no output)"));
@@ -286,7 +286,7 @@ TEST_CASE("exec world: a command that cannot run, or exits at once, is a WorldEr
 TEST_CASE("exec world: each bind starts the process anew") {
   ExecPlan plan;
   Scratch scratch;
-  auto world = runtime::makeExecWorld(worldCommand("normal", scratch), plan.program());
+  auto world = worlds::makeExecWorld(worldCommand("normal", scratch), plan.program());
   for (int runNumber = 0; runNumber < 2; ++runNumber) {
     WorldDriver run(*world, plan.program());
     auto drive = run.start(plan.driveCall, 0);

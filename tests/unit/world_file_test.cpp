@@ -6,9 +6,9 @@
 #include <fstream>
 
 #include "compiler/compile.hpp"
-#include "runtime/hallway/hallway_world.hpp"
-#include "runtime/scripted_world.hpp"
-#include "runtime/worlds.hpp"
+#include "worlds/hallway/hallway_world.hpp"
+#include "worlds/scripted_world.hpp"
+#include "worlds/worlds.hpp"
 #include "tests/unit/world_fixtures.hpp"
 
 using namespace marie;
@@ -97,7 +97,7 @@ TEST_CASE("world file: the reference's example world, read from disk") {
   Compiled c;
   const ir::Program& program = c.program();
   Diagnostics diags;
-  auto world = runtime::loadScriptedWorld(c.files.write("bumpy.world", kBumpy), program,
+  auto world = worlds::loadScriptedWorld(c.files.write("bumpy.world", kBumpy), program,
                                           c.compilation.sources, diags);
   for (const Diagnostic& d : diags.all()) MESSAGE(d.message);
   REQUIRE(world != nullptr);
@@ -166,7 +166,7 @@ TEST_CASE("world file: errors point into the world file") {
   for (const Case& item : cases) {
     CAPTURE(item.text);
     Diagnostics diags;
-    auto world = runtime::loadScriptedWorld(c.files.write("bad.world", item.text), program,
+    auto world = worlds::loadScriptedWorld(c.files.write("bad.world", item.text), program,
                                             c.compilation.sources, diags);
     CHECK(world == nullptr);
     CHECK(onlyAt(c.compilation.sources, diags, item.kind) == item.at);
@@ -177,13 +177,13 @@ TEST_CASE("world file: a file that cannot be read or does not parse") {
   Compiled c;
   const ir::Program& program = c.program();
   Diagnostics diags;
-  CHECK(runtime::loadScriptedWorld((c.files.dir / "missing.world").string(), program,
+  CHECK(worlds::loadScriptedWorld((c.files.dir / "missing.world").string(), program,
                                    c.compilation.sources, diags) == nullptr);
   CHECK(onlyAt(c.compilation.sources, diags, DiagKind::cannot_read_file) == "nowhere");
 
   diags.clear();
   CHECK(
-      runtime::loadScriptedWorld(c.files.write("broken.world", "world w {\n  drive_path -> ;\n}\n"),
+      worlds::loadScriptedWorld(c.files.write("broken.world", "world w {\n  drive_path -> ;\n}\n"),
                                  program, c.compilation.sources, diags) == nullptr);
   CHECK(diags.hasErrors());
 }
@@ -195,7 +195,7 @@ TEST_CASE("world factory: each form of --world") {
 
   SUBCASE("no world: every operation succeeds at once") {
     Diagnostics diags;
-    auto world = runtime::makeWorld("", program, sources, diags);
+    auto world = worlds::makeWorld("", program, sources, diags);
     REQUIRE(world != nullptr);
     CHECK(diags.all().empty());
     WorldDriver run(*world, program);
@@ -208,33 +208,33 @@ TEST_CASE("world factory: each form of --world") {
   }
   SUBCASE("a .world file") {
     Diagnostics diags;
-    auto world = runtime::makeWorld(c.files.write("bumpy.world", kBumpy), program, sources, diags);
+    auto world = worlds::makeWorld(c.files.write("bumpy.world", kBumpy), program, sources, diags);
     REQUIRE(world != nullptr);
     WorldDriver run(*world, program);
     CHECK(run.runNow(c.calls()[0], 0) == false);
   }
   SUBCASE("a .world file with errors") {
     Diagnostics diags;
-    auto world = runtime::makeWorld(c.files.write("bad.world", "world w { nothing -> ok; }"),
+    auto world = worlds::makeWorld(c.files.write("bad.world", "world w { nothing -> ok; }"),
                                     program, sources, diags);
     CHECK(world == nullptr);
     CHECK(onlyAt(sources, diags, DiagKind::world_unknown_operation) == "1:11");
   }
   SUBCASE("a missing .world file") {
     Diagnostics diags;
-    CHECK(runtime::makeWorld("no/such.world", program, sources, diags) == nullptr);
+    CHECK(worlds::makeWorld("no/such.world", program, sources, diags) == nullptr);
     CHECK(onlyAt(sources, diags, DiagKind::cannot_read_file) == "nowhere");
   }
   SUBCASE("exec:COMMAND, and exec: without a command") {
     Diagnostics diags;
-    CHECK(runtime::makeWorld("exec:python3 robot.py", program, sources, diags) != nullptr);
+    CHECK(worlds::makeWorld("exec:python3 robot.py", program, sources, diags) != nullptr);
     CHECK(diags.all().empty());
-    CHECK(runtime::makeWorld("exec:  ", program, sources, diags) == nullptr);
+    CHECK(worlds::makeWorld("exec:  ", program, sources, diags) == nullptr);
     CHECK(onlyAt(sources, diags, DiagKind::world_exec_without_command) == "nowhere");
   }
   SUBCASE("an unknown world lists the valid forms") {
     Diagnostics diags;
-    CHECK(runtime::makeWorld("bumpy", program, sources, diags) == nullptr);
+    CHECK(worlds::makeWorld("bumpy", program, sources, diags) == nullptr);
     CHECK(onlyAt(sources, diags, DiagKind::unknown_world) == "nowhere");
     const std::string& message = diags.all()[0].message;
     CHECK(message.find("`bumpy`") != std::string::npos);
@@ -244,13 +244,13 @@ TEST_CASE("world factory: each form of --world") {
   }
   SUBCASE("hallway, on the default course or a map file") {
     Diagnostics diags;
-    auto world = runtime::makeWorld("hallway", program, sources, diags);
-    CHECK(dynamic_cast<runtime::hallway::HallwayWorld*>(world.get()) != nullptr);
-    auto onMap = runtime::makeWorld("hallway:" + runtime::hallway::defaultMapPath(), program,
+    auto world = worlds::makeWorld("hallway", program, sources, diags);
+    CHECK(dynamic_cast<worlds::hallway::HallwayWorld*>(world.get()) != nullptr);
+    auto onMap = worlds::makeWorld("hallway:" + worlds::hallway::defaultMapPath(), program,
                                     sources, diags);
-    CHECK(dynamic_cast<runtime::hallway::HallwayWorld*>(onMap.get()) != nullptr);
+    CHECK(dynamic_cast<worlds::hallway::HallwayWorld*>(onMap.get()) != nullptr);
     CHECK(diags.all().empty());
-    CHECK(runtime::makeWorld("hallway:" + (c.files.dir / "none.map").string(), program, sources,
+    CHECK(worlds::makeWorld("hallway:" + (c.files.dir / "none.map").string(), program, sources,
                              diags) == nullptr);
     CHECK(onlyAt(sources, diags, DiagKind::world_setup_failed) == "nowhere");
     CHECK(diags.all()[0].message.find("none.map") != std::string::npos);

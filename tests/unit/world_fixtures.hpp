@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "compiler/ir.hpp"
+#include "ir/ir.hpp"
 #include "grammar/ast.hpp"
 #include "runtime/world.hpp"
 
@@ -262,24 +262,24 @@ class WorldDriver {
     return out;
   }
 
-  runtime::OperationHandle start(std::uint32_t call, runtime::Millis now) {
+  runtime::OperationHandle start(std::uint32_t call, marie::Millis now) {
     runtime::OperationHandle handle = ++lastHandle_;
     world_.start({handle, 0, &program_.calls[call], now});
     return handle;
   }
 
-  void abort(runtime::OperationHandle handle, runtime::Millis now) { world_.abort(handle, now); }
+  void abort(runtime::OperationHandle handle, marie::Millis now) { world_.abort(handle, now); }
 
   // One tick's first half: advance, then what became due.
-  void advance(runtime::Millis now) { world_.advance(now); }
+  void advance(marie::Millis now) { world_.advance(now); }
 
-  std::vector<runtime::SensorChange> sensors(runtime::Millis now) {
+  std::vector<runtime::SensorChange> sensors(marie::Millis now) {
     std::vector<runtime::SensorChange> out;
     world_.sensorChanges(now, out);
     return out;
   }
 
-  std::vector<runtime::FinishedOperation> finished(runtime::Millis now) {
+  std::vector<runtime::FinishedOperation> finished(marie::Millis now) {
     std::vector<runtime::FinishedOperation> out;
     world_.finished(now, out);
     return out;
@@ -287,7 +287,7 @@ class WorldDriver {
 
   // Starts `call` at `now` and returns whether it finished ok within that tick
   // (nullopt: it did not finish).
-  std::optional<bool> runNow(std::uint32_t call, runtime::Millis now) {
+  std::optional<bool> runNow(std::uint32_t call, marie::Millis now) {
     runtime::OperationHandle handle = start(call, now);
     for (const runtime::FinishedOperation& f : finished(now)) {
       if (f.handle == handle) return f.ok;

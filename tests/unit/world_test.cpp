@@ -4,12 +4,12 @@
 
 #include <map>
 
-#include "runtime/scripted_world.hpp"
+#include "worlds/scripted_world.hpp"
 #include "tests/unit/world_fixtures.hpp"
 
 using namespace marie;
 using namespace marie::testing;
-using runtime::Millis;
+using marie::Millis;
 
 namespace {
 
@@ -55,7 +55,7 @@ struct Plan {
 
 std::unique_ptr<runtime::World> build(const Plan& plan, const WorldBuilder& w) {
   Diagnostics diags;
-  auto world = runtime::makeScriptedWorld(w.world, plan.program(), diags);
+  auto world = worlds::makeScriptedWorld(w.world, plan.program(), diags);
   for (const Diagnostic& d : diags.all()) MESSAGE(d.message);
   REQUIRE(world != nullptr);
   REQUIRE(diags.all().empty());
@@ -65,7 +65,7 @@ std::unique_ptr<runtime::World> build(const Plan& plan, const WorldBuilder& w) {
 // Checks `w` and returns its diagnostics; the world must have been refused.
 Diagnostics refused(const Plan& plan, const WorldBuilder& w) {
   Diagnostics diags;
-  auto world = runtime::makeScriptedWorld(w.world, plan.program(), diags);
+  auto world = worlds::makeScriptedWorld(w.world, plan.program(), diags);
   CHECK(world == nullptr);
   CHECK(diags.hasErrors());
   return diags;

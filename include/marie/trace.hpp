@@ -1,0 +1,91 @@
+// Trace events as data (docs/runtime.md, "The trace"), and the sinks that
+// receive them: the JSON-lines writer, collectors, a fan-out. A sink is called
+// on the thread that ticks the mission.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace marie {
+
+// Mission time in milliseconds since the mission started.
+using Millis = std::int64_t;
+
+enum class EventKind : std::uint8_t {
+  Start,
+  Success,
+  Skip,
+  Failure,
+  Replan,
+  ReplanFailed,
+  Flag,
+  Mission
+};
+
+// The event's name in the JSON-lines trace (`replan_failed`).
+std::string_view eventName(EventKind kind);
+
+struct TraceEvent {
+  EventKind kind = EventKind::Start;
+  Millis t = 0;
+  std::string node;                // Start, Success, Skip, Failure, Replan, ReplanFailed
+  std::string reason;              // Failure; Mission when cut short (`interrupted`, `max_time`)
+  std::vector<std::string> goals;  // Replan, ReplanFailed: `flag` or `!flag`
+  std::string macro;               // Replan
+  std::string step;                // Replan: goal, regression, random, remote
+  std::string strategy;            // Replan
+  std::string note;                // Replan: why a fallback chose (remote planner timeouts)
+  std::string why;                 // ReplanFailed: no_macro, budget
+  std::string flag;                // Flag
+  bool value = false;              // Flag
+  std::string by;                  // Flag: a node path, `world` or `host`
+  bool success = false;            // Mission
+  std::vector<std::pair<std::string, bool>> flags;  // Mission: every flag's final value
+  int replans = 0;                                  // Mission
+  int depth = 0;                                    // tree depth of `node` (for the live view)
+};
+
+class TraceSink {
+ public:
+  virtual ~TraceSink() = default;
+  virtual void event(const TraceEvent& event) = 0;
+};
+
+// One JSON object per line, flushed line by line so that the file is complete
+// up to the last event even when the run is interrupted.
+class JsonTraceWriter : public TraceSink {
+ public:
+  explicit JsonTraceWriter(std::FILE* out) : out_(out) {}
+  void event(const TraceEvent& event) override;
+  // The event as one JSON object, without the line break.
+  static std::string toJson(const TraceEvent& event);
+
+ private:
+  std::FILE* out_;
+};
+
+// Keeps every event in memory.
+class TraceCollector : public TraceSink {
+ public:
+  void event(const TraceEvent& event) override { events.push_back(event); }
+  std::vector<TraceEvent> events;
+};
+
+// Sends each event to several sinks, in the order they were added.
+class TraceFanout : public TraceSink {
+ public:
+  void add(TraceSink* sink) { sinks_.push_back(sink); }
+  void event(const TraceEvent& event) override {
+    for (TraceSink* sink : sinks_) sink->event(event);
+  }
+  bool empty() const { return sinks_.empty(); }
+
+ private:
+  std::vector<TraceSink*> sinks_;
+};
+
+}  // namespace marie

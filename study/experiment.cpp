@@ -1,0 +1,743 @@
+// The experiment's trial runner, its trace classification, the per-strategy
+// statistics and the shard files (docs/experiment.md).
+#include "study/experiment.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+#include <fmt/format.h>
+
+#include "worlds/hallway/hallway_world.hpp"
+#include "runtime/planner.hpp"
+
+namespace marie::study::experiment {
+
+// ---------------------------------------------------------------- plan index
+
+PlanIndex::PlanIndex(const ir::Program& program, const ClassifyOptions& options)
+    : program_(program), options_(options) {
+  auto named = [](const std::vector<std::string>& names, std::string_view name) {
+    return std::find(names.begin(), names.end(), name) != names.end();
+  };
+  operationRole_.reserve(program.operations.size());
+  for (const ir::Operation& op : program.operations) {
+    std::string_view name = program.str(op.name);
+    operationRole_.push_back(named(options_.pathPlannerOperations, name) ? Role::PathPlanner
+                             : named(options_.driverOperations, name)    ? Role::Driver
+                                                                         : Role::OtherLeaf);
+  }
+  terminal_.assign(program.flags.size(), false);
+  for (ir::FlagId f = 0; f < program.flags.size(); ++f) {
+    std::string name(program.str(program.flags[f].name));
+    terminal_[f] = program.flags[f].sensor && named(options_.terminalFlags, name);
+    flags_.emplace(std::move(name), f);
+  }
+  for (ir::MacroId m = 0; m < program.macros.size(); ++m) {
+    macros_.emplace(std::string(program.str(program.macros[m].name)), m);
+  }
+}
+
+std::optional<ir::FlagId> PlanIndex::flag(std::string_view name) const {
+  auto found = flags_.find(std::string(name));
+  if (found == flags_.end()) return std::nullopt;
+  return found->second;
+}
+
+bool PlanIndex::interruptReason(std::string_view reason) const {
+  const auto& reasons = options_.driverInterruptReasons;
+  return std::find(reasons.begin(), reasons.end(), reason) != reasons.end();
+}
+
+std::vector<std::pair<ir::FlagId, bool>> PlanIndex::macroFinal(std::string_view macro) const {
+  std::vector<std::pair<ir::FlagId, bool>> literals;
+  auto found = macros_.find(std::string(macro));
+  if (found == macros_.end()) return literals;
+  program_.forEachLiteral(program_.nodes[program_.macros[found->second].root].final,
+                          [&](ir::FlagId flag, bool value) { literals.emplace_back(flag, value); });
+  return literals;
+}
+
+PlanIndex::NodeInfo PlanIndex::resolve(std::string_view path) const {
+  NodeInfo info;
+  if (program_.mission == ir::kNone) return info;
+  std::size_t slash = path.find('/');
+  if (path.substr(0, slash) != program_.str(program_.nodes[program_.mission].name)) return info;
+  ir::NodeId node = program_.mission;
+  while (slash != std::string_view::npos) {
+    std::size_t begin = slash + 1;
+    slash = path.find('/', begin);
+    std::string_view segment =
+        path.substr(begin, slash == std::string_view::npos ? slash : slash - begin);
+    ir::NodeId next = ir::kNone;
+    for (ir::NodeId c = program_.nodes[node].firstChild; c != ir::kNone;
+         c = program_.nodes[c].nextSibling) {
+      if (program_.str(program_.nodes[c].name) == segment) {
+        next = c;
+        break;
+      }
+    }
+    if (next == ir::kNone) {
+      // A macro instance: the macro's name, numbered `#k` among its siblings.
+      std::string_view base = segment.substr(0, segment.find('#'));
+      auto macro = macros_.find(std::string(base));
+      if (macro == macros_.end()) return NodeInfo{};
+      next = program_.macros[macro->second].root;
+      info.inMacro = true;
+    }
+    node = next;
+  }
+  const ir::Node& n = program_.nodes[node];
+  if (!ir::isLeaf(n.kind)) {
+    info.role = Role::Composite;
+  } else {
+    info.role = operationRole_[program_.calls[n.call].operation];
+  }
+  return info;
+}
+
+// ---------------------------------------------------------------- classification
+
+TrialObserver::TrialObserver(const PlanIndex& index)
+    : index_(index), flags_(index.program().flags.size(), false) {
+  const ir::Program& program = index.program();
+  for (ir::FlagId f = 0; f < program.flags.size(); ++f) flags_[f] = program.flags[f].initial;
+  if (program.mission != ir::kNone) missionNode_ = program.str(program.nodes[program.mission].name);
+}
+
+const PlanIndex::NodeInfo& TrialObserver::info(const std::string& path) {
+  auto found = infoCache_.find(path);
+  if (found != infoCache_.end()) return found->second;
+  return infoCache_.emplace(path, index_.resolve(path)).first->second;
+}
+
+namespace {
+
+// Whether `node` is the instance `prefix` (`parent/macro`) or `prefix#k`.
+bool isInstance(const std::string& node, const std::string& prefix) {
+  if (!node.starts_with(prefix)) return false;
+  if (node.size() == prefix.size()) return true;
+  if (node[prefix.size()] != '#' || node.size() == prefix.size() + 1) return false;
+  return std::all_of(node.begin() + static_cast<std::ptrdiff_t>(prefix.size()) + 1, node.end(),
+                     [](char c) { return c >= '0' && c <= '9'; });
+}
+
+}  // namespace
+
+void TrialObserver::closeInstance(const std::string& path, Millis t) {
+  for (std::size_t i = open_.size(); i-- > 0;) {
+    if (open_[i].path != path) continue;
+    bool achieved = false;
+    for (const auto& [flag, value] : open_[i].goals) achieved |= flags_[flag] == value;
+    if (!achieved) {
+      ++uselessPicks_;
+      uselessIntervals_.emplace_back(open_[i].started, t);
+    } else if (!frozen_) {
+      sinceSuccess_.reset();  // a repair that reached a goal: the plan went on
+    }
+    open_.erase(open_.begin() + static_cast<std::ptrdiff_t>(i));
+    return;
+  }
+}
+
+void TrialObserver::event(const TraceEvent& e) {
+  // The first node event after a replan is the new instance's.
+  bool nodeEvent = e.kind == EventKind::Start || e.kind == EventKind::Success ||
+                   e.kind == EventKind::Skip || e.kind == EventKind::Failure;
+  if (nodeEvent && !open_.empty() && !open_.back().opened &&
+      isInstance(e.node, open_.back().path)) {
+    open_.back().path = e.node;
+    open_.back().opened = true;
+    open_.back().started = e.t;
+  }
+  switch (e.kind) {
+    case EventKind::Flag: {
+      std::optional<ir::FlagId> flag = index_.flag(e.flag);
+      if (!flag) break;
+      flags_[*flag] = e.value;
+      if (e.value && index_.terminal(*flag) && !frozen_) {
+        // Nothing after a collision repairs it: the cause is what fails next.
+        frozen_ = true;
+        sinceSuccess_.reset();
+      }
+      break;
+    }
+    case EventKind::Start:
+      break;
+    case EventKind::Success:
+    case EventKind::Skip: {
+      const PlanIndex::NodeInfo& node = info(e.node);
+      // Progress of the skeleton plan; inside a macro, only a pick that
+      // reaches one of its goals counts (closeInstance).
+      if (!frozen_ && !node.inMacro) sinceSuccess_.reset();
+      if (node.role == PlanIndex::Role::PathPlanner && planFailedThenReplanned_) retry_ = true;
+      if (node.role == PlanIndex::Role::Driver && node.inMacro && driveInterruptedThenReplanned_)
+        stepByStep_ = true;
+      closeInstance(e.node, e.t);
+      break;
+    }
+    case EventKind::Failure: {
+      const PlanIndex::NodeInfo& node = info(e.node);
+      bool leaf = node.role != PlanIndex::Role::Composite && node.role != PlanIndex::Role::Unknown;
+      if (leaf && !sinceSuccess_) sinceSuccess_ = FailureMark{e.node, e.reason};
+      if (node.role == PlanIndex::Role::PathPlanner && e.reason == "operation") planFailed_ = true;
+      if (node.role == PlanIndex::Role::Driver && index_.interruptReason(e.reason))
+        driveInterrupted_ = true;
+      closeInstance(e.node, e.t);
+      break;
+    }
+    case EventKind::Replan: {
+      ++picks_;
+      planFailedThenReplanned_ |= planFailed_;
+      driveInterruptedThenReplanned_ |= driveInterrupted_;
+      OpenInstance instance;
+      instance.path = e.node + "/" + e.macro;
+      // A regression step chose the macro for the unmet preconditions it
+      // reaches, which its `final` names; the other steps for the node's goals.
+      if (e.step == "regression") {
+        instance.goals = index_.macroFinal(e.macro);
+      } else {
+        for (const std::string& goal : e.goals) {
+          bool negated = !goal.empty() && goal[0] == '!';
+          std::optional<ir::FlagId> flag = index_.flag(negated ? goal.substr(1) : goal);
+          if (flag) instance.goals.emplace_back(*flag, !negated);
+        }
+      }
+      instance.started = e.t;
+      open_.push_back(std::move(instance));
+      break;
+    }
+    case EventKind::ReplanFailed:
+      lastReplanFailedNode_ = e.node;
+      lastReplanFailedWhy_ = e.why;
+      break;
+    case EventKind::Mission:
+      missionSeen_ = true;
+      success_ = e.success;
+      cut_ = e.reason;
+      end_ = e.t;
+      break;
+  }
+}
+
+void TrialObserver::fill(TrialRecord& record) const {
+  record.success = success_;
+  record.cut = cut_;
+  record.missionTimeMs = end_;
+  record.retry = retry_;
+  record.stepByStep = stepByStep_;
+  record.picks = picks_;
+  record.uselessPicks = uselessPicks_;
+  // Useless instances nest (a macro repaired inside a macro): count time once.
+  std::vector<std::pair<Millis, Millis>> intervals = uselessIntervals_;
+  std::sort(intervals.begin(), intervals.end());
+  Millis total = 0, coveredUntil = -1;
+  for (const auto& [from, to] : intervals) {
+    Millis begin = std::max(from, coveredUntil);
+    if (to > begin) total += to - begin;
+    coveredUntil = std::max(coveredUntil, to);
+  }
+  record.uselessTimeMs = total;
+  if (success_) return;
+  if (sinceSuccess_) {
+    record.failureNode = sinceSuccess_->node;
+    record.failureReason = sinceSuccess_->reason;
+  } else if (!lastReplanFailedNode_.empty()) {
+    record.failureNode = lastReplanFailedNode_;
+    record.failureReason = lastReplanFailedWhy_;
+  } else {
+    record.failureNode = missionNode_;
+    record.failureReason = cut_.empty() ? "exhausted" : cut_;
+  }
+}
+
+// ---------------------------------------------------------------- trials
+
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+}  // namespace
+
+std::uint64_t trialSeed(std::uint64_t experimentSeed, std::uint64_t trial) {
+  // Not symmetric in its arguments: seed 0 trial 1 and seed 1 trial 0 differ.
+  return splitmix64(splitmix64(experimentSeed) ^ (trial * 0xd1b54a32d192ed03ull + 1));
+}
+
+std::vector<Point> simplify(const std::vector<Point>& points, double tolerance) {
+  if (points.size() <= 2) return points;
+  std::vector<bool> keep(points.size(), false);
+  keep.front() = keep.back() = true;
+  std::vector<std::pair<std::size_t, std::size_t>> stack{{0, points.size() - 1}};
+  while (!stack.empty()) {
+    auto [first, last] = stack.back();
+    stack.pop_back();
+    double ax = points[first].x, ay = points[first].y;
+    double dx = points[last].x - ax, dy = points[last].y - ay;
+    double length = std::hypot(dx, dy);
+    double worst = -1;
+    std::size_t worstAt = first;
+    for (std::size_t i = first + 1; i < last; ++i) {
+      double px = points[i].x - ax, py = points[i].y - ay;
+      double distance = length > 1e-9 ? std::abs(dx * py - dy * px) / length : std::hypot(px, py);
+      if (distance > worst) {
+        worst = distance;
+        worstAt = i;
+      }
+    }
+    if (worst > tolerance) {
+      keep[worstAt] = true;
+      stack.emplace_back(first, worstAt);
+      stack.emplace_back(worstAt, last);
+    }
+  }
+  std::vector<Point> kept;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (keep[i]) kept.push_back(points[i]);
+  }
+  return kept;
+}
+
+void keepMemoryBetweenTrials() {
+#if defined(__GLIBC__)
+  // Blocks up to 32 MiB come from the heap rather than from their own
+  // mappings, the heap grows 16 MiB at a time, and it is not trimmed until
+  // 64 MiB at its top are free.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
+#endif
+}
+
+TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
+                     const WorldFactory& makeWorld, const TrialSpec& spec) {
+  auto wallStart = std::chrono::steady_clock::now();
+  TrialRecord record;
+  record.strategy = spec.strategy;
+  record.index = spec.index;
+  record.seed = trialSeed(spec.experimentSeed, spec.index);
+
+  std::unique_ptr<runtime::Planner> planner = runtime::makePlanner(spec.strategy, program, spec.planners);
+  std::unique_ptr<runtime::World> world = makeWorld();
+  if (!world)
+    throw runtime::WorldError("the world could not be made for trial " + std::to_string(spec.index));
+  TrialObserver observer(index);
+  runtime::RunOptions options;
+  options.seed = record.seed;
+  options.tickMs = spec.tickMs;
+  options.maxReplans = spec.maxReplans;
+  options.maxTimeMs = spec.maxTimeMs;
+  runtime::RunResult result = runtime::runMission(program, *world, *planner, options, &observer);
+  observer.fill(record);
+  record.plannerSeconds = result.plannerSeconds;
+
+  if (const auto* hallway = dynamic_cast<const worlds::hallway::HallwayWorld*>(world.get())) {
+    record.collided = hallway->collided();
+    std::vector<Point> path;
+    path.reserve(hallway->trajectory().size());
+    for (const worlds::hallway::TrajectorySample& s : hallway->trajectory()) {
+      path.push_back({static_cast<float>(s.truePose.x), static_cast<float>(s.truePose.y)});
+    }
+    record.trajectory = simplify(path, 0.03);
+    if (!record.success) {
+      worlds::hallway::Vec2 at =
+          hallway->collided() ? hallway->collisionPoint() : hallway->truePose().position();
+      std::string_view region = hallway->regionOf(at);
+      record.failureRegion = region.empty() ? "outside" : std::string(region);
+    }
+  }
+  record.wallSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
+  return record;
+}
+
+// ---------------------------------------------------------------- statistics
+
+Interval wilson95(std::uint64_t successes, std::uint64_t trials) {
+  if (trials == 0) return {0, 1};
+  constexpr double z = 1.959963984540054;
+  double n = static_cast<double>(trials);
+  double p = static_cast<double>(successes) / n;
+  double denominator = 1 + z * z / n;
+  double centre = (p + z * z / (2 * n)) / denominator;
+  double half = z / denominator * std::sqrt(p * (1 - p) / n + z * z / (4 * n * n));
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+namespace {
+
+std::optional<double> median(std::vector<Millis> values) {
+  if (values.empty()) return std::nullopt;
+  std::sort(values.begin(), values.end());
+  std::size_t mid = values.size() / 2;
+  double m = values.size() % 2 == 1 ? static_cast<double>(values[mid])
+                                    : (static_cast<double>(values[mid - 1]) + values[mid]) / 2;
+  return m / 1000;
+}
+
+double share(double part, double whole) {
+  return whole > 0 ? part / whole : 0;
+}
+
+StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRecord*>& trials) {
+  // Index order makes the floating-point sums independent of thread timing.
+  std::sort(trials.begin(), trials.end(),
+            [](const TrialRecord* a, const TrialRecord* b) { return a->index < b->index; });
+  StrategySummary s;
+  s.name = name;
+  std::vector<Millis> successTimes, allTimes;
+  for (const TrialRecord* t : trials) {
+    ++s.trials;
+    allTimes.push_back(t->missionTimeMs);
+    s.missionTimeMs += t->missionTimeMs;
+    s.picks += static_cast<std::uint64_t>(t->picks);
+    s.uselessPicks += static_cast<std::uint64_t>(t->uselessPicks);
+    s.uselessTimeMs += t->uselessTimeMs;
+    s.plannerSeconds += t->plannerSeconds;
+    s.wallSeconds += t->wallSeconds;
+    s.maxTimeCuts += t->cut == "max_time";
+    s.collisions += t->collided;
+    if (t->success) {
+      ++s.successes;
+      successTimes.push_back(t->missionTimeMs);
+      if (t->retry && t->stepByStep) {
+        ++s.both;
+      } else if (t->retry) {
+        ++s.retry;
+      } else if (t->stepByStep) {
+        ++s.stepByStep;
+      } else {
+        ++s.none;
+      }
+    } else {
+      if (!t->failureRegion.empty()) ++s.failuresByRegion[t->failureRegion];
+      ++s.failuresByNode[t->failureNode];
+    }
+  }
+  s.successRate = share(static_cast<double>(s.successes), static_cast<double>(s.trials));
+  s.successCi95 = wilson95(s.successes, s.trials);
+  s.uselessPickShare = share(static_cast<double>(s.uselessPicks), static_cast<double>(s.picks));
+  s.uselessTimeShare =
+      share(static_cast<double>(s.uselessTimeMs), static_cast<double>(s.missionTimeMs));
+  s.medianMissionTimeS = median(std::move(successTimes));
+  s.medianMissionTimeAllS = median(std::move(allTimes));
+  return s;
+}
+
+}  // namespace
+
+std::vector<StrategySummary> summarize(const std::vector<std::string>& strategies,
+                                       std::vector<TrialRecord> records) {
+  std::vector<std::string> order = strategies;
+  for (const TrialRecord& r : records) {
+    if (std::find(order.begin(), order.end(), r.strategy) == order.end())
+      order.push_back(r.strategy);
+  }
+  std::vector<StrategySummary> summaries;
+  for (const std::string& name : order) {
+    std::vector<const TrialRecord*> trials;
+    for (const TrialRecord& r : records) {
+      if (r.strategy == name) trials.push_back(&r);
+    }
+    summaries.push_back(summarizeOne(name, trials));
+  }
+  return summaries;
+}
+
+nlohmann::ordered_json summaryJson(const std::vector<StrategySummary>& summaries) {
+  nlohmann::ordered_json strategies = nlohmann::ordered_json::object();
+  for (const StrategySummary& s : summaries) {
+    nlohmann::ordered_json j;
+    j["trials"] = s.trials;
+    j["successes"] = s.successes;
+    j["failures"] = s.trials - s.successes;
+    j["success_rate"] = s.successRate;
+    j["success_ci95"] = {s.successCi95.low, s.successCi95.high};
+    j["max_time_cuts"] = s.maxTimeCuts;
+    j["collisions"] = s.collisions;
+    j["failures_by_region"] = s.failuresByRegion;
+    j["failures_by_node"] = s.failuresByNode;
+    j["success_classes"] = {
+        {"retry", s.retry}, {"step_by_step", s.stepByStep}, {"both", s.both}, {"none", s.none}};
+    j["picks"] = s.picks;
+    j["useless_picks"] = s.uselessPicks;
+    j["useless_pick_share"] = s.uselessPickShare;
+    j["useless_time_s"] = static_cast<double>(s.uselessTimeMs) / 1000;
+    j["mission_time_s"] = static_cast<double>(s.missionTimeMs) / 1000;
+    j["useless_time_share"] = s.uselessTimeShare;
+    j["median_mission_time_s"] =
+        s.medianMissionTimeS ? nlohmann::ordered_json(*s.medianMissionTimeS) : nullptr;
+    j["median_mission_time_all_s"] =
+        s.medianMissionTimeAllS ? nlohmann::ordered_json(*s.medianMissionTimeAllS) : nullptr;
+    j["planner_time_s"] = s.plannerSeconds;
+    j["wall_time_s"] = s.wallSeconds;
+    strategies[s.name] = std::move(j);
+  }
+  nlohmann::ordered_json document;
+  document["strategies"] = std::move(strategies);
+  return document;
+}
+
+std::vector<SummaryRow> summaryRows(const std::vector<StrategySummary>& summaries) {
+  auto percent = [](double v) { return fmt::format("{:.1f}%", 100 * v); };
+  std::vector<SummaryRow> rows;
+  auto row = [&](std::string label, auto cell) {
+    std::vector<std::string> cells;
+    for (const StrategySummary& s : summaries) cells.push_back(cell(s));
+    rows.push_back({std::move(label), std::move(cells)});
+  };
+  auto ofSuccesses = [&](std::uint64_t n, const StrategySummary& s) {
+    return fmt::format("{} ({})", n, percent(share(double(n), double(s.successes))));
+  };
+  row("trials", [](const StrategySummary& s) { return std::to_string(s.trials); });
+  row("successes", [&](const StrategySummary& s) {
+    return fmt::format("{} ({})", s.successes, percent(s.successRate));
+  });
+  row("95% interval", [&](const StrategySummary& s) {
+    return fmt::format("{} - {}", percent(s.successCi95.low), percent(s.successCi95.high));
+  });
+  row("collisions", [](const StrategySummary& s) { return std::to_string(s.collisions); });
+  row("max-time cuts", [](const StrategySummary& s) { return std::to_string(s.maxTimeCuts); });
+  row("retry only", [&](const StrategySummary& s) { return ofSuccesses(s.retry, s); });
+  row("step by step only", [&](const StrategySummary& s) { return ofSuccesses(s.stepByStep, s); });
+  row("both", [&](const StrategySummary& s) { return ofSuccesses(s.both, s); });
+  row("neither", [&](const StrategySummary& s) { return ofSuccesses(s.none, s); });
+  row("picks", [](const StrategySummary& s) { return std::to_string(s.picks); });
+  row("useless picks", [&](const StrategySummary& s) {
+    return fmt::format("{} ({})", s.uselessPicks, percent(s.uselessPickShare));
+  });
+  row("useless time", [&](const StrategySummary& s) {
+    return fmt::format("{:.1f} s ({})", double(s.uselessTimeMs) / 1000,
+                       percent(s.uselessTimeShare));
+  });
+  row("median time (successes)", [](const StrategySummary& s) {
+    return s.medianMissionTimeS ? fmt::format("{:.1f} s", *s.medianMissionTimeS) : std::string("-");
+  });
+  row("planner time",
+      [](const StrategySummary& s) { return fmt::format("{:.3f} s", s.plannerSeconds); });
+  row("wall time", [](const StrategySummary& s) { return fmt::format("{:.1f} s", s.wallSeconds); });
+  return rows;
+}
+
+std::string summaryText(const std::vector<StrategySummary>& summaries) {
+  std::vector<SummaryRow> rows = summaryRows(summaries);
+
+  std::size_t labelWidth = 0;
+  for (const auto& [label, cells] : rows) labelWidth = std::max(labelWidth, label.size());
+  std::vector<std::size_t> widths;
+  for (const StrategySummary& s : summaries) widths.push_back(s.name.size());
+  for (const auto& [label, cells] : rows) {
+    for (std::size_t i = 0; i < cells.size(); ++i) widths[i] = std::max(widths[i], cells[i].size());
+  }
+  std::string out = fmt::format("{:<{}}", "", labelWidth);
+  for (std::size_t i = 0; i < summaries.size(); ++i)
+    out += fmt::format("  {:>{}}", summaries[i].name, widths[i]);
+  out += '\n';
+  for (const auto& [label, cells] : rows) {
+    out += fmt::format("{:<{}}", label, labelWidth);
+    for (std::size_t i = 0; i < cells.size(); ++i)
+      out += fmt::format("  {:>{}}", cells[i], widths[i]);
+    out += '\n';
+  }
+  for (const StrategySummary& s : summaries) {
+    if (s.trials == s.successes) continue;
+    out += fmt::format("\n{}: failures by region", s.name);
+    for (const auto& [region, n] : s.failuresByRegion) out += fmt::format("  {} {}", region, n);
+    out += fmt::format("\n{}: failures by node\n", s.name);
+    std::vector<std::pair<std::uint64_t, std::string>> nodes;
+    for (const auto& [node, n] : s.failuresByNode) nodes.emplace_back(n, node);
+    std::sort(nodes.begin(), nodes.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second < b.second;
+    });
+    for (const auto& [n, node] : nodes) out += fmt::format("  {:>6}  {}\n", n, node);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- shard files
+
+namespace {
+
+constexpr int kShardFormatVersion = 1;
+
+nlohmann::ordered_json recordJson(const TrialRecord& r) {
+  nlohmann::ordered_json j;
+  j["strategy"] = r.strategy;
+  j["trial"] = r.index;
+  j["seed"] = r.seed;
+  j["success"] = r.success;
+  j["cut"] = r.cut;
+  j["mission_time_ms"] = r.missionTimeMs;
+  j["failure_node"] = r.failureNode;
+  j["failure_reason"] = r.failureReason;
+  j["failure_region"] = r.failureRegion;
+  j["collided"] = r.collided;
+  j["retry"] = r.retry;
+  j["step_by_step"] = r.stepByStep;
+  j["picks"] = r.picks;
+  j["useless_picks"] = r.uselessPicks;
+  j["useless_time_ms"] = r.uselessTimeMs;
+  j["planner_s"] = r.plannerSeconds;
+  j["wall_s"] = r.wallSeconds;
+  // Centimetres as integers keep the files small.
+  std::vector<long> cm;
+  cm.reserve(2 * r.trajectory.size());
+  for (const Point& p : r.trajectory) {
+    cm.push_back(std::lround(p.x * 100));
+    cm.push_back(std::lround(p.y * 100));
+  }
+  j["trajectory_cm"] = std::move(cm);
+  return j;
+}
+
+template <typename T>
+T required(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key))
+    throw std::runtime_error(where + ": missing key `" + key + "`");
+  try {
+    return j.at(key).get<T>();
+  } catch (const nlohmann::json::exception&) {
+    throw std::runtime_error(where + ": key `" + key + "` has the wrong type");
+  }
+}
+
+TrialRecord parseRecord(const nlohmann::json& j, const std::string& where) {
+  TrialRecord r;
+  r.strategy = required<std::string>(j, "strategy", where);
+  r.index = required<std::uint64_t>(j, "trial", where);
+  r.seed = required<std::uint64_t>(j, "seed", where);
+  r.success = required<bool>(j, "success", where);
+  r.cut = required<std::string>(j, "cut", where);
+  r.missionTimeMs = required<Millis>(j, "mission_time_ms", where);
+  r.failureNode = required<std::string>(j, "failure_node", where);
+  r.failureReason = required<std::string>(j, "failure_reason", where);
+  r.failureRegion = required<std::string>(j, "failure_region", where);
+  r.collided = required<bool>(j, "collided", where);
+  r.retry = required<bool>(j, "retry", where);
+  r.stepByStep = required<bool>(j, "step_by_step", where);
+  r.picks = required<int>(j, "picks", where);
+  r.uselessPicks = required<int>(j, "useless_picks", where);
+  r.uselessTimeMs = required<Millis>(j, "useless_time_ms", where);
+  r.plannerSeconds = required<double>(j, "planner_s", where);
+  r.wallSeconds = required<double>(j, "wall_s", where);
+  auto cm = required<std::vector<long>>(j, "trajectory_cm", where);
+  if (cm.size() % 2 != 0) throw std::runtime_error(where + ": `trajectory_cm` has an odd length");
+  for (std::size_t i = 0; i + 1 < cm.size(); i += 2) {
+    r.trajectory.push_back({static_cast<float>(cm[i]) / 100, static_cast<float>(cm[i + 1]) / 100});
+  }
+  return r;
+}
+
+}  // namespace
+
+nlohmann::ordered_json shardJson(const ExperimentHeader& h,
+                                 const std::vector<TrialRecord>& records) {
+  nlohmann::ordered_json j;
+  j["marie_experiment_shard"] = kShardFormatVersion;
+  j["plan"] = h.plan;
+  j["world"] = h.world;
+  j["strategies"] = h.strategies;
+  j["seed"] = h.seed;
+  j["trials"] = h.trials;
+  j["max_time_ms"] = h.maxTimeMs;
+  j["tick_ms"] = h.tickMs;
+  j["max_replans"] = h.maxReplans;
+  j["shard"] = {h.shardIndex, h.shardCount};
+  std::vector<const TrialRecord*> sorted;
+  for (const TrialRecord& r : records) sorted.push_back(&r);
+  std::sort(sorted.begin(), sorted.end(), [](const TrialRecord* a, const TrialRecord* b) {
+    return a->index != b->index ? a->index < b->index : a->strategy < b->strategy;
+  });
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const TrialRecord* r : sorted) list.push_back(recordJson(*r));
+  j["records"] = std::move(list);
+  return j;
+}
+
+Shard parseShard(const nlohmann::json& j) {
+  const std::string where = "shard file";
+  if (!j.is_object() || !j.contains("marie_experiment_shard"))
+    throw std::runtime_error(
+        "not a shard file of `marie experiment` (no `marie_experiment_shard` key)");
+  if (required<int>(j, "marie_experiment_shard", where) != kShardFormatVersion)
+    throw std::runtime_error(fmt::format("shard format version {} is not supported (expected {})",
+                                         j["marie_experiment_shard"].dump(), kShardFormatVersion));
+  Shard shard;
+  ExperimentHeader& h = shard.header;
+  h.plan = required<std::string>(j, "plan", where);
+  h.world = required<std::string>(j, "world", where);
+  h.strategies = required<std::vector<std::string>>(j, "strategies", where);
+  h.seed = required<std::uint64_t>(j, "seed", where);
+  h.trials = required<std::uint64_t>(j, "trials", where);
+  h.maxTimeMs = required<Millis>(j, "max_time_ms", where);
+  h.tickMs = required<Millis>(j, "tick_ms", where);
+  h.maxReplans = required<int>(j, "max_replans", where);
+  auto split = required<std::vector<std::uint64_t>>(j, "shard", where);
+  if (split.size() != 2 || split[1] == 0 || split[0] < 1 || split[0] > split[1])
+    throw std::runtime_error(where + ": `shard` must be [K, N] with 1 <= K <= N");
+  h.shardIndex = split[0];
+  h.shardCount = split[1];
+  if (!j.contains("records") || !j["records"].is_array())
+    throw std::runtime_error(where + ": missing array `records`");
+  std::size_t i = 0;
+  for (const nlohmann::json& r : j["records"]) {
+    TrialRecord record = parseRecord(r, fmt::format("{}: record {}", where, i++));
+    if (record.index >= h.trials || record.index % h.shardCount != h.shardIndex - 1)
+      throw std::runtime_error(fmt::format("{}: trial {} does not belong to shard {}/{}", where,
+                                           record.index, h.shardIndex, h.shardCount));
+    shard.records.push_back(std::move(record));
+  }
+  return shard;
+}
+
+Merged merge(std::vector<Shard> shards) {
+  if (shards.empty()) throw std::runtime_error("no shard files to merge");
+  Merged merged;
+  merged.header = shards.front().header;
+  std::set<std::uint64_t> seen;
+  std::set<std::pair<std::string, std::uint64_t>> trials;
+  for (Shard& shard : shards) {
+    const ExperimentHeader& a = merged.header;
+    const ExperimentHeader& b = shard.header;
+    auto disagree = [&](const char* what) {
+      return std::runtime_error(
+          fmt::format("shard {}/{} belongs to another experiment: its {} differs from shard {}/{}",
+                      b.shardIndex, b.shardCount, what, a.shardIndex, a.shardCount));
+    };
+    if (a.plan != b.plan) throw disagree("plan");
+    if (a.world != b.world) throw disagree("world");
+    if (a.strategies != b.strategies) throw disagree("list of strategies");
+    if (a.seed != b.seed) throw disagree("seed");
+    if (a.trials != b.trials) throw disagree("number of trials");
+    if (a.maxTimeMs != b.maxTimeMs) throw disagree("--max-time");
+    if (a.tickMs != b.tickMs) throw disagree("tick");
+    if (a.maxReplans != b.maxReplans) throw disagree("--max-replans");
+    if (a.shardCount != b.shardCount) throw disagree("number of shards");
+    if (!seen.insert(b.shardIndex).second)
+      throw std::runtime_error(
+          fmt::format("shard {}/{} is given twice", b.shardIndex, b.shardCount));
+    for (TrialRecord& r : shard.records) {
+      if (!trials.emplace(r.strategy, r.index).second)
+        throw std::runtime_error(
+            fmt::format("trial {} of `{}` appears twice among the shards", r.index, r.strategy));
+      merged.records.push_back(std::move(r));
+    }
+  }
+  for (std::uint64_t k = 1; k <= merged.header.shardCount; ++k) {
+    if (!seen.contains(k)) merged.missingShards.push_back(k);
+  }
+  return merged;
+}
+
+}  // namespace marie::study::experiment

@@ -1,0 +1,255 @@
+// `marie experiment`: runs a mission many times, each trial with its own
+// world, planner and seed, classifies every trial from its trace (outcome,
+// where it failed, the paper's success classes, useless picks) and
+// summarises the trials per planner strategy. docs/experiment.md defines
+// every quantity.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include <nlohmann/json.hpp>  // the summary and shard files are JSON documents
+
+#include "ir/ir.hpp"
+#include "runtime/executor.hpp"
+#include "runtime/planner.hpp"
+#include "runtime/trace.hpp"
+#include "runtime/world.hpp"
+
+namespace marie::study::experiment {
+
+// Which operations play the paper's modules, by name (stdlib_macros/hallway.macro).
+struct ClassifyOptions {
+  std::vector<std::string> pathPlannerOperations{"plan_path", "replan"};
+  std::vector<std::string> driverOperations{"drive_path"};
+  // Failure reasons of a driver leaf that mean "interrupted on the way".
+  std::vector<std::string> driverInterruptReasons{"during"};
+  // Sensor flags after whose rise nothing can be repaired (the robot hit a wall).
+  std::vector<std::string> terminalFlags{"collided"};
+};
+
+// A point of a trajectory, in metres.
+struct Point {
+  float x = 0;
+  float y = 0;
+};
+
+// Everything one trial yields; small, so that thousands fit in memory.
+struct TrialRecord {
+  std::string strategy;
+  std::uint64_t index = 0;  // trial number i, from 0
+  std::uint64_t seed = 0;   // the run's --seed, derived from the experiment's seed and i
+  bool success = false;
+  std::string cut;  // `max_time` when the run was stopped; empty otherwise
+  Millis missionTimeMs = 0;
+  std::string failureNode;    // failed trials: see docs/experiment.md
+  std::string failureReason;  // the reason of that node's failure event
+  std::string failureRegion;  // map region of the end (or collision) point; empty without a map
+  bool collided = false;
+  bool retry = false;
+  bool stepByStep = false;
+  int picks = 0;
+  int uselessPicks = 0;
+  Millis uselessTimeMs = 0;
+  double plannerSeconds = 0;
+  double wallSeconds = 0;
+  std::vector<Point> trajectory;  // the true path, simplified; empty when the world has none
+};
+
+// What a program's node paths stand for: resolved once, shared read-only
+// between threads.
+class PlanIndex {
+ public:
+  PlanIndex(const ir::Program& program, const ClassifyOptions& options);
+
+  enum class Role : std::uint8_t { Composite, PathPlanner, Driver, OtherLeaf, Unknown };
+  struct NodeInfo {
+    Role role = Role::Unknown;
+    bool inMacro = false;  // the path runs through a macro instance
+  };
+  // Resolves a trace path (`mission/go/scan_macro#2/plan_path`) to its IR node.
+  NodeInfo resolve(std::string_view path) const;
+
+  const ir::Program& program() const { return program_; }
+  std::optional<ir::FlagId> flag(std::string_view name) const;
+  bool terminal(ir::FlagId flag) const { return terminal_[flag]; }
+  bool interruptReason(std::string_view reason) const;
+  // The literals of a library macro's `final` (empty for an unknown name).
+  std::vector<std::pair<ir::FlagId, bool>> macroFinal(std::string_view macro) const;
+
+ private:
+  const ir::Program& program_;
+  ClassifyOptions options_;
+  std::vector<Role> operationRole_;  // by OperationId
+  std::unordered_map<std::string, ir::FlagId> flags_;
+  std::vector<bool> terminal_;  // by FlagId
+  std::unordered_map<std::string, ir::MacroId> macros_;
+};
+
+// A trace sink that classifies one trial as its events arrive, keeping only
+// the state it needs (the flags, the open macro instances, a few markers).
+class TrialObserver : public TraceSink {
+ public:
+  explicit TrialObserver(const PlanIndex& index);
+  void event(const TraceEvent& event) override;
+
+  // Fills the trace-derived fields of `record` (outcome, failure node,
+  // classes, picks, useless picks and time). Call after the mission event.
+  void fill(TrialRecord& record) const;
+
+ private:
+  struct OpenInstance {
+    std::string path;
+    std::vector<std::pair<ir::FlagId, bool>> goals;
+    Millis started = 0;
+    bool opened = false;  // its first event was seen
+  };
+  struct FailureMark {
+    std::string node;
+    std::string reason;
+  };
+
+  const PlanIndex::NodeInfo& info(const std::string& path);
+  void closeInstance(const std::string& path, Millis t);
+
+  const PlanIndex& index_;
+  std::unordered_map<std::string, PlanIndex::NodeInfo> infoCache_;
+  std::vector<bool> flags_;
+  std::vector<OpenInstance> open_;
+  std::vector<std::pair<Millis, Millis>> uselessIntervals_;
+  std::optional<FailureMark> sinceSuccess_;  // first leaf failure since the plan last went on
+  bool frozen_ = false;                      // a terminal flag rose: no more resets
+  std::string lastReplanFailedNode_, lastReplanFailedWhy_;
+  std::string missionNode_;
+  bool planFailed_ = false, planFailedThenReplanned_ = false;
+  bool driveInterrupted_ = false, driveInterruptedThenReplanned_ = false;
+  bool retry_ = false, stepByStep_ = false;
+  int picks_ = 0, uselessPicks_ = 0;
+  bool missionSeen_ = false, success_ = false;
+  std::string cut_;
+  Millis end_ = 0;
+};
+
+// The seed of trial i: a function of the experiment's seed and i only, so that
+// every strategy and every shard sees the same seed for the same trial.
+std::uint64_t trialSeed(std::uint64_t experimentSeed, std::uint64_t trial);
+
+// Makes a fresh world for one trial; called from several threads at once.
+using WorldFactory = std::function<std::unique_ptr<runtime::World>()>;
+
+struct TrialSpec {
+  std::string strategy;
+  std::uint64_t index = 0;
+  std::uint64_t experimentSeed = 0;
+  Millis maxTimeMs = 300000;
+  Millis tickMs = 100;
+  int maxReplans = 100;
+  // Strategies beyond the runtime's own (`remote:`), as runtime::makePlanner takes them.
+  std::vector<runtime::PlannerMaker> planners;
+};
+
+// Has the allocator keep freed memory for the next trial instead of handing
+// it back to the system: each trial builds and drops a world of a few hundred
+// kilobytes, and every fresh page costs a fault (with glibc; elsewhere this
+// does nothing). Call once, before the trials start.
+void keepMemoryBetweenTrials();
+
+// Runs one trial with its own world and planner. Throws runtime::WorldError when the
+// world fails and std::invalid_argument for an unknown strategy.
+TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
+                     const WorldFactory& makeWorld, const TrialSpec& spec);
+
+// Simplifies a polyline (Ramer-Douglas-Peucker): every dropped point lies
+// within `tolerance` metres of the kept line.
+std::vector<Point> simplify(const std::vector<Point>& points, double tolerance);
+
+// --- statistics
+
+struct Interval {
+  double low = 0;
+  double high = 0;
+};
+// The Wilson score interval for `successes` out of `trials` at 95 %.
+Interval wilson95(std::uint64_t successes, std::uint64_t trials);
+
+struct StrategySummary {
+  std::string name;
+  std::uint64_t trials = 0;
+  std::uint64_t successes = 0;
+  double successRate = 0;
+  Interval successCi95;
+  std::uint64_t maxTimeCuts = 0;
+  std::uint64_t collisions = 0;
+  std::map<std::string, std::uint64_t> failuresByRegion;
+  std::map<std::string, std::uint64_t> failuresByNode;
+  std::uint64_t retry = 0, stepByStep = 0, both = 0, none = 0;  // successes by class
+  std::uint64_t picks = 0;
+  std::uint64_t uselessPicks = 0;
+  double uselessPickShare = 0;
+  Millis uselessTimeMs = 0;
+  Millis missionTimeMs = 0;  // summed over all trials
+  double uselessTimeShare = 0;
+  std::optional<double> medianMissionTimeS;     // successful trials
+  std::optional<double> medianMissionTimeAllS;  // every trial
+  double plannerSeconds = 0;
+  double wallSeconds = 0;
+};
+
+// Summaries in `strategies` order; records may come in any order.
+std::vector<StrategySummary> summarize(const std::vector<std::string>& strategies,
+                                       std::vector<TrialRecord> records);
+
+// The rows of the summary table (label, one cell per strategy), shared by the
+// text output and the HTML report.
+struct SummaryRow {
+  std::string label;
+  std::vector<std::string> cells;
+};
+std::vector<SummaryRow> summaryRows(const std::vector<StrategySummary>& summaries);
+
+nlohmann::ordered_json summaryJson(const std::vector<StrategySummary>& summaries);
+std::string summaryText(const std::vector<StrategySummary>& summaries);
+
+// --- shard files: the per-trial records of a run, to be merged
+
+struct ExperimentHeader {
+  std::string plan;
+  std::string world;
+  std::vector<std::string> strategies;
+  std::uint64_t seed = 0;
+  std::uint64_t trials = 0;
+  Millis maxTimeMs = 300000;
+  Millis tickMs = 100;
+  int maxReplans = 100;
+  std::uint64_t shardIndex = 1;  // K of K/N, from 1
+  std::uint64_t shardCount = 1;  // N
+};
+
+nlohmann::ordered_json shardJson(const ExperimentHeader& header,
+                                 const std::vector<TrialRecord>& records);
+
+struct Shard {
+  ExperimentHeader header;
+  std::vector<TrialRecord> records;
+};
+// Reads a shard document; throws std::runtime_error with a message naming
+// the first key that is missing or malformed.
+Shard parseShard(const nlohmann::json& document);
+
+struct Merged {
+  ExperimentHeader header;  // shardIndex/shardCount describe the inputs' split
+  std::vector<TrialRecord> records;
+  std::vector<std::uint64_t> missingShards;  // K values not among the inputs
+};
+// Merges shards of one experiment; throws std::runtime_error when they
+// disagree on the experiment or hold the same trial twice.
+Merged merge(std::vector<Shard> shards);
+
+}  // namespace marie::study::experiment

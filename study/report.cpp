@@ -1,0 +1,431 @@
+// The experiment's HTML report and the single-run SVG: plain string building,
+// the map drawn in pixels from the map's metres (y up in the world, down on
+// the page).
+#include "study/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace marie::study::report {
+namespace {
+
+using experiment::StrategySummary;
+using experiment::TrialRecord;
+using worlds::hallway::Map;
+using worlds::hallway::Material;
+
+std::string escape(std::string_view text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+std::string_view materialColour(Material m) {
+  switch (m) {
+    case Material::Brick:
+      return "#b5562f";
+    case Material::Plaster:
+      return "#9a9a9a";
+    case Material::Wood:
+      return "#8b5a2b";
+    case Material::Glass:
+      return "#3fa7d6";
+    case Material::Metal:
+      return "#1d2f6f";
+  }
+  return "#000";
+}
+
+// Metres to pixels, with a margin around the map's bounds.
+struct Frame {
+  double scale = 40;
+  double margin = 20;
+  double minX = 0, maxY = 0;
+  double width = 0, height = 0;
+  explicit Frame(const Map& map, double pixelsPerMetre = 40) : scale(pixelsPerMetre) {
+    minX = map.bounds.min.x();
+    maxY = map.bounds.max.y();
+    width = (map.bounds.max.x() - minX) * scale + 2 * margin;
+    height = (maxY - map.bounds.min.y()) * scale + 2 * margin;
+  }
+  double x(double mx) const { return margin + (mx - minX) * scale; }
+  double y(double my) const { return margin + (maxY - my) * scale; }
+};
+
+void appendPoint(std::string& out, const Frame& f, double x, double y) {
+  out += fmt::format("{:.1f},{:.1f} ", f.x(x), f.y(y));
+}
+
+constexpr std::string_view kMapStyle =
+    "<style>"
+    ".wall{stroke-width:3;stroke-linecap:round}"
+    ".region{fill:none;stroke:#999;stroke-dasharray:6 4;stroke-width:1}"
+    ".rlabel{font:13px sans-serif;fill:#666}"
+    ".plabel{font:bold 12px sans-serif;fill:#222}"
+    ".ok{fill:none;stroke:#2a9d55;stroke-opacity:.25;stroke-width:1.2}"
+    ".fail{fill:none;stroke:#d62828;stroke-opacity:.35;stroke-width:1.2}"
+    ".cut{fill:none;stroke:#8e44ad;stroke-opacity:.35;stroke-width:1.2}"
+    ".end{stroke:none}"
+    "</style>";
+
+// Regions, walls, obstacles and named points.
+void drawMap(std::string& out, const Map& map, const Frame& f) {
+  for (const worlds::hallway::Region& r : map.regions) {
+    out += fmt::format(
+        "<rect class=\"region\" x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\"/>",
+        f.x(r.rect.min.x()), f.y(r.rect.max.y()), (r.rect.max.x() - r.rect.min.x()) * f.scale,
+        (r.rect.max.y() - r.rect.min.y()) * f.scale);
+    out += fmt::format("<text class=\"rlabel\" x=\"{:.1f}\" y=\"{:.1f}\">{}</text>",
+                       f.x(r.rect.min.x()) + 4, f.y(r.rect.max.y()) + 15, escape(r.name));
+  }
+  for (const worlds::hallway::Obstacle& o : map.obstacles) {
+    out += fmt::format(
+        "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
+        "fill=\"{}\"><title>{}</title></rect>",
+        f.x(o.rect.min.x()), f.y(o.rect.max.y()), (o.rect.max.x() - o.rect.min.x()) * f.scale,
+        (o.rect.max.y() - o.rect.min.y()) * f.scale, materialColour(o.material), escape(o.label));
+  }
+  for (const worlds::hallway::Wall& w : map.walls) {
+    if (w.obstacle) continue;  // drawn filled above
+    out += fmt::format(
+        "<line class=\"wall\" x1=\"{:.1f}\" y1=\"{:.1f}\" x2=\"{:.1f}\" y2=\"{:.1f}\" "
+        "stroke=\"{}\"/>",
+        f.x(w.segment.a.x()), f.y(w.segment.a.y()), f.x(w.segment.b.x()), f.y(w.segment.b.y()),
+        materialColour(w.material));
+  }
+}
+
+void drawPoints(std::string& out, const Map& map, const Frame& f) {
+  for (const worlds::hallway::NamedPoint& p : map.points) {
+    bool start = p.name == "start";
+    out += fmt::format(
+        "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"6\" fill=\"{}\" stroke=\"#fff\" "
+        "stroke-width=\"1.5\"/>",
+        f.x(p.pose.x), f.y(p.pose.y), start ? "#2a9d55" : "#222");
+    out += fmt::format("<text class=\"plabel\" x=\"{:.1f}\" y=\"{:.1f}\">{}</text>",
+                       f.x(p.pose.x) + 8, f.y(p.pose.y) - 8, escape(p.name));
+  }
+}
+
+void drawMaterialLegend(std::string& out, double x, double y) {
+  constexpr Material kMaterials[] = {Material::Brick, Material::Plaster, Material::Wood,
+                                     Material::Glass, Material::Metal};
+  for (Material m : kMaterials) {
+    out += fmt::format(
+        "<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{2:.1f}\" y2=\"{1:.1f}\" stroke=\"{3}\" "
+        "stroke-width=\"4\"/>"
+        "<text class=\"rlabel\" x=\"{4:.1f}\" y=\"{5:.1f}\">{6}</text>",
+        x, y, x + 20, materialColour(m), x + 25, y + 4, worlds::hallway::materialName(m));
+    x += 95;
+  }
+}
+
+std::string openSvg(double width, double height) {
+  return fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0:.0f}\" height=\"{1:.0f}\" "
+      "viewBox=\"0 0 {0:.0f} {1:.0f}\">",
+      width, height);
+}
+
+// The map with every trial of one strategy drawn on it.
+std::string trialsSvg(const Map& map, const std::string& strategy,
+                      const std::vector<TrialRecord>& records) {
+  Frame f(map);
+  constexpr double kLegend = 30;
+  std::string out = openSvg(f.width, f.height + kLegend);
+  out += kMapStyle;
+  out += "<rect width=\"100%\" height=\"100%\" fill=\"#fff\"/>";
+  drawMap(out, map, f);
+  // Failures last, so that they are not hidden under the successes.
+  for (int pass = 0; pass < 2; ++pass) {
+    for (const TrialRecord& r : records) {
+      if (r.strategy != strategy || r.trajectory.size() < 2 || r.success != (pass == 0)) continue;
+      out += fmt::format("<polyline class=\"{}\" points=\"", r.success       ? "ok"
+                                                             : r.cut.empty() ? "fail"
+                                                                             : "cut");
+      for (const experiment::Point& p : r.trajectory) appendPoint(out, f, p.x, p.y);
+      out.back() = '"';
+      out += "/>";
+    }
+  }
+  // End points of failed trials: where they stopped.
+  for (const TrialRecord& r : records) {
+    if (r.strategy != strategy || r.success || r.trajectory.empty()) continue;
+    const experiment::Point& p = r.trajectory.back();
+    out += fmt::format("<circle class=\"end\" cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"2.5\" fill=\"{}\"/>",
+                       f.x(p.x), f.y(p.y), r.cut.empty() ? "#d62828" : "#8e44ad");
+  }
+  drawPoints(out, map, f);
+  drawMaterialLegend(out, f.margin, f.height + 12);
+  double x = f.margin + 5 * 95;
+  for (auto [label, colour] :
+       {std::pair{"success", "#2a9d55"}, {"failure", "#d62828"}, {"max time", "#8e44ad"}}) {
+    out += fmt::format(
+        "<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{2:.1f}\" y2=\"{1:.1f}\" stroke=\"{3}\" "
+        "stroke-width=\"3\"/>"
+        "<text class=\"rlabel\" x=\"{4:.1f}\" y=\"{5:.1f}\">{6}</text>",
+        x, f.height + 12, x + 20, colour, x + 25, f.height + 16, label);
+    x += 95;
+  }
+  out += "</svg>";
+  return out;
+}
+
+// Success rate with its 95 % interval and useless-pick share, per strategy.
+std::string comparisonSvg(const std::vector<StrategySummary>& summaries) {
+  constexpr double kLeft = 50, kTop = 20, kPlotHeight = 220, kGroup = 150, kBar = 45;
+  double width = kLeft + kGroup * static_cast<double>(summaries.size()) + 20;
+  double height = kTop + kPlotHeight + 70;
+  std::string out = openSvg(width, height);
+  out += "<style>text{font:12px sans-serif;fill:#333}.grid{stroke:#ddd}</style>";
+  out += "<rect width=\"100%\" height=\"100%\" fill=\"#fff\"/>";
+  auto y = [&](double share) { return kTop + (1 - share) * kPlotHeight; };
+  for (int tick = 0; tick <= 10; tick += 2) {
+    double v = tick / 10.0;
+    out += fmt::format("<line class=\"grid\" x1=\"{}\" y1=\"{:.1f}\" x2=\"{:.1f}\" y2=\"{:.1f}\"/>",
+                       kLeft, y(v), width - 10, y(v));
+    out += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{}%</text>", kLeft - 6,
+                       y(v) + 4, tick * 10);
+  }
+  for (std::size_t i = 0; i < summaries.size(); ++i) {
+    const StrategySummary& s = summaries[i];
+    double x0 = kLeft + kGroup * static_cast<double>(i) + 20;
+    out += fmt::format(
+        "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{}\" height=\"{:.1f}\" "
+        "fill=\"#3d7ebf\"><title>success {:.1f}%</title></rect>",
+        x0, y(s.successRate), kBar, kPlotHeight * s.successRate, 100 * s.successRate);
+    double cx = x0 + kBar / 2;
+    out += fmt::format(
+        "<path d=\"M{0:.1f} {1:.1f}V{2:.1f}M{3:.1f} {1:.1f}H{4:.1f}M{3:.1f} {2:.1f}H{4:.1f}\" "
+        "stroke=\"#111\" stroke-width=\"1.5\"/>",
+        cx, y(s.successCi95.high), y(s.successCi95.low), cx - 8, cx + 8);
+    out += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{:.1f}%</text>", cx,
+                       y(s.successCi95.high) - 5, 100 * s.successRate);
+    double x1 = x0 + kBar + 10;
+    out += fmt::format(
+        "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{}\" height=\"{:.1f}\" "
+        "fill=\"#e08a2c\"><title>useless picks {:.1f}%</title></rect>",
+        x1, y(s.uselessPickShare), kBar, kPlotHeight * s.uselessPickShare,
+        100 * s.uselessPickShare);
+    out += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{:.1f}%</text>",
+                       x1 + kBar / 2, y(s.uselessPickShare) - 5, 100 * s.uselessPickShare);
+    out += fmt::format(
+        "<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\" "
+        "style=\"font-weight:bold\">{}</text>",
+        x0 + kBar + 5, kTop + kPlotHeight + 18, escape(s.name));
+  }
+  double ly = kTop + kPlotHeight + 45;
+  out += fmt::format(
+      "<rect x=\"{}\" y=\"{:.1f}\" width=\"14\" height=\"10\" fill=\"#3d7ebf\"/>"
+      "<text x=\"{}\" y=\"{:.1f}\">success rate (bar: 95% Wilson interval)</text>",
+      kLeft, ly, kLeft + 20, ly + 9);
+  out += fmt::format(
+      "<rect x=\"{}\" y=\"{:.1f}\" width=\"14\" height=\"10\" fill=\"#e08a2c\"/>"
+      "<text x=\"{}\" y=\"{:.1f}\">useless-pick share</text>",
+      kLeft, ly + 16, kLeft + 20, ly + 25);
+  out += "</svg>";
+  return out;
+}
+
+std::string summaryTable(const std::vector<StrategySummary>& summaries) {
+  std::string out = "<table><tr><th></th>";
+  for (const StrategySummary& s : summaries) out += "<th>" + escape(s.name) + "</th>";
+  out += "</tr>";
+  for (const experiment::SummaryRow& row : experiment::summaryRows(summaries)) {
+    out += "<tr><td>" + escape(row.label) + "</td>";
+    for (const std::string& cell : row.cells) out += "<td class=\"n\">" + escape(cell) + "</td>";
+    out += "</tr>";
+  }
+  out += "</table>";
+  return out;
+}
+
+std::string failureTables(const StrategySummary& s) {
+  if (s.successes == s.trials) return {};
+  std::string out =
+      fmt::format("<h3>Where <code>{}</code> failed</h3><div class=\"pair\">", escape(s.name));
+  auto table = [&](std::string_view heading, const std::map<std::string, std::uint64_t>& counts) {
+    std::vector<std::pair<std::uint64_t, std::string>> rows;
+    for (const auto& [key, n] : counts) rows.emplace_back(n, key);
+    std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second < b.second;
+    });
+    out += fmt::format("<table><tr><th>{}</th><th>failures</th></tr>", heading);
+    for (const auto& [n, key] : rows)
+      out +=
+          fmt::format("<tr><td><code>{}</code></td><td class=\"n\">{}</td></tr>", escape(key), n);
+    out += "</table>";
+  };
+  table("region", s.failuresByRegion);
+  table("node", s.failuresByNode);
+  out += "</div>";
+  return out;
+}
+
+}  // namespace
+
+std::string experimentHtml(const ExperimentReport& report) {
+  std::string out =
+      "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>marie "
+      "experiment</title>"
+      "<style>body{font:14px sans-serif;margin:24px;color:#222}"
+      "table{border-collapse:collapse;margin:8px 16px 16px 0}"
+      "td,th{border:1px solid #ccc;padding:3px 8px}th{background:#f2f2f2}"
+      "td.n{text-align:right}.pair{display:flex;flex-wrap:wrap;align-items:flex-start}"
+      "code{font-size:12px}</style></head><body>";
+  out += "<h1>marie experiment</h1>";
+  out += "<p><code>" + escape(report.command) + "</code></p>";
+  out += "<h2>Summary</h2>" + summaryTable(report.summaries);
+  if (report.summaries.size() > 1)
+    out += "<h2>Strategies compared</h2>" + comparisonSvg(report.summaries);
+  if (report.map != nullptr && report.records != nullptr) {
+    for (const StrategySummary& s : report.summaries) {
+      out +=
+          fmt::format("<h2>True paths: <code>{}</code> ({} trials)</h2>", escape(s.name), s.trials);
+      out += trialsSvg(*report.map, s.name, *report.records);
+    }
+  }
+  for (const StrategySummary& s : report.summaries) out += failureTables(s);
+  out += "</body></html>\n";
+  return out;
+}
+
+void writeExperimentReport(const std::string& dir, const ExperimentReport& report) {
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) throw std::runtime_error("cannot create the folder `" + dir + "`: " + error.message());
+  std::string path = (std::filesystem::path(dir) / "index.html").string();
+  std::ofstream file(path, std::ios::binary);
+  file << experimentHtml(report);
+  file.close();
+  if (!file) throw std::runtime_error("cannot write `" + path + "`");
+}
+
+std::string runSvg(const worlds::hallway::HallwayWorld& world,
+                   const std::vector<ReplanRecorder::Mark>& marks, const std::string& title) {
+  const Map& map = world.map();
+  Frame f(map);
+  const auto& samples = world.trajectory();
+  constexpr double kHeader = 30, kLine = 16;
+  double listHeight = 40 + kLine * static_cast<double>(marks.size());
+  std::string out = openSvg(f.width, kHeader + f.height + listHeight);
+  out += kMapStyle;
+  out +=
+      "<style>.truth{fill:none;stroke:#111;stroke-width:2}"
+      ".belief{fill:none;stroke:#3d7ebf;stroke-width:1.5;stroke-dasharray:5 3}"
+      ".mark{font:bold 11px sans-serif;fill:#fff}.list{font:12px sans-serif;fill:#222}</style>";
+  out += "<rect width=\"100%\" height=\"100%\" fill=\"#fff\"/>";
+  out += fmt::format("<text class=\"plabel\" x=\"{}\" y=\"20\">{}</text>", f.margin, escape(title));
+  out += fmt::format("<g transform=\"translate(0,{})\">", kHeader);
+  drawMap(out, map, f);
+  // Echoes as dots where each reading ended (max-range readings have none);
+  // every third sensor cycle keeps the file small on long runs.
+  for (const worlds::hallway::Echo& e : world.echoes()) {
+    if (e.maxRange || (e.t / 100) % 3 != 0) continue;
+    out += fmt::format(
+        "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"1.3\" fill=\"{}\" fill-opacity=\".45\"/>",
+        f.x(e.to.x()), f.y(e.to.y()), e.wide ? "#e08a2c" : "#8e44ad");
+  }
+  if (samples.size() >= 2) {
+    std::vector<experiment::Point> truth, belief;
+    for (const worlds::hallway::TrajectorySample& s : samples) {
+      truth.push_back({float(s.truePose.x), float(s.truePose.y)});
+      belief.push_back({float(s.estimate.x), float(s.estimate.y)});
+    }
+    for (auto [cls, points] : {std::pair{"truth", &truth}, {"belief", &belief}}) {
+      out += fmt::format("<polyline class=\"{}\" points=\"", cls);
+      for (const experiment::Point& p : experiment::simplify(*points, 0.01))
+        appendPoint(out, f, p.x, p.y);
+      out.back() = '"';
+      out += "/>";
+    }
+  }
+  if (world.collided()) {
+    worlds::hallway::Vec2 c = world.collisionPoint();
+    out += fmt::format(
+        "<path d=\"M{0:.1f} {1:.1f}l10 10m0 -10l-10 10\" transform=\"translate(-5,-5)\" "
+        "stroke=\"#d62828\" stroke-width=\"3\"/>",
+        f.x(c.x()), f.y(c.y()));
+  }
+  // Replan marks at the robot's true position at that time.
+  for (std::size_t i = 0; i < marks.size(); ++i) {
+    auto at =
+        std::lower_bound(samples.begin(), samples.end(), marks[i].t,
+                         [](const worlds::hallway::TrajectorySample& s, Millis t) { return s.t < t; });
+    if (at == samples.end()) {
+      if (samples.empty()) continue;
+      at = samples.end() - 1;
+    }
+    double x = f.x(at->truePose.x), y = f.y(at->truePose.y);
+    out += fmt::format(
+        "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"8\" fill=\"#c0392b\" fill-opacity=\".85\"/>"
+        "<text class=\"mark\" x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>",
+        x, y, x, y + 4, i + 1);
+  }
+  drawPoints(out, map, f);
+  drawMaterialLegend(out, f.margin, f.height + 8);
+  double y = f.height + 30;
+  out += fmt::format(
+      "<text class=\"list\" x=\"{}\" y=\"{:.1f}\">black: true path; dashed blue: dead-reckoned "
+      "estimate; dots: sonar echoes (orange wide, violet narrow); red: planner stepped in</text>",
+      f.margin, y);
+  for (std::size_t i = 0; i < marks.size(); ++i) {
+    y += kLine;
+    out += fmt::format(
+        "<text class=\"list\" x=\"{}\" y=\"{:.1f}\">{}. t = {:.1f} s: {} under {}</text>", f.margin,
+        y, i + 1, double(marks[i].t) / 1000, escape(marks[i].macro), escape(marks[i].node));
+  }
+  out += "</g></svg>\n";
+  return out;
+}
+
+bool RunDrawing::attach(runtime::World& world, std::string& error) {
+  auto* hallway = dynamic_cast<worlds::hallway::HallwayWorld*>(&world);
+  if (hallway == nullptr) {
+    error = "--svg draws runs of the hallway world only (use --world hallway or hallway:MAP)";
+    return false;
+  }
+  hallway->recordEchoes(true);
+  world_ = hallway;
+  return true;
+}
+
+bool RunDrawing::write(const std::string& path, const std::string& title,
+                       std::string& error) const {
+  if (world_ == nullptr) {
+    error = "no hallway run to draw";
+    return false;
+  }
+  std::ofstream file(path, std::ios::binary);
+  file << runSvg(*world_, recorder_.marks, title);
+  file.close();
+  if (!file) {
+    error = "cannot write `" + path + "`";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace marie::study::report

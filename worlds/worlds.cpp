@@ -1,0 +1,77 @@
+// The world factory, and the default world it gives when no world is named.
+#include "worlds/worlds.hpp"
+
+#include <filesystem>
+#include <string_view>
+
+#include "worlds/hallway/hallway_world.hpp"
+#include "worlds/scripted_world.hpp"
+
+namespace marie::worlds {
+namespace {
+
+constexpr std::string_view kExecPrefix = "exec:";
+constexpr std::string_view kHallway = "hallway";
+constexpr std::string_view kValidForms =
+    "a world is a `.world` file, `hallway` or `hallway:MAP` (the simulation of the paper's "
+    "experiment, on its default course or on a map file), or `exec:COMMAND` (an external "
+    "process speaking the world protocol)";
+
+class DefaultWorld final : public World {
+ public:
+  void bind(const ir::Program&, Random&) override { done_.clear(); }
+  void initialSensors(std::vector<SensorChange>&) override {}
+  void advance(Millis) override {}
+  void start(const OperationStart& start) override { done_.push_back({start.handle, true}); }
+  void abort(OperationHandle handle, Millis) override {
+    std::erase_if(done_, [&](const FinishedOperation& f) { return f.handle == handle; });
+  }
+  void sensorChanges(Millis, std::vector<SensorChange>&) override {}
+  void finished(Millis, std::vector<FinishedOperation>& out) override {
+    out.insert(out.end(), done_.begin(), done_.end());
+    done_.clear();
+  }
+  void halt() override { done_.clear(); }
+
+ private:
+  std::vector<FinishedOperation> done_;  // started, to be reported in the same tick
+};
+
+bool isWorldFile(const std::string& spec) {
+  std::error_code error;
+  return spec.ends_with(".world") || std::filesystem::is_regular_file(spec, error);
+}
+
+}  // namespace
+
+std::unique_ptr<World> makeDefaultWorld() {
+  return std::make_unique<DefaultWorld>();
+}
+
+std::unique_ptr<World> makeWorld(const std::string& spec, const ir::Program& program,
+                                 SourceManager& sources, Diagnostics& diags,
+                                 const WorldOptions& options) {
+  if (spec.empty()) return makeDefaultWorld();
+  if (spec.starts_with(kExecPrefix)) {
+    std::string command = spec.substr(kExecPrefix.size());
+    if (command.find_first_not_of(" \t") == std::string::npos) {
+      diags.world_exec_without_command(Span{});
+      return nullptr;
+    }
+    return makeExecWorld(command, program, options.exec);
+  }
+  if (spec == kHallway || spec.starts_with(std::string(kHallway) + ":")) {
+    std::string map = spec.size() > kHallway.size() ? spec.substr(kHallway.size() + 1) : "";
+    try {
+      return makeHallwayWorld(map);  // an empty map: the default course
+    } catch (const WorldError& error) {
+      diags.world_setup_failed(Span{}, kHallway, error.what());
+      return nullptr;
+    }
+  }
+  if (isWorldFile(spec)) return loadScriptedWorld(spec, program, sources, diags);
+  diags.unknown_world(Span{}, spec, kValidForms);
+  return nullptr;
+}
+
+}  // namespace marie::worlds
