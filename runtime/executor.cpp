@@ -53,6 +53,8 @@ struct Deadline {
   bool operator>(const Deadline& other) const { return at > other.at; }
 };
 
+}  // namespace
+
 class Executor {
  public:
   Executor(const ir::Program& program, World& world, Planner& planner, const RunOptions& options,
@@ -74,7 +76,13 @@ class Executor {
     strategy_ = planner_.name();
   }
 
-  RunResult run();
+  // The mission's life, as MissionRun exposes it (executor.hpp).
+  void begin();
+  void tick(Millis now);
+  RunResult end(const char* cutReason);
+  bool missionRunning() const { return running(root_); }
+  Millis now() const { return now_; }
+  const std::uint64_t* status() const { return status_.data(); }
 
  private:
   // --- conditions
@@ -795,8 +803,7 @@ void Executor::cut() {
   }
 }
 
-RunResult Executor::run() {
-  RunResult result;
+void Executor::begin() {
   nodes_.reserve(program_.nodes.size());
   root_ = copySubtree(program_.mission, kNone, program_.nodes[program_.mission].name);
 
@@ -807,7 +814,6 @@ RunResult Executor::run() {
   std::fill(changed_.begin(), changed_.end(), 0);
   anyChanged_ = false;
 
-  auto wallStart = std::chrono::steady_clock::now();
   now_ = 0;
   world_.advance(0);
   sensorBuffer_.clear();
@@ -817,26 +823,19 @@ RunResult Executor::run() {
   std::fill(changed_.begin(), changed_.end(), 0);
   start(root_);
   settle(0);
+}
 
-  const char* cutReason = nullptr;
-  while (running(root_)) {
-    if (options_.interrupt != nullptr && options_.interrupt->load()) {
-      cutReason = "interrupted";
-      break;
-    }
-    if (options_.maxTimeMs >= 0 && now_ >= options_.maxTimeMs) {
-      cutReason = "max_time";
-      break;
-    }
-    now_ += options_.tickMs;
-    if (options_.realtime)
-      std::this_thread::sleep_until(wallStart + std::chrono::milliseconds(now_));
-    world_.advance(now_);
-    settle(now_);
-  }
+void Executor::tick(Millis now) {
+  now_ = now;
+  world_.advance(now_);
+  settle(now_);
+}
+
+RunResult Executor::end(const char* cutReason) {
   if (cutReason != nullptr) cut();
   world_.halt();
 
+  RunResult result;
   result.success = nodes_[root_].state == State::Succeeded;
   result.reason = cutReason == nullptr ? "" : cutReason;
   result.replans = missionReplans_;
@@ -859,12 +858,59 @@ RunResult Executor::run() {
   return result;
 }
 
-}  // namespace
+MissionRun::MissionRun(const ir::Program& program, World& world, Planner& planner,
+                       const RunOptions& options, TraceSink* trace)
+    : executor_(std::make_unique<Executor>(program, world, planner, options, trace)) {}
 
+MissionRun::~MissionRun() = default;
+
+void MissionRun::begin() {
+  executor_->begin();
+}
+
+void MissionRun::tick(Millis now) {
+  executor_->tick(now);
+}
+
+bool MissionRun::running() const {
+  return executor_->missionRunning();
+}
+
+Millis MissionRun::now() const {
+  return executor_->now();
+}
+
+const std::uint64_t* MissionRun::status() const {
+  return executor_->status();
+}
+
+RunResult MissionRun::end(const char* cutReason) {
+  return executor_->end(cutReason);
+}
+
+// The executor's own loop: simulated time in steps of the tick, or paced by
+// the wall clock, until the mission ends or is cut.
 RunResult runMission(const ir::Program& program, World& world, Planner& planner,
                      const RunOptions& options, TraceSink* trace) {
-  Executor executor(program, world, planner, options, trace);
-  return executor.run();
+  MissionRun run(program, world, planner, options, trace);
+  run.begin();
+  const auto wallStart = std::chrono::steady_clock::now();
+  const char* cutReason = nullptr;
+  Millis now = 0;
+  while (run.running()) {
+    if (options.interrupt != nullptr && options.interrupt->load()) {
+      cutReason = "interrupted";
+      break;
+    }
+    if (options.maxTimeMs >= 0 && now >= options.maxTimeMs) {
+      cutReason = "max_time";
+      break;
+    }
+    now += options.tickMs;
+    if (options.realtime) std::this_thread::sleep_until(wallStart + std::chrono::milliseconds(now));
+    run.tick(now);
+  }
+  return run.end(cutReason);
 }
 
 }  // namespace marie::runtime

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -32,8 +33,38 @@ struct RunResult {
   std::vector<std::uint64_t> finalStatus;
 };
 
-// Runs one mission. `trace` may be null (no events are built at all).
-// Throws WorldError when the world fails.
+// One mission, driven from outside one tick at a time: begin() starts the
+// root at time 0, tick(now) moves the world to `now` and settles everything
+// that is due, end() cuts what still runs (when given a reason), halts the
+// world and emits the `mission` event. Times are the mission's own, from 0,
+// and must not decrease. `trace` may be null (no events are built at all).
+// Every call may throw WorldError when the world fails.
+class MissionRun {
+ public:
+  MissionRun(const ir::Program& program, World& world, Planner& planner, const RunOptions& options,
+             TraceSink* trace);
+  ~MissionRun();
+  MissionRun(const MissionRun&) = delete;
+  MissionRun& operator=(const MissionRun&) = delete;
+
+  void begin();
+  void tick(Millis now);
+  bool running() const;
+  Millis now() const;
+  // The flags now (program.flagWords words).
+  const std::uint64_t* status() const;
+  // `cutReason` is null when the mission ended by itself, else `interrupted`,
+  // `max_time` or the host's own word, which the `mission` event carries.
+  RunResult end(const char* cutReason);
+
+ private:
+  std::unique_ptr<class Executor> executor_;
+};
+
+// Runs one mission in the executor's own loop over MissionRun: simulated time
+// in steps of options.tickMs (or paced by the wall clock with
+// options.realtime), until it ends, options.maxTimeMs or options.interrupt.
+// `trace` may be null. Throws WorldError when the world fails.
 RunResult runMission(const ir::Program& program, World& world, Planner& planner,
                      const RunOptions& options, TraceSink* trace);
 

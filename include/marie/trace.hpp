@@ -42,7 +42,7 @@ struct TraceEvent {
   std::string why;                 // ReplanFailed: no_macro, budget
   std::string flag;                // Flag
   bool value = false;              // Flag
-  std::string by;                  // Flag: a node path, `world` or `host`
+  std::string by;                  // Flag: a node path, or `world`
   bool success = false;            // Mission
   std::vector<std::pair<std::string, bool>> flags;  // Mission: every flag's final value
   int replans = 0;                                  // Mission
