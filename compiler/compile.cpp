@@ -3,6 +3,7 @@
 #include "compiler/compile.hpp"
 
 #include "compiler/passes.hpp"
+#include "grammar/parse.hpp"
 
 namespace marie::compiler {
 
@@ -28,6 +29,24 @@ Compilation compileFile(const std::string& path, const CompileOptions& options) 
   }
   diags.sort();
   return compilation;
+}
+
+WorldCompilation compileWorld(const std::string& path, const ir::Program& program,
+                              SourceManager& sources, Diagnostics& diags,
+                              const CompileOptions& options) {
+  WorldCompilation world;
+  std::optional<FileId> file = readWorldFile(path, options, sources, diags);
+  if (!file) return world;
+  world.file = *file;
+  std::size_t errorsBefore = diags.errorCount();
+  world.syntax = grammar::parse(sources, *file, diags);
+  world.syntax.file = *file;
+  bool parsed = diags.errorCount() == errorsBefore;
+  const ast::World* block = worldOfFile(world.syntax, parsed, diags);
+  // As for plans: rules checked in a partial file would mostly report the consequences.
+  if (block != nullptr && diags.errorCount() == errorsBefore)
+    world.script = checkWorld(*block, program, diags);
+  return world;
 }
 
 }  // namespace marie::compiler

@@ -1,5 +1,6 @@
-// The compiler's entry point: a source file and its imports in, a checked IR
-// out. compile.cpp lists the passes in order.
+// The compiler's entry points: a source file and its imports in, a checked IR
+// out; a `.world` file and a checked program in, a checked world script out.
+// compile.cpp lists the passes in order.
 #pragma once
 
 #include <map>
@@ -7,9 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "ir/ir.hpp"
 #include "diagnostics/diagnostic.hpp"
 #include "grammar/ast.hpp"
+#include "ir/ir.hpp"
+#include "ir/world_script.hpp"
 
 namespace marie::compiler {
 
@@ -36,5 +38,28 @@ struct Compilation {
 std::string defaultStdlibDir();
 
 Compilation compileFile(const std::string& path, const CompileOptions& options = {});
+
+// A `.world` file checked against a program (docs/worlds.md).
+struct WorldCompilation {
+  FileId file = kNoFile;  // the world file in the SourceManager; kNoFile when it was not read
+  ast::File syntax;       // as parsed; partial after a syntax error
+  std::optional<ir::WorldScript> script;  // present when the world has no error
+};
+
+// Reads the `.world` file at `path` (options.overlays first) into `sources`,
+// parses it, checks that it holds one `world` and nothing else, and then
+// checks that world against `program`. `sources` should hold the program's
+// files too: some notes point at the plan's declarations. Reports into `diags`
+// in the order found; the world's rules are checked only when the file parsed
+// and holds exactly one world.
+WorldCompilation compileWorld(const std::string& path, const ir::Program& program,
+                              SourceManager& sources, Diagnostics& diags,
+                              const CompileOptions& options = {});
+
+// Checks one `world` block against `program`: the operations, parameters and
+// sensor flags it names, its probabilities and times. Null when an error was
+// reported.
+std::optional<ir::WorldScript> checkWorld(const ast::World& world, const ir::Program& program,
+                                          Diagnostics& diags);
 
 }  // namespace marie::compiler

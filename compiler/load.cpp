@@ -2,9 +2,12 @@
 // cycles reported at the import that closes them), then the --library files;
 // and what each kind of file may hold.
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <sstream>
 #include <system_error>
 
 #include <fmt/format.h>
@@ -223,17 +226,14 @@ class Loader {
   void checkFileKind(const ast::File& file, const LoadedFile& loaded, const std::string& extension,
                      const std::string& display, bool parsed) {
     Diagnostics& diags = compilation_.diagnostics;
-    int missions = 0, worlds = 0;
+    if (loaded.isWorld) {
+      worldOfFile(file, parsed, diags);
+      return;
+    }
+    int missions = 0;
     for (const ast::Declaration& d : file.declarations) {
       if (auto* world = std::get_if<ast::World>(&d)) {
-        if (!loaded.isWorld)
-          diags.world_misplaced(world->keyword);
-        else if (++worlds > 1)
-          diags.world_file_content(world->keyword);
-        continue;
-      }
-      if (loaded.isWorld) {
-        std::visit([&](const auto& item) { diags.world_file_content(item.keyword); }, d);
+        diags.world_misplaced(world->keyword);
         continue;
       }
       auto* tree = std::get_if<ast::Tree>(&d);
@@ -249,7 +249,6 @@ class Loader {
     // After a syntax error the mission may be in the part that did not parse.
     Span fileStart{file.file, 0, 0};
     if (parsed && loaded.isPlan && missions == 0) diags.mission_missing(fileStart);
-    if (parsed && loaded.isWorld && worlds == 0) diags.world_file_content(fileStart);
   }
 
   const CompileOptions& options_;
@@ -262,6 +261,32 @@ class Loader {
 };
 
 }  // namespace
+
+std::optional<FileId> readWorldFile(const std::string& path, const CompileOptions& options,
+                                    SourceManager& sources, Diagnostics& diags) {
+  std::string contents;
+  if (auto overlay = options.overlays.find(path); overlay != options.overlays.end()) {
+    contents = overlay->second;
+  } else {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+      diags.cannot_read_file(Span{}, path, std::strerror(errno));
+      return std::nullopt;
+    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) {
+      diags.cannot_read_file(Span{}, path, "a read error");
+      return std::nullopt;
+    }
+    contents = std::move(text).str();
+  }
+  if (contents.size() > grammar::kMaxSourceBytes) {
+    diags.file_too_large(Span{}, path, contents.size(), grammar::kMaxSourceBytes);
+    return std::nullopt;
+  }
+  return sources.add(path, std::move(contents));
+}
 
 bool loadProgram(const std::string& rootPath, const CompileOptions& options,
                  Compilation& compilation, Model& model) {

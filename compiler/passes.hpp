@@ -2,6 +2,7 @@
 // the model built so far, reports into `diags` and adds its own results.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "compiler/compile.hpp"
@@ -47,5 +48,17 @@ void checkProgram(Model& model, Diagnostics& diags);
 
 // The checked model as an IR program; only called when there is no error.
 ir::Program lowerProgram(const Model& model);
+
+// --- Worlds (compileWorld): read, the file's form, then checkWorld.
+
+// Reads the `.world` file at `path` (options.overlays first) into `sources`.
+// Reports and returns nullopt when it cannot be read or is too large.
+std::optional<FileId> readWorldFile(const std::string& path, const CompileOptions& options,
+                                    SourceManager& sources, Diagnostics& diags);
+
+// A `.world` file holds exactly one `world` and nothing else: reports every
+// declaration besides the first world (and a file without one, when it
+// parsed). Returns that world, or null when there was no world or more.
+const ast::World* worldOfFile(const ast::File& file, bool parsed, Diagnostics& diags);
 
 }  // namespace marie::compiler

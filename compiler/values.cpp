@@ -8,13 +8,8 @@
 #include <fmt/format.h>
 
 namespace marie::compiler {
-namespace {
 
-struct Unit {
-  std::string_view name;
-  ir::TypeKind dimension;
-  double toSi;
-};
+namespace {
 
 constexpr std::array kUnits = {
     Unit{"m", ir::TypeKind::Length, 1.0},
@@ -28,6 +23,8 @@ constexpr std::array kUnits = {
     Unit{"m/s", ir::TypeKind::Speed, 1.0},
 };
 
+}  // namespace
+
 const Unit* findUnit(std::string_view name) {
   for (const Unit& unit : kUnits) {
     if (unit.name == name) return &unit;
@@ -35,7 +32,6 @@ const Unit* findUnit(std::string_view name) {
   return nullptr;
 }
 
-// `m, cm, mm`: the units of a dimension, for messages.
 std::string unitList(ir::TypeKind dimension) {
   std::string out;
   for (const Unit& unit : kUnits) {
@@ -46,24 +42,7 @@ std::string unitList(ir::TypeKind dimension) {
   return out;
 }
 
-std::string expected(const Model& model, const ir::Type& type) {
-  switch (type.kind) {
-    case ir::TypeKind::Bool:
-      return "a `bool` (`true` or `false`)";
-    case ir::TypeKind::Int:
-      return "an `int`";
-    case ir::TypeKind::Number:
-      return "a `number`";
-    case ir::TypeKind::String:
-      return "a `string`";
-    case ir::TypeKind::Enum:
-      return fmt::format("a value of enum `{}`", model.enums[type.enumId].name);
-    default:
-      return fmt::format("a `{}` ({})", typeName(type.kind), unitList(type.kind));
-  }
-}
-
-std::string found(const ast::Value& value) {
+std::string foundValue(const ast::Value& value) {
   switch (value.kind) {
     case ast::Value::Kind::Bool:
       return fmt::format("`{}`", value.boolean ? "true" : "false");
@@ -81,6 +60,25 @@ std::string found(const ast::Value& value) {
       return fmt::format("`{} {}`", value.number, value.text);
   }
   return "a value";
+}
+
+namespace {
+
+std::string expected(const Model& model, const ir::Type& type) {
+  switch (type.kind) {
+    case ir::TypeKind::Bool:
+      return "a `bool` (`true` or `false`)";
+    case ir::TypeKind::Int:
+      return "an `int`";
+    case ir::TypeKind::Number:
+      return "a `number`";
+    case ir::TypeKind::String:
+      return "a `string`";
+    case ir::TypeKind::Enum:
+      return fmt::format("a value of enum `{}`", model.enums[type.enumId].name);
+    default:
+      return fmt::format("a `{}` ({})", typeName(type.kind), unitList(type.kind));
+  }
 }
 
 }  // namespace
@@ -107,7 +105,7 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
   out.kind = type.kind;
   using Kind = ast::Value::Kind;
   auto mismatch = [&] {
-    diags.type_mismatch(value.span, expected(model, type), parameter, found(value));
+    diags.type_mismatch(value.span, expected(model, type), parameter, foundValue(value));
     return false;
   };
   if (value.kind == Kind::Quantity && !findUnit(value.text)) {

@@ -2,11 +2,28 @@
 // parameter's type and converted to SI units.
 #pragma once
 
+#include <string>
 #include <string_view>
 
 #include "compiler/model.hpp"
 
 namespace marie::compiler {
+
+// A unit of a quantity type, with the factor to its SI unit.
+struct Unit {
+  std::string_view name;
+  ir::TypeKind dimension;
+  double toSi;
+};
+
+// The unit named `name`, or null when the language has none of that name.
+const Unit* findUnit(std::string_view name);
+
+// `m, cm, mm`: the units of a dimension, for messages.
+std::string unitList(ir::TypeKind dimension);
+
+// What a value is, for a type mismatch: `the integer `3``, `the name `p2``.
+std::string foundValue(const ast::Value& value);
 
 // The name of a built-in type (`length`, ...), or empty for an enum.
 std::string_view typeName(ir::TypeKind kind);

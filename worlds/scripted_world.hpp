@@ -1,27 +1,34 @@
-// The scripted world (LANGUAGE.md section 7): a `.world` file that says how
-// each operation ends and when sensor flags change. docs/worlds.md describes
-// the format and the decisions taken where the language reference is silent.
+// The scripted world (docs/worlds.md): plays a `.world` file that the
+// compiler checked against the program (compiler::compileWorld), saying how
+// each operation ends and when sensor flags change.
 #pragma once
 
 #include <memory>
 #include <string>
 
-#include "ir/ir.hpp"
 #include "diagnostics/diagnostic.hpp"
-#include "grammar/ast.hpp"
+#include "ir/ir.hpp"
+#include "ir/world_script.hpp"
 #include "worlds/world.hpp"
+
+namespace marie::ast {
+struct World;  // a parsed `world` block; only passed on to the compiler here
+}
 
 namespace marie::worlds {
 
-// Checks `world` against `program` (the operations, parameters and sensor
-// flags it names; its probabilities and times) and returns the world, or null
-// when an error was reported. The world keeps no reference to `world`; it
-// keeps one to `program`, which must outlive it.
+// The world that plays `script`, which compiler::checkWorld made against
+// `program`. The world keeps a reference to `program` (until bind() gives it
+// the program of a run), which must outlive it.
+std::unique_ptr<World> makeScriptedWorld(ir::WorldScript script, const ir::Program& program);
+
+// Checks `world` against `program` with compiler::checkWorld and plays it;
+// null when an error was reported. The world keeps no reference to `world`.
 std::unique_ptr<World> makeScriptedWorld(const ast::World& world, const ir::Program& program,
                                          Diagnostics& diags);
 
-// Reads and parses the `.world` file at `path` (added to `sources`), then
-// checks it as makeScriptedWorld does. Null when an error was reported.
+// Reads and checks the `.world` file at `path` (added to `sources`) with
+// compiler::compileWorld and plays it; null when an error was reported.
 std::unique_ptr<World> loadScriptedWorld(const std::string& path, const ir::Program& program,
                                          SourceManager& sources, Diagnostics& diags);
 
