@@ -21,6 +21,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra)
+# Source paths in assertions and debug information are relative, so that no
+# path of this machine ends up in an installed library or program.
+add_compile_options(-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=)
 
 # Programs land at the top of the build folder: build/<preset>/marie.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
@@ -71,7 +74,7 @@ marie_layer(ir DIRS ir DEPS marie_diagnostics PRIVATE_DEPS nlohmann_json::nlohma
 marie_layer(grammar DIRS grammar DEPS marie_diagnostics PRIVATE_DEPS taocpp::pegtl)
 marie_layer(compiler DIRS compiler DEPS marie_ir marie_grammar)
 marie_layer(format DIRS format DEPS marie_grammar)
-marie_layer(runtime DIRS runtime DEPS marie_ir PRIVATE_DEPS nlohmann_json::nlohmann_json)
+marie_layer(runtime DIRS runtime DEPS marie_ir Threads::Threads PRIVATE_DEPS nlohmann_json::nlohmann_json)
 marie_layer(worlds DIRS worlds worlds/hallway DEPS marie_runtime marie_compiler Threads::Threads
             PRIVATE_DEPS Eigen3::Eigen nlohmann_json::nlohmann_json)
 marie_layer(remote DIRS remote DEPS marie_runtime PRIVATE_DEPS nlohmann_json::nlohmann_json)

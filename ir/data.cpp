@@ -16,8 +16,8 @@ std::string dataDirectory() {
   std::error_code error;
   const fs::path program = fs::read_symlink("/proc/self/exe", error);
   if (error) return {};
-  for (const fs::path& candidate :
-       {program.parent_path() / ".." / "share" / "marie", program.parent_path() / "share" / "marie"}) {
+  for (const fs::path& candidate : {program.parent_path() / ".." / "share" / "marie",
+                                    program.parent_path() / "share" / "marie"}) {
     if (fs::is_directory(candidate / "stdlib_macros", error)) {
       // The build tree links share/marie/* back to the sources: name the real folder.
       const fs::path real = fs::canonical(candidate / "stdlib_macros", error).parent_path();

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <stdexcept>
 
-
 namespace marie::runtime {
 
 std::string_view stepName(PlanStep step) {
@@ -19,6 +18,8 @@ std::string_view stepName(PlanStep step) {
       return "random";
     case PlanStep::Remote:
       return "remote";
+    case PlanStep::Host:
+      return "host";
   }
   return "goal";
 }
@@ -216,7 +217,8 @@ std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program&
   if (name == "none") return std::make_unique<OfflinePlanner>();
   std::string expected = "marie2001, first, regress, none";
   for (const PlannerMaker& maker : extra) {
-    if (name.starts_with(maker.prefix)) return maker.make(name.substr(maker.prefix.size()), program);
+    if (name.starts_with(maker.prefix))
+      return maker.make(name.substr(maker.prefix.size()), program);
     expected += ", " + maker.usage;
   }
   throw std::invalid_argument("unknown planner `" + name + "`: expected " + expected);

@@ -22,7 +22,8 @@ struct Goal {
   friend bool operator==(const Goal&, const Goal&) = default;
 };
 
-enum class PlanStep : std::uint8_t { Goal, Regression, Random, Remote };
+// Host: a planner of an embedding program's own (marie/planner.hpp).
+enum class PlanStep : std::uint8_t { Goal, Regression, Random, Remote, Host };
 std::string_view stepName(PlanStep step);
 
 struct PlanRequest {
