@@ -17,3 +17,20 @@ foreach(script ${suite_scripts})
   add_test(NAME ${suite} COMMAND Python3::Interpreter ${script} $<TARGET_FILE:marie>
            WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 endforeach()
+
+# Each public header compiles on its own, seeing only the public include
+# folders: a header that needs another first, or that reaches an internal
+# header, breaks the build.
+file(GLOB public_headers CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/include/marie/*.hpp)
+list(APPEND public_headers ${CMAKE_BINARY_DIR}/include/marie/version.hpp)
+set(header_checks)
+foreach(header ${public_headers})
+  get_filename_component(name ${header} NAME_WE)
+  set(check ${CMAKE_CURRENT_BINARY_DIR}/header_check/${name}.cpp)
+  file(CONFIGURE OUTPUT ${check} CONTENT "#include <marie/${name}.hpp>  // and nothing before it\n")
+  list(APPEND header_checks ${check})
+endforeach()
+add_library(marie_header_check OBJECT ${header_checks})
+target_include_directories(marie_header_check PRIVATE ${CMAKE_SOURCE_DIR}/include
+                                                      ${CMAKE_BINARY_DIR}/include)
+add_dependencies(marie_tests marie_header_check)
