@@ -31,7 +31,7 @@ Compilation compileFile(const std::string& path, const CompileOptions& options) 
   return compilation;
 }
 
-WorldCompilation compileWorld(const std::string& path, const ir::Program& program,
+WorldCompilation compileWorld(const std::string& path, const ir::Program* program,
                               SourceManager& sources, Diagnostics& diags,
                               const CompileOptions& options) {
   WorldCompilation world;
@@ -44,8 +44,8 @@ WorldCompilation compileWorld(const std::string& path, const ir::Program& progra
   bool parsed = diags.errorCount() == errorsBefore;
   const ast::World* block = worldOfFile(world.syntax, parsed, diags);
   // As for plans: rules checked in a partial file would mostly report the consequences.
-  if (block != nullptr && diags.errorCount() == errorsBefore)
-    world.script = checkWorld(*block, program, diags);
+  if (program != nullptr && block != nullptr && diags.errorCount() == errorsBefore)
+    world.script = checkWorld(*block, *program, diags);
   return world;
 }
 

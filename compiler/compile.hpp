@@ -48,11 +48,11 @@ struct WorldCompilation {
 
 // Reads the `.world` file at `path` (options.overlays first) into `sources`,
 // parses it, checks that it holds one `world` and nothing else, and then
-// checks that world against `program`. `sources` should hold the program's
-// files too: some notes point at the plan's declarations. Reports into `diags`
-// in the order found; the world's rules are checked only when the file parsed
-// and holds exactly one world.
-WorldCompilation compileWorld(const std::string& path, const ir::Program& program,
+// checks that world against `program`; with no program, only the syntax and
+// the form. `sources` should hold the program's files too: some notes point
+// at the plan's declarations. Reports into `diags` in the order found; the
+// world's rules are checked only when the file parsed and holds one world.
+WorldCompilation compileWorld(const std::string& path, const ir::Program* program,
                               SourceManager& sources, Diagnostics& diags,
                               const CompileOptions& options = {});
 

@@ -193,7 +193,7 @@ std::unique_ptr<World> makeScriptedWorld(const ast::World& world, const ir::Prog
 
 std::unique_ptr<World> loadScriptedWorld(const std::string& path, const ir::Program& program,
                                          SourceManager& sources, Diagnostics& diags) {
-  compiler::WorldCompilation world = compiler::compileWorld(path, program, sources, diags);
+  compiler::WorldCompilation world = compiler::compileWorld(path, &program, sources, diags);
   if (!world.script) return nullptr;
   return makeScriptedWorld(std::move(*world.script), program);
 }

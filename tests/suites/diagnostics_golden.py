@@ -8,8 +8,9 @@ A case is a .plan, .macro or .world file directly in a phase folder (files in
 subfolders are only imported). Its expectation, <case>.expected, holds what
 `marie check <case>` prints on stderr, run from the repository root with a
 relative path and NO_COLOR set, followed by a line `exit status: N`. A first
-line `// check-args: ...` gives extra arguments. `--update` rewrites every
-expectation from the current output.
+line `// check-args: ...` gives extra arguments; a world's plan is given so
+(`// check-args: --plan examples/quickstart/delivery.plan`). `--update`
+rewrites every expectation from the current output.
 
 The suite also checks that every code of diagnostics/kinds.def appears in
 some expectation, except the exemptions below, each with its reason.
@@ -28,16 +29,6 @@ EXEMPT = {
     "cannot_read_file": "needs a file that exists but cannot be read, which git cannot hold; "
                         "compiler_test covers a missing root file",
     "file_too_large": "needs a source over the 32 MB limit; too large to keep in the repository",
-    "world_unknown_operation": "world diagnostics need a plan and a world together: "
-                               "covered by the runtime's scripted-world tests",
-    "world_unknown_sensor": "covered by the runtime's scripted-world tests",
-    "world_sets_plan_flag": "covered by the runtime's scripted-world tests",
-    "probability_out_of_range": "covered by the runtime's scripted-world tests",
-    "probabilities_over_one": "covered by the runtime's scripted-world tests",
-    "probabilities_under_one": "covered by the runtime's scripted-world tests",
-    "world_duplicate_init": "covered by the runtime's scripted-world tests",
-    "world_duplicate_rule": "covered by the runtime's scripted-world tests",
-    "world_negative_time": "covered by the runtime's scripted-world tests",
     "unknown_world": "a `--world` argument of `marie run`, not a source diagnostic",
     "world_exec_without_command": "a `--world` argument of `marie run`, not a source diagnostic",
     "world_setup_failed": "a world that cannot be set up when a run starts: covered by the "
