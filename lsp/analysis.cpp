@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <set>
 
 namespace marie::lsp {
 namespace fs = std::filesystem;
@@ -36,28 +37,86 @@ std::vector<std::string> Analysis::siblingNames(const std::vector<ast::Node>& no
   return names;
 }
 
-Analysis::Analysis(std::string uri, std::string path, const AnalysisOptions& options)
-    : uri_(std::move(uri)), path_(std::move(path)) {
+std::string planOfWorld(const std::string& worldPath,
+                        const std::map<std::string, std::string>& overlays) {
+  fs::path world(worldPath);
+  if (!world.is_absolute()) return {};  // an unsaved buffer has no folder
+  auto exists = [&](const fs::path& path) {
+    std::error_code error;
+    return overlays.count(path.string()) > 0 || fs::is_regular_file(path, error);
+  };
+  fs::path sameName = fs::path(world).replace_extension(".plan");
+  if (exists(sameName)) return sameName.string();
+  std::set<std::string> plans;
+  fs::path folder = world.parent_path();
+  for (const auto& [path, text] : overlays) {
+    fs::path open(path);
+    if (open.parent_path() == folder && open.extension() == ".plan") plans.insert(open.string());
+  }
+  std::error_code error;
+  for (fs::directory_iterator it(folder, error), end; !error && it != end; it.increment(error)) {
+    std::error_code ignored;
+    if (it->path().extension() == ".plan" && it->is_regular_file(ignored))
+      plans.insert(it->path().string());
+  }
+  return plans.size() == 1 ? *plans.begin() : std::string();
+}
+
+namespace {
+
+compiler::CompileOptions compileOptionsOf(const AnalysisOptions& options) {
   compiler::CompileOptions compile;
   compile.includeDirs = options.includeDirs;
   compile.stdlibDir = options.stdlibDir;
   compile.overlays = options.overlays;
-  compilation_ = compiler::compileFile(path_, compile);
+  return compile;
+}
+
+}  // namespace
+
+Analysis::Analysis(std::string uri, std::string path, const AnalysisOptions& options)
+    : uri_(std::move(uri)), path_(std::move(path)), isWorld_(path_.ends_with(".world")) {
+  if (isWorld_) {
+    compileWorld(options);
+  } else {
+    compilation_ = compiler::compileFile(path_, compileOptionsOf(options));
+    // The root is read and parsed first, so it is the first file when it was read at all.
+    if (!compilation_.files.empty() && compilation_.files.front().file != kNoFile &&
+        compilation_.sources.file(compilation_.files.front().file).path == path_) {
+      rootFile_ = &compilation_.files.front();
+      root_ = rootFile_->file;
+    }
+  }
   for (std::size_t id = 0; id < compilation_.sources.size(); ++id) {
     lines_.push_back(
         std::make_unique<LineIndex>(compilation_.sources.file(static_cast<FileId>(id)).text));
-  }
-  // The root is read and parsed first, so it is the first file when it was read at all.
-  if (!compilation_.files.empty() && compilation_.files.front().file != kNoFile &&
-      compilation_.sources.file(compilation_.files.front().file).path == path_) {
-    rootFile_ = &compilation_.files.front();
-    root_ = rootFile_->file;
   }
   for (const Diagnostic& d : compilation_.diagnostics.all()) {
     if (d.kind == DiagKind::syntax_error && d.span.file == root_) syntaxError_ = true;
   }
   index();
   resolveImports(options);
+}
+
+void Analysis::compileWorld(const AnalysisOptions& options) {
+  compiler::CompileOptions compile = compileOptionsOf(options);
+  worldPlan_ = planOfWorld(path_, options.overlays);
+  if (!worldPlan_.empty()) {
+    compilation_ = compiler::compileFile(worldPlan_, compile);
+    // The plan is not the document being edited: only its errors, which keep
+    // the world's rules from being checked, are the world's business.
+    std::erase_if(compilation_.diagnostics.all(),
+                  [](const Diagnostic& d) { return d.severity != Severity::Error; });
+  }
+  const ir::Program* program = compilation_.program ? &*compilation_.program : nullptr;
+  compiler::WorldCompilation world = compiler::compileWorld(path_, program, compilation_.sources,
+                                                            compilation_.diagnostics, compile);
+  compilation_.diagnostics.sort();
+  if (world.file == kNoFile) return;
+  // Last, so that the plan's files keep their places and the world sees their names.
+  compilation_.files.push_back(std::move(world.syntax));
+  rootFile_ = &compilation_.files.back();
+  root_ = world.file;
 }
 
 std::size_t Analysis::add(Symbol symbol) {
@@ -176,6 +235,8 @@ void Analysis::index() {
         }
       } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
         indexTree(*tree);
+      } else if (auto* world = std::get_if<ast::World>(&declaration)) {
+        indexWorld(*world);
       }
     }
   }
@@ -205,20 +266,39 @@ void Analysis::indexNode(const ast::Node& node, const std::string& path) {
   std::size_t index = add(std::move(symbol));
   if (node.label) mention(node.keyword, index);
   indexClauses(node.clauses, path);
-  if (ast::isLeaf(node.kind)) indexCall(node.call);
+  if (ast::isLeaf(node.kind)) indexCall(node.call.operation, node.call.arguments);
   std::vector<std::string> names = siblingNames(node.successors);
   for (std::size_t i = 0; i < node.successors.size(); ++i) {
     indexNode(node.successors[i], path + "/" + names[i]);
   }
 }
 
+std::size_t Analysis::flagSymbol(const std::string& name) const {
+  std::size_t symbol = lookup(name);
+  if (symbol == kNoSymbol) return kNoSymbol;
+  SymbolKind kind = symbols_[symbol].kind;
+  return kind == SymbolKind::PlanFlag || kind == SymbolKind::SensorFlag ? symbol : kNoSymbol;
+}
+
+// A world names the plan's operations, parameters, enum values and flags.
+void Analysis::indexWorld(const ast::World& world) {
+  for (const ast::WorldItem& item : world.items) {
+    const std::vector<ast::SensorAssignment>* assignments = nullptr;
+    if (auto* rule = std::get_if<ast::OperationRule>(&item)) {
+      indexCall(rule->operation, rule->arguments);
+    } else if (auto* init = std::get_if<ast::InitRule>(&item)) {
+      assignments = &init->assignments;
+    } else if (auto* timed = std::get_if<ast::TimedRule>(&item)) {
+      if (timed->operation) indexCall(*timed->operation, {});
+      assignments = &timed->assignments;
+    }
+    if (assignments == nullptr) continue;
+    for (const ast::SensorAssignment& assignment : *assignments)
+      mention(assignment.flag.span, flagSymbol(assignment.flag.text));
+  }
+}
+
 void Analysis::indexClauses(const std::vector<ast::Clause>& clauses, const std::string& path) {
-  auto flagSymbol = [this](const std::string& name) {
-    std::size_t symbol = lookup(name);
-    if (symbol == kNoSymbol) return kNoSymbol;
-    SymbolKind kind = symbols_[symbol].kind;
-    return kind == SymbolKind::PlanFlag || kind == SymbolKind::SensorFlag ? symbol : kNoSymbol;
-  };
   for (const ast::Clause& clause : clauses) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:
@@ -245,13 +325,13 @@ void Analysis::indexClauses(const std::vector<ast::Clause>& clauses, const std::
   }
 }
 
-void Analysis::indexCall(const ast::Call& call) {
-  std::size_t operation = lookup(call.operation.text);
+void Analysis::indexCall(const ast::Ident& name, const std::vector<ast::Argument>& arguments) {
+  std::size_t operation = lookup(name.text);
   if (operation != kNoSymbol && symbols_[operation].kind != SymbolKind::Operation) {
     operation = kNoSymbol;
   }
-  mention(call.operation.span, operation);
-  for (const ast::Argument& argument : call.arguments) {
+  mention(name.span, operation);
+  for (const ast::Argument& argument : arguments) {
     std::size_t parameter = kNoSymbol;
     if (operation != kNoSymbol) {
       for (std::size_t child : symbols_[operation].children) {

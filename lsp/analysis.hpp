@@ -68,9 +68,18 @@ struct AnalysisOptions {
   std::map<std::string, std::string> overlays;
 };
 
+// The plan an open `.world` file is checked against (docs/worlds.md,
+// "Checking a world"): `NAME.plan` beside `NAME.world`, else the only `.plan`
+// file in its folder, open documents (`overlays`) counted as files. Empty
+// when there is none.
+std::string planOfWorld(const std::string& worldPath,
+                        const std::map<std::string, std::string>& overlays);
+
 class Analysis {
  public:
-  // Compiles the document at `path` (its text among the overlays) and indexes it.
+  // Compiles the document at `path` (its text among the overlays) and indexes
+  // it. A `.world` document is checked against its plan (planOfWorld), whose
+  // names it then knows; of the plan's diagnostics only the errors are kept.
   Analysis(std::string uri, std::string path, const AnalysisOptions& options);
   Analysis(const Analysis&) = delete;  // the line indexes point into its sources
   Analysis& operator=(const Analysis&) = delete;
@@ -82,6 +91,9 @@ class Analysis {
   FileId root() const { return root_; }
   const ast::File* rootFile() const { return rootFile_; }
   bool hasSyntaxError() const { return syntaxError_; }
+  bool isWorld() const { return isWorld_; }
+  // The plan a world document was checked against; empty when it has none.
+  const std::string& worldPlan() const { return worldPlan_; }
 
   const std::vector<Symbol>& symbols() const { return symbols_; }
   const Symbol& symbol(std::size_t index) const { return symbols_[index]; }
@@ -104,11 +116,14 @@ class Analysis {
   static std::vector<std::string> siblingNames(const std::vector<ast::Node>& nodes);
 
  private:
+  void compileWorld(const AnalysisOptions& options);
   void index();
+  void indexWorld(const ast::World& world);
   void indexTree(const ast::Tree& tree);
   void indexNode(const ast::Node& node, const std::string& path);
   void indexClauses(const std::vector<ast::Clause>& clauses, const std::string& path);
-  void indexCall(const ast::Call& call);
+  void indexCall(const ast::Ident& operation, const std::vector<ast::Argument>& arguments);
+  std::size_t flagSymbol(const std::string& name) const;
   std::size_t add(Symbol symbol);
   void mention(Span span, std::size_t symbol, bool declaration = false);
   std::size_t enumValue(std::size_t enumSymbol, const std::string& name) const;
@@ -120,6 +135,8 @@ class Analysis {
   FileId root_ = kNoFile;
   const ast::File* rootFile_ = nullptr;
   bool syntaxError_ = false;
+  bool isWorld_ = false;
+  std::string worldPlan_;
   std::vector<std::unique_ptr<LineIndex>> lines_;
   std::vector<Symbol> symbols_;
   std::unordered_map<std::string, std::size_t> names_;

@@ -223,6 +223,7 @@ class Completer {
   void statementStart(Block block) {
     switch (block) {
       case Block::Top:
+        if (analysis_.isWorld()) return keyword("world", "declaration");  // all a `.world` holds
         for (const char* word :
              {"import", "flags", "sensors", "enum", "operation", "mission", "macro", "world"})
           keyword(word, "declaration");
@@ -265,6 +266,18 @@ class Completer {
   void worldStatement(const std::vector<Token>& statement) {
     const std::string& first = statement.front().text;
     if (first == "on" && statement.size() == 1) return operations(false);
+    // `op -> |`, and after `,` (the next call) or `|` (another alternative).
+    bool arrow = false;
+    for (std::size_t i = 1; i < statement.size(); ++i)
+      arrow = arrow || (statement[i - 1].text == "-" && statement[i].text == ">");
+    if (arrow) {
+      const std::string& last = statement.back().text;
+      if (last == ">" || last == "," || last == "|") {
+        keyword("ok", "outcome: the operation succeeds");
+        keyword("fail", "outcome: the operation fails");
+      }
+      return;
+    }
     // After `init:`, `at 2 s:` or `on op + 1 s:` come sensor assignments.
     bool assignments = (first == "init" || first == "at" || first == "on") &&
                        std::any_of(statement.begin(), statement.end(),

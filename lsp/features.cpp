@@ -91,6 +91,17 @@ json publishDiagnostics(const Analysis& analysis, std::optional<int> version) {
     if (!related.empty()) item["relatedInformation"] = related;
     items.push_back(std::move(item));
   }
+  if (analysis.isWorld() && analysis.worldPlan().empty() && root != kNoFile) {
+    // Not a diagnostic of the language: the editor, unlike `marie check`, has no
+    // command line to name the plan on (docs/worlds.md, "Checking a world").
+    std::string name = fs::path(sources.file(root).path).stem().string();
+    items.push_back(
+        {{"range", toJson(Range{})},
+         {"severity", lsp_kind::kInformation},
+         {"source", "marie"},
+         {"message", "the rules of this world are not checked: there is no plan for it, `" + name +
+                         ".plan` beside it or the only `.plan` file in its folder"}});
+  }
   json params = {{"uri", analysis.uri()}, {"diagnostics", items}};
   if (version) params["version"] = *version;
   return params;

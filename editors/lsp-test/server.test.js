@@ -210,6 +210,53 @@ test('didChange that fixes the error clears the diagnostics', async () => {
   assert.match(hover.contents.value, /plan flag/);
 });
 
+// A world beside the plan, of the same name: checked against it, and given its names.
+const worldUri = pathToFileURL(path.join(folder, 'hall way é.world')).href;
+const WORLD = [
+  'world hall {',
+  '  init: obstacle = false;',
+  '  drive_pth -> ok after 2 s;',
+  '  plan_path(target: p2) -> fail, ok;',
+  '}',
+  '',
+].join('\n');
+
+// The next diagnostics published for `target`; every open document is re-checked on a change.
+async function diagnosticsOf(target) {
+  for (;;) {
+    const params = await nextDiagnostics();
+    if (params.uri === target) return params;
+  }
+}
+
+test('a world is checked against the plan of its name', async () => {
+  await connection.sendNotification(lsp.DidOpenTextDocumentNotification.type, {
+    textDocument: { uri: worldUri, languageId: 'marie', version: 1, text: WORLD },
+  });
+  const params = await diagnosticsOf(worldUri);
+  assert.deepEqual(params.diagnostics.map((d) => d.code), ['E0701'], JSON.stringify(params));
+  const [error] = params.diagnostics;
+  assert.equal(error.severity, lsp.DiagnosticSeverity.Error);
+  assert.deepEqual(error.range.start, find(WORLD, 'drive_pth'));
+  assert.match(error.message, /`drive_pth`, which the plan does not declare/);
+});
+
+test('completion in a world offers the plan\'s operations, sensor flags and enum values', async () => {
+  const complete = async (needle) => {
+    const list = await connection.sendRequest(lsp.CompletionRequest.type, {
+      textDocument: { uri: worldUri }, position: find(WORLD, needle),
+    });
+    return list.items.map((i) => i.label);
+  };
+  const start = await complete('plan_path(');
+  for (const name of ['init', 'at', 'on', 'plan_path', 'drive_path', 'say']) {
+    assert.ok(start.includes(name), `${name} in ${start.join()}`);
+  }
+  assert.ok(!start.includes('path_found'), 'a plan flag is no statement');
+  assert.deepEqual(await complete('obstacle'), ['obstacle']);
+  assert.deepEqual(await complete('p2)'), ['hall', 'p2']);
+});
+
 test('shutdown then exit ends the server with status 0', async () => {
   const result = await connection.sendRequest(lsp.ShutdownRequest.type);
   assert.equal(result, null);

@@ -4,6 +4,8 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -560,6 +562,165 @@ TEST_CASE("lsp server: protocol errors") {
   CHECK(abrupt.server().exitCode() == 1);
 }
 
+// --- worlds: checked against their plan, which gives them its names
+
+const std::string kWorldUri = "file:///tmp/marie-lsp-unit/hall.world";
+
+const std::string kWorldPlan =
+    "flags { at_end }\n"
+    "sensors { obstacle }\n"
+    "enum place { hall, p2 }\n"
+    "operation plan_path(target: place);\n"
+    "operation drive_path(speed: speed = 0.4 m/s);\n"
+    "mission hallway {\n"
+    "  final: at_end;\n"
+    "  simple plan_path(target: p2);\n"
+    "  simple drive_path() { turn_on: at_end; }\n"
+    "}\n";
+
+const std::string kWorld =
+    "world bumpy {\n"
+    "  init: obstacle = false;\n"
+    "  drive_paht -> ok after 3 s;\n"
+    "  plan_path(target: p2) -> fail, ok;\n"
+    "  at 2 s: at_end = true;\n"
+    "}\n";
+
+// The codes of the published diagnostics, in order.
+std::vector<std::string> codes(const json& published) {
+  std::vector<std::string> out;
+  for (const json& d : published["diagnostics"]) out.push_back(d.value("code", ""));
+  return out;
+}
+
+json worldRequest(Client& client, const std::string& method, const std::string& needle,
+                  int shift = 0) {
+  json params = {{"textDocument", {{"uri", kWorldUri}}}, {"position", positionOf(kWorld, needle)}};
+  params["position"]["character"] = params["position"]["character"].get<int>() + shift;
+  return client.result(method, params);
+}
+
+TEST_CASE("lsp server: a world is checked against the plan of its name") {
+  Client client;
+  client.initialize();
+  client.open(kUri, kWorldPlan);
+  client.open(kWorldUri, kWorld);
+  json published = client.diagnostics(kWorldUri);
+  REQUIRE(codes(published) == std::vector<std::string>{"E0701", "E0703"});
+  const json& unknown = published["diagnostics"][0];
+  CHECK(unknown["severity"] == 1);
+  CHECK(unknown["range"]["start"] == positionOf(kWorld, "drive_paht"));
+  CHECK(unknown["message"].get<std::string>().find("`drive_paht`") != std::string::npos);
+  // The plan flag's note points into the plan.
+  const json& planFlag = published["diagnostics"][1];
+  CHECK(planFlag["range"]["start"] == positionOf(kWorld, "at_end"));
+  REQUIRE(planFlag.contains("relatedInformation"));
+  CHECK(planFlag["relatedInformation"][0]["location"]["uri"] == kUri);
+  CHECK(planFlag["relatedInformation"][0]["location"]["range"]["start"] ==
+        positionOf(kWorldPlan, "at_end"));
+
+  // The fix-it of the misspelt operation is a quick fix in the world.
+  json actions =
+      client.result("textDocument/codeAction", {{"textDocument", {{"uri", kWorldUri}}},
+                                                {"range", unknown["range"]},
+                                                {"context", {{"diagnostics", json::array()}}}});
+  REQUIRE(actions.size() == 1);
+  CHECK(actions[0]["edit"]["changes"][kWorldUri][0]["newText"] == "drive_path");
+
+  // Names of the world lead to the plan.
+  json operation = worldRequest(client, "textDocument/definition", "plan_path");
+  CHECK(operation["uri"] == kUri);
+  CHECK(operation["range"]["start"] == positionOf(kWorldPlan, "plan_path"));
+  json value = worldRequest(client, "textDocument/definition", "p2");
+  CHECK(value["range"]["start"] == positionOf(kWorldPlan, "p2"));
+  std::string sensor = worldRequest(client, "textDocument/hover", "obstacle")["contents"]["value"];
+  CHECK(sensor.find("sensor flag") != std::string::npos);
+
+  // The plan's open text is what the world is checked against.
+  client.notify(
+      "textDocument/didChange",
+      {{"textDocument", {{"uri", kUri}, {"version", 2}}},
+       {"contentChanges", json::array({{{"text", kWorldPlan + "operation drive_paht();\n"}}})}});
+  CHECK(codes(client.diagnostics(kWorldUri)) == std::vector<std::string>{"E0703"});
+
+  // A plan with errors: they are shown at the top of the world, whose rules wait.
+  client.notify("textDocument/didChange",
+                {{"textDocument", {{"uri", kUri}, {"version", 3}}},
+                 {"contentChanges", json::array({{{"text", kWorldPlan + "flags { at_end }\n"}}})}});
+  json planBroken = client.diagnostics(kWorldUri);
+  REQUIRE(codes(planBroken) == std::vector<std::string>{"E0306"});
+  CHECK(planBroken["diagnostics"][0]["message"].get<std::string>().find("hall.plan") !=
+        std::string::npos);
+  CHECK(planBroken["diagnostics"][0]["range"]["start"] == json{{"line", 0}, {"character", 0}});
+}
+
+TEST_CASE("lsp server: a world without a plan has its syntax checked and says why not more") {
+  Client client;
+  client.initialize();
+  const std::string uri = "file:///tmp/marie-lsp-unit-no-plan/alone.world";
+  client.open(uri, kWorld);
+  json published = client.diagnostics(uri);
+  REQUIRE(published["diagnostics"].size() == 1);
+  const json& note = published["diagnostics"][0];
+  CHECK(note["severity"] == 3);
+  CHECK(note["message"].get<std::string>().find("`alone.plan`") != std::string::npos);
+  client.notify("textDocument/didChange",
+                {{"textDocument", {{"uri", uri}, {"version", 2}}},
+                 {"contentChanges", json::array({{{"text", "world w {\n  drive -> ;\n}\n"}}})}});
+  CHECK(codes(client.diagnostics(uri)) == std::vector<std::string>{"E0101", ""});
+}
+
+TEST_CASE("lsp: the plan of a world is the one of its name, else the only one in its folder") {
+  char pattern[] = "/tmp/marie-lsp-plans-XXXXXX";
+  std::string folder = ::mkdtemp(pattern);
+  auto touch = [&](const std::string& name) { std::ofstream(folder + "/" + name) << "\n"; };
+  touch("a.plan");
+  touch("b.plan");
+  touch("notes.txt");
+  std::map<std::string, std::string> none;
+  CHECK(planOfWorld(folder + "/a.world", none) == folder + "/a.plan");
+  CHECK(planOfWorld(folder + "/c.world", none).empty());  // two plans, neither of its name
+  std::filesystem::remove(folder + "/b.plan");
+  CHECK(planOfWorld(folder + "/c.world", none) == folder + "/a.plan");
+  // Open documents count as files; one of the world's name wins.
+  std::map<std::string, std::string> open = {{folder + "/c.plan", "mission m {}\n"}};
+  CHECK(planOfWorld(folder + "/c.world", open) == folder + "/c.plan");
+  std::map<std::string, std::string> other = {{folder + "/d.plan", "mission m {}\n"}};
+  CHECK(planOfWorld(folder + "/c.world", other).empty());
+  CHECK(planOfWorld("untitled:Untitled-1.world", none).empty());
+  std::filesystem::remove_all(folder);
+}
+
+TEST_CASE("lsp server: completion in a world offers the plan's names") {
+  Client client;
+  client.initialize();
+  client.open(kUri, kWorldPlan);
+  client.open(kWorldUri, "");
+  auto completeAt = [&](const std::string& text) {
+    client.notify("textDocument/didChange", {{"textDocument", {{"uri", kWorldUri}, {"version", 2}}},
+                                             {"contentChanges", json::array({{{"text", text}}})}});
+    Position p = LineIndex(text).position(static_cast<std::uint32_t>(text.size()));
+    return labels(client.result("textDocument/completion", at(kWorldUri, p.line, p.character)));
+  };
+  CHECK(completeAt("") == std::vector<std::string>{"world"});
+  std::vector<std::string> start = completeAt("world w {\n  ");
+  for (const char* name : {"init", "at", "on", "plan_path", "drive_path"}) CHECK(has(start, name));
+  CHECK(!has(start, "at_end"));
+  CHECK(!has(start, "hallway"));
+  CHECK(completeAt("world w {\n  init: ") == std::vector<std::string>{"obstacle"});
+  CHECK(completeAt("world w {\n  at 2 s: obstacle = true, ") ==
+        std::vector<std::string>{"obstacle"});
+  CHECK(completeAt("world w {\n  on ") == std::vector<std::string>{"plan_path", "drive_path"});
+  CHECK(completeAt("world w {\n  drive_path(") == std::vector<std::string>{"speed"});
+  CHECK(completeAt("world w {\n  plan_path(target: ") == std::vector<std::string>{"hall", "p2"});
+  CHECK(completeAt("world w {\n  plan_path -> ") == std::vector<std::string>{"ok", "fail"});
+  CHECK(completeAt("world w {\n  plan_path -> fail after 1 s, ") ==
+        std::vector<std::string>{"ok", "fail"});
+  CHECK(completeAt("world w {\n  plan_path -> ok @ 0.5 | ") ==
+        std::vector<std::string>{"ok", "fail"});
+  CHECK(completeAt("world w {\n  plan_path -> ok after ").empty());
+}
+
 TEST_CASE("lsp server: every prefix of an example plan") {
   std::ifstream in(std::string(MARIE_SOURCE_DIR) + "/examples/quickstart/delivery.plan");
   std::stringstream buffer;
@@ -592,6 +753,40 @@ TEST_CASE("lsp server: every prefix of an example plan") {
               .contains("result"));
     CHECK(client.request("textDocument/formatting", {{"textDocument", {{"uri", kUri}}}})
               .contains("result"));
+  }
+}
+
+TEST_CASE("lsp server: every prefix of an example world, against its plan") {
+  auto read = [](const std::string& name) {
+    std::ifstream in(std::string(MARIE_SOURCE_DIR) + "/examples/quickstart/" + name);
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    return buffer.str();
+  };
+  std::string full = read("delivery.world");
+  REQUIRE(full.size() > 200);
+  Client client;
+  client.initialize();
+  const std::string planUri = "file:///tmp/marie-lsp-unit/delivery.plan";
+  const std::string worldUri = "file:///tmp/marie-lsp-unit/delivery.world";
+  client.open(planUri, read("delivery.plan"));
+  client.open(worldUri, "");
+  for (std::size_t length = 0; length <= full.size(); ++length) {
+    std::string prefix = full.substr(0, length);
+    client.notify("textDocument/didChange",
+                  {{"textDocument", {{"uri", worldUri}, {"version", static_cast<int>(length)}}},
+                   {"contentChanges", json::array({{{"text", prefix}}})}});
+    json published = client.diagnostics(worldUri);
+    CHECK(published["version"] == length);
+    // The whole world is clean against its plan.
+    if (length == full.size()) CHECK(published["diagnostics"].empty());
+    Position end = LineIndex(prefix).position(static_cast<std::uint32_t>(length));
+    for (const char* method : {"textDocument/hover", "textDocument/definition",
+                               "textDocument/completion", "textDocument/documentSymbol"}) {
+      json response = client.request(method, at(worldUri, end.line, end.character));
+      REQUIRE_MESSAGE(response.contains("result"),
+                      method << " at " << length << ": " << response.dump());
+    }
   }
 }
 
