@@ -38,6 +38,15 @@ def cache_value(name):
     return ""
 
 
+# docs/embedding.md shows the example whole: the same files as the test builds.
+with open(os.path.join(root, "docs", "embedding.md"), encoding="utf-8") as f:
+    doc = f.read()
+for name, fence in [("delivery_robot.cpp", "cpp"), ("CMakeLists.txt", "cmake")]:
+    with open(os.path.join(root, "examples", "embed", name), encoding="utf-8") as f:
+        text = f.read()
+    check(f"docs/embedding.md shows examples/embed/{name} as it is",
+          f"`examples/embed/{name}`:\n\n```{fence}\n{text}```" in doc)
+
 with tempfile.TemporaryDirectory() as tmp:
     prefix = os.path.join(tmp, "prefix")
     install = run(["cmake", "--install", build_dir, "--prefix", prefix])
