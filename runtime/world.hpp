@@ -34,6 +34,8 @@ struct SensorChange {
   Millis at;  // when it became due (<= the time it is reported)
 };
 
+class Observable;  // runtime/observable.hpp
+
 // A failure of the world itself (a crashed external process, a bad map): the
 // run stops with exit status 3. Not a failure of the robot's operation.
 class WorldError : public std::runtime_error {
@@ -63,6 +65,10 @@ class World {
   virtual void finished(Millis now, std::vector<FinishedOperation>& out) = 0;
   // The mission is over (or interrupted): stop every operation.
   virtual void halt() = 0;
+
+  // What a simulated world shows of its runs to studies and pictures
+  // (runtime/observable.hpp); null for worlds that show nothing more.
+  virtual Observable* observable() { return nullptr; }
 };
 
 }  // namespace marie::runtime
