@@ -8,8 +8,8 @@
 
 #include "compiler/compile.hpp"
 #include "runtime/executor.hpp"
-#include "worlds/hallway/hallway_world.hpp"
 #include "runtime/planner.hpp"
+#include "worlds/hallway/hallway_world.hpp"
 
 namespace marie::worlds::hallway {
 namespace {
@@ -355,6 +355,66 @@ TEST_CASE("advancing refreshes the map; a chair next to a wall has no room to tu
   CHECK(std::abs(tight.truePose().heading) < degrees(10));
 }
 
+// What studies see of a run, through World::observable(): the hallway's own
+// accessors in plain points, its map as a drawing, and its modules' roles.
+TEST_CASE("the hallway world shows its map and its run through World::observable()") {
+  std::string boxed = std::string(kCorridor) + "obstacle crate wood 10 -0.5 10.4 0.5\n";
+  HallwayWorld world(parseMap(boxed, "boxed.map"), exact());
+  runtime::Observable* seen = static_cast<World&>(world).observable();
+  REQUIRE(seen != nullptr);
+  CHECK(seen->roles().pathPlanners == std::vector<std::string>{"plan_path", "replan"});
+  CHECK(seen->roles().drivers == std::vector<std::string>{"drive_path"});
+  CHECK(seen->roles().terminalFlags == std::vector<std::string>{"collided"});
+
+  const runtime::MapDrawing& map = seen->map();
+  REQUIRE(map.styles.size() == std::size_t(kMaterialCount));
+  CHECK(map.styles[0].name == "brick");
+  CHECK(map.bounds.min.x == world.map().bounds.min.x());
+  CHECK(map.bounds.max.y == world.map().bounds.max.y());
+  REQUIRE(map.lines.size() == 4);  // the corridor's walls; the crate's edges are its block
+  CHECK(map.styles[map.lines[0].style].name == "brick");
+  REQUIRE(map.blocks.size() == 1);
+  CHECK(map.blocks[0].label == "crate");
+  CHECK(map.styles[map.blocks[0].style].name == "wood");
+  CHECK(map.blocks[0].rect.max.x == doctest::Approx(10.4));
+  REQUIRE(map.areas.size() == 1);
+  CHECK(map.areas[0].name == "inside");
+  REQUIRE(map.places.size() == 3);
+  CHECK(map.places[0].name == "start");
+  CHECK(map.places[0].start);
+  CHECK_FALSE(map.places[1].start);
+  CHECK(map.places[2].at.x == 20);
+  CHECK(seen->regionOf({5, 0}) == "inside");
+  CHECK(seen->regionOf({40, 0}).empty());
+
+  // Straight into the crate with no safety distance: it stops at the contact.
+  Random random(7);
+  world.place({8, 0, 0}, random);
+  seen->recordEchoes(true);
+  CHECK_FALSE(seen->collision());
+  OperationHandle advance =
+      world.startByName("advance", {{"distance", 3.0}, {"speed", 0.3}, {"safety", 0.0}}, 0);
+  CHECK(runUntil(world, advance, 30000) == false);
+  REQUIRE(world.collided());
+  REQUIRE(seen->collision());
+  CHECK(seen->collision()->x == world.collisionPoint().x());
+  CHECK(seen->collision()->y == world.collisionPoint().y());
+  CHECK(seen->truePosition().x == world.truePose().x);
+
+  std::vector<runtime::PathSample> samples = seen->trajectory();
+  REQUIRE(samples.size() == world.trajectory().size());
+  REQUIRE(samples.size() > 2);
+  CHECK(samples.back().t == world.trajectory().back().t);
+  CHECK(samples.back().truth.x == world.trajectory().back().truePose.x);
+  CHECK(samples.back().estimate.y == world.trajectory().back().estimate.y);
+
+  std::vector<runtime::RangeEcho> echoes = seen->echoes();
+  REQUIRE(echoes.size() == world.echoes().size());
+  REQUIRE_FALSE(echoes.empty());
+  CHECK(echoes.back().to.x == world.echoes().back().to.x());
+  CHECK(echoes.back().wide == world.echoes().back().wide);
+}
+
 // The World interface with a compiled program: the calls' arguments arrive
 // by parameter name, sensor flags by their declared ids.
 TEST_CASE("the hallway world behind the World interface") {
@@ -413,11 +473,13 @@ TEST_CASE("the example mission is reproducible") {
   REQUIRE(compiled.program);
   auto once = [&](std::uint64_t seed) {
     std::unique_ptr<World> world = makeHallwayWorld("");
-    std::unique_ptr<runtime::Planner> planner = runtime::makePlanner("marie2001", *compiled.program);
+    std::unique_ptr<runtime::Planner> planner =
+        runtime::makePlanner("marie2001", *compiled.program);
     runtime::RunOptions run;
     run.seed = seed;
     run.maxTimeMs = 300000;
-    runtime::RunResult result = runtime::runMission(*compiled.program, *world, *planner, run, nullptr);
+    runtime::RunResult result =
+        runtime::runMission(*compiled.program, *world, *planner, run, nullptr);
     auto* hallway = dynamic_cast<HallwayWorld*>(world.get());
     return std::make_tuple(result.success, result.endTimeMs, result.replans, hallway->truePose().x,
                            hallway->truePose().y);

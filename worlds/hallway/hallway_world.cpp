@@ -49,6 +49,18 @@ bool isRear(int sensor) {
 
 }  // namespace
 
+const runtime::ModuleRoles& HallwayWorld::moduleRoles() {
+  static const runtime::ModuleRoles roles = [] {
+    auto name = [](Op op) { return std::string(kOperationNames[static_cast<int>(op)]); };
+    runtime::ModuleRoles r;
+    r.pathPlanners = {name(Op::PlanPath), name(Op::Replan)};
+    r.drivers = {name(Op::DrivePath)};
+    r.terminalFlags = {std::string(kFlagNames[kCollided])};
+    return r;
+  }();
+  return roles;
+}
+
 std::array<SonarMount, kSensorCount> defaultSonarRing(const Footprint& f) {
   const double hw = f.halfWidth;
   return {{

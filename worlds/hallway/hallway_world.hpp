@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "runtime/observable.hpp"
 #include "worlds/hallway/map.hpp"
 #include "worlds/hallway/occupancy_grid.hpp"
 #include "worlds/hallway/robot.hpp"
@@ -97,6 +98,9 @@ struct Echo {
 class HallwayWorld : public World {
  public:
   explicit HallwayWorld(Map map, HallwayParameters parameters = {});
+  // The world's observation refers back to it.
+  HallwayWorld(const HallwayWorld&) = delete;
+  HallwayWorld& operator=(const HallwayWorld&) = delete;
 
   // --- World
   void bind(const ir::Program& program, Random& random) override;
@@ -107,6 +111,11 @@ class HallwayWorld : public World {
   void sensorChanges(Millis now, std::vector<SensorChange>& out) override;
   void finished(Millis now, std::vector<FinishedOperation>& out) override;
   void halt() override;
+  runtime::Observable* observable() override { return &observation_; }
+
+  // The operations of the paper's path planner and driving module, and the
+  // flag after which nothing can be repaired (`collided`).
+  static const runtime::ModuleRoles& moduleRoles();
 
   // --- for drawing, statistics and tests
   const Map& map() const { return map_; }
@@ -143,6 +152,25 @@ class HallwayWorld : public World {
   void place(const Pose& pose, Random& random);
 
  private:
+  // What studies see of a run (runtime::Observable), in plain data: the
+  // accessors above, converted.
+  class Observation final : public runtime::Observable {
+   public:
+    explicit Observation(HallwayWorld& world) : world_(world) {}
+    const runtime::ModuleRoles& roles() const override { return moduleRoles(); }
+    const runtime::MapDrawing& map() const override;
+    std::string_view regionOf(runtime::MapPoint p) const override;
+    runtime::MapPoint truePosition() const override;
+    std::optional<runtime::MapPoint> collision() const override;
+    std::vector<runtime::PathSample> trajectory() const override;
+    void recordEchoes(bool on) override { world_.recordEchoes(on); }
+    std::vector<runtime::RangeEcho> echoes() const override;
+
+   private:
+    HallwayWorld& world_;
+    mutable std::optional<runtime::MapDrawing> drawing_;  // made when first asked for
+  };
+
   enum class Op : std::uint8_t {
     PlanPath,
     Replan,
@@ -249,6 +277,8 @@ class HallwayWorld : public World {
 
   // By ir::OperationId: which operation, and its parameters' names.
   std::vector<int> operationKinds_;
+
+  Observation observation_{*this};
 };
 
 // The default course, examples/hallway/course.map, from the installed tree
@@ -263,6 +293,6 @@ std::unique_ptr<HallwayWorld> makeHallway(const std::string& mapPath);
 
 namespace marie::worlds {
 // The world factory's entry point: a hallway::HallwayWorld behind the World
-// interface (dynamic_cast to it for the trajectories and echoes).
+// interface; its runs are seen through World::observable().
 std::unique_ptr<World> makeHallwayWorld(const std::string& mapPath);
 }  // namespace marie::worlds
