@@ -1,5 +1,5 @@
 // The PEGTL grammar of MARIE sources (.plan, .macro and .world files): one
-// empty struct per production, named and ordered like LANGUAGE.md sections 1-3 and 7.
+// empty struct per production, named and ordered like docs/reference.md sections 1-3 and docs/worlds.md.
 // Actions and error messages live in parse.cpp; this header is the grammar alone.
 #pragma once
 
@@ -15,7 +15,7 @@ namespace peg = tao::pegtl;
 // ---------------------------------------------------------------------------
 // 1. Files: whitespace, comments, identifiers, reserved words, literals
 
-// True for the reserved words of LANGUAGE.md section 1.
+// True for the reserved words of docs/reference.md section 1.
 bool isReservedWord(std::string_view word);
 
 // Marks a rule that is one whole token. The parser's control records where

@@ -13,7 +13,7 @@
 
 namespace marie::grammar {
 
-// The reserved words of LANGUAGE.md section 1, dispatched on the first letter
+// The reserved words of docs/reference.md section 1, dispatched on the first letter
 // because this runs for every identifier.
 bool isReservedWord(std::string_view w) {
   if (w.size() < 2 || w.size() > 11) return false;

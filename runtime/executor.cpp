@@ -1,4 +1,4 @@
-// The executor of LANGUAGE.md sections 5 and 6. Nodes live in one flat vector
+// The executor of docs/runtime.md. Nodes live in one flat vector
 // (the program's trees first, macro instances appended as the planner inserts
 // them); conditions are bitsets; a flag change re-checks only the during
 // conditions that mention that flag.
@@ -354,7 +354,7 @@ bool Executor::takeChanged() {
 }
 
 // Fails, highest first, every running node whose own during mentions a
-// changed flag and no longer holds (LANGUAGE.md section 5).
+// changed flag and no longer holds (docs/runtime.md, "Starting, completing, failing").
 void Executor::checkDuring() {
   while (takeChanged()) {
     // Failing a node may change flags again (its parent reacts): take this

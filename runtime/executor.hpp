@@ -1,5 +1,5 @@
 // The executor: runs a program's mission against a world with an on-line
-// planner, tick by tick (LANGUAGE.md sections 5 and 6).
+// planner, tick by tick (docs/runtime.md).
 #pragma once
 
 #include <atomic>

@@ -1,4 +1,4 @@
-// The planner strategies of LANGUAGE.md section 5. Macro preconditions and
+// The planner strategies of docs/runtime.md, "The on-line planner". Macro preconditions and
 // effects are bitsets, and a library index maps each goal literal to the
 // macros that achieve it, so that a choice does not scan the whole library.
 #include "runtime/planner.hpp"

@@ -1,4 +1,4 @@
-// The on-line planner behind one small interface (LANGUAGE.md section 5):
+// The on-line planner behind one small interface (docs/runtime.md, "The on-line planner"):
 // given the goals of a node that can go no further, choose a macro.
 #pragma once
 

@@ -9,7 +9,7 @@ namespace marie::runtime {
 
 using Random = std::mt19937_64;
 
-// A uniform index in [0, n); draws nothing when n is 1 (LANGUAGE.md section 5).
+// A uniform index in [0, n); draws nothing when n is 1 (docs/runtime.md, "The on-line planner").
 inline std::uint64_t drawIndex(Random& random, std::uint64_t n) {
   if (n <= 1) return 0;
   return std::uniform_int_distribution<std::uint64_t>(0, n - 1)(random);

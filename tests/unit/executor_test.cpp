@@ -1,4 +1,4 @@
-// The execution rules of LANGUAGE.md section 5, one case each, with the plan
+// The execution rules of docs/runtime.md, one case each, with the plan
 // inline and the trace asserted.
 #include <doctest/doctest.h>
 

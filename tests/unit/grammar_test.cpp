@@ -61,7 +61,7 @@ TEST_CASE("the grammar has no left recursion and no empty loops") {
 }
 
 TEST_CASE("reserved words") {
-  // LANGUAGE.md section 1.
+  // docs/reference.md section 1.
   for (const char* word :
        {"import",  "flags", "sensors", "enum",     "operation",   "mission",     "macro",
         "world",   "and",   "or",      "action",   "simple",      "elementary",  "initial",

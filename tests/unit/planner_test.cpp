@@ -1,4 +1,4 @@
-// The planner strategies of LANGUAGE.md section 5 against hand-set statuses,
+// The planner strategies of docs/runtime.md ("The on-line planner") against hand-set statuses,
 // and the remote planner over loopback.
 #include <atomic>
 #include <thread>

@@ -16,7 +16,7 @@ using namespace marie::testing;
 
 namespace {
 
-// The plan of LANGUAGE.md section 7's example world.
+// The plan of the example world in docs/worlds.md, "Scripted worlds".
 constexpr const char* kPlan = R"(
 flags { path_found }
 sensors { obstacle }

@@ -1,4 +1,4 @@
-// The scripted world (LANGUAGE.md section 7) against the World interface:
+// The scripted world (docs/worlds.md) against the World interface:
 // every rule of its semantics, and every check of its file against the plan.
 #include <doctest/doctest.h>
 
