@@ -87,6 +87,12 @@ std::string_view typeName(ir::TypeKind kind) {
   return ir::typeKindName(kind);
 }
 
+std::string withArticle(std::string_view name) {
+  const bool vowel =
+      !name.empty() && std::string_view("aeiou").find(name[0]) != std::string_view::npos;
+  return (vowel ? "an " : "a ") + std::string(name);
+}
+
 bool builtinType(std::string_view name, ir::TypeKind& kind) {
   for (ir::TypeKind k :
        {ir::TypeKind::Bool, ir::TypeKind::Int, ir::TypeKind::Number, ir::TypeKind::String,
@@ -156,8 +162,8 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
   const Unit* unit = findUnit(value.text);
   if (unit->dimension != type.kind) {
     diags.wrong_dimension(value.span, fmt::format("{} {}", value.number, value.text),
-                          typeName(unit->dimension), parameter, typeName(type.kind),
-                          unitList(type.kind));
+                          withArticle(typeName(unit->dimension)), parameter,
+                          withArticle(typeName(type.kind)), unitList(type.kind));
     return false;
   }
   out.number = value.number * unit->toSi;

@@ -28,6 +28,9 @@ std::string foundValue(const ast::Value& value);
 // The name of a built-in type (`length`, ...), or empty for an enum.
 std::string_view typeName(ir::TypeKind kind);
 
+// The name with its article, as a message says it: `a length`, `an angle`.
+std::string withArticle(std::string_view name);
+
 // Looks a built-in type name up; false when `name` is not one.
 bool builtinType(std::string_view name, ir::TypeKind& kind);
 

@@ -291,8 +291,9 @@ class ScriptChecker {
           return std::nullopt;
         }
         if (unit->dimension != type.kind) {
-          diags_.wrong_dimension(value.span, quantityText(value), typeName(unit->dimension),
-                                 argument.name.text, typeName(type.kind), unitList(type.kind));
+          diags_.wrong_dimension(value.span, quantityText(value),
+                                 withArticle(typeName(unit->dimension)), argument.name.text,
+                                 withArticle(typeName(type.kind)), unitList(type.kind));
           return std::nullopt;
         }
         out.number = value.number * unit->toSi;
@@ -313,8 +314,9 @@ class ScriptChecker {
       return std::nullopt;
     }
     if (unit->dimension != ir::TypeKind::Duration) {
-      diags_.wrong_dimension(value.span, quantityText(value), typeName(unit->dimension), what,
-                             "duration", unitList(ir::TypeKind::Duration));
+      diags_.wrong_dimension(value.span, quantityText(value),
+                             withArticle(typeName(unit->dimension)), what, "a duration",
+                             unitList(ir::TypeKind::Duration));
       return std::nullopt;
     }
     if (value.number < 0) {
