@@ -19,9 +19,8 @@
 
 #include "driver/command.hpp"
 #include "driver/options.hpp"
-#include "study/experiment.hpp"
-#include "worlds/hallway/hallway_world.hpp"
 #include "runtime/planner.hpp"
+#include "study/experiment.hpp"
 #include "study/report.hpp"
 #include "worlds/worlds.hpp"
 
@@ -92,14 +91,6 @@ bool parseShard(const std::string& text, std::uint64_t& k, std::uint64_t& n) {
   }
 }
 
-// The map of a hallway world spec, for the report; null for other worlds.
-std::unique_ptr<worlds::hallway::Map> mapOf(const std::string& worldSpec) {
-  if (worldSpec != "hallway" && !worldSpec.starts_with("hallway:")) return nullptr;
-  std::string path = worldSpec == "hallway" ? worlds::hallway::defaultMapPath()
-                                            : worldSpec.substr(std::string("hallway:").size());
-  return std::make_unique<worlds::hallway::Map>(worlds::hallway::loadMap(path));
-}
-
 // Progress on stderr, redrawn in place: only for a terminal.
 class ProgressBar {
  public:
@@ -150,8 +141,8 @@ int printSummary(const std::vector<std::string>& strategies,
   }
   if (!reportDir.empty()) {
     try {
-      std::unique_ptr<worlds::hallway::Map> map = mapOf(world);
-      study::report::ExperimentReport report{command, summaries, &records, map.get()};
+      std::optional<runtime::MapDrawing> map = worlds::mapDrawing(world);
+      study::report::ExperimentReport report{command, summaries, &records, map ? &*map : nullptr};
       study::report::writeExperimentReport(reportDir, report);
     } catch (const std::exception& e) {
       std::cerr << "marie experiment: cannot write the report: " << e.what() << "\n";
@@ -209,7 +200,9 @@ int runExperiment(const ExperimentOptions& o) {
       return kUsageError;
     }
   }
-  // Made once here so that a bad spec is reported once, with its diagnostics.
+  // Made once here so that a bad spec is reported once, with its diagnostics;
+  // it names the operations the trials are classified by.
+  ex::ClassifyOptions classify;
   {
     Diagnostics worldDiags;
     std::unique_ptr<runtime::World> world =
@@ -220,6 +213,7 @@ int runExperiment(const ExperimentOptions& o) {
       std::cerr << renderText(compilation->sources, worldDiags, render);
     }
     if (!world) return kWorldError;
+    classify = ex::classifyOptionsFor(*world);
   }
   std::FILE* output = nullptr;
   if (!o.output.empty()) {
@@ -231,7 +225,7 @@ int runExperiment(const ExperimentOptions& o) {
     }
   }
 
-  ex::PlanIndex index(program, ex::ClassifyOptions{});
+  ex::PlanIndex index(program, classify);
   ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
     SourceManager sources;  // each trial reads its own copy of a world file
     Diagnostics diags;

@@ -14,12 +14,18 @@
 
 #include <fmt/format.h>
 
-#include "worlds/hallway/hallway_world.hpp"
 #include "runtime/planner.hpp"
 
 namespace marie::study::experiment {
 
 // ---------------------------------------------------------------- plan index
+
+ClassifyOptions classifyOptionsFor(runtime::World& world) {
+  ClassifyOptions options;
+  if (const runtime::Observable* observable = world.observable())
+    options.roles = observable->roles();
+  return options;
+}
 
 PlanIndex::PlanIndex(const ir::Program& program, const ClassifyOptions& options)
     : program_(program), options_(options) {
@@ -29,14 +35,14 @@ PlanIndex::PlanIndex(const ir::Program& program, const ClassifyOptions& options)
   operationRole_.reserve(program.operations.size());
   for (const ir::Operation& op : program.operations) {
     std::string_view name = program.str(op.name);
-    operationRole_.push_back(named(options_.pathPlannerOperations, name) ? Role::PathPlanner
-                             : named(options_.driverOperations, name)    ? Role::Driver
-                                                                         : Role::OtherLeaf);
+    operationRole_.push_back(named(options_.roles.pathPlanners, name) ? Role::PathPlanner
+                             : named(options_.roles.drivers, name)    ? Role::Driver
+                                                                      : Role::OtherLeaf);
   }
   terminal_.assign(program.flags.size(), false);
   for (ir::FlagId f = 0; f < program.flags.size(); ++f) {
     std::string name(program.str(program.flags[f].name));
-    terminal_[f] = program.flags[f].sensor && named(options_.terminalFlags, name);
+    terminal_[f] = program.flags[f].sensor && named(options_.roles.terminalFlags, name);
     flags_.emplace(std::move(name), f);
   }
   for (ir::MacroId m = 0; m < program.macros.size(); ++m) {
@@ -328,10 +334,12 @@ TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
   record.index = spec.index;
   record.seed = trialSeed(spec.experimentSeed, spec.index);
 
-  std::unique_ptr<runtime::Planner> planner = runtime::makePlanner(spec.strategy, program, spec.planners);
+  std::unique_ptr<runtime::Planner> planner =
+      runtime::makePlanner(spec.strategy, program, spec.planners);
   std::unique_ptr<runtime::World> world = makeWorld();
   if (!world)
-    throw runtime::WorldError("the world could not be made for trial " + std::to_string(spec.index));
+    throw runtime::WorldError("the world could not be made for trial " +
+                              std::to_string(spec.index));
   TrialObserver observer(index);
   runtime::RunOptions options;
   options.seed = record.seed;
@@ -342,18 +350,18 @@ TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
   observer.fill(record);
   record.plannerSeconds = result.plannerSeconds;
 
-  if (const auto* hallway = dynamic_cast<const worlds::hallway::HallwayWorld*>(world.get())) {
-    record.collided = hallway->collided();
+  if (const runtime::Observable* seen = world->observable()) {
+    std::optional<runtime::MapPoint> collision = seen->collision();
+    record.collided = collision.has_value();
+    std::vector<runtime::PathSample> samples = seen->trajectory();
     std::vector<Point> path;
-    path.reserve(hallway->trajectory().size());
-    for (const worlds::hallway::TrajectorySample& s : hallway->trajectory()) {
-      path.push_back({static_cast<float>(s.truePose.x), static_cast<float>(s.truePose.y)});
+    path.reserve(samples.size());
+    for (const runtime::PathSample& s : samples) {
+      path.push_back({static_cast<float>(s.truth.x), static_cast<float>(s.truth.y)});
     }
     record.trajectory = simplify(path, 0.03);
     if (!record.success) {
-      worlds::hallway::Vec2 at =
-          hallway->collided() ? hallway->collisionPoint() : hallway->truePose().position();
-      std::string_view region = hallway->regionOf(at);
+      std::string_view region = seen->regionOf(collision ? *collision : seen->truePosition());
       record.failureRegion = region.empty() ? "outside" : std::string(region);
     }
   }

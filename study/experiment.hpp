@@ -19,21 +19,25 @@
 
 #include "ir/ir.hpp"
 #include "runtime/executor.hpp"
+#include "runtime/observable.hpp"
 #include "runtime/planner.hpp"
 #include "runtime/trace.hpp"
 #include "runtime/world.hpp"
 
 namespace marie::study::experiment {
 
-// Which operations play the paper's modules, by name (stdlib_macros/hallway.macro).
+// How trials are classified. The world names the operations that play the
+// paper's modules and the flags that end every repair; a world that names
+// none gives no retries, no steps by step and no frozen failure node.
 struct ClassifyOptions {
-  std::vector<std::string> pathPlannerOperations{"plan_path", "replan"};
-  std::vector<std::string> driverOperations{"drive_path"};
-  // Failure reasons of a driver leaf that mean "interrupted on the way".
+  runtime::ModuleRoles roles;
+  // Failure reasons of a driver leaf that mean "interrupted on the way": its
+  // during condition broke (docs/experiment.md, "step by step").
   std::vector<std::string> driverInterruptReasons{"during"};
-  // Sensor flags after whose rise nothing can be repaired (the robot hit a wall).
-  std::vector<std::string> terminalFlags{"collided"};
 };
+// The options for trials in worlds like `world`: its roles when it is
+// observable (runtime::Observable::roles()), none otherwise.
+ClassifyOptions classifyOptionsFor(runtime::World& world);
 
 // A point of a trajectory, in metres.
 struct Point {

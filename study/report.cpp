@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -16,8 +17,7 @@ namespace {
 
 using experiment::StrategySummary;
 using experiment::TrialRecord;
-using worlds::hallway::Map;
-using worlds::hallway::Material;
+using runtime::MapDrawing;
 
 std::string escape(std::string_view text) {
   std::string out;
@@ -42,20 +42,9 @@ std::string escape(std::string_view text) {
   return out;
 }
 
-std::string_view materialColour(Material m) {
-  switch (m) {
-    case Material::Brick:
-      return "#b5562f";
-    case Material::Plaster:
-      return "#9a9a9a";
-    case Material::Wood:
-      return "#8b5a2b";
-    case Material::Glass:
-      return "#3fa7d6";
-    case Material::Metal:
-      return "#1d2f6f";
-  }
-  return "#000";
+// The colour of a line or block; a style the map does not list draws black.
+std::string_view colour(const MapDrawing& map, std::size_t style) {
+  return style < map.styles.size() ? std::string_view(map.styles[style].colour) : "#000";
 }
 
 // Metres to pixels, with a margin around the map's bounds.
@@ -64,11 +53,11 @@ struct Frame {
   double margin = 20;
   double minX = 0, maxY = 0;
   double width = 0, height = 0;
-  explicit Frame(const Map& map, double pixelsPerMetre = 40) : scale(pixelsPerMetre) {
-    minX = map.bounds.min.x();
-    maxY = map.bounds.max.y();
-    width = (map.bounds.max.x() - minX) * scale + 2 * margin;
-    height = (maxY - map.bounds.min.y()) * scale + 2 * margin;
+  explicit Frame(const MapDrawing& map, double pixelsPerMetre = 40) : scale(pixelsPerMetre) {
+    minX = map.bounds.min.x;
+    maxY = map.bounds.max.y;
+    width = (map.bounds.max.x - minX) * scale + 2 * margin;
+    height = (maxY - map.bounds.min.y) * scale + 2 * margin;
   }
   double x(double mx) const { return margin + (mx - minX) * scale; }
   double y(double my) const { return margin + (maxY - my) * scale; }
@@ -77,6 +66,8 @@ struct Frame {
 void appendPoint(std::string& out, const Frame& f, double x, double y) {
   out += fmt::format("{:.1f},{:.1f} ", f.x(x), f.y(y));
 }
+
+constexpr double kLegendEntry = 95;  // pixels from one legend entry to the next
 
 constexpr std::string_view kMapStyle =
     "<style>"
@@ -90,55 +81,51 @@ constexpr std::string_view kMapStyle =
     ".end{stroke:none}"
     "</style>";
 
-// Regions, walls, obstacles and named points.
-void drawMap(std::string& out, const Map& map, const Frame& f) {
-  for (const worlds::hallway::Region& r : map.regions) {
+// Areas, blocks and lines.
+void drawMap(std::string& out, const MapDrawing& map, const Frame& f) {
+  for (const MapDrawing::Area& a : map.areas) {
     out += fmt::format(
         "<rect class=\"region\" x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\"/>",
-        f.x(r.rect.min.x()), f.y(r.rect.max.y()), (r.rect.max.x() - r.rect.min.x()) * f.scale,
-        (r.rect.max.y() - r.rect.min.y()) * f.scale);
+        f.x(a.rect.min.x), f.y(a.rect.max.y), (a.rect.max.x - a.rect.min.x) * f.scale,
+        (a.rect.max.y - a.rect.min.y) * f.scale);
     out += fmt::format("<text class=\"rlabel\" x=\"{:.1f}\" y=\"{:.1f}\">{}</text>",
-                       f.x(r.rect.min.x()) + 4, f.y(r.rect.max.y()) + 15, escape(r.name));
+                       f.x(a.rect.min.x) + 4, f.y(a.rect.max.y) + 15, escape(a.name));
   }
-  for (const worlds::hallway::Obstacle& o : map.obstacles) {
+  for (const MapDrawing::Block& b : map.blocks) {
     out += fmt::format(
         "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
         "fill=\"{}\"><title>{}</title></rect>",
-        f.x(o.rect.min.x()), f.y(o.rect.max.y()), (o.rect.max.x() - o.rect.min.x()) * f.scale,
-        (o.rect.max.y() - o.rect.min.y()) * f.scale, materialColour(o.material), escape(o.label));
+        f.x(b.rect.min.x), f.y(b.rect.max.y), (b.rect.max.x - b.rect.min.x) * f.scale,
+        (b.rect.max.y - b.rect.min.y) * f.scale, colour(map, b.style), escape(b.label));
   }
-  for (const worlds::hallway::Wall& w : map.walls) {
-    if (w.obstacle) continue;  // drawn filled above
+  for (const MapDrawing::Line& l : map.lines) {
     out += fmt::format(
         "<line class=\"wall\" x1=\"{:.1f}\" y1=\"{:.1f}\" x2=\"{:.1f}\" y2=\"{:.1f}\" "
         "stroke=\"{}\"/>",
-        f.x(w.segment.a.x()), f.y(w.segment.a.y()), f.x(w.segment.b.x()), f.y(w.segment.b.y()),
-        materialColour(w.material));
+        f.x(l.a.x), f.y(l.a.y), f.x(l.b.x), f.y(l.b.y), colour(map, l.style));
   }
 }
 
-void drawPoints(std::string& out, const Map& map, const Frame& f) {
-  for (const worlds::hallway::NamedPoint& p : map.points) {
-    bool start = p.name == "start";
+void drawPlaces(std::string& out, const MapDrawing& map, const Frame& f) {
+  for (const MapDrawing::Place& p : map.places) {
     out += fmt::format(
         "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"6\" fill=\"{}\" stroke=\"#fff\" "
         "stroke-width=\"1.5\"/>",
-        f.x(p.pose.x), f.y(p.pose.y), start ? "#2a9d55" : "#222");
+        f.x(p.at.x), f.y(p.at.y), p.start ? "#2a9d55" : "#222");
     out += fmt::format("<text class=\"plabel\" x=\"{:.1f}\" y=\"{:.1f}\">{}</text>",
-                       f.x(p.pose.x) + 8, f.y(p.pose.y) - 8, escape(p.name));
+                       f.x(p.at.x) + 8, f.y(p.at.y) - 8, escape(p.name));
   }
 }
 
-void drawMaterialLegend(std::string& out, double x, double y) {
-  constexpr Material kMaterials[] = {Material::Brick, Material::Plaster, Material::Wood,
-                                     Material::Glass, Material::Metal};
-  for (Material m : kMaterials) {
+// One entry per style, kLegendEntry apart; the caller places what follows.
+void drawStyleLegend(std::string& out, const MapDrawing& map, double x, double y) {
+  for (const MapDrawing::Style& style : map.styles) {
     out += fmt::format(
         "<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{2:.1f}\" y2=\"{1:.1f}\" stroke=\"{3}\" "
         "stroke-width=\"4\"/>"
         "<text class=\"rlabel\" x=\"{4:.1f}\" y=\"{5:.1f}\">{6}</text>",
-        x, y, x + 20, materialColour(m), x + 25, y + 4, worlds::hallway::materialName(m));
-    x += 95;
+        x, y, x + 20, style.colour, x + 25, y + 4, escape(style.name));
+    x += kLegendEntry;
   }
 }
 
@@ -150,7 +137,7 @@ std::string openSvg(double width, double height) {
 }
 
 // The map with every trial of one strategy drawn on it.
-std::string trialsSvg(const Map& map, const std::string& strategy,
+std::string trialsSvg(const MapDrawing& map, const std::string& strategy,
                       const std::vector<TrialRecord>& records) {
   Frame f(map);
   constexpr double kLegend = 30;
@@ -177,9 +164,9 @@ std::string trialsSvg(const Map& map, const std::string& strategy,
     out += fmt::format("<circle class=\"end\" cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"2.5\" fill=\"{}\"/>",
                        f.x(p.x), f.y(p.y), r.cut.empty() ? "#d62828" : "#8e44ad");
   }
-  drawPoints(out, map, f);
-  drawMaterialLegend(out, f.margin, f.height + 12);
-  double x = f.margin + 5 * 95;
+  drawPlaces(out, map, f);
+  drawStyleLegend(out, map, f.margin, f.height + 12);
+  double x = f.margin + kLegendEntry * static_cast<double>(map.styles.size());
   for (auto [label, colour] :
        {std::pair{"success", "#2a9d55"}, {"failure", "#d62828"}, {"max time", "#8e44ad"}}) {
     out += fmt::format(
@@ -187,7 +174,7 @@ std::string trialsSvg(const Map& map, const std::string& strategy,
         "stroke-width=\"3\"/>"
         "<text class=\"rlabel\" x=\"{4:.1f}\" y=\"{5:.1f}\">{6}</text>",
         x, f.height + 12, x + 20, colour, x + 25, f.height + 16, label);
-    x += 95;
+    x += kLegendEntry;
   }
   out += "</svg>";
   return out;
@@ -323,11 +310,11 @@ void writeExperimentReport(const std::string& dir, const ExperimentReport& repor
   if (!file) throw std::runtime_error("cannot write `" + path + "`");
 }
 
-std::string runSvg(const worlds::hallway::HallwayWorld& world,
-                   const std::vector<ReplanRecorder::Mark>& marks, const std::string& title) {
-  const Map& map = world.map();
+std::string runSvg(const runtime::Observable& world, const std::vector<ReplanRecorder::Mark>& marks,
+                   const std::string& title) {
+  const MapDrawing& map = world.map();
   Frame f(map);
-  const auto& samples = world.trajectory();
+  const std::vector<runtime::PathSample> samples = world.trajectory();
   constexpr double kHeader = 30, kLine = 16;
   double listHeight = 40 + kLine * static_cast<double>(marks.size());
   std::string out = openSvg(f.width, kHeader + f.height + listHeight);
@@ -342,16 +329,16 @@ std::string runSvg(const worlds::hallway::HallwayWorld& world,
   drawMap(out, map, f);
   // Echoes as dots where each reading ended (max-range readings have none);
   // every third sensor cycle keeps the file small on long runs.
-  for (const worlds::hallway::Echo& e : world.echoes()) {
+  for (const runtime::RangeEcho& e : world.echoes()) {
     if (e.maxRange || (e.t / 100) % 3 != 0) continue;
     out += fmt::format(
         "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"1.3\" fill=\"{}\" fill-opacity=\".45\"/>",
-        f.x(e.to.x()), f.y(e.to.y()), e.wide ? "#e08a2c" : "#8e44ad");
+        f.x(e.to.x), f.y(e.to.y), e.wide ? "#e08a2c" : "#8e44ad");
   }
   if (samples.size() >= 2) {
     std::vector<experiment::Point> truth, belief;
-    for (const worlds::hallway::TrajectorySample& s : samples) {
-      truth.push_back({float(s.truePose.x), float(s.truePose.y)});
+    for (const runtime::PathSample& s : samples) {
+      truth.push_back({float(s.truth.x), float(s.truth.y)});
       belief.push_back({float(s.estimate.x), float(s.estimate.y)});
     }
     for (auto [cls, points] : {std::pair{"truth", &truth}, {"belief", &belief}}) {
@@ -362,30 +349,28 @@ std::string runSvg(const worlds::hallway::HallwayWorld& world,
       out += "/>";
     }
   }
-  if (world.collided()) {
-    worlds::hallway::Vec2 c = world.collisionPoint();
+  if (std::optional<runtime::MapPoint> c = world.collision()) {
     out += fmt::format(
         "<path d=\"M{0:.1f} {1:.1f}l10 10m0 -10l-10 10\" transform=\"translate(-5,-5)\" "
         "stroke=\"#d62828\" stroke-width=\"3\"/>",
-        f.x(c.x()), f.y(c.y()));
+        f.x(c->x), f.y(c->y));
   }
   // Replan marks at the robot's true position at that time.
   for (std::size_t i = 0; i < marks.size(); ++i) {
-    auto at =
-        std::lower_bound(samples.begin(), samples.end(), marks[i].t,
-                         [](const worlds::hallway::TrajectorySample& s, Millis t) { return s.t < t; });
+    auto at = std::lower_bound(samples.begin(), samples.end(), marks[i].t,
+                               [](const runtime::PathSample& s, Millis t) { return s.t < t; });
     if (at == samples.end()) {
       if (samples.empty()) continue;
       at = samples.end() - 1;
     }
-    double x = f.x(at->truePose.x), y = f.y(at->truePose.y);
+    double x = f.x(at->truth.x), y = f.y(at->truth.y);
     out += fmt::format(
         "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"8\" fill=\"#c0392b\" fill-opacity=\".85\"/>"
         "<text class=\"mark\" x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>",
         x, y, x, y + 4, i + 1);
   }
-  drawPoints(out, map, f);
-  drawMaterialLegend(out, f.margin, f.height + 8);
+  drawPlaces(out, map, f);
+  drawStyleLegend(out, map, f.margin, f.height + 8);
   double y = f.height + 30;
   out += fmt::format(
       "<text class=\"list\" x=\"{}\" y=\"{:.1f}\">black: true path; dashed blue: dead-reckoned "
@@ -402,20 +387,20 @@ std::string runSvg(const worlds::hallway::HallwayWorld& world,
 }
 
 bool RunDrawing::attach(runtime::World& world, std::string& error) {
-  auto* hallway = dynamic_cast<worlds::hallway::HallwayWorld*>(&world);
-  if (hallway == nullptr) {
+  runtime::Observable* observable = world.observable();
+  if (observable == nullptr) {
     error = "--svg draws runs of the hallway world only (use --world hallway or hallway:MAP)";
     return false;
   }
-  hallway->recordEchoes(true);
-  world_ = hallway;
+  observable->recordEchoes(true);
+  world_ = observable;
   return true;
 }
 
 bool RunDrawing::write(const std::string& path, const std::string& title,
                        std::string& error) const {
   if (world_ == nullptr) {
-    error = "no hallway run to draw";
+    error = "no run to draw: attach() found no observable world";
     return false;
   }
   std::ofstream file(path, std::ios::binary);

@@ -1,14 +1,16 @@
-// Pictures of hallway runs: the experiment's HTML report (map with every
-// trial's true path, strategy comparison, summary table) and the SVG of a
-// single `marie run`. Self-contained: inline SVG, no external assets.
+// Pictures of runs: the experiment's HTML report (map with every trial's true
+// path, strategy comparison, summary table) and the SVG of a single `marie
+// run`, drawn from what a world shows through runtime::Observable.
+// Self-contained: inline SVG, no external assets.
 #pragma once
 
 #include <string>
 #include <vector>
 
-#include "study/experiment.hpp"
-#include "worlds/hallway/hallway_world.hpp"
+#include "runtime/observable.hpp"
 #include "runtime/trace.hpp"
+#include "runtime/world.hpp"
+#include "study/experiment.hpp"
 
 namespace marie::study::report {
 
@@ -16,7 +18,7 @@ struct ExperimentReport {
   std::string command;  // how the experiment was run, shown at the top
   std::vector<experiment::StrategySummary> summaries;
   const std::vector<experiment::TrialRecord>* records = nullptr;
-  const worlds::hallway::Map* map = nullptr;  // null: no map to draw on
+  const runtime::MapDrawing* map = nullptr;  // null: no map to draw on
 };
 
 std::string experimentHtml(const ExperimentReport& report);
@@ -37,23 +39,23 @@ class ReplanRecorder : public TraceSink {
   std::vector<Mark> marks;
 };
 
-// One run on its map: the true and the estimated path, the sonar echoes (when
+// One run on its map: the true and the estimated path, the range echoes (when
 // the world recorded them) and the replan marks at the robot's true position.
-std::string runSvg(const worlds::hallway::HallwayWorld& world,
-                   const std::vector<ReplanRecorder::Mark>& marks, const std::string& title);
+std::string runSvg(const runtime::Observable& world, const std::vector<ReplanRecorder::Mark>& marks,
+                   const std::string& title);
 
-// `marie run --svg FILE`: arms a hallway world to record its echoes, collects
-// the replan events, and writes the picture once the run is over.
+// `marie run --svg FILE`: arms an observable world to record its echoes,
+// collects the replan events, and writes the picture once the run is over.
 class RunDrawing {
  public:
-  // False (with `error` set) when `world` is not the hallway simulation.
+  // False (with `error` set) when `world` shows no map and path to draw.
   bool attach(runtime::World& world, std::string& error);
   TraceSink* sink() { return &recorder_; }
   // False (with `error` set) when the file cannot be written.
   bool write(const std::string& path, const std::string& title, std::string& error) const;
 
  private:
-  const worlds::hallway::HallwayWorld* world_ = nullptr;
+  const runtime::Observable* world_ = nullptr;
   ReplanRecorder recorder_;
 };
 

@@ -37,6 +37,14 @@ class DefaultWorld final : public World {
   std::vector<FinishedOperation> done_;  // started, to be reported in the same tick
 };
 
+// The map file of a hallway spec (empty: the default course), or none when
+// `spec` is not one.
+std::optional<std::string> hallwayMap(const std::string& spec) {
+  if (spec == kHallway) return std::string();
+  if (spec.starts_with(std::string(kHallway) + ":")) return spec.substr(kHallway.size() + 1);
+  return std::nullopt;
+}
+
 bool isWorldFile(const std::string& spec) {
   std::error_code error;
   return spec.ends_with(".world") || std::filesystem::is_regular_file(spec, error);
@@ -60,10 +68,9 @@ std::unique_ptr<World> makeWorld(const std::string& spec, const ir::Program& pro
     }
     return makeExecWorld(command, program, options.exec);
   }
-  if (spec == kHallway || spec.starts_with(std::string(kHallway) + ":")) {
-    std::string map = spec.size() > kHallway.size() ? spec.substr(kHallway.size() + 1) : "";
+  if (std::optional<std::string> map = hallwayMap(spec)) {
     try {
-      return makeHallwayWorld(map);  // an empty map: the default course
+      return makeHallwayWorld(*map);  // an empty map: the default course
     } catch (const WorldError& error) {
       diags.world_setup_failed(Span{}, kHallway, error.what());
       return nullptr;
@@ -72,6 +79,13 @@ std::unique_ptr<World> makeWorld(const std::string& spec, const ir::Program& pro
   if (isWorldFile(spec)) return loadScriptedWorld(spec, program, sources, diags);
   diags.unknown_world(Span{}, spec, kValidForms);
   return nullptr;
+}
+
+std::optional<runtime::MapDrawing> mapDrawing(const std::string& spec) {
+  std::optional<std::string> map = hallwayMap(spec);
+  if (!map) return std::nullopt;
+  std::unique_ptr<World> world = makeHallwayWorld(*map);
+  return world->observable()->map();
 }
 
 }  // namespace marie::worlds

@@ -4,10 +4,12 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
-#include "ir/ir.hpp"
 #include "diagnostics/diagnostic.hpp"
+#include "ir/ir.hpp"
+#include "runtime/observable.hpp"
 #include "worlds/exec_world.hpp"
 #include "worlds/world.hpp"
 
@@ -28,5 +30,12 @@ std::unique_ptr<World> makeDefaultWorld();
 std::unique_ptr<World> makeWorld(const std::string& spec, const ir::Program& program,
                                  SourceManager& sources, Diagnostics& diags,
                                  const WorldOptions& options = {});
+
+// The map a world spec's runs are drawn on, for pictures made after the runs
+// (`marie experiment merge` has no program to make a world for): the hallway
+// course; none for the other worlds, which are not made, so that no process
+// starts and no world file is read. Throws WorldError when the hallway map
+// cannot be read.
+std::optional<runtime::MapDrawing> mapDrawing(const std::string& spec);
 
 }  // namespace marie::worlds

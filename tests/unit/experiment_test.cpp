@@ -72,6 +72,15 @@ struct Compiled {
   const ir::Program& program() const { return *compilation.program; }
 };
 
+// The roles of kPlan's operations, named as the hallway world names its own.
+ex::ClassifyOptions tripRoles() {
+  ex::ClassifyOptions options;
+  options.roles.pathPlanners = {"plan_path"};
+  options.roles.drivers = {"drive_path"};
+  options.roles.terminalFlags = {"collided"};
+  return options;
+}
+
 // Builds traces event by event, as the executor would emit them.
 struct TraceBuilder {
   std::vector<TraceEvent> events;
@@ -121,8 +130,9 @@ struct TraceBuilder {
     events.push_back(e);
     return *this;
   }
-  ex::TrialRecord classify(const ir::Program& program) const {
-    ex::PlanIndex index(program, ex::ClassifyOptions{});
+  ex::TrialRecord classify(const ir::Program& program,
+                           const ex::ClassifyOptions& options = tripRoles()) const {
+    ex::PlanIndex index(program, options);
     ex::TrialObserver observer(index);
     for (const TraceEvent& e : events) observer.event(e);
     ex::TrialRecord record;
@@ -153,7 +163,7 @@ TEST_CASE("experiment: the Wilson score interval matches published values") {
 
 TEST_CASE("experiment: node paths resolve through macro instances to their operations") {
   Compiled c(kPlan);
-  ex::PlanIndex index(c.program(), ex::ClassifyOptions{});
+  ex::PlanIndex index(c.program(), tripRoles());
   using Role = ex::PlanIndex::Role;
   CHECK(index.resolve("trip").role == Role::Composite);
   CHECK(index.resolve("trip/plan_path").role == Role::PathPlanner);
@@ -164,6 +174,47 @@ TEST_CASE("experiment: node paths resolve through macro instances to their opera
   CHECK(index.resolve("trip/drive_on/drive_path").inMacro);
   CHECK(index.resolve("trip/nowhere").role == Role::Unknown);
   CHECK(index.resolve("other/plan_path").role == Role::Unknown);
+}
+
+TEST_CASE("experiment: the world names the operations that play the paper's modules") {
+  Compiled c(kPlan);
+  using Role = ex::PlanIndex::Role;
+  SourceManager sources;
+  Diagnostics diags;
+  std::unique_ptr<runtime::World> hallway =
+      worlds::makeWorld("hallway", c.program(), sources, diags);
+  REQUIRE(hallway);
+  ex::ClassifyOptions named = ex::classifyOptionsFor(*hallway);
+  CHECK(named.roles.pathPlanners == std::vector<std::string>{"plan_path", "replan"});
+  CHECK(named.roles.drivers == std::vector<std::string>{"drive_path"});
+  CHECK(named.roles.terminalFlags == std::vector<std::string>{"collided"});
+  ex::PlanIndex index(c.program(), named);
+  CHECK(index.resolve("trip/plan_path").role == Role::PathPlanner);
+  CHECK(index.resolve("trip/drive_on/drive_path").role == Role::Driver);
+  CHECK(index.terminal(*index.flag("collided")));
+
+  // A world that shows nothing names no modules: a path found after the
+  // planner's macros is then no retry.
+  ex::ClassifyOptions unnamed = ex::classifyOptionsFor(*worlds::makeDefaultWorld());
+  CHECK(unnamed.roles.pathPlanners.empty());
+  CHECK(unnamed.roles.drivers.empty());
+  CHECK(unnamed.roles.terminalFlags.empty());
+  ex::PlanIndex bare(c.program(), unnamed);
+  CHECK(bare.resolve("trip/plan_path").role == Role::OtherLeaf);
+  CHECK_FALSE(bare.terminal(*bare.flag("collided")));
+  TraceBuilder trace;
+  trace.start(0, "trip")
+      .start(0, "trip/plan_path")
+      .fail(1.5, "trip/plan_path", "operation")
+      .replan(1.5, "trip", {"path_found"}, "rescan")
+      .start(1.5, "trip/rescan")
+      .start(1.5, "trip/rescan/plan_path")
+      .flag(3.5, "path_found", true, "trip/rescan/plan_path")
+      .ok(3.5, "trip/rescan/plan_path")
+      .ok(3.5, "trip/rescan")
+      .mission(3.5, false);
+  CHECK(trace.classify(c.program(), named).retry);
+  CHECK_FALSE(trace.classify(c.program(), unnamed).retry);
 }
 
 TEST_CASE("experiment: a path found after the planner's macros is a retry") {
@@ -396,12 +447,12 @@ world random_trip {
 }
 )");
   const ir::Program& program = c.program();
-  ex::PlanIndex index(program, ex::ClassifyOptions{});
   ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
     SourceManager sources;
     Diagnostics diags;
     return worlds::makeWorld(worldPath, program, sources, diags);
   };
+  ex::PlanIndex index(program, ex::classifyOptionsFor(*makeWorld()));
   const std::vector<std::string> strategies{"marie2001", "regress"};
   constexpr std::uint64_t kTrials = 24, kSeed = 7;
   auto run = [&](std::uint64_t k, std::uint64_t n) {
