@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "ir/value_json.hpp"
+
 namespace marie::ir {
 namespace {
 
@@ -20,22 +22,6 @@ using Json = nlohmann::ordered_json;
 constexpr std::size_t kMaxTreeDepth = 200;
 
 // ---------------------------------------------------------------- writing
-
-// Quantities are in SI units (m, s, rad, m/s); an enum value by its name.
-Json valueJson(const Program& p, const Type& type, const Value& value) {
-  switch (type.kind) {
-    case TypeKind::Bool:
-      return value.boolean;
-    case TypeKind::Int:
-      return value.integer;
-    case TypeKind::String:
-      return std::string(p.str(value.text));
-    case TypeKind::Enum:
-      return std::string(p.str(p.enums[type.enumId].values[value.enumValue]));
-    default:
-      return value.number;
-  }
-}
 
 // A condition as literals in flag order: ["a", "!b"].
 Json literalsJson(const Program& p, CondId c) {
@@ -78,7 +64,7 @@ Json nodeJson(const Program& p, NodeId id) {
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
       const Parameter& param = p.parameters[op.firstParameter + i];
       arguments[std::string(p.str(param.name))] =
-          valueJson(p, param.type, p.arguments[call.firstArgument + i]);
+          valueJson<Json>(p, param.type, p.arguments[call.firstArgument + i]);
     }
     out["call"] = {{"operation", std::string(p.str(op.name))}, {"arguments", std::move(arguments)}};
   }
@@ -499,7 +485,7 @@ std::string writeProgramJson(const Program& p) {
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
       const Parameter& param = p.parameters[op.firstParameter + i];
       Json one = {{"name", std::string(p.str(param.name))}, {"type", p.typeName(param.type)}};
-      if (param.hasDefault) one["default"] = valueJson(p, param.type, param.defaultValue);
+      if (param.hasDefault) one["default"] = valueJson<Json>(p, param.type, param.defaultValue);
       parameters.push_back(std::move(one));
     }
     operations.push_back(

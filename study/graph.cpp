@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "ir/value_text.hpp"
+
 namespace marie::study {
 namespace {
 
@@ -255,34 +257,6 @@ class GraphBuilder {
     return out;
   }
 
-  std::string valueText(const ir::Parameter& parameter, const ir::Value& v) const {
-    switch (parameter.type.kind) {
-      case ir::TypeKind::Bool:
-        return v.boolean ? "true" : "false";
-      case ir::TypeKind::Int:
-        return fmt::format("{}", v.integer);
-      case ir::TypeKind::Number:
-        return fmt::format("{:g}", v.number);
-      case ir::TypeKind::String:
-        return v.text == ir::kNone ? "\"\"" : fmt::format("\"{}\"", program_.str(v.text));
-      case ir::TypeKind::Length:
-        return fmt::format("{:g} m", v.number);
-      case ir::TypeKind::Duration:
-        return fmt::format("{:g} s", v.number);
-      case ir::TypeKind::Angle:
-        return fmt::format("{:g} deg", v.number * 180.0 / 3.14159265358979323846);
-      case ir::TypeKind::Speed:
-        return fmt::format("{:g} m/s", v.number);
-      case ir::TypeKind::Enum: {
-        if (parameter.type.enumId >= program_.enums.size()) return fmt::format("{}", v.enumValue);
-        const ir::Enum& e = program_.enums[parameter.type.enumId];
-        if (v.enumValue >= e.values.size()) return fmt::format("{}", v.enumValue);
-        return std::string(program_.str(e.values[v.enumValue]));
-      }
-    }
-    return {};
-  }
-
   std::string callText(std::uint32_t callIndex) const {
     const ir::Call& call = program_.calls[callIndex];
     const ir::Operation& operation = program_.operations[call.operation];
@@ -290,8 +264,9 @@ class GraphBuilder {
     for (std::uint32_t i = 0; i < operation.parameterCount; ++i) {
       const ir::Parameter& parameter = program_.parameters[operation.firstParameter + i];
       if (i > 0) out += ", ";
-      out += fmt::format("{}: {}", program_.str(parameter.name),
-                         valueText(parameter, program_.arguments[call.firstArgument + i]));
+      out += fmt::format(
+          "{}: {}", program_.str(parameter.name),
+          ir::valueText(program_, parameter.type, program_.arguments[call.firstArgument + i]));
     }
     return out + ")";
   }

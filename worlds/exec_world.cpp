@@ -25,6 +25,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "ir/value_json.hpp"
+
 extern char** environ;  // NOLINT: the environment the world process inherits
 
 namespace marie::worlds {
@@ -45,26 +47,6 @@ std::string excerpt(std::string_view line) {
 
 std::string seconds(Millis ms) {
   return fmt::format("{} s", static_cast<double>(ms) / 1000.0);
-}
-
-Json valueJson(const ir::Value& value, const ir::Type& type, const ir::Program& program) {
-  switch (type.kind) {
-    case ir::TypeKind::Bool:
-      return value.boolean;
-    case ir::TypeKind::Int:
-      return value.integer;
-    case ir::TypeKind::String:
-      return value.text < program.strings.size() ? std::string(program.str(value.text))
-                                                 : std::string();
-    case ir::TypeKind::Enum:
-      if (type.enumId < program.enums.size() &&
-          value.enumValue < program.enums[type.enumId].values.size()) {
-        return std::string(program.str(program.enums[type.enumId].values[value.enumValue]));
-      }
-      return value.enumValue;
-    default:  // number and quantities (in SI units)
-      return value.kind == ir::TypeKind::Int ? static_cast<double>(value.integer) : value.number;
-  }
 }
 
 // SIGPIPE would kill the whole runtime when the world has closed its input.
@@ -145,8 +127,8 @@ class ExecWorld final : public World {
       message["operation"] = std::string(program_->str(op.name));
       for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
         const ir::Parameter& parameter = program_->parameters[op.firstParameter + i];
-        args[std::string(program_->str(parameter.name))] = valueJson(
-            program_->arguments[start.call->firstArgument + i], parameter.type, *program_);
+        args[std::string(program_->str(parameter.name))] = ir::valueJson<Json>(
+            *program_, parameter.type, program_->arguments[start.call->firstArgument + i]);
       }
     }
     message["args"] = std::move(args);
@@ -197,7 +179,7 @@ class ExecWorld final : public World {
           p["values"] = std::move(values);
         }
         if (parameter.hasDefault) {
-          p["default"] = valueJson(parameter.defaultValue, parameter.type, *program_);
+          p["default"] = ir::valueJson<Json>(*program_, parameter.type, parameter.defaultValue);
         }
         parameters.push_back(std::move(p));
       }
