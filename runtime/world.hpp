@@ -43,7 +43,7 @@ class WorldError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Tick protocol, driven by the executor (LANGUAGE.md section 6):
+// Tick protocol, driven by the executor (docs/runtime.md, "Time and the tick"):
 //   advance(now); sensorChanges(now, ...); [during checks]; finished(now, ...);
 //   [reaction: start / abort; then sensorChanges and finished again until quiet]
 class World {

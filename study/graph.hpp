@@ -1,6 +1,6 @@
 // `marie graph`: the plan tree of a program as Graphviz DOT, optionally with
 // the outcome of each node and the macro instances the planner inserted, as
-// read from a run's trace (LANGUAGE.md section 6).
+// read from a run's trace (docs/runtime.md, "The trace").
 #pragma once
 
 #include <cstddef>
