@@ -11,9 +11,9 @@
 
 #include "compiler/compile.hpp"
 #include "runtime/executor.hpp"
+#include "runtime/planner.hpp"
 #include "study/experiment.hpp"
 #include "worlds/hallway/hallway_world.hpp"
-#include "runtime/planner.hpp"
 
 using namespace marie;
 

@@ -10,9 +10,9 @@
 #include <unordered_map>
 #include <vector>
 
-#include "ir/ir.hpp"
 #include "diagnostics/diagnostic.hpp"
 #include "grammar/ast.hpp"
+#include "ir/ir.hpp"
 
 namespace marie::compiler {
 

@@ -1,6 +1,6 @@
 // The PEGTL grammar of MARIE sources (.plan, .macro and .world files): one
-// empty struct per production, named and ordered like docs/reference.md sections 1-3 and docs/worlds.md.
-// Actions and error messages live in parse.cpp; this header is the grammar alone.
+// empty struct per production, named and ordered like docs/reference.md sections 1-3 and
+// docs/worlds.md. Actions and error messages live in parse.cpp; this header is the grammar alone.
 #pragma once
 
 #include <string_view>

@@ -122,7 +122,8 @@ class RemotePlanner : public runtime::Planner {
 
   std::string name() const override { return "remote:" + host_ + ":" + port_; }
 
-  std::optional<runtime::PlanChoice> choose(const runtime::PlanRequest& request, runtime::Random& random) override {
+  std::optional<runtime::PlanChoice> choose(const runtime::PlanRequest& request,
+                                            runtime::Random& random) override {
     std::string why;
     try {
       Json answer =
@@ -174,8 +175,8 @@ std::string encodeRequest(const ir::Program& program, const runtime::PlanRequest
   return j.dump();
 }
 
-std::string answerRequest(const ir::Program& program, runtime::Planner& local, runtime::Random& random,
-                          const std::string& line) {
+std::string answerRequest(const ir::Program& program, runtime::Planner& local,
+                          runtime::Random& random, const std::string& line) {
   try {
     Json j = Json::parse(line);
     std::unordered_map<std::string_view, ir::FlagId> flags;
@@ -230,8 +231,8 @@ runtime::PlannerMaker remotePlannerMaker(int timeoutMs) {
           }};
 }
 
-std::unique_ptr<runtime::Planner> makeRemotePlanner(const std::string& address, const ir::Program& program,
-                                           int timeoutMs) {
+std::unique_ptr<runtime::Planner> makeRemotePlanner(const std::string& address,
+                                                    const ir::Program& program, int timeoutMs) {
   auto colon = address.rfind(':');
   if (colon == std::string::npos || colon == 0 || colon + 1 == address.size()) {
     throw std::invalid_argument("expected remote:HOST:PORT, found `remote:" + address + "`");

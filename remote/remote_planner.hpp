@@ -17,8 +17,9 @@ namespace marie::remote {
 inline constexpr int kRemoteTimeoutMs = 1000;
 
 // `address` is HOST:PORT. Throws std::invalid_argument when it is malformed.
-std::unique_ptr<runtime::Planner> makeRemotePlanner(const std::string& address, const ir::Program& program,
-                                           int timeoutMs = kRemoteTimeoutMs);
+std::unique_ptr<runtime::Planner> makeRemotePlanner(const std::string& address,
+                                                    const ir::Program& program,
+                                                    int timeoutMs = kRemoteTimeoutMs);
 
 // The `remote:HOST:PORT` family of strategies, for runtime::makePlanner.
 runtime::PlannerMaker remotePlannerMaker(int timeoutMs = kRemoteTimeoutMs);
@@ -40,7 +41,7 @@ void servePlanner(const ir::Program& program, const PlannerServerOptions& option
 
 // The wire format, shared by the client and the server (and the tests).
 std::string encodeRequest(const ir::Program& program, const runtime::PlanRequest& request);
-std::string answerRequest(const ir::Program& program, runtime::Planner& local, runtime::Random& random,
-                          const std::string& line);
+std::string answerRequest(const ir::Program& program, runtime::Planner& local,
+                          runtime::Random& random, const std::string& line);
 
 }  // namespace marie::remote

@@ -7,11 +7,11 @@
 
 namespace marie::worlds {
 
+using runtime::drawIndex;
+using runtime::drawUnit;
 using runtime::FinishedOperation;
 using runtime::OperationHandle;
 using runtime::OperationStart;
-using runtime::drawIndex;
-using runtime::drawUnit;
 using runtime::Random;
 using runtime::SensorChange;
 using runtime::World;

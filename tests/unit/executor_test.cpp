@@ -306,8 +306,7 @@ class AbortRecorder : public marie::runtime::World {
   void abort(marie::runtime::OperationHandle handle, marie::Millis) override {
     aborted.push_back(handle);
   }
-  void sensorChanges(marie::Millis now,
-                     std::vector<marie::runtime::SensorChange>& out) override {
+  void sensorChanges(marie::Millis now, std::vector<marie::runtime::SensorChange>& out) override {
     if (now >= 1000 && !sent) {
       out.push_back({0, true, now});
       sent = true;

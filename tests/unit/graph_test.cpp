@@ -103,7 +103,7 @@ std::size_t countOf(const std::string& text, const std::string& what) {
 }
 
 marie::TraceEvent event(marie::EventKind kind, double seconds, std::string node,
-                          std::string detail = {}) {
+                        std::string detail = {}) {
   marie::TraceEvent e;
   e.kind = kind;
   e.t = static_cast<marie::Millis>(seconds * 1000);
@@ -214,7 +214,7 @@ TEST_CASE("graph: a trace of another plan is reported, not drawn") {
   using marie::EventKind;
   Fixture f;
   std::vector<marie::TraceEvent> trace{event(EventKind::Start, 0, "other/node"),
-                                         event(EventKind::Replan, 0, "m", "no_such_macro")};
+                                       event(EventKind::Replan, 0, "m", "no_such_macro")};
   study::PlanGraph graph = study::planGraph(f.program, &trace);
   REQUIRE(graph.unknownNodes.size() == 2);
   CHECK(graph.unknownNodes[0] == "other/node");

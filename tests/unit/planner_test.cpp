@@ -5,8 +5,8 @@
 
 #include <doctest/doctest.h>
 
-#include "runtime/planner.hpp"
 #include "remote/remote_planner.hpp"
+#include "runtime/planner.hpp"
 #include "tests/unit/runtime_support.hpp"
 
 using namespace marie;

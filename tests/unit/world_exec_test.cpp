@@ -16,8 +16,8 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
-#include "worlds/exec_world.hpp"
 #include "tests/unit/world_fixtures.hpp"
+#include "worlds/exec_world.hpp"
 
 using namespace marie;
 using namespace marie::testing;

@@ -6,10 +6,10 @@
 #include <fstream>
 
 #include "compiler/compile.hpp"
+#include "tests/unit/world_fixtures.hpp"
 #include "worlds/hallway/hallway_world.hpp"
 #include "worlds/scripted_world.hpp"
 #include "worlds/worlds.hpp"
-#include "tests/unit/world_fixtures.hpp"
 
 using namespace marie;
 using namespace marie::testing;
@@ -98,7 +98,7 @@ TEST_CASE("world file: the reference's example world, read from disk") {
   const ir::Program& program = c.program();
   Diagnostics diags;
   auto world = worlds::loadScriptedWorld(c.files.write("bumpy.world", kBumpy), program,
-                                          c.compilation.sources, diags);
+                                         c.compilation.sources, diags);
   for (const Diagnostic& d : diags.all()) MESSAGE(d.message);
   REQUIRE(world != nullptr);
   CHECK(diags.all().empty());
@@ -167,7 +167,7 @@ TEST_CASE("world file: errors point into the world file") {
     CAPTURE(item.text);
     Diagnostics diags;
     auto world = worlds::loadScriptedWorld(c.files.write("bad.world", item.text), program,
-                                            c.compilation.sources, diags);
+                                           c.compilation.sources, diags);
     CHECK(world == nullptr);
     CHECK(onlyAt(c.compilation.sources, diags, item.kind) == item.at);
   }
@@ -178,13 +178,13 @@ TEST_CASE("world file: a file that cannot be read or does not parse") {
   const ir::Program& program = c.program();
   Diagnostics diags;
   CHECK(worlds::loadScriptedWorld((c.files.dir / "missing.world").string(), program,
-                                   c.compilation.sources, diags) == nullptr);
+                                  c.compilation.sources, diags) == nullptr);
   CHECK(onlyAt(c.compilation.sources, diags, DiagKind::cannot_read_file) == "nowhere");
 
   diags.clear();
   CHECK(
       worlds::loadScriptedWorld(c.files.write("broken.world", "world w {\n  drive_path -> ;\n}\n"),
-                                 program, c.compilation.sources, diags) == nullptr);
+                                program, c.compilation.sources, diags) == nullptr);
   CHECK(diags.hasErrors());
 }
 
@@ -216,7 +216,7 @@ TEST_CASE("world factory: each form of --world") {
   SUBCASE("a .world file with errors") {
     Diagnostics diags;
     auto world = worlds::makeWorld(c.files.write("bad.world", "world w { nothing -> ok; }"),
-                                    program, sources, diags);
+                                   program, sources, diags);
     CHECK(world == nullptr);
     CHECK(onlyAt(sources, diags, DiagKind::world_unknown_operation) == "1:11");
   }
@@ -246,12 +246,12 @@ TEST_CASE("world factory: each form of --world") {
     Diagnostics diags;
     auto world = worlds::makeWorld("hallway", program, sources, diags);
     CHECK(dynamic_cast<worlds::hallway::HallwayWorld*>(world.get()) != nullptr);
-    auto onMap = worlds::makeWorld("hallway:" + worlds::hallway::defaultMapPath(), program,
-                                    sources, diags);
+    auto onMap =
+        worlds::makeWorld("hallway:" + worlds::hallway::defaultMapPath(), program, sources, diags);
     CHECK(dynamic_cast<worlds::hallway::HallwayWorld*>(onMap.get()) != nullptr);
     CHECK(diags.all().empty());
     CHECK(worlds::makeWorld("hallway:" + (c.files.dir / "none.map").string(), program, sources,
-                             diags) == nullptr);
+                            diags) == nullptr);
     CHECK(onlyAt(sources, diags, DiagKind::world_setup_failed) == "nowhere");
     CHECK(diags.all()[0].message.find("none.map") != std::string::npos);
   }

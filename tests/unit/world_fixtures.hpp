@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "ir/ir.hpp"
 #include "grammar/ast.hpp"
+#include "ir/ir.hpp"
 #include "runtime/world.hpp"
 
 namespace marie::testing {

@@ -4,8 +4,8 @@
 
 #include <map>
 
-#include "worlds/scripted_world.hpp"
 #include "tests/unit/world_fixtures.hpp"
+#include "worlds/scripted_world.hpp"
 
 using namespace marie;
 using namespace marie::testing;
