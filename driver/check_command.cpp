@@ -66,7 +66,7 @@ class Report {
   std::size_t errors_ = 0, warnings_ = 0;
 };
 
-int runCheck(const CheckOptions& options) {
+ExitStatus runCheck(const CheckOptions& options) {
   Report report(options);
   // The plan of the worlds that follow. A world's diagnostics are rendered
   // with its plan's sources, since some of their notes point into the plan.
@@ -102,13 +102,13 @@ int runCheck(const CheckOptions& options) {
       worldWithoutPlan = true;
     }
   }
-  if (report.finish()) return 1;
-  return worldWithoutPlan ? kUsageError : 0;
+  if (report.finish()) return ExitStatus::Failed;
+  return worldWithoutPlan ? ExitStatus::Usage : ExitStatus::Ok;
 }
 
 const RegisterCommand registration{
     "check", "Check plans, macro libraries and worlds without running them", 10,
-    [](CLI::App& command) -> std::function<int()> {
+    [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<CheckOptions>();
       command.description(
           "Run every static check on each FILE: names, types, tree structure, conditions,\n"

@@ -8,10 +8,15 @@
 
 #include <CLI/CLI.hpp>
 
+#include "driver/exit_status.hpp"
+
 namespace marie::driver {
 
-// Configures the subcommand's options and returns what runs it (its exit status).
-using CommandSetup = std::function<std::function<int()>(CLI::App& command)>;
+// What runs a subcommand once its command line is parsed.
+using CommandRun = std::function<ExitStatus()>;
+
+// Configures the subcommand's options and returns what runs it.
+using CommandSetup = std::function<CommandRun(CLI::App& command)>;
 
 struct CommandInfo {
   std::string name;
@@ -27,9 +32,6 @@ struct RegisterCommand {
     commands().push_back({std::move(name), std::move(description), order, std::move(setup)});
   }
 };
-
-// Exit status for a malformed command line.
-inline constexpr int kUsageError = 2;
 
 // Whether standard output / error should be coloured: a terminal, and no NO_COLOR.
 bool colourStdout();

@@ -19,28 +19,27 @@ struct CompileCommandOptions {
   compiler::CompileOptions compile;
 };
 
-int runCompile(const CompileCommandOptions& options) {
+ExitStatus runCompile(const CompileCommandOptions& options) {
   std::optional<compiler::Compilation> compilation =
       compileAndReport(options.file, options.compile);
-  if (!compilation) return 1;
+  if (!compilation) return ExitStatus::Failed;
   std::string text = ir::writeProgramJson(*compilation->program) + "\n";
   if (options.output.empty() || options.output == "-") {
     std::cout << text;
-    return 0;
+    return ExitStatus::Ok;
   }
   std::ofstream out(options.output, std::ios::binary);
   out << text;
   out.close();
   if (!out) {
     std::cerr << "marie compile: cannot write `" << options.output << "`\n";
-    return 1;
+    return ExitStatus::Failed;
   }
-  return 0;
+  return ExitStatus::Ok;
 }
 
 const RegisterCommand registration{
-    "compile", "Compile a plan and print its checked IR", 30,
-    [](CLI::App& command) -> std::function<int()> {
+    "compile", "Compile a plan and print its checked IR", 30, [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<CompileCommandOptions>();
       command.description(
           "Check FILE and print what it compiles to. `--emit ir` prints the plan-tree IR as\n"

@@ -29,10 +29,6 @@ namespace {
 
 namespace ex = study::experiment;
 
-constexpr int kDidNotCompile = 2;
-constexpr int kWorldError = 3;
-constexpr int kInterrupted = 130;
-
 std::atomic<bool> interrupted{false};
 
 extern "C" void onExperimentInterrupt(int) {
@@ -129,10 +125,10 @@ std::string commandLine(const ExperimentOptions& o) {
   return line;
 }
 
-int printSummary(const std::vector<std::string>& strategies,
-                 const std::vector<ex::TrialRecord>& records, const std::string& format,
-                 const std::string& reportDir, const std::string& world,
-                 const std::string& command) {
+ExitStatus printSummary(const std::vector<std::string>& strategies,
+                        const std::vector<ex::TrialRecord>& records, const std::string& format,
+                        const std::string& reportDir, const std::string& world,
+                        const std::string& command) {
   std::vector<ex::StrategySummary> summaries = ex::summarize(strategies, records);
   if (format == "json") {
     std::cout << ex::summaryJson(summaries).dump(2) << "\n";
@@ -146,58 +142,58 @@ int printSummary(const std::vector<std::string>& strategies,
       study::report::writeExperimentReport(reportDir, report);
     } catch (const std::exception& e) {
       std::cerr << "marie experiment: cannot write the report: " << e.what() << "\n";
-      return kWorldError;
+      return ExitStatus::RunError;
     }
   }
-  return 0;
+  return ExitStatus::Ok;
 }
 
-int runExperiment(const ExperimentOptions& o) {
+ExitStatus runExperiment(const ExperimentOptions& o) {
   if (o.plan.empty()) {
     std::cerr
         << "marie experiment: a PLAN to run is required (or `marie experiment merge FILE...`)\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
   std::vector<std::string> strategies = splitList(o.planners);
   if (strategies.empty()) {
     std::cerr << "marie experiment: --planner expects one or more strategies, such as "
                  "`none,marie2001,regress`\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
   std::uint64_t shardIndex = 1, shardCount = 1;
   if (!o.shard.empty() && !parseShard(o.shard, shardIndex, shardCount)) {
     std::cerr << "marie experiment: --shard expects K/N with 1 <= K <= N, such as `2/4`, found `"
               << o.shard << "`\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
   std::optional<marie::Millis> maxTime = parseDuration(o.maxTime, "s");
   if (!maxTime || *maxTime <= 0) {
     std::cerr << "marie experiment: --max-time expects a positive duration such as `300s` or "
                  "`5min`, found `"
               << o.maxTime << "`\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
   std::optional<marie::Millis> tick = parseDuration(o.tick, "ms");
   if (!tick || *tick <= 0) {
     std::cerr << "marie experiment: --tick expects a positive duration such as `100ms`, found `"
               << o.tick << "`\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
 
   std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
-  if (!compilation) return kDidNotCompile;
+  if (!compilation) return ExitStatus::DidNotCompile;
   const ir::Program& program = *compilation->program;
   if (program.mission == ir::kNone) {
     std::cerr << "marie experiment: `" << o.plan
               << "` has no mission to run (is it a macro library?)\n";
-    return kDidNotCompile;
+    return ExitStatus::DidNotCompile;
   }
   for (const std::string& strategy : strategies) {
     try {
       runtime::makePlanner(strategy, program);
     } catch (const std::invalid_argument& e) {
       std::cerr << "marie experiment: " << e.what() << "\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     }
   }
   // Made once here so that a bad spec is reported once, with its diagnostics;
@@ -212,7 +208,7 @@ int runExperiment(const ExperimentOptions& o) {
       render.colour = colourStderr();
       std::cerr << renderText(compilation->sources, worldDiags, render);
     }
-    if (!world) return kWorldError;
+    if (!world) return ExitStatus::WorldError;
     classify = ex::classifyOptionsFor(*world);
   }
   std::FILE* output = nullptr;
@@ -221,7 +217,7 @@ int runExperiment(const ExperimentOptions& o) {
     if (output == nullptr) {
       std::cerr << "marie experiment: cannot write `" << o.output << "`: " << std::strerror(errno)
                 << "\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     }
   }
 
@@ -294,13 +290,13 @@ int runExperiment(const ExperimentOptions& o) {
   if (failed.load()) {
     if (output != nullptr) std::fclose(output);
     std::cerr << "marie experiment: world error in " << error << "\n";
-    return kWorldError;
+    return ExitStatus::WorldError;
   }
   if (interrupted.load()) {
     if (output != nullptr) std::fclose(output);
     std::cerr << "marie experiment: interrupted after " << done.load() << " of " << jobs.size()
               << " trials\n";
-    return kInterrupted;
+    return ExitStatus::Interrupted;
   }
   if (bar) {
     std::fprintf(stderr, "%zu trials in %.1f s on %u threads\n", jobs.size(), elapsed, threads);
@@ -313,28 +309,28 @@ int runExperiment(const ExperimentOptions& o) {
     ok &= std::fclose(output) == 0;
     if (!ok) {
       std::cerr << "marie experiment: cannot write `" << o.output << "`\n";
-      return kWorldError;
+      return ExitStatus::RunError;
     }
   }
   return printSummary(strategies, records, o.format, o.reportDir, o.world, commandLine(o));
 }
 
-int runMerge(const MergeOptions& o) {
+ExitStatus runMerge(const MergeOptions& o) {
   std::vector<ex::Shard> shards;
   for (const std::string& path : o.files) {
     std::ifstream file(path, std::ios::binary);
     if (!file) {
       std::cerr << "marie experiment merge: cannot read `" << path << "`\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     }
     try {
       shards.push_back(ex::parseShard(nlohmann::json::parse(file)));
     } catch (const nlohmann::json::parse_error& e) {
       std::cerr << "marie experiment merge: " << path << ": not JSON: " << e.what() << "\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     } catch (const std::exception& e) {
       std::cerr << "marie experiment merge: " << path << ": " << e.what() << "\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     }
   }
   ex::Merged merged;
@@ -342,7 +338,7 @@ int runMerge(const MergeOptions& o) {
     merged = ex::merge(std::move(shards));
   } catch (const std::exception& e) {
     std::cerr << "marie experiment merge: " << e.what() << "\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
   if (!merged.missingShards.empty()) {
     std::string missing;
@@ -360,7 +356,7 @@ int runMerge(const MergeOptions& o) {
 
 const RegisterCommand registration{
     "experiment", "Run a mission many times and summarise it per planner strategy", 60,
-    [](CLI::App& command) -> std::function<int()> {
+    [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<ExperimentOptions>();
       auto mergeOptions = std::make_shared<MergeOptions>();
       command.description(

@@ -1,6 +1,5 @@
 // `marie fmt`: prints, checks or rewrites sources in the canonical layout.
 // A file with a syntax error is reported and never rewritten.
-#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -13,8 +12,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "format/format.hpp"
 #include "driver/command.hpp"
+#include "format/format.hpp"
 
 namespace marie::driver {
 namespace {
@@ -88,8 +87,8 @@ void report(const SourceManager& sources, const Diagnostics& diags) {
   std::cerr << renderText(sources, diags, render);
 }
 
-// Formats one input; returns 0, or 1 when it has an error or (with --check) would change.
-int formatOne(const std::string& name, const FmtOptions& options) {
+// Formats one input: Failed when it has an error or (with --check) would change.
+ExitStatus formatOne(const std::string& name, const FmtOptions& options) {
   bool fromStdin = name == "-";
   std::string displayName = fromStdin ? kStdinName : name;
   SourceManager sources;
@@ -104,61 +103,63 @@ int formatOne(const std::string& name, const FmtOptions& options) {
     if (!readFile(name, text, error)) {
       diags.cannot_read_file(Span{}, name, error);
       report(sources, diags);
-      return 1;
+      return ExitStatus::Failed;
     }
   }
   FileId file = sources.add(displayName, text);
   std::optional<std::string> formatted = format::formatSource(sources, file, diags);
   if (!formatted) {
     report(sources, diags);
-    return 1;
+    return ExitStatus::Failed;
   }
   const std::string& original = sources.file(file).text;
   if (options.check) {
-    if (*formatted == original) return 0;
+    if (*formatted == original) return ExitStatus::Ok;
     std::cout << displayName << '\n';
-    return 1;
+    return ExitStatus::Failed;
   }
   if (options.inPlace) {
-    if (*formatted == original) return 0;
+    if (*formatted == original) return ExitStatus::Ok;
     std::string error;
     if (!replaceFile(name, *formatted, error)) {
       Diagnostics writeError;
       writeError.cannot_read_file(Span{}, name, "cannot write it: " + error);
       report(sources, writeError);
-      return 1;
+      return ExitStatus::Failed;
     }
-    return 0;
+    return ExitStatus::Ok;
   }
   std::cout << *formatted;
-  return 0;
+  return ExitStatus::Ok;
 }
 
-int runFmt(const FmtOptions& options) {
+ExitStatus runFmt(const FmtOptions& options) {
   std::vector<std::string> inputs = options.files;
   if (inputs.empty()) inputs.push_back("-");
   if (options.check && options.inPlace) {
     std::cerr << "marie fmt: --check and --in-place exclude each other\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
   if (options.inPlace) {
     for (const std::string& input : inputs) {
       if (input == "-") {
         std::cerr << "marie fmt: --in-place needs files; standard input is formatted to "
                      "standard output\n";
-        return kUsageError;
+        return ExitStatus::Usage;
       }
     }
   }
-  int status = 0;
-  for (const std::string& input : inputs) status = std::max(status, formatOne(input, options));
+  ExitStatus status = ExitStatus::Ok;
+  for (const std::string& input : inputs) {
+    if (formatOne(input, options) != ExitStatus::Ok) status = ExitStatus::Failed;
+  }
   std::cout.flush();
   return status;
 }
 
-const RegisterCommand registerFmt(
+const RegisterCommand registration{
     "fmt", "Format .plan, .macro and .world files in the canonical layout", 20,
-    [](CLI::App& command) -> std::function<int()> {
+    [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<FmtOptions>();
       command.add_option("FILE", options->files,
                          "Files to format; `-` or none reads standard input and writes standard "
@@ -167,7 +168,7 @@ const RegisterCommand registerFmt(
                        "Print the files that are not formatted and exit 1 if there are any");
       command.add_flag("-i,--in-place", options->inPlace, "Rewrite the files in place");
       return [options] { return runFmt(*options); };
-    });
+    }};
 
 }  // namespace
 }  // namespace marie::driver

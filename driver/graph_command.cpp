@@ -55,11 +55,12 @@ bool writeText(const std::string& path, const std::string& text) {
 }
 
 // Runs `dot -T<format> -o <path>` with the graph on its standard input.
-int renderWithDot(const std::string& dotText, const std::string& format, const std::string& path) {
+ExitStatus renderWithDot(const std::string& dotText, const std::string& format,
+                         const std::string& path) {
   int pipeFds[2];
   if (::pipe(pipeFds) != 0) {
     std::cerr << "marie graph: cannot create a pipe to `dot`: " << std::strerror(errno) << '\n';
-    return 1;
+    return ExitStatus::Failed;
   }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
@@ -80,7 +81,7 @@ int renderWithDot(const std::string& dotText, const std::string& format, const s
     } else {
       std::cerr << "marie graph: cannot run Graphviz `dot`: " << std::strerror(spawnError) << '\n';
     }
-    return 1;
+    return ExitStatus::Failed;
   }
   // A `dot` that dies early must not kill us with SIGPIPE.
   auto previous = std::signal(SIGPIPE, SIG_IGN);
@@ -103,22 +104,22 @@ int renderWithDot(const std::string& dotText, const std::string& format, const s
   if (WIFEXITED(status) && WEXITSTATUS(status) == 127) {
     std::cerr << "marie graph: Graphviz `dot` could not be started; install Graphviz, or write "
                  "DOT with `-o FILE.dot`\n";
-    return 1;
+    return ExitStatus::Failed;
   }
   if (writeFailed || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     std::cerr << "marie graph: Graphviz `dot` failed to render `" << path << "`\n";
-    return 1;
+    return ExitStatus::Failed;
   }
-  return 0;
+  return ExitStatus::Ok;
 }
 
-int runGraph(const GraphOptions& options) {
+ExitStatus runGraph(const GraphOptions& options) {
   std::string format = outputFormat(options.output);
   if (format.empty()) {
     std::cerr << "marie graph: cannot tell the format of `" << options.output
               << "`: name it .dot or .gv for DOT, or .svg, .png or .pdf to render it with "
                  "Graphviz\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
 
   std::vector<marie::TraceEvent> events;
@@ -127,20 +128,20 @@ int runGraph(const GraphOptions& options) {
     if (!in) {
       std::cerr << "marie graph: cannot read trace `" << options.trace
                 << "`: " << std::strerror(errno) << '\n';
-      return 1;
+      return ExitStatus::Failed;
     }
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     try {
       events = study::parseTraceJsonLines(text);
     } catch (const study::TraceReadError& e) {
       std::cerr << options.trace << ':' << e.line << ": error: " << e.what() << '\n';
-      return 1;
+      return ExitStatus::Failed;
     }
   }
 
   std::optional<compiler::Compilation> compilation =
       compileAndReport(options.plan, options.compile);
-  if (!compilation) return 1;
+  if (!compilation) return ExitStatus::Failed;
 
   study::PlanGraph graph =
       study::planGraph(*compilation->program, options.trace.empty() ? nullptr : &events);
@@ -158,16 +159,16 @@ int runGraph(const GraphOptions& options) {
     if (!writeText(options.output, graph.dot)) {
       std::cerr << "marie graph: cannot write `" << options.output << "`: " << std::strerror(errno)
                 << '\n';
-      return 1;
+      return ExitStatus::Failed;
     }
-    return 0;
+    return ExitStatus::Ok;
   }
   return renderWithDot(graph.dot, format, options.output);
 }
 
-const RegisterCommand registerGraph(
+const RegisterCommand registration{
     "graph", "Draw a plan tree (and what a run's trace did to it) with Graphviz", 50,
-    [](CLI::App& command) -> std::function<int()> {
+    [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<GraphOptions>();
       command.add_option("PLAN", options->plan, "The .plan or .macro file to draw")->required();
       command.add_option("--trace", options->trace,
@@ -178,7 +179,7 @@ const RegisterCommand registerGraph(
                          "Graphviz `dot`; default: DOT on standard output");
       addCompileOptions(command, options->compile);
       return [options] { return runGraph(*options); };
-    });
+    }};
 
 }  // namespace
 }  // namespace marie::driver

@@ -13,7 +13,7 @@ namespace {
 
 const RegisterCommand registration{
     "lsp", "Run the language server over standard input and output (for editors)", 90,
-    [](CLI::App& command) -> std::function<int()> {
+    [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<lsp::ServerOptions>();
       options->version = MARIE_VERSION_STRING;
       command.add_option("-I,--include", options->includeDirs,
@@ -26,7 +26,9 @@ const RegisterCommand registration{
       return [options, stdio] {
         // A client that goes away must end the server through EOF, not a signal.
         std::signal(SIGPIPE, SIG_IGN);
-        return lsp::runServer(STDIN_FILENO, STDOUT_FILENO, *options);
+        // The server's status follows the protocol: 0 after `shutdown`, 1 without it.
+        return lsp::runServer(STDIN_FILENO, STDOUT_FILENO, *options) == 0 ? ExitStatus::Ok
+                                                                          : ExitStatus::Failed;
       };
     }};
 

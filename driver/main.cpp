@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   auto& registered = commands();
   std::stable_sort(registered.begin(), registered.end(),
                    [](const CommandInfo& a, const CommandInfo& b) { return a.order < b.order; });
-  std::vector<std::pair<CLI::App*, std::function<int()>>> runners;
+  std::vector<std::pair<CLI::App*, CommandRun>> runners;
   for (CommandInfo& command : registered) {
     CLI::App* sub = app.add_subcommand(command.name, command.description);
     runners.emplace_back(sub, command.setup(*sub));
@@ -59,10 +59,10 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "marie: " << e.what() << "\n(run `marie --help`, or `marie COMMAND --help`)\n";
-    return kUsageError;
+    return exitCode(ExitStatus::Usage);
   }
   for (auto& [sub, run] : runners) {
-    if (sub->parsed()) return run();
+    if (sub->parsed()) return exitCode(run());
   }
-  return kUsageError;
+  return exitCode(ExitStatus::Usage);
 }

@@ -22,9 +22,9 @@ struct ServeOptions {
   compiler::CompileOptions compile;
 };
 
-int serve(ServeOptions& o) {
+ExitStatus serve(ServeOptions& o) {
   std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
-  if (!compilation) return 2;
+  if (!compilation) return ExitStatus::DidNotCompile;
   o.server.stop = &stopServing;
   o.server.onListening = [](int port, void* context) {
     auto* options = static_cast<ServeOptions*>(context);
@@ -38,14 +38,14 @@ int serve(ServeOptions& o) {
     remote::servePlanner(*compilation->program, o.server);
   } catch (const std::exception& e) {
     std::cerr << "marie planner: " << e.what() << "\n";
-    return 3;
+    return ExitStatus::RunError;
   }
-  return 0;
+  return ExitStatus::Ok;
 }
 
 const RegisterCommand registration{
     "planner", "Serve the on-line planner over the network (`planner serve`)", 70,
-    [](CLI::App& command) -> std::function<int()> {
+    [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<ServeOptions>();
       command.require_subcommand(1);
       CLI::App* serveCommand = command.add_subcommand(

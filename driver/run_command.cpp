@@ -17,11 +17,6 @@
 namespace marie::driver {
 namespace {
 
-constexpr int kMissionFailed = 1;
-constexpr int kDidNotCompile = 2;
-constexpr int kWorldError = 3;
-constexpr int kInterrupted = 130;
-
 std::atomic<bool> interrupted{false};
 
 extern "C" void onInterrupt(int) {
@@ -45,12 +40,12 @@ struct RunCommandOptions {
   compiler::CompileOptions compile;
 };
 
-int runPlan(const RunCommandOptions& o) {
+ExitStatus runPlan(const RunCommandOptions& o) {
   std::optional<marie::Millis> tick = parseDuration(o.tick, "ms");
   if (!tick || *tick <= 0) {
     std::cerr << "marie run: --tick expects a positive duration such as `100ms` or `0.05s`, found `"
               << o.tick << "`\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
   runtime::RunOptions run;
   run.seed = o.seed;
@@ -63,17 +58,17 @@ int runPlan(const RunCommandOptions& o) {
     if (!limit) {
       std::cerr << "marie run: --max-time expects a duration such as `120s` or `2min`, found `"
                 << o.maxTime << "`\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     }
     run.maxTimeMs = *limit;
   }
 
   std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
-  if (!compilation) return kDidNotCompile;
+  if (!compilation) return ExitStatus::DidNotCompile;
   const ir::Program& program = *compilation->program;
   if (program.mission == ir::kNone) {
     std::cerr << "marie run: `" << o.plan << "` has no mission to run (is it a macro library?)\n";
-    return kDidNotCompile;
+    return ExitStatus::DidNotCompile;
   }
 
   std::unique_ptr<runtime::Planner> planner;
@@ -81,7 +76,7 @@ int runPlan(const RunCommandOptions& o) {
     planner = runtime::makePlanner(o.planner, program);
   } catch (const std::invalid_argument& e) {
     std::cerr << "marie run: " << e.what() << "\n";
-    return kUsageError;
+    return ExitStatus::Usage;
   }
 
   Diagnostics worldDiags;
@@ -94,14 +89,14 @@ int runPlan(const RunCommandOptions& o) {
     render.colour = colourStderr();
     std::cerr << renderText(compilation->sources, worldDiags, render);
   }
-  if (!world) return kWorldError;
+  if (!world) return ExitStatus::WorldError;
 
   study::report::RunDrawing drawing;  // --svg: the map, both paths, echoes, replans
   if (!o.svgPath.empty()) {
     std::string error;
     if (!drawing.attach(*world, error)) {
       std::cerr << "marie run: " << error << "\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     }
   }
   marie::TraceFanout sinks;
@@ -112,7 +107,7 @@ int runPlan(const RunCommandOptions& o) {
     if (traceFile == nullptr) {
       std::cerr << "marie run: cannot write the trace to `" << o.tracePath
                 << "`: " << std::strerror(errno) << "\n";
-      return kUsageError;
+      return ExitStatus::Usage;
     }
     traceWriter = std::make_unique<marie::JsonTraceWriter>(traceFile);
     sinks.add(traceWriter.get());
@@ -125,25 +120,27 @@ int runPlan(const RunCommandOptions& o) {
   }
 
   std::signal(SIGINT, onInterrupt);
-  int status = 0;
+  ExitStatus status = ExitStatus::Ok;
   try {
     runtime::RunResult result =
         runtime::runMission(program, *world, *planner, run, sinks.empty() ? nullptr : &sinks);
-    status = result.reason == "interrupted" ? kInterrupted : result.success ? 0 : kMissionFailed;
+    status = result.reason == "interrupted" ? ExitStatus::Interrupted
+             : result.success               ? ExitStatus::Ok
+                                            : ExitStatus::Failed;
   } catch (const runtime::WorldError& e) {
     world->halt();
     std::cerr << "marie run: world error: " << e.what() << "\n";
-    status = kWorldError;
+    status = ExitStatus::WorldError;
   }
   std::signal(SIGINT, SIG_DFL);
   if (traceFile != nullptr && traceFile != stdout) std::fclose(traceFile);
-  if (!o.svgPath.empty() && status != kWorldError) {
+  if (!o.svgPath.empty() && status != ExitStatus::WorldError) {
     std::string error;
     if (!drawing.write(o.svgPath,
                        o.plan + " (" + o.planner + ", seed " + std::to_string(o.seed) + ")",
                        error)) {
       std::cerr << "marie run: " << error << "\n";
-      if (status == 0) status = kUsageError;
+      if (status == ExitStatus::Ok) status = ExitStatus::Usage;
     }
   }
   return status;
@@ -151,7 +148,7 @@ int runPlan(const RunCommandOptions& o) {
 
 const RegisterCommand registration{
     "run", "Run a plan's mission against a world, with the on-line planner", 40,
-    [](CLI::App& command) -> std::function<int()> {
+    [](CLI::App& command) -> CommandRun {
       auto options = std::make_shared<RunCommandOptions>();
       command.description(
           "Run the mission of PLAN tick by tick against a world. The on-line planner inserts\n"

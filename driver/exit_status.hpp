@@ -1,0 +1,35 @@
+// The exit statuses of `marie`, named once for every subcommand. Each
+// subcommand's --help and docs/runtime.md, docs/experiment.md, docs/tools.md
+// and docs/reference.md say which of them it uses; scripts and the tests rely
+// on the numbers, so they never change.
+#pragma once
+
+namespace marie::driver {
+
+enum class ExitStatus : int {
+  Ok = 0,
+  // The mission failed; `check` found errors; `fmt` met a file it cannot
+  // format (or, with --check, would change); `compile` and `graph` met a plan
+  // that does not compile or a file they cannot read or write.
+  Failed = 1,
+  // A malformed command line, or an option naming nothing usable (an unknown
+  // planner strategy, a file that cannot be opened for writing).
+  Usage = 2,
+  // run, experiment, planner serve: the plan did not compile, or has no
+  // mission to run. Nothing ran, as for a usage error.
+  DidNotCompile = 2,
+  // run, experiment: the world could not be made, or it failed while running.
+  WorldError = 3,
+  // experiment, planner serve: the work stopped for a reason outside the plan
+  // and its world: the records or the report could not be written, the
+  // service could not listen.
+  RunError = 3,
+  // Ctrl-C: 128 + SIGINT, as a shell reports a process ended by it.
+  Interrupted = 130,
+};
+
+inline int exitCode(ExitStatus status) {
+  return static_cast<int>(status);
+}
+
+}  // namespace marie::driver
