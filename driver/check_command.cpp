@@ -106,29 +106,28 @@ ExitStatus runCheck(const CheckOptions& options) {
   return worldWithoutPlan ? ExitStatus::Usage : ExitStatus::Ok;
 }
 
-const RegisterCommand registration{
-    "check", "Check plans, macro libraries and worlds without running them", 10,
-    [](CLI::App& command) -> CommandRun {
-      auto options = std::make_shared<CheckOptions>();
-      command.description(
-          "Run every static check on each FILE: names, types, tree structure, conditions,\n"
-          "goal reachability, and the warnings. A .world FILE is checked against the plan\n"
-          "given with --plan, else against the last .plan FILE before it. Exit status: 0\n"
-          "when there is no error (warnings allowed, unless --werror), 1 otherwise, 2 for a\n"
-          "bad command line (a world without a plan to check it against).");
-      command.add_option("files", options->files, "The .plan, .macro or .world files to check")
-          ->required();
-      command
-          .add_option("--plan", options->plan,
-                      "Check every .world FILE against PLAN (PLAN itself is not reported on, "
-                      "unless it has errors)")
-          ->type_name("PLAN");
-      command.add_option("--format", options->format, "How to print diagnostics: text or json")
-          ->check(CLI::IsMember({"text", "json"}));
-      command.add_flag("--werror", options->werror, "Count warnings as errors");
-      addCompileOptions(command, options->compile);
-      return [options] { return runCheck(*options); };
-    }};
-
 }  // namespace
+
+CommandRun setupCheck(CLI::App& command) {
+  auto options = std::make_shared<CheckOptions>();
+  command.description(
+      "Run every static check on each FILE: names, types, tree structure, conditions,\n"
+      "goal reachability, and the warnings. A .world FILE is checked against the plan\n"
+      "given with --plan, else against the last .plan FILE before it. Exit status: 0\n"
+      "when there is no error (warnings allowed, unless --werror), 1 otherwise, 2 for a\n"
+      "bad command line (a world without a plan to check it against).");
+  command.add_option("files", options->files, "The .plan, .macro or .world files to check")
+      ->required();
+  command
+      .add_option("--plan", options->plan,
+                  "Check every .world FILE against PLAN (PLAN itself is not reported on, "
+                  "unless it has errors)")
+      ->type_name("PLAN");
+  command.add_option("--format", options->format, "How to print diagnostics: text or json")
+      ->check(CLI::IsMember({"text", "json"}));
+  command.add_flag("--werror", options->werror, "Count warnings as errors");
+  addCompileOptions(command, options->compile);
+  return [options] { return runCheck(*options); };
+}
+
 }  // namespace marie::driver

@@ -1,10 +1,8 @@
-// Subcommands of `marie` register themselves here, one file each, so that
-// main.cpp stays a short list-free dispatcher.
+// The subcommands of `marie`, one file each. main.cpp lists them, in the
+// order of `marie --help`, with these functions.
 #pragma once
 
 #include <functional>
-#include <string>
-#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -15,23 +13,16 @@ namespace marie::driver {
 // What runs a subcommand once its command line is parsed.
 using CommandRun = std::function<ExitStatus()>;
 
-// Configures the subcommand's options and returns what runs it.
-using CommandSetup = std::function<CommandRun(CLI::App& command)>;
-
-struct CommandInfo {
-  std::string name;
-  std::string description;
-  int order;  // position in `marie --help`
-  CommandSetup setup;
-};
-
-std::vector<CommandInfo>& commands();
-
-struct RegisterCommand {
-  RegisterCommand(std::string name, std::string description, int order, CommandSetup setup) {
-    commands().push_back({std::move(name), std::move(description), order, std::move(setup)});
-  }
-};
+// Each adds its subcommand's options (and description) to `command` and
+// returns what runs it.
+CommandRun setupCheck(CLI::App& command);       // check_command.cpp
+CommandRun setupFmt(CLI::App& command);         // fmt_command.cpp
+CommandRun setupCompile(CLI::App& command);     // compile_command.cpp
+CommandRun setupRun(CLI::App& command);         // run_command.cpp
+CommandRun setupGraph(CLI::App& command);       // graph_command.cpp
+CommandRun setupExperiment(CLI::App& command);  // experiment_command.cpp
+CommandRun setupPlanner(CLI::App& command);     // planner_command.cpp
+CommandRun setupLsp(CLI::App& command);         // lsp_command.cpp
 
 // Whether standard output / error should be coloured: a terminal, and no NO_COLOR.
 bool colourStdout();

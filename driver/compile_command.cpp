@@ -38,23 +38,23 @@ ExitStatus runCompile(const CompileCommandOptions& options) {
   return ExitStatus::Ok;
 }
 
-const RegisterCommand registration{
-    "compile", "Compile a plan and print its checked IR", 30, [](CLI::App& command) -> CommandRun {
-      auto options = std::make_shared<CompileCommandOptions>();
-      command.description(
-          "Check FILE and print what it compiles to. `--emit ir` prints the plan-tree IR as\n"
-          "JSON: flags, enums, operations, every node with its path, conditions, turn lists,\n"
-          "call (arguments in SI units) and limits, and the macros. Exit status 1 when the\n"
-          "file does not compile (the diagnostics go to stderr).");
-      command.add_option("file", options->file, "The .plan or .macro file to compile")->required();
-      command.add_option("--emit", options->emit, "What to print: ir")
-          ->check(CLI::IsMember({"ir"}))
-          ->required();
-      command.add_option("-o,--output", options->output, "Write to OUT instead of stdout")
-          ->type_name("OUT");
-      addCompileOptions(command, options->compile);
-      return [options] { return runCompile(*options); };
-    }};
-
 }  // namespace
+
+CommandRun setupCompile(CLI::App& command) {
+  auto options = std::make_shared<CompileCommandOptions>();
+  command.description(
+      "Check FILE and print what it compiles to. `--emit ir` prints the plan-tree IR as\n"
+      "JSON: flags, enums, operations, every node with its path, conditions, turn lists,\n"
+      "call (arguments in SI units) and limits, and the macros. Exit status 1 when the\n"
+      "file does not compile (the diagnostics go to stderr).");
+  command.add_option("file", options->file, "The .plan or .macro file to compile")->required();
+  command.add_option("--emit", options->emit, "What to print: ir")
+      ->check(CLI::IsMember({"ir"}))
+      ->required();
+  command.add_option("-o,--output", options->output, "Write to OUT instead of stdout")
+      ->type_name("OUT");
+  addCompileOptions(command, options->compile);
+  return [options] { return runCompile(*options); };
+}
+
 }  // namespace marie::driver

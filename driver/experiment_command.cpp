@@ -354,62 +354,58 @@ ExitStatus runMerge(const MergeOptions& o) {
   return printSummary(h.strategies, merged.records, o.format, o.reportDir, h.world, command);
 }
 
-const RegisterCommand registration{
-    "experiment", "Run a mission many times and summarise it per planner strategy", 60,
-    [](CLI::App& command) -> CommandRun {
-      auto options = std::make_shared<ExperimentOptions>();
-      auto mergeOptions = std::make_shared<MergeOptions>();
-      command.description(
-          "Run the mission of PLAN --trials times per strategy, each trial with its own world,\n"
-          "planner and seed (derived from --seed and the trial number), on --jobs threads.\n"
-          "Prints the summary per strategy (docs/experiment.md defines every figure).\n"
-          "`marie experiment merge FILE...` merges the --output files of --shard runs.");
-      command.add_option("plan", options->plan, "The .plan file to run");
-      command.add_option("--world", options->world, "hallway[:MAP], FILE.world or exec:COMMAND")
-          ->type_name("SPEC");
-      command.add_option("--trials", options->trials, "Trials per strategy (default 100)")
-          ->check(CLI::PositiveNumber);
-      command
-          .add_option("--planner", options->planners,
-                      "Strategies, comma-separated: none,marie2001,regress (default marie2001)")
-          ->type_name("S[,S...]");
-      command.add_option("-j,--jobs", options->jobs, "Worker threads (default: the cores)")
-          ->check(CLI::PositiveNumber);
-      command.add_option("--seed", options->seed, "Seed of the experiment (default 0)");
-      command.add_option("--format", options->format, "text (default) or json")
-          ->check(CLI::IsMember({"text", "json"}));
-      command
-          .add_option("--report", options->reportDir, "Write DIR/index.html with maps and charts")
-          ->type_name("DIR");
-      command
-          .add_option("--shard", options->shard,
-                      "Run only trials i with i % N == K-1 (use with --output, then merge)")
-          ->type_name("K/N");
-      command
-          .add_option("-o,--output", options->output, "Write the per-trial records to FILE (JSON)")
-          ->type_name("FILE");
-      command
-          .add_option("--max-time", options->maxTime,
-                      "Simulated time limit per trial (default 300s; a bare number is s)")
-          ->type_name("DURATION");
-      command.add_option("--tick", options->tick, "Length of a tick (default 100ms)")
-          ->type_name("DURATION");
-      command
-          .add_option("--max-replans", options->maxReplans,
-                      "Macros the planner may insert per mission (default 100)")
-          ->check(CLI::NonNegativeNumber);
-      addCompileOptions(command, options->compile);
-
-      CLI::App* merge = command.add_subcommand("merge", "Merge the --output files of --shard runs");
-      merge->add_option("files", mergeOptions->files, "Shard files")->required();
-      merge->add_option("--format", mergeOptions->format, "text (default) or json")
-          ->check(CLI::IsMember({"text", "json"}));
-      merge->add_option("--report", mergeOptions->reportDir, "Write DIR/index.html")
-          ->type_name("DIR");
-      return [options, mergeOptions, merge] {
-        return merge->parsed() ? runMerge(*mergeOptions) : runExperiment(*options);
-      };
-    }};
-
 }  // namespace
+
+CommandRun setupExperiment(CLI::App& command) {
+  auto options = std::make_shared<ExperimentOptions>();
+  auto mergeOptions = std::make_shared<MergeOptions>();
+  command.description(
+      "Run the mission of PLAN --trials times per strategy, each trial with its own world,\n"
+      "planner and seed (derived from --seed and the trial number), on --jobs threads.\n"
+      "Prints the summary per strategy (docs/experiment.md defines every figure).\n"
+      "`marie experiment merge FILE...` merges the --output files of --shard runs.");
+  command.add_option("plan", options->plan, "The .plan file to run");
+  command.add_option("--world", options->world, "hallway[:MAP], FILE.world or exec:COMMAND")
+      ->type_name("SPEC");
+  command.add_option("--trials", options->trials, "Trials per strategy (default 100)")
+      ->check(CLI::PositiveNumber);
+  command
+      .add_option("--planner", options->planners,
+                  "Strategies, comma-separated: none,marie2001,regress (default marie2001)")
+      ->type_name("S[,S...]");
+  command.add_option("-j,--jobs", options->jobs, "Worker threads (default: the cores)")
+      ->check(CLI::PositiveNumber);
+  command.add_option("--seed", options->seed, "Seed of the experiment (default 0)");
+  command.add_option("--format", options->format, "text (default) or json")
+      ->check(CLI::IsMember({"text", "json"}));
+  command.add_option("--report", options->reportDir, "Write DIR/index.html with maps and charts")
+      ->type_name("DIR");
+  command
+      .add_option("--shard", options->shard,
+                  "Run only trials i with i % N == K-1 (use with --output, then merge)")
+      ->type_name("K/N");
+  command.add_option("-o,--output", options->output, "Write the per-trial records to FILE (JSON)")
+      ->type_name("FILE");
+  command
+      .add_option("--max-time", options->maxTime,
+                  "Simulated time limit per trial (default 300s; a bare number is s)")
+      ->type_name("DURATION");
+  command.add_option("--tick", options->tick, "Length of a tick (default 100ms)")
+      ->type_name("DURATION");
+  command
+      .add_option("--max-replans", options->maxReplans,
+                  "Macros the planner may insert per mission (default 100)")
+      ->check(CLI::NonNegativeNumber);
+  addCompileOptions(command, options->compile);
+
+  CLI::App* merge = command.add_subcommand("merge", "Merge the --output files of --shard runs");
+  merge->add_option("files", mergeOptions->files, "Shard files")->required();
+  merge->add_option("--format", mergeOptions->format, "text (default) or json")
+      ->check(CLI::IsMember({"text", "json"}));
+  merge->add_option("--report", mergeOptions->reportDir, "Write DIR/index.html")->type_name("DIR");
+  return [options, mergeOptions, merge] {
+    return merge->parsed() ? runMerge(*mergeOptions) : runExperiment(*options);
+  };
+}
+
 }  // namespace marie::driver

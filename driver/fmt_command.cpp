@@ -157,18 +157,17 @@ ExitStatus runFmt(const FmtOptions& options) {
   return status;
 }
 
-const RegisterCommand registration{
-    "fmt", "Format .plan, .macro and .world files in the canonical layout", 20,
-    [](CLI::App& command) -> CommandRun {
-      auto options = std::make_shared<FmtOptions>();
-      command.add_option("FILE", options->files,
-                         "Files to format; `-` or none reads standard input and writes standard "
-                         "output");
-      command.add_flag("--check", options->check,
-                       "Print the files that are not formatted and exit 1 if there are any");
-      command.add_flag("-i,--in-place", options->inPlace, "Rewrite the files in place");
-      return [options] { return runFmt(*options); };
-    }};
-
 }  // namespace
+
+CommandRun setupFmt(CLI::App& command) {
+  auto options = std::make_shared<FmtOptions>();
+  command.add_option("FILE", options->files,
+                     "Files to format; `-` or none reads standard input and writes standard "
+                     "output");
+  command.add_flag("--check", options->check,
+                   "Print the files that are not formatted and exit 1 if there are any");
+  command.add_flag("-i,--in-place", options->inPlace, "Rewrite the files in place");
+  return [options] { return runFmt(*options); };
+}
+
 }  // namespace marie::driver

@@ -166,20 +166,19 @@ ExitStatus runGraph(const GraphOptions& options) {
   return renderWithDot(graph.dot, format, options.output);
 }
 
-const RegisterCommand registration{
-    "graph", "Draw a plan tree (and what a run's trace did to it) with Graphviz", 50,
-    [](CLI::App& command) -> CommandRun {
-      auto options = std::make_shared<GraphOptions>();
-      command.add_option("PLAN", options->plan, "The .plan or .macro file to draw")->required();
-      command.add_option("--trace", options->trace,
-                         "A trace of `marie run --trace`: colour each node by its outcome and "
-                         "draw the macro instances the planner inserted");
-      command.add_option("-o,--output", options->output,
-                         "OUT.dot (or .gv) for DOT, OUT.svg, .png or .pdf to render with "
-                         "Graphviz `dot`; default: DOT on standard output");
-      addCompileOptions(command, options->compile);
-      return [options] { return runGraph(*options); };
-    }};
-
 }  // namespace
+
+CommandRun setupGraph(CLI::App& command) {
+  auto options = std::make_shared<GraphOptions>();
+  command.add_option("PLAN", options->plan, "The .plan or .macro file to draw")->required();
+  command.add_option("--trace", options->trace,
+                     "A trace of `marie run --trace`: colour each node by its outcome and "
+                     "draw the macro instances the planner inserted");
+  command.add_option("-o,--output", options->output,
+                     "OUT.dot (or .gv) for DOT, OUT.svg, .png or .pdf to render with "
+                     "Graphviz `dot`; default: DOT on standard output");
+  addCompileOptions(command, options->compile);
+  return [options] { return runGraph(*options); };
+}
+
 }  // namespace marie::driver

@@ -1,8 +1,8 @@
-// `marie`: one binary, one subcommand per tool (check, fmt, compile, run,
-// graph, experiment, lsp). Each subcommand lives in its own file.
-#include <algorithm>
+// `marie`: one binary, one subcommand per tool, each in its own file. This is
+// the one list of them: a subcommand is added here and in command.hpp.
 #include <cstdlib>
 #include <iostream>
+#include <vector>
 
 #include <unistd.h>
 
@@ -11,15 +11,33 @@
 #include "driver/command.hpp"
 
 namespace marie::driver {
+namespace {
 
-std::vector<CommandInfo>& commands() {
-  static std::vector<CommandInfo> registered;
-  return registered;
-}
+struct Subcommand {
+  const char* name;
+  const char* description;  // a subcommand's setup may replace it with a longer one
+  CommandRun (*setup)(CLI::App& command);
+};
 
-static bool colourFor(int fd) {
+// In the order of `marie --help`.
+constexpr Subcommand kSubcommands[] = {
+    {"check", "Check plans, macro libraries and worlds without running them", setupCheck},
+    {"fmt", "Format .plan, .macro and .world files in the canonical layout", setupFmt},
+    {"compile", "Compile a plan and print its checked IR", setupCompile},
+    {"run", "Run a plan's mission against a world, with the on-line planner", setupRun},
+    {"graph", "Draw a plan tree (and what a run's trace did to it) with Graphviz", setupGraph},
+    {"experiment", "Run a mission many times and summarise it per planner strategy",
+     setupExperiment},
+    {"planner", "Serve the on-line planner over the network (`planner serve`)", setupPlanner},
+    {"lsp", "Run the language server over standard input and output (for editors)", setupLsp},
+};
+
+bool colourFor(int fd) {
   return std::getenv("NO_COLOR") == nullptr && isatty(fd) != 0;
 }
+
+}  // namespace
+
 bool colourStdout() {
   return colourFor(STDOUT_FILENO);
 }
@@ -40,13 +58,10 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough(false);
 
-  auto& registered = commands();
-  std::stable_sort(registered.begin(), registered.end(),
-                   [](const CommandInfo& a, const CommandInfo& b) { return a.order < b.order; });
   std::vector<std::pair<CLI::App*, CommandRun>> runners;
-  for (CommandInfo& command : registered) {
-    CLI::App* sub = app.add_subcommand(command.name, command.description);
-    runners.emplace_back(sub, command.setup(*sub));
+  for (const Subcommand& subcommand : kSubcommands) {
+    CLI::App* command = app.add_subcommand(subcommand.name, subcommand.description);
+    runners.emplace_back(command, subcommand.setup(*command));
   }
 
   try {
@@ -61,8 +76,8 @@ int main(int argc, char** argv) {
     std::cerr << "marie: " << e.what() << "\n(run `marie --help`, or `marie COMMAND --help`)\n";
     return exitCode(ExitStatus::Usage);
   }
-  for (auto& [sub, run] : runners) {
-    if (sub->parsed()) return exitCode(run());
+  for (auto& [command, run] : runners) {
+    if (command->parsed()) return exitCode(run());
   }
   return exitCode(ExitStatus::Usage);
 }

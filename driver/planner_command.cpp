@@ -43,26 +43,25 @@ ExitStatus serve(ServeOptions& o) {
   return ExitStatus::Ok;
 }
 
-const RegisterCommand registration{
-    "planner", "Serve the on-line planner over the network (`planner serve`)", 70,
-    [](CLI::App& command) -> CommandRun {
-      auto options = std::make_shared<ServeOptions>();
-      command.require_subcommand(1);
-      CLI::App* serveCommand = command.add_subcommand(
-          "serve", "Answer `--planner remote:HOST:PORT` requests for the macros of PLAN");
-      serveCommand->add_option("plan", options->plan, "The plan (or macro library) to plan for")
-          ->required();
-      serveCommand->add_option("--host", options->server.host,
-                               "IPv4 address to listen on (default 127.0.0.1)");
-      serveCommand
-          ->add_option("--port", options->server.port, "TCP port (default 7411; 0: any free port)")
-          ->check(CLI::Range(0, 65535));
-      serveCommand->add_option("--planner", options->server.strategy,
-                               "Strategy that answers: marie2001 (default), first, regress, none");
-      serveCommand->add_option("--seed", options->server.seed, "Seed of the server's generator");
-      addCompileOptions(*serveCommand, options->compile);
-      return [options] { return serve(*options); };
-    }};
-
 }  // namespace
+
+CommandRun setupPlanner(CLI::App& command) {
+  auto options = std::make_shared<ServeOptions>();
+  command.require_subcommand(1);
+  CLI::App* serveCommand = command.add_subcommand(
+      "serve", "Answer `--planner remote:HOST:PORT` requests for the macros of PLAN");
+  serveCommand->add_option("plan", options->plan, "The plan (or macro library) to plan for")
+      ->required();
+  serveCommand->add_option("--host", options->server.host,
+                           "IPv4 address to listen on (default 127.0.0.1)");
+  serveCommand
+      ->add_option("--port", options->server.port, "TCP port (default 7411; 0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  serveCommand->add_option("--planner", options->server.strategy,
+                           "Strategy that answers: marie2001 (default), first, regress, none");
+  serveCommand->add_option("--seed", options->server.seed, "Seed of the server's generator");
+  addCompileOptions(*serveCommand, options->compile);
+  return [options] { return serve(*options); };
+}
+
 }  // namespace marie::driver

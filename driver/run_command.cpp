@@ -146,55 +146,54 @@ ExitStatus runPlan(const RunCommandOptions& o) {
   return status;
 }
 
-const RegisterCommand registration{
-    "run", "Run a plan's mission against a world, with the on-line planner", 40,
-    [](CLI::App& command) -> CommandRun {
-      auto options = std::make_shared<RunCommandOptions>();
-      command.description(
-          "Run the mission of PLAN tick by tick against a world. The on-line planner inserts\n"
-          "macros when a node runs out of successors before its final condition holds.\n"
-          "Exit status: 0 mission succeeded, 1 mission failed, 2 the plan did not compile,\n"
-          "3 a world error, 130 interrupted (Ctrl-C; the trace stays complete).");
-      command.add_option("plan", options->plan, "The .plan file to run")->required();
-      command
-          .add_option("--world", options->world,
-                      "FILE.world (scripted), hallway[:MAP], or exec:COMMAND; default: every "
-                      "operation succeeds at once")
-          ->type_name("SPEC");
-      command
-          .add_option("--planner", options->planner,
-                      "marie2001 (default), first, regress, none, or remote:HOST:PORT")
-          ->type_name("NAME");
-      command.add_option("--seed", options->seed, "Seed of the one random generator (default 0)");
-      command
-          .add_option("--tick", options->tick,
-                      "Length of a tick: 100ms (default), 0.05s; a bare number is ms")
-          ->type_name("DURATION");
-      command
-          .add_option("--max-replans", options->maxReplans,
-                      "Macros the planner may insert in the whole mission (default 100)")
-          ->check(CLI::NonNegativeNumber);
-      command
-          .add_option("--max-time", options->maxTime,
-                      "Stop the mission after this much simulated time (a bare number is s)")
-          ->type_name("DURATION");
-      command
-          .add_option("--trace", options->tracePath,
-                      "Write the JSON-lines trace to FILE (`-`: standard output)")
-          ->type_name("FILE");
-      command
-          .add_option("--svg", options->svgPath,
-                      "Draw the run (hallway world) as an SVG picture in FILE")
-          ->type_name("FILE");
-      command
-          .add_option("--world-timeout", options->worldTimeoutSeconds,
-                      "exec: worlds: seconds to wait for each answer (default 10)")
-          ->check(CLI::PositiveNumber);
-      command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
-      command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
-      addCompileOptions(command, options->compile);
-      return [options] { return runPlan(*options); };
-    }};
-
 }  // namespace
+
+CommandRun setupRun(CLI::App& command) {
+  auto options = std::make_shared<RunCommandOptions>();
+  command.description(
+      "Run the mission of PLAN tick by tick against a world. The on-line planner inserts\n"
+      "macros when a node runs out of successors before its final condition holds.\n"
+      "Exit status: 0 mission succeeded, 1 mission failed, 2 the plan did not compile,\n"
+      "3 a world error, 130 interrupted (Ctrl-C; the trace stays complete).");
+  command.add_option("plan", options->plan, "The .plan file to run")->required();
+  command
+      .add_option("--world", options->world,
+                  "FILE.world (scripted), hallway[:MAP], or exec:COMMAND; default: every "
+                  "operation succeeds at once")
+      ->type_name("SPEC");
+  command
+      .add_option("--planner", options->planner,
+                  "marie2001 (default), first, regress, none, or remote:HOST:PORT")
+      ->type_name("NAME");
+  command.add_option("--seed", options->seed, "Seed of the one random generator (default 0)");
+  command
+      .add_option("--tick", options->tick,
+                  "Length of a tick: 100ms (default), 0.05s; a bare number is ms")
+      ->type_name("DURATION");
+  command
+      .add_option("--max-replans", options->maxReplans,
+                  "Macros the planner may insert in the whole mission (default 100)")
+      ->check(CLI::NonNegativeNumber);
+  command
+      .add_option("--max-time", options->maxTime,
+                  "Stop the mission after this much simulated time (a bare number is s)")
+      ->type_name("DURATION");
+  command
+      .add_option("--trace", options->tracePath,
+                  "Write the JSON-lines trace to FILE (`-`: standard output)")
+      ->type_name("FILE");
+  command
+      .add_option("--svg", options->svgPath,
+                  "Draw the run (hallway world) as an SVG picture in FILE")
+      ->type_name("FILE");
+  command
+      .add_option("--world-timeout", options->worldTimeoutSeconds,
+                  "exec: worlds: seconds to wait for each answer (default 10)")
+      ->check(CLI::PositiveNumber);
+  command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
+  command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
+  addCompileOptions(command, options->compile);
+  return [options] { return runPlan(*options); };
+}
+
 }  // namespace marie::driver
