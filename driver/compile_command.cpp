@@ -7,6 +7,7 @@
 #include "compiler/compile.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
+#include "driver/setup.hpp"
 #include "ir/ir_json.hpp"
 
 namespace marie::driver {
@@ -20,8 +21,7 @@ struct CompileCommandOptions {
 };
 
 ExitStatus runCompile(const CompileCommandOptions& options) {
-  std::optional<compiler::Compilation> compilation =
-      compileAndReport(options.file, options.compile);
+  std::optional<compiler::Compilation> compilation = compilePlan(options.file, options.compile);
   if (!compilation) return ExitStatus::Failed;
   std::string text = ir::writeProgramJson(*compilation->program) + "\n";
   if (options.output.empty() || options.output == "-") {

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -19,6 +18,7 @@
 
 #include "driver/command.hpp"
 #include "driver/options.hpp"
+#include "driver/setup.hpp"
 #include "runtime/planner.hpp"
 #include "study/experiment.hpp"
 #include "study/report.hpp"
@@ -28,13 +28,6 @@ namespace marie::driver {
 namespace {
 
 namespace ex = study::experiment;
-
-std::atomic<bool> interrupted{false};
-
-extern "C" void onExperimentInterrupt(int) {
-  interrupted.store(true);
-  std::signal(SIGINT, SIG_DFL);
-}
 
 struct ExperimentOptions {
   std::string plan;
@@ -180,36 +173,21 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
     return ExitStatus::Usage;
   }
 
-  std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
-  if (!compilation) return ExitStatus::DidNotCompile;
-  const ir::Program& program = *compilation->program;
-  if (program.mission == ir::kNone) {
-    std::cerr << "marie experiment: `" << o.plan
-              << "` has no mission to run (is it a macro library?)\n";
-    return ExitStatus::DidNotCompile;
-  }
+  Made<compiler::Compilation> plan = compileMission("experiment", o.plan, o.compile);
+  if (!plan) return plan.status();
+  const ir::Program& program = *plan->program;
   for (const std::string& strategy : strategies) {
-    try {
-      runtime::makePlanner(strategy, program);
-    } catch (const std::invalid_argument& e) {
-      std::cerr << "marie experiment: " << e.what() << "\n";
-      return ExitStatus::Usage;
-    }
+    Made<std::unique_ptr<runtime::Planner>> planner =
+        makePlannerFor("experiment", strategy, program);
+    if (!planner) return planner.status();
   }
   // Made once here so that a bad spec is reported once, with its diagnostics;
   // it names the operations the trials are classified by.
   ex::ClassifyOptions classify;
   {
-    Diagnostics worldDiags;
-    std::unique_ptr<runtime::World> world =
-        worlds::makeWorld(o.world, program, compilation->sources, worldDiags);
-    if (!worldDiags.all().empty()) {
-      RenderOptions render;
-      render.colour = colourStderr();
-      std::cerr << renderText(compilation->sources, worldDiags, render);
-    }
-    if (!world) return ExitStatus::WorldError;
-    classify = ex::classifyOptionsFor(*world);
+    Made<std::unique_ptr<runtime::World>> world = makeWorldFor(o.world, *plan);
+    if (!world) return world.status();
+    classify = ex::classifyOptionsFor(**world);
   }
   std::FILE* output = nullptr;
   if (!o.output.empty()) {
@@ -240,6 +218,7 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   unsigned threads = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
   threads =
       static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(1, jobs.size())));
+  const std::vector<runtime::PlannerMaker> planners = plannerMakers();
   std::vector<ex::TrialRecord> records(jobs.size());
   std::atomic<std::size_t> next{0};
   std::atomic<std::uint64_t> done{0};
@@ -247,8 +226,8 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   std::mutex errorMutex;
   std::string error;
 
-  interrupted.store(false);
-  std::signal(SIGINT, onExperimentInterrupt);
+  std::optional<CatchCtrlC> ctrlC(std::in_place);
+  const std::atomic<bool>& interrupted = CatchCtrlC::pressed();
   auto began = std::chrono::steady_clock::now();
   auto worker = [&] {
     for (;;) {
@@ -262,6 +241,7 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
       spec.maxTimeMs = *maxTime;
       spec.tickMs = *tick;
       spec.maxReplans = o.maxReplans;
+      spec.planners = planners;
       try {
         records[j] = ex::runTrial(program, index, makeWorld, spec);
       } catch (const std::exception& e) {
@@ -283,7 +263,7 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(150));
   }
   for (std::thread& t : pool) t.join();
-  std::signal(SIGINT, SIG_DFL);
+  ctrlC.reset();  // the trials are over: Ctrl-C ends the process again
   if (bar) bar->finish();
   double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
 

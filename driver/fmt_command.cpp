@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "driver/command.hpp"
+#include "driver/setup.hpp"
 #include "format/format.hpp"
 
 namespace marie::driver {
@@ -81,12 +82,6 @@ bool replaceFile(const std::string& path, const std::string& text, std::string& 
   return true;
 }
 
-void report(const SourceManager& sources, const Diagnostics& diags) {
-  RenderOptions render;
-  render.colour = colourStderr();
-  std::cerr << renderText(sources, diags, render);
-}
-
 // Formats one input: Failed when it has an error or (with --check) would change.
 ExitStatus formatOne(const std::string& name, const FmtOptions& options) {
   bool fromStdin = name == "-";
@@ -102,14 +97,14 @@ ExitStatus formatOne(const std::string& name, const FmtOptions& options) {
     std::string error;
     if (!readFile(name, text, error)) {
       diags.cannot_read_file(Span{}, name, error);
-      report(sources, diags);
+      reportDiagnostics(sources, diags);
       return ExitStatus::Failed;
     }
   }
   FileId file = sources.add(displayName, text);
   std::optional<std::string> formatted = format::formatSource(sources, file, diags);
   if (!formatted) {
-    report(sources, diags);
+    reportDiagnostics(sources, diags);
     return ExitStatus::Failed;
   }
   const std::string& original = sources.file(file).text;
@@ -124,7 +119,7 @@ ExitStatus formatOne(const std::string& name, const FmtOptions& options) {
     if (!replaceFile(name, *formatted, error)) {
       Diagnostics writeError;
       writeError.cannot_read_file(Span{}, name, "cannot write it: " + error);
-      report(sources, writeError);
+      reportDiagnostics(sources, writeError);
       return ExitStatus::Failed;
     }
     return ExitStatus::Ok;

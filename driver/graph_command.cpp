@@ -15,6 +15,7 @@
 #include "compiler/compile.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
+#include "driver/setup.hpp"
 #include "study/graph.hpp"
 
 extern char** environ;
@@ -139,8 +140,7 @@ ExitStatus runGraph(const GraphOptions& options) {
     }
   }
 
-  std::optional<compiler::Compilation> compilation =
-      compileAndReport(options.plan, options.compile);
+  std::optional<compiler::Compilation> compilation = compilePlan(options.plan, options.compile);
   if (!compilation) return ExitStatus::Failed;
 
   study::PlanGraph graph =

@@ -1,9 +1,6 @@
 #include "driver/options.hpp"
 
 #include <cmath>
-#include <iostream>
-
-#include "driver/command.hpp"
 
 namespace marie::driver {
 
@@ -16,18 +13,6 @@ void addCompileOptions(CLI::App& command, compiler::CompileOptions& options) {
       .add_option("--library", options.libraryFiles,
                   "Add the macros of FILE to the planner's library (after the program's own)")
       ->type_name("FILE");
-}
-
-std::optional<compiler::Compilation> compileAndReport(const std::string& path,
-                                                      const compiler::CompileOptions& options) {
-  compiler::Compilation compilation = compiler::compileFile(path, options);
-  if (!compilation.diagnostics.all().empty()) {
-    RenderOptions render;
-    render.colour = colourStderr();
-    std::cerr << renderText(compilation.sources, compilation.diagnostics, render);
-  }
-  if (compilation.diagnostics.hasErrors() || !compilation.program) return std::nullopt;
-  return compilation;
 }
 
 std::optional<marie::Millis> parseDuration(const std::string& text, const std::string& bareUnit) {

@@ -1,4 +1,5 @@
-// Command-line pieces shared by the subcommands that compile a plan.
+// Command-line pieces shared by the subcommands: the options that say how to
+// compile a plan, and durations.
 #pragma once
 
 #include <optional>
@@ -13,10 +14,6 @@ namespace marie::driver {
 
 // Adds -I DIR and --library FILE to a subcommand.
 void addCompileOptions(CLI::App& command, compiler::CompileOptions& options);
-
-// Compiles `path`, printing every diagnostic on stderr; nullopt on errors.
-std::optional<compiler::Compilation> compileAndReport(const std::string& path,
-                                                      const compiler::CompileOptions& options);
 
 // A duration on the command line: `250ms`, `0.5s`, `2min`, or a bare number
 // in `bareUnit` ("ms" or "s"). Returns nullopt for anything else.

@@ -6,6 +6,7 @@
 
 #include "driver/command.hpp"
 #include "driver/options.hpp"
+#include "driver/setup.hpp"
 #include "remote/remote_planner.hpp"
 
 namespace marie::driver {
@@ -18,24 +19,28 @@ extern "C" void onStop(int) {
 
 struct ServeOptions {
   std::string plan;
+  std::string strategy = "marie2001";
   remote::PlannerServerOptions server;
   compiler::CompileOptions compile;
 };
 
 ExitStatus serve(ServeOptions& o) {
-  std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
-  if (!compilation) return ExitStatus::DidNotCompile;
+  std::optional<compiler::Compilation> plan = compilePlan(o.plan, o.compile);
+  if (!plan) return ExitStatus::DidNotCompile;
+  Made<std::unique_ptr<runtime::Planner>> planner =
+      makePlannerFor("planner", o.strategy, *plan->program);
+  if (!planner) return planner.status();
   o.server.stop = &stopServing;
   o.server.onListening = [](int port, void* context) {
     auto* options = static_cast<ServeOptions*>(context);
-    std::cout << "marie planner: serving " << options->server.strategy << " for `" << options->plan
+    std::cout << "marie planner: serving " << options->strategy << " for `" << options->plan
               << "` on " << options->server.host << ":" << port << " (Ctrl-C stops)" << std::endl;
   };
   o.server.context = &o;
   std::signal(SIGINT, onStop);
   std::signal(SIGTERM, onStop);
   try {
-    remote::servePlanner(*compilation->program, o.server);
+    remote::servePlanner(*plan->program, **planner, o.server);
   } catch (const std::exception& e) {
     std::cerr << "marie planner: " << e.what() << "\n";
     return ExitStatus::RunError;
@@ -57,7 +62,7 @@ CommandRun setupPlanner(CLI::App& command) {
   serveCommand
       ->add_option("--port", options->server.port, "TCP port (default 7411; 0: any free port)")
       ->check(CLI::Range(0, 65535));
-  serveCommand->add_option("--planner", options->server.strategy,
+  serveCommand->add_option("--planner", options->strategy,
                            "Strategy that answers: marie2001 (default), first, regress, none");
   serveCommand->add_option("--seed", options->server.seed, "Seed of the server's generator");
   addCompileOptions(*serveCommand, options->compile);

@@ -1,28 +1,22 @@
 // `marie run`: compiles a plan and runs its mission against a world with the
 // on-line planner, writing the trace and a live view.
-#include <atomic>
-#include <csignal>
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "driver/command.hpp"
 #include "driver/live_view.hpp"
 #include "driver/options.hpp"
+#include "driver/setup.hpp"
 #include "runtime/executor.hpp"
 #include "study/report.hpp"
 #include "worlds/worlds.hpp"
 
 namespace marie::driver {
 namespace {
-
-std::atomic<bool> interrupted{false};
-
-extern "C" void onInterrupt(int) {
-  interrupted.store(true);
-  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
-}
 
 struct RunCommandOptions {
   std::string plan;
@@ -40,110 +34,130 @@ struct RunCommandOptions {
   compiler::CompileOptions compile;
 };
 
-ExitStatus runPlan(const RunCommandOptions& o) {
+// The executor's options from the command line; nullopt after saying which
+// duration is malformed.
+std::optional<runtime::RunOptions> runOptions(const RunCommandOptions& o) {
   std::optional<marie::Millis> tick = parseDuration(o.tick, "ms");
   if (!tick || *tick <= 0) {
     std::cerr << "marie run: --tick expects a positive duration such as `100ms` or `0.05s`, found `"
               << o.tick << "`\n";
-    return ExitStatus::Usage;
+    return std::nullopt;
   }
   runtime::RunOptions run;
   run.seed = o.seed;
   run.tickMs = *tick;
   run.maxReplans = o.maxReplans;
   run.realtime = o.realtime;
-  run.interrupt = &interrupted;
+  run.interrupt = &CatchCtrlC::pressed();
   if (!o.maxTime.empty()) {
     std::optional<marie::Millis> limit = parseDuration(o.maxTime, "s");
     if (!limit) {
       std::cerr << "marie run: --max-time expects a duration such as `120s` or `2min`, found `"
                 << o.maxTime << "`\n";
-      return ExitStatus::Usage;
+      return std::nullopt;
     }
     run.maxTimeMs = *limit;
   }
+  return run;
+}
 
-  std::optional<compiler::Compilation> compilation = compileAndReport(o.plan, o.compile);
-  if (!compilation) return ExitStatus::DidNotCompile;
-  const ir::Program& program = *compilation->program;
-  if (program.mission == ir::kNone) {
-    std::cerr << "marie run: `" << o.plan << "` has no mission to run (is it a macro library?)\n";
-    return ExitStatus::DidNotCompile;
+// Where the events of a run go: the --trace file, the --svg drawing and the
+// live view.
+class RunOutputs {
+ public:
+  explicit RunOutputs(const RunCommandOptions& o) : o_(o) {}
+  RunOutputs(const RunOutputs&) = delete;
+  RunOutputs& operator=(const RunOutputs&) = delete;
+  ~RunOutputs() { closeTrace(); }
+
+  // Attaches the drawing to `world` and opens the trace: Usage after saying
+  // why one cannot be.
+  ExitStatus open(runtime::World& world) {
+    std::string error;
+    if (!o_.svgPath.empty() && !drawing_.attach(world, error)) {
+      std::cerr << "marie run: " << error << "\n";
+      return ExitStatus::Usage;
+    }
+    if (!o_.tracePath.empty()) {
+      traceFile_ = o_.tracePath == "-" ? stdout : std::fopen(o_.tracePath.c_str(), "w");
+      if (traceFile_ == nullptr) {
+        std::cerr << "marie run: cannot write the trace to `" << o_.tracePath
+                  << "`: " << std::strerror(errno) << "\n";
+        return ExitStatus::Usage;
+      }
+      traceWriter_ = std::make_unique<marie::JsonTraceWriter>(traceFile_);
+      sinks_.add(traceWriter_.get());
+    }
+    if (!o_.svgPath.empty()) sinks_.add(drawing_.sink());
+    if (!o_.quiet && o_.tracePath != "-") {
+      live_ = std::make_unique<LiveView>(stdout, colourStdout());
+      sinks_.add(live_.get());
+    }
+    return ExitStatus::Ok;
   }
 
-  std::unique_ptr<runtime::Planner> planner;
+  marie::TraceSink* sink() { return sinks_.empty() ? nullptr : &sinks_; }
+
+  // Closes the trace and draws the run, unless the world failed; the run's
+  // status, or Usage when the picture cannot be written after a success.
+  ExitStatus finish(ExitStatus status) {
+    closeTrace();
+    if (o_.svgPath.empty() || status == ExitStatus::WorldError) return status;
+    std::string title = o_.plan + " (" + o_.planner + ", seed " + std::to_string(o_.seed) + ")";
+    std::string error;
+    if (!drawing_.write(o_.svgPath, title, error)) {
+      std::cerr << "marie run: " << error << "\n";
+      if (status == ExitStatus::Ok) return ExitStatus::Usage;
+    }
+    return status;
+  }
+
+ private:
+  void closeTrace() {
+    if (traceFile_ != nullptr && traceFile_ != stdout) std::fclose(traceFile_);
+    traceFile_ = nullptr;
+  }
+
+  const RunCommandOptions& o_;
+  study::report::RunDrawing drawing_;
+  std::FILE* traceFile_ = nullptr;
+  std::unique_ptr<marie::JsonTraceWriter> traceWriter_;
+  std::unique_ptr<LiveView> live_;
+  marie::TraceFanout sinks_;
+};
+
+// Runs the mission, Ctrl-C ending it with a complete trace: how it ended.
+ExitStatus runInterruptible(const ir::Program& program, runtime::World& world,
+                            runtime::Planner& planner, const runtime::RunOptions& run,
+                            marie::TraceSink* sink) {
+  CatchCtrlC ctrlC;
   try {
-    planner = runtime::makePlanner(o.planner, program);
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "marie run: " << e.what() << "\n";
-    return ExitStatus::Usage;
+    runtime::RunResult result = runtime::runMission(program, world, planner, run, sink);
+    if (result.reason == "interrupted") return ExitStatus::Interrupted;
+    return result.success ? ExitStatus::Ok : ExitStatus::Failed;
+  } catch (const runtime::WorldError& e) {
+    world.halt();
+    std::cerr << "marie run: world error: " << e.what() << "\n";
+    return ExitStatus::WorldError;
   }
+}
 
-  Diagnostics worldDiags;
+ExitStatus runPlan(const RunCommandOptions& o) {
+  std::optional<runtime::RunOptions> run = runOptions(o);
+  if (!run) return ExitStatus::Usage;
+  Made<compiler::Compilation> plan = compileMission("run", o.plan, o.compile);
+  if (!plan) return plan.status();
+  Made<std::unique_ptr<runtime::Planner>> planner =
+      makePlannerFor("run", o.planner, *plan->program);
+  if (!planner) return planner.status();
   worlds::WorldOptions worldOptions;
   worldOptions.exec.answerTimeoutMs = static_cast<marie::Millis>(o.worldTimeoutSeconds * 1000);
-  std::unique_ptr<runtime::World> world =
-      worlds::makeWorld(o.world, program, compilation->sources, worldDiags, worldOptions);
-  if (!worldDiags.all().empty()) {
-    RenderOptions render;
-    render.colour = colourStderr();
-    std::cerr << renderText(compilation->sources, worldDiags, render);
-  }
-  if (!world) return ExitStatus::WorldError;
+  Made<std::unique_ptr<runtime::World>> world = makeWorldFor(o.world, *plan, worldOptions);
+  if (!world) return world.status();
 
-  study::report::RunDrawing drawing;  // --svg: the map, both paths, echoes, replans
-  if (!o.svgPath.empty()) {
-    std::string error;
-    if (!drawing.attach(*world, error)) {
-      std::cerr << "marie run: " << error << "\n";
-      return ExitStatus::Usage;
-    }
-  }
-  marie::TraceFanout sinks;
-  std::unique_ptr<marie::JsonTraceWriter> traceWriter;
-  std::FILE* traceFile = nullptr;
-  if (!o.tracePath.empty()) {
-    traceFile = o.tracePath == "-" ? stdout : std::fopen(o.tracePath.c_str(), "w");
-    if (traceFile == nullptr) {
-      std::cerr << "marie run: cannot write the trace to `" << o.tracePath
-                << "`: " << std::strerror(errno) << "\n";
-      return ExitStatus::Usage;
-    }
-    traceWriter = std::make_unique<marie::JsonTraceWriter>(traceFile);
-    sinks.add(traceWriter.get());
-  }
-  if (!o.svgPath.empty()) sinks.add(drawing.sink());
-  std::unique_ptr<LiveView> live;
-  if (!o.quiet && o.tracePath != "-") {
-    live = std::make_unique<LiveView>(stdout, colourStdout());
-    sinks.add(live.get());
-  }
-
-  std::signal(SIGINT, onInterrupt);
-  ExitStatus status = ExitStatus::Ok;
-  try {
-    runtime::RunResult result =
-        runtime::runMission(program, *world, *planner, run, sinks.empty() ? nullptr : &sinks);
-    status = result.reason == "interrupted" ? ExitStatus::Interrupted
-             : result.success               ? ExitStatus::Ok
-                                            : ExitStatus::Failed;
-  } catch (const runtime::WorldError& e) {
-    world->halt();
-    std::cerr << "marie run: world error: " << e.what() << "\n";
-    status = ExitStatus::WorldError;
-  }
-  std::signal(SIGINT, SIG_DFL);
-  if (traceFile != nullptr && traceFile != stdout) std::fclose(traceFile);
-  if (!o.svgPath.empty() && status != ExitStatus::WorldError) {
-    std::string error;
-    if (!drawing.write(o.svgPath,
-                       o.plan + " (" + o.planner + ", seed " + std::to_string(o.seed) + ")",
-                       error)) {
-      std::cerr << "marie run: " << error << "\n";
-      if (status == ExitStatus::Ok) status = ExitStatus::Usage;
-    }
-  }
-  return status;
+  RunOutputs outputs(o);
+  if (ExitStatus opened = outputs.open(**world); opened != ExitStatus::Ok) return opened;
+  return outputs.finish(runInterruptible(*plan->program, **world, **planner, *run, outputs.sink()));
 }
 
 }  // namespace

@@ -244,8 +244,8 @@ std::unique_ptr<runtime::Planner> makeRemotePlanner(const std::string& address,
   return std::make_unique<RemotePlanner>(address.substr(0, colon), port, program, timeoutMs);
 }
 
-void servePlanner(const ir::Program& program, const PlannerServerOptions& options) {
-  std::unique_ptr<runtime::Planner> local = runtime::makePlanner(options.strategy, program);
+void servePlanner(const ir::Program& program, runtime::Planner& planner,
+                  const PlannerServerOptions& options) {
   runtime::Random random(options.seed);
   Socket listener(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
   int yes = 1;
@@ -281,7 +281,7 @@ void servePlanner(const ir::Program& program, const PlannerServerOptions& option
       if (pending.size() > (1u << 20)) break;
       std::size_t end;
       while ((end = pending.find('\n')) != std::string::npos) {
-        std::string answer = answerRequest(program, *local, random, pending.substr(0, end)) + "\n";
+        std::string answer = answerRequest(program, planner, random, pending.substr(0, end)) + "\n";
         pending.erase(0, end + 1);
         ::send(client.fd(), answer.data(), answer.size(), MSG_NOSIGNAL);
       }

@@ -27,17 +27,18 @@ runtime::PlannerMaker remotePlannerMaker(int timeoutMs = kRemoteTimeoutMs);
 struct PlannerServerOptions {
   std::string host = "127.0.0.1";
   int port = 7411;
-  std::string strategy = "marie2001";
-  std::uint64_t seed = 0;
+  std::uint64_t seed = 0;                   // of the generator `planner` draws from
   const std::atomic<bool>* stop = nullptr;  // polled between connections
   // Called once the socket listens, with the port actually bound (0 asks the system).
   void (*onListening)(int port, void* context) = nullptr;
   void* context = nullptr;
 };
 
-// Serves planner requests for `program` until `stop` is set. Throws
-// std::runtime_error when the address cannot be bound.
-void servePlanner(const ir::Program& program, const PlannerServerOptions& options);
+// Serves planner requests for `program` until `stop` is set, each answered by
+// `planner` (made by its strategy name where the server is set up, as for a
+// run). Throws std::runtime_error when the address cannot be bound.
+void servePlanner(const ir::Program& program, runtime::Planner& planner,
+                  const PlannerServerOptions& options);
 
 // The wire format, shared by the client and the server (and the tests).
 std::string encodeRequest(const ir::Program& program, const runtime::PlanRequest& request);

@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
 """End-to-end checks of `marie run`: Ctrl-C leaves a complete trace and exits
-130; the same inputs give the same trace byte for byte; exit statuses."""
+130; the same inputs give the same trace byte for byte; exit statuses; the
+`remote:HOST:PORT` strategy against a `marie planner serve` on loopback."""
 import json
 import os
+import re
+import select
 import signal
 import subprocess
 import sys
@@ -87,6 +90,49 @@ with tempfile.TemporaryDirectory() as tmp:
     check("the live view shows the planner stepping in",
           proc.returncode == 0 and "planner inserts" in proc.stdout and "\x1b[" not in proc.stdout,
           proc.stdout[-300:])
+
+    # The remote planner: a server on a free loopback port answers every replan
+    # of a run and of an experiment's trials (docs/runtime.md, "remote").
+    server = subprocess.Popen([marie, "planner", "serve", plan, "--port", "0"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        ready, _, _ = select.select([server.stdout], [], [], 20)
+        banner = server.stdout.readline() if ready else ""
+        found = re.search(r" on 127\.0\.0\.1:(\d+) ", banner)
+        check("planner serve --port 0 says the port it listens on", found is not None, repr(banner))
+        if found:
+            strategy = f"remote:127.0.0.1:{found.group(1)}"
+            path = os.path.join(tmp, "remote.jsonl")
+            proc = subprocess.run([marie, "run", plan, "--world", world, "--planner", strategy,
+                                   "--quiet", "--trace", path], capture_output=True, text=True,
+                                  timeout=60)
+            replans = [e for e in read_trace(path) if e["event"] == "replan"] if proc.returncode == 0 else []
+            check("run --planner remote:HOST:PORT succeeds with the server's choices",
+                  proc.returncode == 0 and replans != []
+                  and all(e["step"] == "remote" and e["strategy"] == strategy and "note" not in e
+                          for e in replans),
+                  f"exit {proc.returncode}: {proc.stderr[-300:]} {replans[:2]}")
+            proc = subprocess.run([marie, "experiment", plan, "--world", world, "--trials", "2",
+                                   "--planner", strategy, "--format", "json"],
+                                  capture_output=True, text=True, timeout=120)
+            trials = (json.loads(proc.stdout)["strategies"].get(strategy, {}).get("trials")
+                      if proc.returncode == 0 else None)
+            check("experiment --planner remote:HOST:PORT runs its trials", trials == 2,
+                  f"exit {proc.returncode}: {proc.stderr[-300:]}")
+    finally:
+        server.send_signal(signal.SIGINT)
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+    check("planner serve stops on Ctrl-C with status 0", server.returncode == 0,
+          f"exit {server.returncode}: {server.stderr.read()[-200:]}")
+    proc = subprocess.run([marie, "planner", "serve", plan, "--planner", "best", "--port", "0"],
+                          capture_output=True, text=True, timeout=60)
+    check("planner serve with an unknown strategy is a usage error naming the valid ones",
+          proc.returncode == 2 and "remote:HOST:PORT" in proc.stderr,
+          f"exit {proc.returncode}: {proc.stderr[-200:]}")
 
 passed = sum(results)
 print(f"{passed} passed, {len(results) - passed} failed")

@@ -189,13 +189,13 @@ TEST_CASE("the remote planner answers over loopback and falls back when nobody a
   std::atomic<int> port{0};
   remote::PlannerServerOptions server;
   server.port = 0;
-  server.strategy = "first";
   server.stop = &stop;
   server.context = &port;
   server.onListening = [](int bound, void* context) {
     static_cast<std::atomic<int>*>(context)->store(bound);
   };
-  std::thread serving([&] { remote::servePlanner(f.program, server); });
+  auto first = runtime::makePlanner("first", f.program);
+  std::thread serving([&] { remote::servePlanner(f.program, *first, server); });
   while (port.load() == 0) std::this_thread::yield();
 
   auto remote =
