@@ -100,9 +100,9 @@ TEST_CASE("host handlers in the host's loop give the scripted world's trace") {
     marie::compiler::Compilation compilation = marie::compiler::compileFile(plan);
     REQUIRE(compilation.program);
     marie::Diagnostics diags;
-    std::unique_ptr<marie::runtime::World> world = marie::worlds::loadScriptedWorld(
-        kSourceDir + "/examples/quickstart/delivery.world", *compilation.program,
-        compilation.sources, diags);
+    std::unique_ptr<marie::runtime::World> world =
+        marie::worlds::loadScriptedWorld(kSourceDir + "/examples/quickstart/delivery.world",
+                                         *compilation.program, compilation.sources, diags);
     REQUIRE(world);
     auto planner = marie::runtime::makePlanner("marie2001", *compilation.program);
     JsonLines trace;
@@ -122,11 +122,13 @@ TEST_CASE("host handlers in the host's loop give the scripted world's trace") {
   std::vector<Due> due;
   int routeRequests = 0;
   auto after = [&](marie::Millis ms, bool ok) {
-    return marie::OperationHandlers{
-        [&due, ms, ok](const marie::OperationCall& c) { due.push_back({c.handle, c.now + ms, ok}); },
-        [&due](marie::OperationHandle h, marie::Millis) {
-          std::erase_if(due, [h](const Due& d) { return d.handle == h; });
-        }};
+    return marie::OperationHandlers{[&due, ms, ok](const marie::OperationCall& c) {
+                                      due.push_back({c.handle, c.now + ms, ok});
+                                    },
+                                    [&due](marie::OperationHandle h, marie::Millis) {
+                                      std::erase_if(due,
+                                                    [h](const Due& d) { return d.handle == h; });
+                                    }};
   };
   mission.bindOperation("plan_route",
                         {[&](const marie::OperationCall& c) {
@@ -351,9 +353,9 @@ mission m {
                                                      "/inline/broken.plan");
   CHECK_FALSE(result.ok());
   REQUIRE(result.errors >= 1);
-  auto error = std::find_if(result.diagnostics.begin(), result.diagnostics.end(), [](const auto& d) {
-    return d.level == marie::DiagnosticMessage::Level::Error;
-  });
+  auto error =
+      std::find_if(result.diagnostics.begin(), result.diagnostics.end(),
+                   [](const auto& d) { return d.level == marie::DiagnosticMessage::Level::Error; });
   REQUIRE(error != result.diagnostics.end());
   const marie::DiagnosticMessage& first = *error;
   CHECK(first.level == marie::DiagnosticMessage::Level::Error);
