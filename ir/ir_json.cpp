@@ -510,6 +510,10 @@ std::optional<Program> readProgramJson(std::string_view text, std::string& error
   } catch (const nlohmann::json::parse_error& e) {
     error = fmt::format("not valid JSON (at byte {})", e.byte);
     return std::nullopt;
+  } catch (const nlohmann::json::exception&) {
+    // The parser's other refusal: a number too large for any C++ type.
+    error = "not valid JSON: a number is out of range";
+    return std::nullopt;
   }
   try {
     return ProgramReader().read(document);

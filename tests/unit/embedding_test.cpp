@@ -406,6 +406,8 @@ TEST_CASE("a damaged IR file is an error that says where, never a crash") {
   };
   CHECK(marie::readProgramIr(ir.substr(0, ir.size() / 2)).error.starts_with("not valid JSON"));
   CHECK(marie::readProgramIr("[]").error == "the document is not a JSON object");
+  CHECK(marie::readProgramIr(R"({"flags": [8888888888888888888888888888888E8888888888888888]})")
+            .error == "not valid JSON: a number is out of range");
   CHECK(damaged(R"("mission": 0)", R"("mission": 99)") ==
         "mission is out of range [0, " + std::to_string(program.nodeCount() - 1) + "]");
   CHECK(damaged(R"("parent": null)", R"("parent": 1)").find("nodes[0]") != std::string::npos);
