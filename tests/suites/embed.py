@@ -65,15 +65,19 @@ with tempfile.TemporaryDirectory() as tmp:
           str(installed_headers))
 
     # No absolute path of the source tree in an installed library or program.
-    source = root.encode()
-    leaks = []
-    for folder in ["bin", "lib"]:
-        for dirpath, _, files in os.walk(os.path.join(prefix, folder)):
-            for name in files:
-                with open(os.path.join(dirpath, name), "rb") as f:
-                    if source in f.read():
-                        leaks.append(os.path.join(dirpath, name))
-    check("no source-tree path in the installed files", not leaks, ", ".join(leaks))
+    # A sanitizer build is the exception: GCC's instrumentation records the
+    # full source path for its reports, whatever -ffile-prefix-map says.
+    flags = cache_value("CMAKE_CXX_FLAGS")
+    if "-fsanitize" not in flags:
+        source = root.encode()
+        leaks = []
+        for folder in ["bin", "lib"]:
+            for dirpath, _, files in os.walk(os.path.join(prefix, folder)):
+                for name in files:
+                    with open(os.path.join(dirpath, name), "rb") as f:
+                        if source in f.read():
+                            leaks.append(os.path.join(dirpath, name))
+        check("no source-tree path in the installed files", not leaks, ", ".join(leaks))
 
     # The installed command finds its data beside itself.
     plan = os.path.join(prefix, "share", "marie", "examples", "quickstart", "delivery.plan")
@@ -88,7 +92,6 @@ with tempfile.TemporaryDirectory() as tmp:
     # The example, copied out of the tree, against the prefix.
     example = os.path.join(tmp, "embed")
     shutil.copytree(os.path.join(root, "examples", "embed"), example)
-    flags = cache_value("CMAKE_CXX_FLAGS")
     configure = run(["cmake", "-S", example, "-B", os.path.join(example, "build"),
                      f"-DCMAKE_PREFIX_PATH={prefix}", f"-DCMAKE_CXX_FLAGS={flags}",
                      "-DCMAKE_BUILD_TYPE=Debug"])
