@@ -7,7 +7,9 @@
 
 namespace marie {
 
-std::string dataDirectory() {
+namespace {
+
+std::string findDataDirectory() {
   namespace fs = std::filesystem;
   if (const char* fromEnvironment = std::getenv("MARIE_DATA_DIR");
       fromEnvironment != nullptr && *fromEnvironment != '\0') {
@@ -25,6 +27,14 @@ std::string dataDirectory() {
     }
   }
   return {};
+}
+
+}  // namespace
+
+// Found once: a world made per trial asks for its map's folder every time.
+std::string dataDirectory() {
+  static const std::string found = findDataDirectory();
+  return found;
 }
 
 }  // namespace marie

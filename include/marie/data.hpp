@@ -10,7 +10,8 @@ namespace marie {
 // The folder that holds `stdlib_macros/` and `examples/`: $MARIE_DATA_DIR
 // when it is set, else `../share/marie` beside the running program (an
 // installed program), else `share/marie` beside it (a program of the build
-// tree). Empty when none of them exists. Safe to call from any thread.
+// tree). Empty when none of them exists. Looked up once per process; safe to
+// call from any thread.
 std::string dataDirectory();
 
 }  // namespace marie
