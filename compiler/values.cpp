@@ -62,9 +62,7 @@ std::string foundValue(const ast::Value& value) {
   return "a value";
 }
 
-namespace {
-
-std::string expected(const Model& model, const ir::Type& type) {
+std::string expectedType(const ir::Type& type, std::string_view enumName) {
   switch (type.kind) {
     case ir::TypeKind::Bool:
       return "a `bool` (`true` or `false`)";
@@ -75,13 +73,12 @@ std::string expected(const Model& model, const ir::Type& type) {
     case ir::TypeKind::String:
       return "a `string`";
     case ir::TypeKind::Enum:
-      return fmt::format("a value of enum `{}`", model.enums[type.enumId].name);
+      return enumName.empty() ? std::string("an enum value")
+                              : fmt::format("a value of enum `{}`", enumName);
     default:
       return fmt::format("a `{}` ({})", typeName(type.kind), unitList(type.kind));
   }
 }
-
-}  // namespace
 
 std::string_view typeName(ir::TypeKind kind) {
   return ir::typeKindName(kind);
@@ -111,7 +108,10 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
   out.kind = type.kind;
   using Kind = ast::Value::Kind;
   auto mismatch = [&] {
-    diags.type_mismatch(value.span, expected(model, type), parameter, foundValue(value));
+    diags.type_mismatch(
+        value.span,
+        expectedType(type, type.kind == ir::TypeKind::Enum ? model.enums[type.enumId].name : ""),
+        parameter, foundValue(value));
     return false;
   };
   if (value.kind == Kind::Quantity && !findUnit(value.text)) {

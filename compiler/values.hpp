@@ -28,6 +28,11 @@ std::string foundValue(const ast::Value& value);
 // The name of a built-in type (`length`, ...), or empty for an enum.
 std::string_view typeName(ir::TypeKind kind);
 
+// What a value of `type` must be, as messages say it: "an `int`", "a
+// `length` (m, cm, mm)", "a value of enum `side`" (`enumName` is the enum's
+// name, empty when it is unknown).
+std::string expectedType(const ir::Type& type, std::string_view enumName);
+
 // The name with its article, as a message says it: `a length`, `an angle`.
 std::string withArticle(std::string_view name);
 

@@ -25,26 +25,11 @@ bool isQuantity(ir::TypeKind kind) {
          kind == ir::TypeKind::Angle || kind == ir::TypeKind::Speed;
 }
 
-// Messages word types as the argument checks of plans do; the enum's name
-// comes from the program here, not from the compiler's model.
+// Types are worded as the argument checks of plans word them; the enum's
+// name comes from the program here, not from the compiler's model.
 std::string expectedTypeName(const ir::Type& type, const ir::Program& program) {
-  switch (type.kind) {
-    case ir::TypeKind::Bool:
-      return "a `bool` (`true` or `false`)";
-    case ir::TypeKind::Int:
-      return "an `int`";
-    case ir::TypeKind::Number:
-      return "a `number`";
-    case ir::TypeKind::String:
-      return "a `string`";
-    case ir::TypeKind::Enum:
-      if (type.enumId < program.enums.size()) {
-        return fmt::format("a value of enum `{}`", program.str(program.enums[type.enumId].name));
-      }
-      return "an enum value";
-    default:
-      return fmt::format("a `{}` ({})", typeName(type.kind), unitList(type.kind));
-  }
+  const bool known = type.kind == ir::TypeKind::Enum && type.enumId < program.enums.size();
+  return expectedType(type, known ? program.str(program.enums[type.enumId].name) : "");
 }
 
 std::string quantityText(const ast::Value& value) {
