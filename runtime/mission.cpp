@@ -175,12 +175,24 @@ class HostProblem final : public PlanningProblem {
     for (const runtime::Goal& goal : request.goals) {
       goals_.push_back({std::string(program_.str(program_.flags[goal.flag].name)), goal.value});
     }
+    std::vector<bool> usable(program_.macros.size(), false);
     for (ir::MacroId m = 0; m < program_.macros.size(); ++m) {
-      if (library.usable(m, request)) usable_.push_back(std::string(macroName(m)));
+      if (!library.usable(m, request)) continue;
+      usable[m] = true;
+      usableIds_.push_back(m);
+      usable_.push_back(std::string(macroName(m)));
     }
     for (ir::MacroId m : library.achieversOf(request.goals)) {
-      if (library.usable(m, request)) achieving_.push_back(std::string(macroName(m)));
+      if (usable[m]) achieving_.push_back(std::string(macroName(m)));
     }
+  }
+
+  // The usable macro named `name`, or nothing.
+  std::optional<ir::MacroId> usableMacro(std::string_view name) const {
+    for (std::size_t i = 0; i < usable_.size(); ++i) {
+      if (usable_[i] == name) return usableIds_[i];
+    }
+    return std::nullopt;
   }
 
   const std::vector<GoalLiteral>& goals() const override { return goals_; }
@@ -205,6 +217,7 @@ class HostProblem final : public PlanningProblem {
   runtime::Random& random_;
   std::vector<GoalLiteral> goals_;
   std::vector<std::string> usable_;
+  std::vector<ir::MacroId> usableIds_;  // parallel to usable_
   std::vector<std::string> achieving_;
 };
 
@@ -220,17 +233,12 @@ class HostPlanner final : public runtime::Planner {
     HostProblem problem(library_, request, random);
     std::optional<std::string> chosen = host_->choose(problem);
     if (!chosen) return std::nullopt;
-    const auto& usable = problem.usableMacros();
-    if (std::find(usable.begin(), usable.end(), *chosen) == usable.end()) {
+    std::optional<ir::MacroId> macro = problem.usableMacro(*chosen);
+    if (!macro) {
       throw std::logic_error("planner `" + host_->name() + "` chose `" + *chosen +
                              "`, which is not among the macros usable now");
     }
-    const ir::Program& program = library_.program();
-    for (ir::MacroId m = 0; m < program.macros.size(); ++m) {
-      if (program.str(program.macros[m].name) == *chosen)
-        return runtime::PlanChoice{m, runtime::PlanStep::Host, {}, {}};
-    }
-    return std::nullopt;  // unreachable: usable names are macro names
+    return runtime::PlanChoice{*macro, runtime::PlanStep::Host, {}, {}};
   }
 
  private:
@@ -270,6 +278,19 @@ struct Mission::State {
   std::int64_t origin = 0;      // host time of start()
   std::atomic<Millis> now = 0;  // mission time; read by setSensor on any thread
   bool inCall = false;          // inside start(), tick() or stop(): handlers run now
+
+  // Marks the span of a call that runs handlers and trace callbacks, which
+  // must not call tick() or stop() themselves.
+  class InCall {
+   public:
+    explicit InCall(bool& flag) : flag_(flag) { flag_ = true; }
+    ~InCall() { flag_ = false; }
+    InCall(const InCall&) = delete;
+    InCall& operator=(const InCall&) = delete;
+
+   private:
+    bool& flag_;
+  };
 
   // Ends the run and records the outcome.
   void end(const char* reason) {
@@ -346,15 +367,9 @@ void Mission::start(std::int64_t now) {
                                                 s.sinks.empty() ? nullptr : &s.sinks);
   s.origin = now;
   s.now = 0;
-  s.inCall = true;
-  try {
-    s.run->begin();
-    if (!s.run->running()) s.end(nullptr);
-  } catch (...) {
-    s.inCall = false;
-    throw;
-  }
-  s.inCall = false;
+  State::InCall guard(s.inCall);
+  s.run->begin();
+  if (!s.run->running()) s.end(nullptr);
 }
 
 void Mission::tick(std::int64_t now) {
@@ -366,15 +381,9 @@ void Mission::tick(std::int64_t now) {
   if (missionNow < s.now.load())
     throw std::logic_error("tick() with a time earlier than the last one");
   s.now = missionNow;
-  s.inCall = true;
-  try {
-    s.run->tick(missionNow);
-    if (!s.run->running()) s.end(nullptr);
-  } catch (...) {
-    s.inCall = false;
-    throw;
-  }
-  s.inCall = false;
+  State::InCall guard(s.inCall);
+  s.run->tick(missionNow);
+  if (!s.run->running()) s.end(nullptr);
 }
 
 void Mission::stop(std::string_view reason) {
@@ -382,14 +391,8 @@ void Mission::stop(std::string_view reason) {
   if (s.inCall) throw std::logic_error("stop() from inside a handler or trace callback");
   if (!s.run || s.outcome) return;
   const std::string why(reason.empty() ? "interrupted" : reason);
-  s.inCall = true;
-  try {
-    s.end(why.c_str());
-  } catch (...) {
-    s.inCall = false;
-    throw;
-  }
-  s.inCall = false;
+  State::InCall guard(s.inCall);
+  s.end(why.c_str());
 }
 
 bool Mission::started() const {

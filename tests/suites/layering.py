@@ -213,12 +213,12 @@ def find_cycles(graph):
 
 
 def allowed_folders(folder):
-    allowed, todo = set(), list(LAYERS.get(folder, []))
-    while todo:
-        f = todo.pop()
+    allowed, pending = set(), list(LAYERS.get(folder, []))
+    while pending:
+        f = pending.pop()
         if f not in allowed:
             allowed.add(f)
-            todo.extend(LAYERS.get(f, []))
+            pending.extend(LAYERS.get(f, []))
     return allowed
 
 
@@ -285,13 +285,13 @@ def check(tree):
 
     # runtime/ and what it includes, followed through the tree.
     reached = {p: [p] for p in tree.texts if folder_of(p) == "runtime"}
-    todo = sorted(reached)
-    while todo:
-        path = todo.pop()
+    pending = sorted(reached)
+    while pending:
+        path = pending.pop()
         for _, target, _ in tree.edges[path]:
             if target not in reached:
                 reached[target] = reached[path] + [target]
-                todo.append(target)
+                pending.append(target)
     for path, chain in sorted(reached.items()):
         for line, header in tree.system[path]:
             for pattern, what in RUNTIME_FORBIDDEN:
