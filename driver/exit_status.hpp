@@ -24,9 +24,19 @@ enum class ExitStatus : int {
   // and its world: the records or the report could not be written, the
   // service could not listen.
   RunError = 3,
+  // An output could not be written: a trace, a report, the records, a
+  // formatted file or standard output (a full disk, a closed pipe). What was
+  // being written is left as it was before, or removed when it was new.
+  OutputError = 4,
   // Ctrl-C: 128 + SIGINT, as a shell reports a process ended by it.
   Interrupted = 130,
 };
+
+// A run ended by signal `number` (SIGTERM, SIGHUP, ...) exits as a shell
+// reports a process ended by it: 128 + the signal's number.
+inline int signalExitCode(int number) {
+  return 128 + number;
+}
 
 inline int exitCode(ExitStatus status) {
   return static_cast<int>(status);
