@@ -2,12 +2,8 @@
 // cycles reported at the import that closes them), then the --library files;
 // and what each kind of file may hold.
 #include <algorithm>
-#include <cerrno>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <optional>
-#include <sstream>
 #include <system_error>
 
 #include <fmt/format.h>
@@ -15,6 +11,7 @@
 #include <marie/data.hpp>
 
 #include "compiler/passes.hpp"
+#include "diagnostics/file_read.hpp"
 #include "grammar/parse.hpp"
 
 namespace marie::compiler {
@@ -64,7 +61,6 @@ class Loader {
   struct Visit {
     bool done = false;
   };
-  mutable std::uintmax_t sizeOfLargeFile_ = 0;  // read() saw a file past the limit
 
   Found probe(const fs::path& path) const {
     if (options_.overlays.count(path.string()) || options_.overlays.count(canonicalKey(path)))
@@ -75,41 +71,25 @@ class Loader {
     return fs::is_directory(status) ? Found::Directory : Found::File;
   }
 
-  std::optional<std::string> read(const fs::path& path, std::string& why) const {
+  // The text of `path`: its overlay, or the file if it is a regular file
+  // within the limit (a device or a pipe such as `/dev/zero` could be read
+  // forever). Nullopt with `why` when it cannot be read; over the limit,
+  // `largeSize` is set to the file's size as far as it was read.
+  std::optional<std::string> read(const fs::path& path, std::string& why,
+                                  std::uintmax_t& largeSize) const {
     auto overlay = options_.overlays.find(path.string());
     if (overlay == options_.overlays.end()) overlay = options_.overlays.find(canonicalKey(path));
-    if (overlay != options_.overlays.end()) return overlay->second;
-    // Only regular files: a device or a pipe (`/dev/zero`) could be read forever.
-    std::error_code error;
-    if (!fs::is_regular_file(path, error)) {
-      why = "it is not a regular file";
+    if (overlay != options_.overlays.end()) {
+      if (overlay->second.size() > grammar::kMaxSourceBytes) largeSize = overlay->second.size();
+      return overlay->second;
+    }
+    FileRead file = readBoundedFile(path.string(), grammar::kMaxSourceBytes);
+    if (file.status == FileRead::Status::TooLarge) largeSize = file.size;
+    if (!file.ok()) {
+      why = file.why(grammar::kMaxSourceBytes);
       return std::nullopt;
     }
-    std::ifstream in(path, std::ios::binary);
-    if (!in) {
-      why = "cannot open it";
-      return std::nullopt;
-    }
-    // Read in blocks, up to one byte past the limit, so that a file too large
-    // is seen as such without reading all of it (and a small one costs no
-    // more than its size).
-    std::string text;
-    constexpr std::size_t kBlock = 64 * 1024;
-    while (in && text.size() <= grammar::kMaxSourceBytes) {
-      const std::size_t had = text.size();
-      text.resize(had + std::min(kBlock, grammar::kMaxSourceBytes + 1 - had));
-      in.read(text.data() + had, static_cast<std::streamsize>(text.size() - had));
-      text.resize(had + static_cast<std::size_t>(in.gcount()));
-    }
-    if (in.bad()) {
-      why = "a read error";
-      return std::nullopt;
-    }
-    if (text.size() > grammar::kMaxSourceBytes) {
-      auto size = fs::file_size(path, error);
-      if (!error) sizeOfLargeFile_ = size;
-    }
-    return text;
+    return std::move(file.text);
   }
 
   // Loads `path` (shown as `display`), then its imports. `from` is the import
@@ -122,21 +102,22 @@ class Loader {
       return;  // an identical re-import: loaded once
     }
     std::string why;
-    std::optional<std::string> text = read(path, why);
-    if (!text) {
-      compilation_.diagnostics.cannot_read_file(from, display, why);
+    std::uintmax_t largeSize = 0;
+    std::optional<std::string> text = read(path, why, largeSize);
+    if (largeSize != 0) {
+      // Keep the first line for the diagnostic's snippet, so that it has a place.
+      if (!from.valid()) {
+        std::string firstLine;
+        if (text) firstLine = text->substr(0, std::min<std::size_t>(text->find('\n'), 200));
+        FileId id = compilation_.sources.add(display, std::move(firstLine));
+        from = Span{id, 0, 0};
+      }
+      compilation_.diagnostics.file_too_large(from, display, largeSize, grammar::kMaxSourceBytes);
       ok_ = false;
       return;
     }
-    if (text->size() > grammar::kMaxSourceBytes) {
-      // Keep the first line for the diagnostic's snippet, so that it has a place.
-      std::size_t size = sizeOfLargeFile_ != 0 ? sizeOfLargeFile_ : text->size();
-      if (!from.valid()) {
-        std::size_t lineEnd = std::min<std::size_t>(text->find('\n'), 200);
-        FileId id = compilation_.sources.add(display, text->substr(0, lineEnd));
-        from = Span{id, 0, 0};
-      }
-      compilation_.diagnostics.file_too_large(from, display, size, grammar::kMaxSourceBytes);
+    if (!text) {
+      compilation_.diagnostics.cannot_read_file(from, display, why);
       ok_ = false;
       return;
     }
@@ -268,18 +249,16 @@ std::optional<FileId> readWorldFile(const std::string& path, const CompileOption
   if (auto overlay = options.overlays.find(path); overlay != options.overlays.end()) {
     contents = overlay->second;
   } else {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) {
-      diags.cannot_read_file(Span{}, path, std::strerror(errno));
+    FileRead file = readBoundedFile(path, grammar::kMaxSourceBytes);
+    if (file.status == FileRead::Status::TooLarge) {
+      diags.file_too_large(Span{}, path, file.size, grammar::kMaxSourceBytes);
       return std::nullopt;
     }
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) {
-      diags.cannot_read_file(Span{}, path, "a read error");
+    if (!file.ok()) {
+      diags.cannot_read_file(Span{}, path, file.why(grammar::kMaxSourceBytes));
       return std::nullopt;
     }
-    contents = std::move(text).str();
+    contents = std::move(file.text);
   }
   if (contents.size() > grammar::kMaxSourceBytes) {
     diags.file_too_large(Span{}, path, contents.size(), grammar::kMaxSourceBytes);

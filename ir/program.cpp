@@ -1,9 +1,7 @@
 // The public Program (marie/program.hpp) over the IR, and IR files read back.
 #include <marie/program.hpp>
 
-#include <fstream>
-#include <sstream>
-
+#include "diagnostics/file_read.hpp"
 #include "ir/ir.hpp"
 #include "ir/ir_json.hpp"
 
@@ -81,11 +79,13 @@ ProgramLoad readProgramIr(std::string_view json) {
 }
 
 ProgramLoad loadProgramIr(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  if (in) text << in.rdbuf();
-  if (!in || in.bad()) return {std::nullopt, "cannot read `" + path + "`"};
-  ProgramLoad load = readProgramIr(text.str());
+  // The IR of the largest source (32 MB) stays well below this.
+  constexpr std::size_t kMaxIrBytes = std::size_t{256} << 20;
+  FileRead file = readBoundedFile(path, kMaxIrBytes);
+  if (file.status == FileRead::Status::CannotOpen)
+    return {std::nullopt, "cannot read `" + path + "`"};
+  if (!file.ok()) return {std::nullopt, "cannot read `" + path + "`: " + file.why(kMaxIrBytes)};
+  ProgramLoad load = readProgramIr(file.text);
   if (!load.program) load.error = path + ": " + load.error;
   return load;
 }

@@ -66,7 +66,8 @@ struct ProgramLoad {
 // Reads the IR that `marie compile --emit ir` wrote. Every reference in it
 // is checked, so a damaged or hand-edited file is an error, not a crash.
 ProgramLoad readProgramIr(std::string_view json);
-// The same, from a file; an unreadable file is an error naming it.
+// The same, from a file; an unreadable file is an error naming it, and so
+// is one that is not a regular file or is larger than 256 MB.
 ProgramLoad loadProgramIr(const std::string& path);
 
 }  // namespace marie

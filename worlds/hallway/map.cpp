@@ -2,10 +2,10 @@
 #include "worlds/hallway/map.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <sstream>
 
+#include "diagnostics/file_read.hpp"
 #include "worlds/world.hpp"
 
 namespace marie::worlds::hallway {
@@ -347,11 +347,18 @@ Map parseMap(std::string_view text, const std::string& path) {
 }
 
 Map loadMap(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw WorldError(path + ": cannot read the hallway map");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parseMap(text.str(), path);
+  FileRead file = readBoundedFile(path, kMaxMapBytes);
+  switch (file.status) {
+    case FileRead::Status::Ok:
+      return parseMap(file.text, path);
+    case FileRead::Status::NotRegular:
+      throw WorldError("the hallway map `" + path + "` is not a regular file");
+    case FileRead::Status::TooLarge:
+      throw WorldError("the hallway map `" + path + "` is larger than the limit of " +
+                       describeByteLimit(kMaxMapBytes));
+    default:
+      throw WorldError("cannot read the hallway map `" + path + "`: " + file.why(kMaxMapBytes));
+  }
 }
 
 }  // namespace marie::worlds::hallway

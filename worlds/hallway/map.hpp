@@ -3,6 +3,7 @@
 // a bucket index over the segments for fast ray casts and collision tests.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -98,7 +99,13 @@ class Map {
 
 // Parses a map; throws WorldError naming `path:line` on a malformed line.
 Map parseMap(std::string_view text, const std::string& path);
-// Reads and parses a map file; throws WorldError when it cannot be read.
+// A map file larger than this is refused before it is read (docs/worlds.md):
+// real maps are a few kilobytes, and the whole file is held in memory.
+inline constexpr std::size_t kMaxMapBytes = std::size_t{64} << 20;
+
+// Reads and parses a map file; throws WorldError when it cannot be read: it
+// does not exist, is not a regular file (a FIFO, a device) or is larger
+// than kMaxMapBytes.
 Map loadMap(const std::string& path);
 
 }  // namespace marie::worlds::hallway
