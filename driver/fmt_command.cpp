@@ -12,9 +12,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "diagnostics/file_read.hpp"
 #include "driver/command.hpp"
 #include "driver/setup.hpp"
 #include "format/format.hpp"
+#include "grammar/parse.hpp"
 
 namespace marie::driver {
 namespace {
@@ -28,21 +30,12 @@ struct FmtOptions {
 };
 
 bool readFile(const std::string& path, std::string& text, std::string& error) {
-  struct stat info {};
-  if (::stat(path.c_str(), &info) == 0 && S_ISDIR(info.st_mode)) {
-    error = "it is a directory";
+  FileRead file = readBoundedFile(path, grammar::kMaxSourceBytes);
+  if (!file.ok()) {
+    error = file.why(grammar::kMaxSourceBytes);
     return false;
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    error = std::strerror(errno);
-    return false;
-  }
-  text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  if (in.bad()) {
-    error = std::strerror(errno);
-    return false;
-  }
+  text = std::move(file.text);
   return true;
 }
 

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "compiler/compile.hpp"
+#include "diagnostics/file_read.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
 #include "driver/setup.hpp"
@@ -125,15 +126,16 @@ ExitStatus runGraph(const GraphOptions& options) {
 
   std::vector<marie::TraceEvent> events;
   if (!options.trace.empty()) {
-    std::ifstream in(options.trace, std::ios::binary);
-    if (!in) {
+    // A trace of a long run is large, but not this large.
+    constexpr std::size_t kMaxTraceBytes = std::size_t{1} << 30;
+    FileRead trace = readBoundedFile(options.trace, kMaxTraceBytes);
+    if (!trace.ok()) {
       std::cerr << "marie graph: cannot read trace `" << options.trace
-                << "`: " << std::strerror(errno) << '\n';
+                << "`: " << trace.why(kMaxTraceBytes) << '\n';
       return ExitStatus::Failed;
     }
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     try {
-      events = study::parseTraceJsonLines(text);
+      events = study::parseTraceJsonLines(trace.text);
     } catch (const study::TraceReadError& e) {
       std::cerr << options.trace << ':' << e.line << ": error: " << e.what() << '\n';
       return ExitStatus::Failed;
