@@ -1,5 +1,6 @@
 #include "driver/live_view.hpp"
 
+#include <cerrno>
 #include <string>
 
 #include <fmt/format.h>
@@ -22,6 +23,7 @@ std::string joined(const std::vector<std::string>& items) {
 }  // namespace
 
 void LiveView::event(const marie::TraceEvent& e) {
+  if (error_ != 0) return;
   using marie::EventKind;
   auto paint = [&](const char* code, std::string_view text) {
     return colour_ ? fmt::format("\x1b[{}m{}\x1b[0m", code, text) : std::string(text);
@@ -76,8 +78,10 @@ void LiveView::event(const marie::TraceEvent& e) {
     }
   }
   line += '\n';
-  std::fwrite(line.data(), 1, line.size(), out_);
-  std::fflush(out_);
+  errno = 0;
+  bool written = std::fwrite(line.data(), 1, line.size(), out_) == line.size();
+  written &= std::fflush(out_) == 0;
+  if (!written || std::ferror(out_) != 0) error_ = errno != 0 ? errno : EIO;
 }
 
 }  // namespace marie::driver

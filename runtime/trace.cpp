@@ -1,5 +1,7 @@
 #include "runtime/trace.hpp"
 
+#include <cerrno>
+
 #include <nlohmann/json.hpp>
 
 namespace marie {
@@ -73,10 +75,13 @@ std::string JsonTraceWriter::toJson(const TraceEvent& e) {
 }
 
 void JsonTraceWriter::event(const TraceEvent& event) {
+  if (error_ != 0) return;
   std::string line = toJson(event);
   line += '\n';
-  std::fwrite(line.data(), 1, line.size(), out_);
-  std::fflush(out_);
+  errno = 0;
+  bool written = std::fwrite(line.data(), 1, line.size(), out_) == line.size();
+  written &= std::fflush(out_) == 0;
+  if (!written || std::ferror(out_) != 0) error_ = errno != 0 ? errno : EIO;
 }
 
 }  // namespace marie

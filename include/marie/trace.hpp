@@ -56,7 +56,9 @@ class TraceSink {
 };
 
 // One JSON object per line, flushed line by line so that the file is complete
-// up to the last event even when the run is interrupted.
+// up to the last event even when the run is interrupted. A line that cannot
+// be written (a full disk, a closed pipe) is remembered and nothing more is
+// written: the host asks failed() after each tick, or at the end, and stops.
 class JsonTraceWriter : public TraceSink {
  public:
   explicit JsonTraceWriter(std::FILE* out) : out_(out) {}
@@ -64,8 +66,14 @@ class JsonTraceWriter : public TraceSink {
   // The event as one JSON object, without the line break.
   static std::string toJson(const TraceEvent& event);
 
+  // Whether a write failed; error() is its errno value (EIO when the stream
+  // did not say).
+  bool failed() const { return error_ != 0; }
+  int error() const { return error_; }
+
  private:
   std::FILE* out_;
+  int error_ = 0;
 };
 
 // Keeps every event in memory.
