@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "compiler/compile.hpp"
+#include "diagnostics/output_file.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
 
@@ -46,11 +47,18 @@ class Report {
     }
   }
 
-  // The JSON object, or the count of errors and warnings; whether there was an error.
-  bool finish() {
+  // The JSON object, or the count of errors and warnings; whether there was
+  // an error. False in `written` after saying that standard output failed.
+  bool finish(bool& written) {
+    written = true;
     if (json_) {
       nlohmann::json out = {{"diagnostics", std::move(all_)}};
       std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+      std::string error;
+      if (!flushStandardOutput(error)) {
+        std::cerr << "marie check: cannot write standard output: " << error << "\n";
+        written = false;
+      }
     } else if (errors_ + warnings_ > 0) {
       std::cerr << fmt::format("{} error{}, {} warning{}\n", errors_, errors_ == 1 ? "" : "s",
                                warnings_, warnings_ == 1 ? "" : "s");
@@ -102,7 +110,10 @@ ExitStatus runCheck(const CheckOptions& options) {
       worldWithoutPlan = true;
     }
   }
-  if (report.finish()) return ExitStatus::Failed;
+  bool written = true;
+  bool errors = report.finish(written);
+  if (!written) return ExitStatus::OutputError;
+  if (errors) return ExitStatus::Failed;
   return worldWithoutPlan ? ExitStatus::Usage : ExitStatus::Ok;
 }
 
@@ -115,7 +126,8 @@ CommandRun setupCheck(CLI::App& command) {
       "goal reachability, and the warnings. A .world FILE is checked against the plan\n"
       "given with --plan, else against the last .plan FILE before it. Exit status: 0\n"
       "when there is no error (warnings allowed, unless --werror), 1 otherwise, 2 for a\n"
-      "bad command line (a world without a plan to check it against).");
+      "bad command line (a world without a plan to check it against), 4 when the\n"
+      "--format json output could not be written.");
   command.add_option("files", options->files, "The .plan, .macro or .world files to check")
       ->required();
   command

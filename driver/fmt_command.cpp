@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "diagnostics/file_read.hpp"
+#include "diagnostics/output_file.hpp"
 #include "driver/command.hpp"
 #include "driver/setup.hpp"
 #include "format/format.hpp"
@@ -36,42 +37,6 @@ bool readFile(const std::string& path, std::string& text, std::string& error) {
     return false;
   }
   text = std::move(file.text);
-  return true;
-}
-
-// Writes `text` next to `path` and renames it over `path`, so that a reader
-// never sees half a file and a failed write leaves the original intact.
-bool replaceFile(const std::string& path, const std::string& text, std::string& error) {
-  std::string temp = path + ".fmt-XXXXXX";
-  int fd = ::mkstemp(temp.data());
-  if (fd < 0) {
-    error = std::strerror(errno);
-    return false;
-  }
-  struct stat info {};
-  if (::stat(path.c_str(), &info) == 0) ::fchmod(fd, info.st_mode & 07777);
-  std::size_t written = 0;
-  while (written < text.size()) {
-    ssize_t n = ::write(fd, text.data() + written, text.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      error = std::strerror(errno);
-      ::close(fd);
-      ::unlink(temp.c_str());
-      return false;
-    }
-    written += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    error = std::strerror(errno);
-    ::unlink(temp.c_str());
-    return false;
-  }
-  if (::rename(temp.c_str(), path.c_str()) != 0) {
-    error = std::strerror(errno);
-    ::unlink(temp.c_str());
-    return false;
-  }
   return true;
 }
 
@@ -109,11 +74,9 @@ ExitStatus formatOne(const std::string& name, const FmtOptions& options) {
   if (options.inPlace) {
     if (*formatted == original) return ExitStatus::Ok;
     std::string error;
-    if (!replaceFile(name, *formatted, error)) {
-      Diagnostics writeError;
-      writeError.cannot_read_file(Span{}, name, "cannot write it: " + error);
-      reportDiagnostics(sources, writeError);
-      return ExitStatus::Failed;
+    if (!writeWholeFile(name, *formatted, error)) {
+      std::cerr << "marie fmt: cannot write `" << name << "`: " << error << "\n";
+      return ExitStatus::OutputError;
     }
     return ExitStatus::Ok;
   }
@@ -137,11 +100,18 @@ ExitStatus runFmt(const FmtOptions& options) {
       }
     }
   }
+  // A file that cannot be written outranks one that cannot be formatted.
   ExitStatus status = ExitStatus::Ok;
   for (const std::string& input : inputs) {
-    if (formatOne(input, options) != ExitStatus::Ok) status = ExitStatus::Failed;
+    ExitStatus one = formatOne(input, options);
+    if (one == ExitStatus::OutputError || (one != ExitStatus::Ok && status == ExitStatus::Ok))
+      status = one;
   }
-  std::cout.flush();
+  std::string error;
+  if (!flushStandardOutput(error)) {
+    std::cerr << "marie fmt: cannot write standard output: " << error << "\n";
+    return ExitStatus::OutputError;
+  }
   return status;
 }
 
@@ -149,6 +119,12 @@ ExitStatus runFmt(const FmtOptions& options) {
 
 CommandRun setupFmt(CLI::App& command) {
   auto options = std::make_shared<FmtOptions>();
+  command.description(
+      "Print each FILE in the canonical layout, or rewrite it (-i: atomically, through\n"
+      "symbolic links, keeping its mode, owner and hard links). Exit status: 0 done,\n"
+      "1 a file has a syntax error or (--check) is not formatted, 2 a bad command line,\n"
+      "4 a file or standard output could not be written (a file that may not be\n"
+      "written is left untouched).");
   command.add_option("FILE", options->files,
                      "Files to format; `-` or none reads standard input and writes standard "
                      "output");

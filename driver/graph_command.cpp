@@ -2,6 +2,7 @@
 // through Graphviz's `dot` for .svg, .png and .pdf outputs.
 #include <cerrno>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -14,6 +15,7 @@
 
 #include "compiler/compile.hpp"
 #include "diagnostics/file_read.hpp"
+#include "diagnostics/output_file.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
 #include "driver/setup.hpp"
@@ -44,21 +46,52 @@ std::string outputFormat(const std::string& path) {
   return {};
 }
 
-bool writeText(const std::string& path, const std::string& text) {
+// Writes DOT (or a rendered picture) to `path`, atomically, or to standard
+// output; OutputError after saying why it cannot.
+ExitStatus writeOutput(const std::string& path, const std::string& text) {
+  std::string error;
   if (path.empty() || path == "-") {
     std::cout << text;
-    std::cout.flush();
-    return static_cast<bool>(std::cout);
+    if (flushStandardOutput(error)) return ExitStatus::Ok;
+    std::cerr << "marie graph: cannot write standard output: " << error << '\n';
+    return ExitStatus::OutputError;
   }
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-  out.close();
-  return static_cast<bool>(out);
+  if (writeWholeFile(path, text, error)) return ExitStatus::Ok;
+  std::cerr << "marie graph: cannot write `" << path << "`: " << error << '\n';
+  return ExitStatus::OutputError;
 }
 
-// Runs `dot -T<format> -o <path>` with the graph on its standard input.
+// A file of our own for `dot` to render into, removed when done; the picture
+// then reaches its path whole, through writeOutput.
+class RenderFile {
+ public:
+  RenderFile() {
+    const char* folder = std::getenv("TMPDIR");
+    path_ =
+        std::string(folder != nullptr && *folder != '\0' ? folder : "/tmp") + "/marie-graph-XXXXXX";
+    int fd = ::mkstemp(path_.data());
+    if (fd < 0) {
+      path_.clear();
+    } else {
+      ::close(fd);
+    }
+  }
+  ~RenderFile() {
+    if (!path_.empty()) ::unlink(path_.c_str());
+  }
+  RenderFile(const RenderFile&) = delete;
+  RenderFile& operator=(const RenderFile&) = delete;
+  // Empty when no file could be made.
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+// Runs `dot -T<format> -o <into>` with the graph on its standard input;
+// messages name `path`, the output it is rendered for.
 ExitStatus renderWithDot(const std::string& dotText, const std::string& format,
-                         const std::string& path) {
+                         const std::string& into, const std::string& path) {
   int pipeFds[2];
   if (::pipe(pipeFds) != 0) {
     std::cerr << "marie graph: cannot create a pipe to `dot`: " << std::strerror(errno) << '\n';
@@ -70,7 +103,7 @@ ExitStatus renderWithDot(const std::string& dotText, const std::string& format,
   posix_spawn_file_actions_addclose(&actions, pipeFds[1]);
   std::string formatFlag = "-T" + format;
   std::vector<char*> argv{const_cast<char*>("dot"), formatFlag.data(), const_cast<char*>("-o"),
-                          const_cast<char*>(path.c_str()), nullptr};
+                          const_cast<char*>(into.c_str()), nullptr};
   pid_t child = 0;
   int spawnError = ::posix_spawnp(&child, "dot", &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
@@ -157,21 +190,39 @@ ExitStatus runGraph(const GraphOptions& options) {
               << " more unknown nodes\n";
   }
 
-  if (format == "dot") {
-    if (!writeText(options.output, graph.dot)) {
-      std::cerr << "marie graph: cannot write `" << options.output << "`: " << std::strerror(errno)
-                << '\n';
-      return ExitStatus::Failed;
-    }
-    return ExitStatus::Ok;
+  if (format == "dot") return writeOutput(options.output, graph.dot);
+  std::string error;
+  if (!canWriteFile(options.output, error)) {
+    std::cerr << "marie graph: cannot write `" << options.output << "`: " << error << '\n';
+    return ExitStatus::OutputError;
   }
-  return renderWithDot(graph.dot, format, options.output);
+  RenderFile rendered;
+  if (rendered.path().empty()) {
+    std::cerr << "marie graph: cannot make a temporary file for `dot` to render into: "
+              << std::strerror(errno) << '\n';
+    return ExitStatus::Failed;
+  }
+  if (ExitStatus status = renderWithDot(graph.dot, format, rendered.path(), options.output);
+      status != ExitStatus::Ok)
+    return status;
+  std::ifstream in(rendered.path(), std::ios::binary);
+  std::string picture((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) {
+    std::cerr << "marie graph: cannot read what `dot` rendered: " << std::strerror(errno) << '\n';
+    return ExitStatus::Failed;
+  }
+  return writeOutput(options.output, picture);
 }
 
 }  // namespace
 
 CommandRun setupGraph(CLI::App& command) {
   auto options = std::make_shared<GraphOptions>();
+  command.description(
+      "Draw the plan tree of PLAN as Graphviz DOT, or render it with `dot` for -o\n"
+      "OUT.svg, .png or .pdf (the file appears whole or not at all). Exit status: 0\n"
+      "drawn, 1 the plan does not compile, a file cannot be read or `dot` failed,\n"
+      "2 a bad command line, 4 the output could not be written.");
   command.add_option("PLAN", options->plan, "The .plan or .macro file to draw")->required();
   command.add_option("--trace", options->trace,
                      "A trace of `marie run --trace`: colour each node by its outcome and "
