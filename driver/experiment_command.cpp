@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <climits>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -28,6 +29,11 @@ namespace marie::driver {
 namespace {
 
 namespace ex = study::experiment;
+
+// Bounds of --trials (and of a --shard's N) and --jobs: beyond them a run
+// would never end or the threads would not start.
+constexpr std::uint64_t kMaxTrials = 1'000'000'000;
+constexpr std::uint64_t kMaxJobs = 1024;
 
 struct ExperimentOptions {
   std::string plan;
@@ -348,14 +354,15 @@ CommandRun setupExperiment(CLI::App& command) {
   command.add_option("--world", options->world, "hallway[:MAP], FILE.world or exec:COMMAND")
       ->type_name("SPEC");
   command.add_option("--trials", options->trials, "Trials per strategy (default 100)")
-      ->check(CLI::PositiveNumber);
+      ->transform(wholeNumberIn(1, kMaxTrials));
   command
       .add_option("--planner", options->planners,
                   "Strategies, comma-separated: none,marie2001,regress (default marie2001)")
       ->type_name("S[,S...]");
   command.add_option("-j,--jobs", options->jobs, "Worker threads (default: the cores)")
-      ->check(CLI::PositiveNumber);
-  command.add_option("--seed", options->seed, "Seed of the experiment (default 0)");
+      ->transform(wholeNumberIn(1, kMaxJobs));
+  command.add_option("--seed", options->seed, "Seed of the experiment (default 0)")
+      ->transform(wholeNumberIn(0, UINT64_MAX));
   command.add_option("--format", options->format, "text (default) or json")
       ->check(CLI::IsMember({"text", "json"}));
   command.add_option("--report", options->reportDir, "Write DIR/index.html with maps and charts")
@@ -363,19 +370,22 @@ CommandRun setupExperiment(CLI::App& command) {
   command
       .add_option("--shard", options->shard,
                   "Run only trials i with i % N == K-1 (use with --output, then merge)")
-      ->type_name("K/N");
+      ->type_name("K/N")
+      ->transform(shardValue(kMaxTrials));
   command.add_option("-o,--output", options->output, "Write the per-trial records to FILE (JSON)")
       ->type_name("FILE");
   command
       .add_option("--max-time", options->maxTime,
                   "Simulated time limit per trial (default 300s; a bare number is s)")
-      ->type_name("DURATION");
+      ->type_name("DURATION")
+      ->check(durationValue("s", /*allowZero=*/false));
   command.add_option("--tick", options->tick, "Length of a tick (default 100ms)")
-      ->type_name("DURATION");
+      ->type_name("DURATION")
+      ->check(durationValue("ms", /*allowZero=*/false));
   command
       .add_option("--max-replans", options->maxReplans,
                   "Macros the planner may insert per mission (default 100)")
-      ->check(CLI::NonNegativeNumber);
+      ->transform(wholeNumberIn(0, INT_MAX));
   addCompileOptions(command, options->compile);
 
   CLI::App* merge = command.add_subcommand("merge", "Merge the --output files of --shard runs");

@@ -13,8 +13,12 @@ namespace marie::driver {
 CommandRun setupLsp(CLI::App& command) {
   auto options = std::make_shared<lsp::ServerOptions>();
   options->version = MARIE_VERSION_STRING;
-  command.add_option("-I,--include", options->includeDirs,
-                     "Search this folder for imports (after the importing file's folder)");
+  command
+      .add_option("-I,--include", options->includeDirs,
+                  "Search this folder for imports (after the importing file's folder); "
+                  "repeatable")
+      ->type_name("DIR")
+      ->allow_extra_args(false);  // one folder each, not every word after it
   // Clients such as vscode-languageclient pass --stdio; stdio is the only transport.
   auto stdio = std::make_shared<bool>(false);
   command.add_flag("--stdio", *stdio,

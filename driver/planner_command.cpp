@@ -2,6 +2,7 @@
 // `marie run --planner remote:HOST:PORT` (the paper's planner ran remotely).
 #include <atomic>
 #include <csignal>
+#include <cstdint>
 #include <iostream>
 
 #include "driver/command.hpp"
@@ -61,10 +62,11 @@ CommandRun setupPlanner(CLI::App& command) {
                            "IPv4 address to listen on (default 127.0.0.1)");
   serveCommand
       ->add_option("--port", options->server.port, "TCP port (default 7411; 0: any free port)")
-      ->check(CLI::Range(0, 65535));
+      ->transform(wholeNumberIn(0, 65535));
   serveCommand->add_option("--planner", options->strategy,
                            "Strategy that answers: marie2001 (default), first, regress, none");
-  serveCommand->add_option("--seed", options->server.seed, "Seed of the server's generator");
+  serveCommand->add_option("--seed", options->server.seed, "Seed of the server's generator")
+      ->transform(wholeNumberIn(0, UINT64_MAX));
   addCompileOptions(*serveCommand, options->compile);
   return [options] { return serve(*options); };
 }

@@ -1,6 +1,7 @@
 // `marie run`: compiles a plan and runs its mission against a world with the
 // on-line planner, writing the trace and a live view.
 #include <cerrno>
+#include <climits>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -17,6 +18,9 @@
 
 namespace marie::driver {
 namespace {
+
+// --world-timeout: a day is far beyond any world's answer.
+constexpr double kMaxWorldTimeoutSeconds = 86400;
 
 struct RunCommandOptions {
   std::string plan;
@@ -179,19 +183,22 @@ CommandRun setupRun(CLI::App& command) {
       .add_option("--planner", options->planner,
                   "marie2001 (default), first, regress, none, or remote:HOST:PORT")
       ->type_name("NAME");
-  command.add_option("--seed", options->seed, "Seed of the one random generator (default 0)");
+  command.add_option("--seed", options->seed, "Seed of the one random generator (default 0)")
+      ->transform(wholeNumberIn(0, UINT64_MAX));
   command
       .add_option("--tick", options->tick,
                   "Length of a tick: 100ms (default), 0.05s; a bare number is ms")
-      ->type_name("DURATION");
+      ->type_name("DURATION")
+      ->check(durationValue("ms", /*allowZero=*/false));
   command
       .add_option("--max-replans", options->maxReplans,
                   "Macros the planner may insert in the whole mission (default 100)")
-      ->check(CLI::NonNegativeNumber);
+      ->transform(wholeNumberIn(0, INT_MAX));
   command
       .add_option("--max-time", options->maxTime,
                   "Stop the mission after this much simulated time (a bare number is s)")
-      ->type_name("DURATION");
+      ->type_name("DURATION")
+      ->check(durationValue("s", /*allowZero=*/true));
   command
       .add_option("--trace", options->tracePath,
                   "Write the JSON-lines trace to FILE (`-`: standard output)")
@@ -202,8 +209,8 @@ CommandRun setupRun(CLI::App& command) {
       ->type_name("FILE");
   command
       .add_option("--world-timeout", options->worldTimeoutSeconds,
-                  "exec: worlds: seconds to wait for each answer (default 10)")
-      ->check(CLI::PositiveNumber);
+                  "exec: worlds: seconds to wait for each answer (default 10, at most a day)")
+      ->check(secondsValue(kMaxWorldTimeoutSeconds));
   command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
   command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
   addCompileOptions(command, options->compile);
