@@ -72,6 +72,52 @@ std::string documentPath(const std::string& uri) {
   return hasExtension(uri) ? uri : uri + ".plan";
 }
 
+// Counts the values and the nesting of a message as it is parsed, and stops
+// the parse at the first value past a limit.
+class JsonShape final : public json::json_sax_t {
+ public:
+  enum class Verdict { Fits, NotJson, TooDeep, TooManyValues };
+  Verdict verdict() const { return verdict_; }
+
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(number_integer_t) override { return value(); }
+  bool number_unsigned(number_unsigned_t) override { return value(); }
+  bool number_float(number_float_t, const string_t&) override { return value(); }
+  bool string(string_t&) override { return value(); }
+  bool binary(binary_t&) override { return value(); }
+  bool key(string_t&) override { return true; }
+  bool start_object(std::size_t) override { return open(); }
+  bool start_array(std::size_t) override { return open(); }
+  bool end_object() override { return close(); }
+  bool end_array() override { return close(); }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override {
+    verdict_ = Verdict::NotJson;
+    return false;
+  }
+
+ private:
+  bool value() {
+    if (++values_ <= kMaxJsonValues) return true;
+    verdict_ = Verdict::TooManyValues;
+    return false;
+  }
+  bool open() {
+    if (!value()) return false;
+    if (++depth_ <= kMaxJsonDepth) return true;
+    verdict_ = Verdict::TooDeep;
+    return false;
+  }
+  bool close() {
+    --depth_;
+    return true;
+  }
+
+  std::size_t values_ = 0;
+  std::size_t depth_ = 0;
+  Verdict verdict_ = Verdict::Fits;
+};
+
 }  // namespace
 
 Server::Server(ServerOptions options) : options_(std::move(options)) {}
@@ -104,7 +150,36 @@ void Server::receiveMalformedFrame(const std::string& why) {
   respondError(nullptr, error_code::kParseError, "unreadable message header: " + why);
 }
 
+void Server::receiveTooLarge(const std::string& why) {
+  log("refused " + why);
+  respondError(nullptr, error_code::kInvalidRequest, "refused " + why);
+}
+
 void Server::receive(const std::string& body) {
+  // A first pass checks the limits without building anything; only a
+  // message within them is parsed into a document.
+  JsonShape shape;
+  json::sax_parse(body, &shape);
+  switch (shape.verdict()) {
+    case JsonShape::Verdict::Fits:
+      break;
+    case JsonShape::Verdict::NotJson:
+      log("a message that is not JSON");
+      respondError(nullptr, error_code::kParseError, "the message is not valid JSON");
+      return;
+    case JsonShape::Verdict::TooDeep:
+      log("refused a message nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      respondError(nullptr, error_code::kInvalidRequest,
+                   "the message is nested deeper than " + std::to_string(kMaxJsonDepth) +
+                       " levels, more than the server accepts");
+      return;
+    case JsonShape::Verdict::TooManyValues:
+      log("refused a message of more than " + std::to_string(kMaxJsonValues) + " JSON values");
+      respondError(nullptr, error_code::kInvalidRequest,
+                   "the message has more than " + std::to_string(kMaxJsonValues) +
+                       " JSON values, more than the server accepts");
+      return;
+  }
   json message = json::parse(body, nullptr, /*allow_exceptions=*/false);
   if (message.is_discarded()) {
     log("a message that is not JSON");
@@ -154,8 +229,10 @@ void Server::dispatch(const std::string& method, const json& params, const json*
       notification(method, params);
     } catch (const RequestError& e) {
       log(method + ": " + e.message);
+    } catch (const json::exception&) {
+      log(method + ": a parameter of the wrong type");
     } catch (const std::exception& e) {
-      log(method + ": " + e.what());
+      log(method + " failed: " + e.what());
     }
     return;
   }
@@ -172,11 +249,14 @@ void Server::dispatch(const std::string& method, const json& params, const json*
     respond(*id, std::move(result));
   } catch (const RequestError& e) {
     respondError(*id, e.code, e.message);
-  } catch (const json::exception& e) {
-    respondError(*id, error_code::kInvalidParams, e.what());
+  } catch (const json::exception&) {
+    // The library's text names its own internals, not the protocol's fields.
+    respondError(*id, error_code::kInvalidParams,
+                 "a parameter of `" + method + "` has the wrong type");
   } catch (const std::exception& e) {
     log(method + " failed: " + e.what());
-    respondError(*id, error_code::kInternalError, e.what());
+    respondError(*id, error_code::kInternalError,
+                 "the server failed to handle `" + method + "` (its log says why)");
   }
 }
 
@@ -203,7 +283,12 @@ json Server::request(const std::string& method, const json& params) {
     bool includeDeclaration = true;
     if (params.contains("context") && params["context"].is_object() &&
         params["context"].contains("includeDeclaration")) {
-      includeDeclaration = params["context"]["includeDeclaration"].get<bool>();
+      const json& include = params["context"]["includeDeclaration"];
+      if (!include.is_boolean()) {
+        throw RequestError{error_code::kInvalidParams,
+                           "`context.includeDeclaration` is not a boolean"};
+      }
+      includeDeclaration = include.get<bool>();
     }
     return references(analysisOf(uri, document(params)), positionOf(params), includeDeclaration);
   }
@@ -398,6 +483,8 @@ int runServer(int in, int out, const ServerOptions& options) {
     if (status == MessageReader::Status::End) break;
     if (status == MessageReader::Status::BadHeader) {
       server.receiveMalformedFrame(error);
+    } else if (status == MessageReader::Status::TooLarge) {
+      server.receiveTooLarge(error);
     } else {
       server.receive(body);
     }

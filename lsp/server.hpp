@@ -25,6 +25,13 @@ inline constexpr int kInternalError = -32603;
 inline constexpr int kServerNotInitialized = -32002;
 }  // namespace error_code
 
+// Limits of one message's JSON, checked while it is read and before any
+// document is built: without them a few megabytes of `[[],[],...]` or of
+// nested arrays become a tree many times that size (docs/lsp.md, "Limits").
+// Real messages stay far below both: a document's text is one value.
+inline constexpr std::size_t kMaxJsonDepth = 64;
+inline constexpr std::size_t kMaxJsonValues = 100'000;
+
 struct ServerOptions {
   std::string version;                   // reported as serverInfo.version
   std::vector<std::string> includeDirs;  // -I, as for marie check
@@ -39,6 +46,9 @@ class Server {
   void receive(const std::string& body);
   // A frame whose header could not be read: answered with a parse error.
   void receiveMalformedFrame(const std::string& why);
+  // A frame over the size limit, skipped unread: answered with an
+  // invalid-request error saying why.
+  void receiveTooLarge(const std::string& why);
   // Re-checks the documents changed since their last diagnostics and queues
   // those diagnostics. The run loop calls it when no input is waiting, so that
   // a burst of edits is checked once.

@@ -1,8 +1,10 @@
 // The LSP base protocol's framing.
 #include "lsp/transport.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <charconv>
+#include <string>
 
 namespace marie::lsp {
 
@@ -98,8 +100,9 @@ MessageReader::Status MessageReader::next(std::string& body, std::string& error)
     if (static_cast<unsigned long long>(length) > kMaxMessageBytes) {
       buffer_.erase(0, end);
       skip_ = static_cast<std::size_t>(length);
-      error = "a message larger than the server accepts";
-      return Status::BadHeader;
+      error = "a message of " + std::to_string(length) + " bytes, more than the limit of " +
+              std::to_string(kMaxMessageBytes >> 20) + " MB; it is skipped";
+      return Status::TooLarge;
     }
     while (buffer_.size() < end + static_cast<std::size_t>(length)) {
       if (!fill()) return Status::End;

@@ -8,9 +8,10 @@
 
 namespace marie::lsp {
 
-// Messages larger than this are refused (and skipped), so that a bogus length
-// cannot make the server allocate without bound.
-inline constexpr std::size_t kMaxMessageBytes = 64u << 20;
+// Messages larger than this are refused and their bytes skipped in chunks,
+// never held whole, so that a bogus length cannot make the server allocate
+// without bound (docs/lsp.md, "Limits"). It is half the largest source.
+inline constexpr std::size_t kMaxMessageBytes = std::size_t{16} << 20;
 
 // Reads framed messages from a source of bytes.
 class MessageReader {
@@ -20,9 +21,10 @@ class MessageReader {
   using ReadSome = std::function<long(char* buffer, std::size_t size)>;
   explicit MessageReader(ReadSome readSome) : readSome_(std::move(readSome)) {}
 
-  enum class Status { Message, BadHeader, End };
+  enum class Status { Message, BadHeader, TooLarge, End };
   // The next message's body. BadHeader: a header block without a usable
-  // Content-Length (or a too large one); `error` says why, and reading can go on.
+  // Content-Length; TooLarge: a Content-Length over kMaxMessageBytes, whose
+  // body is skipped as it arrives. `error` says why, and reading can go on.
   Status next(std::string& body, std::string& error);
 
   // Whether a complete message is already buffered (no read would be needed).

@@ -62,7 +62,8 @@ TEST_CASE("lsp framing: a message over the size limit is skipped") {
                      std::string(kMaxMessageBytes + 1, ' ') + frameMessage("{}");
   MessageReader reader = readerOf(huge, 1 << 20);
   std::string body, error;
-  CHECK(reader.next(body, error) == MessageReader::Status::BadHeader);
+  CHECK(reader.next(body, error) == MessageReader::Status::TooLarge);
+  CHECK(error.find("more than the limit of 16 MB") != std::string::npos);
   REQUIRE(reader.next(body, error) == MessageReader::Status::Message);
   CHECK(body == "{}");
 }
@@ -560,6 +561,44 @@ TEST_CASE("lsp server: protocol errors") {
   abrupt.notify("exit", nullptr);
   CHECK(abrupt.server().exitRequested());
   CHECK(abrupt.server().exitCode() == 1);
+}
+
+TEST_CASE("lsp server: nesting and value limits, and no library text in replies") {
+  Client client;
+  client.initialize();
+  auto refusal = [&](const std::string& body) {
+    client.raw(body);
+    std::vector<json> replies = client.drain();
+    REQUIRE(replies.size() == 1);
+    return replies[0]["error"];
+  };
+  // The limits themselves are accepted; one more is refused before a document is built.
+  std::string deepest = std::string(kMaxJsonDepth - 1, '[') + std::string(kMaxJsonDepth - 1, ']');
+  client.raw(R"({"jsonrpc":"2.0","method":"$/x","params":)" + deepest + "}");
+  CHECK(client.drain().empty());
+  json tooDeep = refusal(R"({"jsonrpc":"2.0","method":"$/x","params":[)" + deepest + "]}");
+  CHECK(tooDeep["code"] == error_code::kInvalidRequest);
+  CHECK(tooDeep["message"] ==
+        "the message is nested deeper than 64 levels, more than the server accepts");
+
+  std::string values = "[0";
+  for (std::size_t i = 5; i < kMaxJsonValues; ++i) values += ",0";
+  values += "]";  // with the object, its two strings and `params`: the limit exactly
+  client.raw(R"({"jsonrpc":"2.0","method":"$/x","params":)" + values + "}");
+  CHECK(client.drain().empty());
+  json tooMany = refusal(R"({"jsonrpc":"2.0","method":"$/x","params":[)" + values + "]}");
+  CHECK(tooMany["code"] == error_code::kInvalidRequest);
+  CHECK(tooMany["message"] ==
+        "the message has more than 100000 JSON values, more than the server accepts");
+  CHECK(refusal("[" + values + ",]")["code"] == error_code::kParseError);
+
+  // A parameter of the wrong type is told in the project's words.
+  client.open(kUri, kPlan);
+  json params = at(kUri, 1, 9);
+  params["context"] = {{"includeDeclaration", "yes"}};
+  json reply = client.request("textDocument/references", params);
+  CHECK(reply["error"]["code"] == error_code::kInvalidParams);
+  CHECK(reply["error"]["message"] == "`context.includeDeclaration` is not a boolean");
 }
 
 // --- worlds: checked against their plan, which gives them its names
