@@ -1,7 +1,13 @@
 #!/usr/bin/env python3
 """Runs the language reference's shared conformance cases (../shared/conformance
-beside the checkout) with their own runner. The cases are copied into
-tests/cases as well, so the suite still tests them where shared/ is absent."""
+beside the checkout) with their own runner.
+
+usage: shared_conformance.py MARIE
+
+Missing cases are a failure, not a pass: a checkout without ../shared would
+otherwise report success having tested nothing. To skip the suite on purpose
+(a machine without shared/, whose copies of the cases in tests/cases are run
+by the run_cases suite), set MARIE_SKIP_SHARED=1."""
 import os
 import subprocess
 import sys
@@ -11,7 +17,12 @@ runner = os.path.join(os.path.dirname(root), "shared", "conformance", "run.py")
 if len(sys.argv) != 2:
     sys.exit("usage: shared_conformance.py MARIE")
 if not os.path.exists(runner):
-    print(f"no shared conformance runner at {runner}; the copies in tests/cases cover its cases")
-    print("0 passed, 0 failed")
-    sys.exit(0)
+    if os.environ.get("MARIE_SKIP_SHARED") == "1":
+        print(f"skipped: no shared conformance runner at {runner} (MARIE_SKIP_SHARED=1)")
+        print("0 passed, 0 failed")
+        sys.exit(0)
+    print(f"FAIL no shared conformance runner at {runner}; put shared/ beside the checkout, "
+          "or set MARIE_SKIP_SHARED=1 to skip this suite on purpose")
+    print("0 passed, 1 failed")
+    sys.exit(1)
 sys.exit(subprocess.call([sys.executable, runner, os.path.abspath(sys.argv[1])]))

@@ -407,7 +407,11 @@ TEST_CASE("format: every source file of the repository is preserved and a fixed 
                                 root / ".." / "shared" / "conformance"};
   std::size_t checked = 0;
   for (const fs::path& folder : folders) {
+    bool inRepository = folder.parent_path() == root;
+    // The repository's own folders are always there (shared/ may not be).
+    if (inRepository) CHECK_MESSAGE(fs::is_directory(folder), folder.string());
     if (!fs::is_directory(folder)) continue;
+    std::size_t checkedHere = 0;
     for (const auto& entry : fs::recursive_directory_iterator(folder)) {
       std::string extension = entry.path().extension().string();
       if (extension != ".plan" && extension != ".macro" && extension != ".world") continue;
@@ -418,8 +422,11 @@ TEST_CASE("format: every source file of the repository is preserved and a fixed 
       if (parsed->diags.hasErrors()) continue;  // a case of a syntax error, on purpose
       INFO(entry.path().string());
       formatted(text.str(), entry.path().string());
-      ++checked;
+      ++checkedHere;
     }
+    // A folder of sources in which nothing was checked means the loop tested nothing.
+    CHECK_MESSAGE(checkedHere > 0, "no source file formatted in " << folder.string());
+    checked += checkedHere;
   }
   MESSAGE(checked << " source files formatted");
 }
