@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include "diagnostics/output_file.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
 #include "driver/setup.hpp"
@@ -134,6 +135,12 @@ ExitStatus printSummary(const std::vector<std::string>& strategies,
   } else {
     std::cout << ex::summaryText(summaries);
   }
+  ExitStatus status = ExitStatus::Ok;
+  std::string error;
+  if (!flushStandardOutput(error)) {
+    std::cerr << "marie experiment: cannot write the summary to standard output: " << error << "\n";
+    status = ExitStatus::OutputError;
+  }
   if (!reportDir.empty()) {
     try {
       std::optional<runtime::MapDrawing> map = worlds::mapDrawing(world);
@@ -141,10 +148,10 @@ ExitStatus printSummary(const std::vector<std::string>& strategies,
       study::report::writeExperimentReport(reportDir, report);
     } catch (const std::exception& e) {
       std::cerr << "marie experiment: cannot write the report: " << e.what() << "\n";
-      return ExitStatus::RunError;
+      status = ExitStatus::OutputError;
     }
   }
-  return ExitStatus::Ok;
+  return status;
 }
 
 ExitStatus runExperiment(const ExperimentOptions& o) {
@@ -165,15 +172,20 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
               << o.shard << "`\n";
     return ExitStatus::Usage;
   }
+  if (shardCount > o.trials) {
+    std::cerr << "marie experiment: --shard " << o.shard << " splits " << o.trials
+              << " trials into " << shardCount << " shards: N can be at most --trials\n";
+    return ExitStatus::Usage;
+  }
   std::optional<marie::Millis> maxTime = parseDuration(o.maxTime, "s");
-  if (!maxTime || *maxTime <= 0) {
+  if (!maxTime || *maxTime <= 0 || *maxTime > ex::kLongestMaxTimeMs) {
     std::cerr << "marie experiment: --max-time expects a positive duration such as `300s` or "
-                 "`5min`, found `"
-              << o.maxTime << "`\n";
+                 "`5min`, at most "
+              << ex::kLongestMaxTimeMs / 1000 << "s, found `" << o.maxTime << "`\n";
     return ExitStatus::Usage;
   }
   std::optional<marie::Millis> tick = parseDuration(o.tick, "ms");
-  if (!tick || *tick <= 0) {
+  if (!tick || *tick <= 0 || *tick > ex::kLongestMaxTimeMs) {
     std::cerr << "marie experiment: --tick expects a positive duration such as `100ms`, found `"
               << o.tick << "`\n";
     return ExitStatus::Usage;
@@ -195,14 +207,11 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
     if (!world) return world.status();
     classify = ex::classifyOptionsFor(**world);
   }
-  std::FILE* output = nullptr;
-  if (!o.output.empty()) {
-    output = std::fopen(o.output.c_str(), "w");
-    if (output == nullptr) {
-      std::cerr << "marie experiment: cannot write `" << o.output << "`: " << std::strerror(errno)
-                << "\n";
-      return ExitStatus::Usage;
-    }
+  // Refused now rather than after the trials; written whole at the end, so
+  // that an interrupted or failed run leaves a file of an earlier run intact.
+  if (std::string error; !o.output.empty() && !canWriteFile(o.output, error)) {
+    std::cerr << "marie experiment: cannot write `" << o.output << "`: " << error << "\n";
+    return ExitStatus::Usage;
   }
 
   ex::PlanIndex index(program, classify);
@@ -274,12 +283,10 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
 
   if (failed.load()) {
-    if (output != nullptr) std::fclose(output);
     std::cerr << "marie experiment: world error in " << error << "\n";
     return ExitStatus::WorldError;
   }
   if (interrupted.load()) {
-    if (output != nullptr) std::fclose(output);
     std::cerr << "marie experiment: interrupted after " << done.load() << " of " << jobs.size()
               << " trials\n";
     return ExitStatus::Interrupted;
@@ -287,15 +294,22 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   if (bar) {
     std::fprintf(stderr, "%zu trials in %.1f s on %u threads\n", jobs.size(), elapsed, threads);
   }
-  if (output != nullptr) {
-    ex::ExperimentHeader header{o.plan,   o.world, strategies,   o.seed,     o.trials,
-                                *maxTime, *tick,   o.maxReplans, shardIndex, shardCount};
+  if (!o.output.empty()) {
+    ex::ExperimentHeader header{o.plan,
+                                o.world,
+                                strategies,
+                                o.seed,
+                                o.trials,
+                                *maxTime,
+                                *tick,
+                                o.maxReplans,
+                                shardIndex,
+                                shardCount,
+                                ex::planDigest(program)};
     std::string text = ex::shardJson(header, records).dump() + "\n";
-    bool ok = std::fwrite(text.data(), 1, text.size(), output) == text.size();
-    ok &= std::fclose(output) == 0;
-    if (!ok) {
-      std::cerr << "marie experiment: cannot write `" << o.output << "`\n";
-      return ExitStatus::RunError;
+    if (std::string error; !writeWholeFile(o.output, text, error)) {
+      std::cerr << "marie experiment: cannot write `" << o.output << "`: " << error << "\n";
+      return ExitStatus::OutputError;
     }
   }
   return printSummary(strategies, records, o.format, o.reportDir, o.world, commandLine(o));
@@ -306,16 +320,26 @@ ExitStatus runMerge(const MergeOptions& o) {
   for (const std::string& path : o.files) {
     std::ifstream file(path, std::ios::binary);
     if (!file) {
-      std::cerr << "marie experiment merge: cannot read `" << path << "`\n";
+      std::cerr << "marie experiment merge: cannot read `" << path << "`: " << std::strerror(errno)
+                << "\n";
       return ExitStatus::Usage;
     }
     try {
       shards.push_back(ex::parseShard(nlohmann::json::parse(file)));
+      shards.back().file = path;
     } catch (const nlohmann::json::parse_error& e) {
-      std::cerr << "marie experiment merge: " << path << ": not JSON: " << e.what() << "\n";
+      // The library's own text names its internals, not the file.
+      std::cerr << "marie experiment merge: " << path << ": not a JSON document (byte " << e.byte
+                << ")\n";
+      return ExitStatus::Usage;
+    } catch (const nlohmann::json::exception&) {
+      std::cerr << "marie experiment merge: " << path << ": not a shard file of `marie experiment`"
+                << "\n";
       return ExitStatus::Usage;
     } catch (const std::exception& e) {
-      std::cerr << "marie experiment merge: " << path << ": " << e.what() << "\n";
+      std::string message = e.what();
+      if (message.starts_with("shard file")) message.erase(0, std::string("shard file: ").size());
+      std::cerr << "marie experiment merge: " << path << ": " << message << "\n";
       return ExitStatus::Usage;
     }
   }
@@ -326,12 +350,17 @@ ExitStatus runMerge(const MergeOptions& o) {
     std::cerr << "marie experiment merge: " << e.what() << "\n";
     return ExitStatus::Usage;
   }
-  if (!merged.missingShards.empty()) {
+  if (merged.missingShardCount > 0) {
     std::string missing;
     for (std::uint64_t k : merged.missingShards)
       missing += fmt::format("{}{}/{}", missing.empty() ? "" : ", ", k, merged.header.shardCount);
-    std::cerr << "marie experiment merge: warning: shards " << missing
-              << " are missing; the summary covers the others only\n";
+    if (merged.missingShardCount > merged.missingShards.size())
+      missing +=
+          fmt::format(" and {} more", merged.missingShardCount - merged.missingShards.size());
+    std::cerr << "marie experiment merge: warning: "
+              << (merged.missingShardCount == 1 ? "shard " : "shards ") << missing
+              << (merged.missingShardCount == 1 ? " is" : " are")
+              << " missing; the summary covers the others only\n";
   }
   const ex::ExperimentHeader& h = merged.header;
   std::string command =
@@ -349,7 +378,11 @@ CommandRun setupExperiment(CLI::App& command) {
       "Run the mission of PLAN --trials times per strategy, each trial with its own world,\n"
       "planner and seed (derived from --seed and the trial number), on --jobs threads.\n"
       "Prints the summary per strategy (docs/experiment.md defines every figure).\n"
-      "`marie experiment merge FILE...` merges the --output files of --shard runs.");
+      "`marie experiment merge FILE...` merges the --output files of --shard runs.\n"
+      "Exit status: 0 every trial ran, 2 a bad command line or plan (merge: a shard file\n"
+      "that is malformed or does not fit the others), 3 a world error, 4 the records,\n"
+      "the report or the summary could not be written (--output and --report appear\n"
+      "whole or not at all), 130 interrupted (an earlier --output file stays intact).");
   command.add_option("plan", options->plan, "The .plan file to run");
   command.add_option("--world", options->world, "hallway[:MAP], FILE.world or exec:COMMAND")
       ->type_name("SPEC");

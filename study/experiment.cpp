@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <set>
 #include <stdexcept>
 
@@ -14,6 +15,7 @@
 
 #include <fmt/format.h>
 
+#include "ir/ir_json.hpp"
 #include "runtime/planner.hpp"
 
 namespace marie::study::experiment {
@@ -575,9 +577,22 @@ std::string summaryText(const std::vector<StrategySummary>& summaries) {
 
 // ---------------------------------------------------------------- shard files
 
+std::string planDigest(const ir::Program& program) {
+  // FNV-1a, 64 bits, over the checked IR: the plan and every macro it
+  // imported, without file names or positions.
+  std::uint64_t hash = 0xcbf29ce484222325ull;
+  for (unsigned char c : ir::writeProgramJson(program)) {
+    hash ^= c;
+    hash *= 0x100000001b3ull;
+  }
+  return fmt::format("fnv1a64:{:016x}", hash);
+}
+
 namespace {
 
 constexpr int kShardFormatVersion = 1;
+// Ten thousand kilometres: a trajectory point beyond is no robot's.
+constexpr long kMaxTrajectoryCm = 1'000'000'000;
 
 nlohmann::ordered_json recordJson(const TrialRecord& r) {
   nlohmann::ordered_json j;
@@ -609,42 +624,138 @@ nlohmann::ordered_json recordJson(const TrialRecord& r) {
   return j;
 }
 
-template <typename T>
-T required(const nlohmann::json& j, const char* key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key))
-    throw std::runtime_error(where + ": missing key `" + key + "`");
-  try {
-    return j.at(key).get<T>();
-  } catch (const nlohmann::json::exception&) {
-    throw std::runtime_error(where + ": key `" + key + "` has the wrong type");
-  }
+const nlohmann::json& field(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.is_object()) throw std::runtime_error(where + ": not a JSON object");
+  auto found = j.find(key);
+  if (found == j.end()) throw std::runtime_error(where + ": missing key `" + key + "`");
+  return *found;
 }
 
-TrialRecord parseRecord(const nlohmann::json& j, const std::string& where) {
+std::runtime_error wrongType(const char* key, const std::string& where, const char* expected) {
+  return std::runtime_error(where + ": `" + key + "` must be " + expected);
+}
+
+// JSON numbers are read strictly: an integer field takes no fraction, no
+// exponent and nothing outside its range (no silent wrapping or rounding).
+// `highName` says what the upper bound is, when it is not a plain limit.
+std::int64_t integerIn(const nlohmann::json& value, const char* key, const std::string& where,
+                       std::int64_t low, std::int64_t high, const char* highName = nullptr) {
+  std::string range = fmt::format("a whole number from {} to {}", low, high);
+  if (!value.is_number_integer()) throw wrongType(key, where, range.c_str());
+  std::string shown = value.dump();
+  bool tooHigh = value.is_number_unsigned() ? value.get<std::uint64_t>() > std::uint64_t(high)
+                                            : value.get<std::int64_t>() > high;
+  if (tooHigh && highName != nullptr)
+    throw std::runtime_error(
+        fmt::format("{}: `{}` is {}, beyond {} ({})", where, key, shown, highName, high));
+  if (tooHigh || (!value.is_number_unsigned() && value.get<std::int64_t>() < low))
+    throw std::runtime_error(
+        fmt::format("{}: `{}` is {}, outside {} to {}", where, key, shown, low, high));
+  return value.get<std::int64_t>();
+}
+
+std::int64_t integerField(const nlohmann::json& j, const char* key, const std::string& where,
+                          std::int64_t low, std::int64_t high, const char* highName = nullptr) {
+  return integerIn(field(j, key, where), key, where, low, high, highName);
+}
+
+std::uint64_t unsignedIn(const nlohmann::json& value, const char* key, const std::string& where,
+                         std::uint64_t low, std::uint64_t high) {
+  std::string range = fmt::format("a whole number from {} to {}", low, high);
+  if (!value.is_number_integer() || (!value.is_number_unsigned() && value.get<std::int64_t>() < 0))
+    throw wrongType(key, where, range.c_str());
+  auto n = value.get<std::uint64_t>();
+  if (n < low || n > high)
+    throw std::runtime_error(
+        fmt::format("{}: `{}` is {}, outside {} to {}", where, key, n, low, high));
+  return n;
+}
+
+std::uint64_t unsignedField(const nlohmann::json& j, const char* key, const std::string& where,
+                            std::uint64_t low = 0,
+                            std::uint64_t high = std::numeric_limits<std::uint64_t>::max()) {
+  return unsignedIn(field(j, key, where), key, where, low, high);
+}
+
+std::string stringField(const nlohmann::json& j, const char* key, const std::string& where) {
+  const nlohmann::json& value = field(j, key, where);
+  if (!value.is_string()) throw wrongType(key, where, "a string");
+  return value.get<std::string>();
+}
+
+bool boolField(const nlohmann::json& j, const char* key, const std::string& where) {
+  const nlohmann::json& value = field(j, key, where);
+  if (!value.is_boolean()) throw wrongType(key, where, "true or false");
+  return value.get<bool>();
+}
+
+double secondsField(const nlohmann::json& j, const char* key, const std::string& where) {
+  const nlohmann::json& value = field(j, key, where);
+  if (!value.is_number()) throw wrongType(key, where, "a number of seconds");
+  double seconds = value.get<double>();
+  if (!std::isfinite(seconds) || seconds < 0 || seconds > 1e9)
+    throw std::runtime_error(
+        fmt::format("{}: `{}` is {}, outside 0 to 1e9 seconds", where, key, value.dump()));
+  return seconds;
+}
+
+TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h,
+                        const std::string& where) {
   TrialRecord r;
-  r.strategy = required<std::string>(j, "strategy", where);
-  r.index = required<std::uint64_t>(j, "trial", where);
-  r.seed = required<std::uint64_t>(j, "seed", where);
-  r.success = required<bool>(j, "success", where);
-  r.cut = required<std::string>(j, "cut", where);
-  r.missionTimeMs = required<Millis>(j, "mission_time_ms", where);
-  r.failureNode = required<std::string>(j, "failure_node", where);
-  r.failureReason = required<std::string>(j, "failure_reason", where);
-  r.failureRegion = required<std::string>(j, "failure_region", where);
-  r.collided = required<bool>(j, "collided", where);
-  r.retry = required<bool>(j, "retry", where);
-  r.stepByStep = required<bool>(j, "step_by_step", where);
-  r.picks = required<int>(j, "picks", where);
-  r.uselessPicks = required<int>(j, "useless_picks", where);
-  r.uselessTimeMs = required<Millis>(j, "useless_time_ms", where);
-  r.plannerSeconds = required<double>(j, "planner_s", where);
-  r.wallSeconds = required<double>(j, "wall_s", where);
-  auto cm = required<std::vector<long>>(j, "trajectory_cm", where);
+  r.strategy = stringField(j, "strategy", where);
+  if (std::find(h.strategies.begin(), h.strategies.end(), r.strategy) == h.strategies.end())
+    throw std::runtime_error(
+        fmt::format("{}: strategy `{}` is not among the file's `strategies`", where, r.strategy));
+  r.index = unsignedField(j, "trial", where, 0, h.trials - 1);
+  if (r.index % h.shardCount != h.shardIndex - 1)
+    throw std::runtime_error(fmt::format("{}: trial {} does not belong to shard {}/{}", where,
+                                         r.index, h.shardIndex, h.shardCount));
+  r.seed = unsignedField(j, "seed", where);
+  if (r.seed != trialSeed(h.seed, r.index))
+    throw std::runtime_error(
+        fmt::format("{}: the seed of trial {} is not the one the experiment's seed {} gives", where,
+                    r.index, h.seed));
+  r.success = boolField(j, "success", where);
+  r.cut = stringField(j, "cut", where);
+  // The executor stops a trial at the first tick at or past --max-time.
+  r.missionTimeMs = integerField(j, "mission_time_ms", where, 0, h.maxTimeMs + h.tickMs,
+                                 "`max_time_ms` and one tick");
+  r.failureNode = stringField(j, "failure_node", where);
+  r.failureReason = stringField(j, "failure_reason", where);
+  r.failureRegion = stringField(j, "failure_region", where);
+  r.collided = boolField(j, "collided", where);
+  r.retry = boolField(j, "retry", where);
+  r.stepByStep = boolField(j, "step_by_step", where);
+  constexpr std::int64_t kMaxInt = std::numeric_limits<int>::max();
+  r.picks = static_cast<int>(integerField(j, "picks", where, 0, kMaxInt));
+  r.uselessPicks = static_cast<int>(integerField(j, "useless_picks", where, 0, r.picks, "`picks`"));
+  r.uselessTimeMs =
+      integerField(j, "useless_time_ms", where, 0, r.missionTimeMs, "`mission_time_ms`");
+  r.plannerSeconds = secondsField(j, "planner_s", where);
+  r.wallSeconds = secondsField(j, "wall_s", where);
+  const nlohmann::json& cm = field(j, "trajectory_cm", where);
+  if (!cm.is_array()) throw wrongType("trajectory_cm", where, "an array of whole centimetres");
   if (cm.size() % 2 != 0) throw std::runtime_error(where + ": `trajectory_cm` has an odd length");
+  r.trajectory.reserve(cm.size() / 2);
   for (std::size_t i = 0; i + 1 < cm.size(); i += 2) {
-    r.trajectory.push_back({static_cast<float>(cm[i]) / 100, static_cast<float>(cm[i + 1]) / 100});
+    auto x = integerIn(cm[i], "trajectory_cm", where, -kMaxTrajectoryCm, kMaxTrajectoryCm);
+    auto y = integerIn(cm[i + 1], "trajectory_cm", where, -kMaxTrajectoryCm, kMaxTrajectoryCm);
+    r.trajectory.push_back({static_cast<float>(x) / 100, static_cast<float>(y) / 100});
   }
   return r;
+}
+
+// How many trials i < `trials` have i % n == k - 1.
+std::uint64_t trialsOfShard(std::uint64_t trials, std::uint64_t k, std::uint64_t n) {
+  return k - 1 < trials ? (trials - (k - 1) - 1) / n + 1 : 0;
+}
+
+// Lists at most `shown` items, then how many more there are.
+std::string listed(const std::vector<std::string>& items, std::uint64_t total) {
+  std::string out;
+  for (const std::string& item : items) out += (out.empty() ? "" : "; ") + item;
+  if (total > items.size()) out += fmt::format("; and {} more", total - items.size());
+  return out;
 }
 
 }  // namespace
@@ -654,6 +765,7 @@ nlohmann::ordered_json shardJson(const ExperimentHeader& h,
   nlohmann::ordered_json j;
   j["marie_experiment_shard"] = kShardFormatVersion;
   j["plan"] = h.plan;
+  j["plan_digest"] = h.planDigest;
   j["world"] = h.world;
   j["strategies"] = h.strategies;
   j["seed"] = h.seed;
@@ -678,72 +790,127 @@ Shard parseShard(const nlohmann::json& j) {
   if (!j.is_object() || !j.contains("marie_experiment_shard"))
     throw std::runtime_error(
         "not a shard file of `marie experiment` (no `marie_experiment_shard` key)");
-  if (required<int>(j, "marie_experiment_shard", where) != kShardFormatVersion)
+  const nlohmann::json& version = j["marie_experiment_shard"];
+  if (version != kShardFormatVersion)
     throw std::runtime_error(fmt::format("shard format version {} is not supported (expected {})",
-                                         j["marie_experiment_shard"].dump(), kShardFormatVersion));
+                                         version.dump(), kShardFormatVersion));
   Shard shard;
   ExperimentHeader& h = shard.header;
-  h.plan = required<std::string>(j, "plan", where);
-  h.world = required<std::string>(j, "world", where);
-  h.strategies = required<std::vector<std::string>>(j, "strategies", where);
-  h.seed = required<std::uint64_t>(j, "seed", where);
-  h.trials = required<std::uint64_t>(j, "trials", where);
-  h.maxTimeMs = required<Millis>(j, "max_time_ms", where);
-  h.tickMs = required<Millis>(j, "tick_ms", where);
-  h.maxReplans = required<int>(j, "max_replans", where);
-  auto split = required<std::vector<std::uint64_t>>(j, "shard", where);
-  if (split.size() != 2 || split[1] == 0 || split[0] < 1 || split[0] > split[1])
-    throw std::runtime_error(where + ": `shard` must be [K, N] with 1 <= K <= N");
-  h.shardIndex = split[0];
-  h.shardCount = split[1];
-  if (!j.contains("records") || !j["records"].is_array())
-    throw std::runtime_error(where + ": missing array `records`");
+  h.plan = stringField(j, "plan", where);
+  // Files of marie before the digest have none; merge compares it when given.
+  if (j.contains("plan_digest")) h.planDigest = stringField(j, "plan_digest", where);
+  h.world = stringField(j, "world", where);
+  const nlohmann::json& strategies = field(j, "strategies", where);
+  if (!strategies.is_array() || strategies.empty())
+    throw wrongType("strategies", where, "a list of strategy names");
+  for (const nlohmann::json& name : strategies) {
+    if (!name.is_string()) throw wrongType("strategies", where, "a list of strategy names");
+    if (std::find(h.strategies.begin(), h.strategies.end(), name.get<std::string>()) !=
+        h.strategies.end())
+      throw std::runtime_error(
+          fmt::format("{}: `strategies` names `{}` twice", where, name.get<std::string>()));
+    h.strategies.push_back(name.get<std::string>());
+  }
+  h.seed = unsignedField(j, "seed", where);
+  h.trials = unsignedField(j, "trials", where, 1);
+  h.maxTimeMs = integerField(j, "max_time_ms", where, 1, kLongestMaxTimeMs);
+  h.tickMs = integerField(j, "tick_ms", where, 1, kLongestMaxTimeMs);
+  h.maxReplans =
+      static_cast<int>(integerField(j, "max_replans", where, 0, std::numeric_limits<int>::max()));
+  const nlohmann::json& split = field(j, "shard", where);
+  if (!split.is_array() || split.size() != 2)
+    throw wrongType("shard", where, "[K, N] with 1 <= K <= N <= `trials`");
+  h.shardCount = unsignedIn(split[1], "shard", where, 1, h.trials);
+  h.shardIndex = unsignedIn(split[0], "shard", where, 1, h.shardCount);
+  const nlohmann::json& records = field(j, "records", where);
+  if (!records.is_array()) throw wrongType("records", where, "an array of trial records");
   std::size_t i = 0;
-  for (const nlohmann::json& r : j["records"]) {
-    TrialRecord record = parseRecord(r, fmt::format("{}: record {}", where, i++));
-    if (record.index >= h.trials || record.index % h.shardCount != h.shardIndex - 1)
-      throw std::runtime_error(fmt::format("{}: trial {} does not belong to shard {}/{}", where,
-                                           record.index, h.shardIndex, h.shardCount));
-    shard.records.push_back(std::move(record));
+  for (const nlohmann::json& r : records) {
+    shard.records.push_back(parseRecord(r, h, fmt::format("{}: record {}", where, i++)));
   }
   return shard;
 }
 
 Merged merge(std::vector<Shard> shards) {
   if (shards.empty()) throw std::runtime_error("no shard files to merge");
+  for (std::size_t i = 0; i < shards.size(); ++i) {
+    if (shards[i].file.empty()) shards[i].file = fmt::format("shard file {}", i + 1);
+  }
   Merged merged;
   merged.header = shards.front().header;
-  std::set<std::uint64_t> seen;
-  std::set<std::pair<std::string, std::uint64_t>> trials;
+  const std::string& firstFile = shards.front().file;
+  std::map<std::uint64_t, std::string> fileOfShard;
   for (Shard& shard : shards) {
     const ExperimentHeader& a = merged.header;
     const ExperimentHeader& b = shard.header;
     auto disagree = [&](const char* what) {
       return std::runtime_error(
-          fmt::format("shard {}/{} belongs to another experiment: its {} differs from shard {}/{}",
-                      b.shardIndex, b.shardCount, what, a.shardIndex, a.shardCount));
+          fmt::format("{} and {} belong to different experiments: their {} differ", firstFile,
+                      shard.file, what));
     };
-    if (a.plan != b.plan) throw disagree("plan");
-    if (a.world != b.world) throw disagree("world");
-    if (a.strategies != b.strategies) throw disagree("list of strategies");
-    if (a.seed != b.seed) throw disagree("seed");
-    if (a.trials != b.trials) throw disagree("number of trials");
-    if (a.maxTimeMs != b.maxTimeMs) throw disagree("--max-time");
-    if (a.tickMs != b.tickMs) throw disagree("tick");
-    if (a.maxReplans != b.maxReplans) throw disagree("--max-replans");
-    if (a.shardCount != b.shardCount) throw disagree("number of shards");
-    if (!seen.insert(b.shardIndex).second)
-      throw std::runtime_error(
-          fmt::format("shard {}/{} is given twice", b.shardIndex, b.shardCount));
-    for (TrialRecord& r : shard.records) {
-      if (!trials.emplace(r.strategy, r.index).second)
-        throw std::runtime_error(
-            fmt::format("trial {} of `{}` appears twice among the shards", r.index, r.strategy));
-      merged.records.push_back(std::move(r));
+    if (a.plan != b.plan) throw disagree("plans");
+    if (a.planDigest != b.planDigest) {
+      if (a.planDigest.empty() || b.planDigest.empty())
+        throw std::runtime_error(fmt::format(
+            "{} and {} cannot be compared: {} has no `plan_digest` (written by an older marie); "
+            "rerun it",
+            firstFile, shard.file, a.planDigest.empty() ? firstFile : shard.file));
+      throw std::runtime_error(fmt::format(
+          "{} and {} ran different plans: `{}` (or a library it imports) changed between them "
+          "(plan digests {} and {})",
+          firstFile, shard.file, a.plan, a.planDigest, b.planDigest));
     }
+    if (a.world != b.world) throw disagree("worlds");
+    if (a.strategies != b.strategies) throw disagree("lists of strategies");
+    if (a.seed != b.seed) throw disagree("seeds");
+    if (a.trials != b.trials) throw disagree("numbers of trials");
+    if (a.maxTimeMs != b.maxTimeMs) throw disagree("--max-time values");
+    if (a.tickMs != b.tickMs) throw disagree("ticks");
+    if (a.maxReplans != b.maxReplans) throw disagree("--max-replans values");
+    if (a.shardCount != b.shardCount) throw disagree("numbers of shards");
+    auto [given, fresh] = fileOfShard.emplace(b.shardIndex, shard.file);
+    if (!fresh)
+      throw std::runtime_error(fmt::format("shard {}/{} is given twice: {} and {}", b.shardIndex,
+                                           b.shardCount, given->second, shard.file));
+
+    // Every trial of the shard, for every strategy, exactly once.
+    std::vector<std::set<std::uint64_t>> seen(b.strategies.size());
+    std::vector<std::string> doubled;
+    std::uint64_t doubledCount = 0;
+    for (const TrialRecord& r : shard.records) {
+      auto s = static_cast<std::size_t>(
+          std::find(b.strategies.begin(), b.strategies.end(), r.strategy) - b.strategies.begin());
+      if (!seen[s].insert(r.index).second && doubledCount++ < 5)
+        doubled.push_back(
+            fmt::format("trial {} of `{}` appears twice in {}", r.index, r.strategy, shard.file));
+    }
+    if (doubledCount > 0) throw std::runtime_error(listed(doubled, doubledCount));
+    std::uint64_t expected = trialsOfShard(b.trials, b.shardIndex, b.shardCount);
+    std::vector<std::string> missing;
+    std::uint64_t missingCount = 0;
+    for (std::size_t s = 0; s < b.strategies.size(); ++s) {
+      std::uint64_t absent = expected - seen[s].size();
+      if (absent == 0) continue;
+      missingCount += absent;
+      // Stops at the first few: a file may claim far more trials than it holds.
+      for (std::uint64_t i = b.shardIndex - 1, found = 0;
+           i < b.trials && found < absent && missing.size() < 5; i += b.shardCount) {
+        if (seen[s].contains(i)) continue;
+        ++found;
+        missing.push_back(
+            fmt::format("trial {} of `{}` is missing from {}", i, b.strategies[s], shard.file));
+        if (b.trials - i <= b.shardCount) break;
+      }
+    }
+    if (missingCount > 0) throw std::runtime_error(listed(missing, missingCount));
+    for (TrialRecord& r : shard.records) merged.records.push_back(std::move(r));
   }
-  for (std::uint64_t k = 1; k <= merged.header.shardCount; ++k) {
-    if (!seen.contains(k)) merged.missingShards.push_back(k);
+  // Shards beyond the trial count would hold no trial: only those that hold
+  // some can be missing.
+  std::uint64_t holding = std::min(merged.header.shardCount, merged.header.trials);
+  merged.missingShardCount = holding - fileOfShard.size();
+  for (std::uint64_t k = 1; k <= holding && merged.missingShards.size() < 10; ++k) {
+    if (!fileOfShard.contains(k)) merged.missingShards.push_back(k);
   }
   return merged;
 }

@@ -223,6 +223,11 @@ std::string summaryText(const std::vector<StrategySummary>& summaries);
 
 // --- shard files: the per-trial records of a run, to be merged
 
+// The longest --max-time, and so the bound of every time in a shard file:
+// far beyond any mission (about three years of simulated time), and small
+// enough that the sums over millions of trials stay exact in 64 bits.
+inline constexpr Millis kLongestMaxTimeMs = 100'000'000'000;
+
 struct ExperimentHeader {
   std::string plan;
   std::string world;
@@ -234,26 +239,40 @@ struct ExperimentHeader {
   int maxReplans = 100;
   std::uint64_t shardIndex = 1;  // K of K/N, from 1
   std::uint64_t shardCount = 1;  // N
+  std::string planDigest;        // planDigest() of the program; empty in files that predate it
 };
+
+// What the trials ran, as a short text (`fnv1a64:` and 16 hex digits): a
+// hash of the checked IR, which holds the plan and the macros of every
+// library it imports but no file name, so that shards of one plan agree
+// wherever they ran and disagree when a file changed in between.
+std::string planDigest(const ir::Program& program);
 
 nlohmann::ordered_json shardJson(const ExperimentHeader& header,
                                  const std::vector<TrialRecord>& records);
 
 struct Shard {
+  std::string file;  // where it was read, for messages; set by the caller
   ExperimentHeader header;
   std::vector<TrialRecord> records;
 };
 // Reads a shard document; throws std::runtime_error with a message naming
-// the first key that is missing or malformed.
+// the first key that is missing or malformed: a number out of its range (a
+// mission time beyond --max-time, a negative count, a fraction where a whole
+// number belongs), a strategy the header does not list, a trial of another
+// shard or a seed that is not the trial's.
 Shard parseShard(const nlohmann::json& document);
 
 struct Merged {
   ExperimentHeader header;  // shardIndex/shardCount describe the inputs' split
   std::vector<TrialRecord> records;
-  std::vector<std::uint64_t> missingShards;  // K values not among the inputs
+  std::vector<std::uint64_t> missingShards;  // the first K values not among the inputs
+  std::uint64_t missingShardCount = 0;       // all of them
 };
-// Merges shards of one experiment; throws std::runtime_error when they
-// disagree on the experiment or hold the same trial twice.
+// Merges shards of one experiment; throws std::runtime_error, naming the
+// files, when they disagree on the experiment (its plan digest included),
+// when a shard is given twice, or when a shard lacks a trial of a strategy or
+// holds one twice.
 Merged merge(std::vector<Shard> shards);
 
 }  // namespace marie::study::experiment

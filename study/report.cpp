@@ -6,11 +6,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <stdexcept>
 
 #include <fmt/format.h>
+
+#include "diagnostics/output_file.hpp"
 
 namespace marie::study::report {
 namespace {
@@ -304,10 +305,9 @@ void writeExperimentReport(const std::string& dir, const ExperimentReport& repor
   std::filesystem::create_directories(dir, error);
   if (error) throw std::runtime_error("cannot create the folder `" + dir + "`: " + error.message());
   std::string path = (std::filesystem::path(dir) / "index.html").string();
-  std::ofstream file(path, std::ios::binary);
-  file << experimentHtml(report);
-  file.close();
-  if (!file) throw std::runtime_error("cannot write `" + path + "`");
+  std::string why;
+  if (!writeWholeFile(path, experimentHtml(report), why))
+    throw std::runtime_error("cannot write `" + path + "`: " + why);
 }
 
 std::string runSvg(const runtime::Observable& world, const std::vector<ReplanRecorder::Mark>& marks,
@@ -403,11 +403,9 @@ bool RunDrawing::write(const std::string& path, const std::string& title,
     error = "no run to draw: attach() found no observable world";
     return false;
   }
-  std::ofstream file(path, std::ios::binary);
-  file << runSvg(*world_, recorder_.marks, title);
-  file.close();
-  if (!file) {
-    error = "cannot write `" + path + "`";
+  std::string why;
+  if (!writeWholeFile(path, runSvg(*world_, recorder_.marks, title), why)) {
+    error = "cannot write `" + path + "`: " + why;
     return false;
   }
   return true;

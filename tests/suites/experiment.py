@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """`marie experiment` end to end: a 50-trial run of the hallway example checked
-against loose bounds, shards merged back into the single run's summary, the
-HTML report, `marie run --svg`, and the usage errors.
+against loose bounds, shards merged back into the single run's summary, merge
+refusing corrupt shards and shards of an edited plan, the HTML report,
+`marie run --svg`, and the usage errors.
 
 Usage: python3 tests/suites/experiment.py PATH/TO/marie   (from the repo root)
 """
@@ -102,6 +103,107 @@ def case_shards_merge(marie):
     return "2 shards of 6 trials merge into the single run"
 
 
+QUICKSTART = "examples/quickstart/delivery.plan"
+QUICKSTART_WORLD = "examples/quickstart/delivery.world"
+
+
+def shard_files(marie, folder, plan=QUICKSTART, trials=6, shards=2, name="shard"):
+    """Runs `shards` shards of a quick experiment; their paths."""
+    files = []
+    for k in range(1, shards + 1):
+        path = os.path.join(folder, f"{name}{k}.json")
+        result = run(marie, "experiment", plan, "--world", QUICKSTART_WORLD, "--trials", str(trials),
+                     "--planner", "marie2001,none", "--shard", f"{k}/{shards}", "--output", path)
+        check(result.returncode == 0, f"shard {k}: exit {result.returncode}: {result.stderr.strip()}")
+        files.append(path)
+    return files
+
+
+def edited(path, folder, name, change):
+    """A copy of the shard file at `path`, changed by `change(document)`."""
+    with open(path, encoding="utf-8") as f:
+        document = json.load(f)
+    change(document)
+    copy = os.path.join(folder, name)
+    with open(copy, "w", encoding="utf-8") as f:
+        json.dump(document, f)
+    return copy
+
+
+def refused(marie, files, *needles):
+    result = run(marie, "experiment", "merge", *files)
+    check(result.returncode == 2, f"exit {result.returncode} for {needles}: {result.stderr.strip()!r}")
+    for needle in needles:
+        check(needle in result.stderr, f"no {needle!r} in {result.stderr.strip()!r}")
+    for leak in ("exception", "type_error", "out_of_range", "parse_error"):
+        check(leak not in result.stderr, f"library text: {result.stderr.strip()!r}")
+    return result
+
+
+def case_merge_refuses_corrupt_shards(marie):
+    with tempfile.TemporaryDirectory() as folder:
+        first, second = shard_files(marie, folder)
+        good = run(marie, "experiment", "merge", first, second)
+        check(good.returncode == 0, f"merge exit {good.returncode}: {good.stderr.strip()}")
+
+        def drop_trial(d):
+            d["records"] = [r for r in d["records"]
+                            if not (r["trial"] == 2 and r["strategy"] == "marie2001")]
+        refused(marie, [edited(first, folder, "missing.json", drop_trial), second],
+                "trial 2 of `marie2001` is missing from", "missing.json")
+
+        def double_trial(d):
+            d["records"].append(dict(d["records"][0]))
+        doubled = edited(first, folder, "doubled.json", double_trial)
+        refused(marie, [doubled, second], "trial 0 of", "appears twice in", "doubled.json")
+        refused(marie, [first, edited(first, folder, "again.json", lambda d: None)],
+                "shard 1/2 is given twice", "again.json")
+
+        def phantom(d):
+            d["records"][1]["strategy"] = "phantom"
+        refused(marie, [edited(first, folder, "phantom.json", phantom), second], "`phantom`")
+
+        def huge_time(d):
+            d["records"][0]["mission_time_ms"] = 2**63 - 1
+        refused(marie, [edited(first, folder, "huge.json", huge_time), second], "mission_time_ms",
+                "huge.json")
+        for key, value in (("picks", -1), ("trial", 1.5), ("useless_picks", 2**40),
+                           ("planner_s", -3.0), ("seed", 12345)):
+            def bad(d, key=key, value=value):
+                d["records"][0][key] = value
+            refused(marie, [edited(first, folder, f"bad_{key}.json", bad), second], key)
+
+        def many_shards(d):
+            d["shard"] = [1, 4294967297]
+        refused(marie, [edited(first, folder, "split.json", many_shards)], "shard")
+        not_json = os.path.join(folder, "garbage.json")
+        with open(not_json, "wb") as f:
+            f.write(b'{"marie_experiment_shard": 1, "plan": "\xff\xfe')
+        refused(marie, [not_json], "garbage.json", "not a JSON document")
+    return "missing, doubled, phantom, huge, negative, fractional, split and non-JSON refused"
+
+
+def case_merge_compares_plans_by_content(marie):
+    with tempfile.TemporaryDirectory() as folder:
+        plan = os.path.join(folder, "delivery.plan")
+        source = open(QUICKSTART, encoding="utf-8").read()
+        with open(plan, "w", encoding="utf-8") as f:
+            f.write(source)
+        first = shard_files(marie, folder, plan=plan, shards=2, name="before")[0]
+        # A comment changes nothing that runs: the shards still merge.
+        with open(plan, "w", encoding="utf-8") as f:
+            f.write("// reworded\n" + source)
+        same = shard_files(marie, folder, plan=plan, shards=2, name="comment")[1]
+        result = run(marie, "experiment", "merge", first, same)
+        check(result.returncode == 0, f"a comment broke the merge: {result.stderr.strip()}")
+        check("max_replans: 8" in source, "the quickstart plan changed: update this test")
+        with open(plan, "w", encoding="utf-8") as f:
+            f.write(source.replace("max_replans: 8", "max_replans: 3"))
+        after = shard_files(marie, folder, plan=plan, shards=2, name="after")[1]
+        refused(marie, [first, after], "before1.json", "after2.json", "different plans")
+    return "an edited plan is refused, a reworded comment is not"
+
+
 def case_report(marie):
     with tempfile.TemporaryDirectory() as folder:
         result = run(marie, "experiment", PLAN, "--world", "hallway", "--trials", "4",
@@ -125,7 +227,9 @@ def case_usage_errors(marie):
     for args, needle in ((["--shard", "3/2"], "--shard"),
                          (["--shard", "x"], "--shard"),
                          (["--planner", "fastest"], "fastest"),
-                         (["--max-time", "soon"], "--max-time")):
+                         (["--max-time", "soon"], "--max-time"),
+                         (["--shard", "1/2"], "--trials"),
+                         (["--shard", "1/4294967297"], "--shard")):
         result = run(marie, "experiment", PLAN, "--world", "hallway", "--trials", "1", *args)
         check(result.returncode == 2, f"{args}: exit {result.returncode}")
         check(needle in result.stderr, f"{args}: message {result.stderr.strip()!r}")
@@ -142,7 +246,8 @@ def main():
         return 2
     marie = os.path.abspath(sys.argv[1])
     passed = failed = 0
-    for case in (case_fifty_trials, case_shards_merge, case_report, case_usage_errors):
+    for case in (case_fifty_trials, case_shards_merge, case_merge_refuses_corrupt_shards,
+                 case_merge_compares_plans_by_content, case_report, case_usage_errors):
         try:
             note = case(marie)
             print(f"PASS {case.__name__}: {note}")
