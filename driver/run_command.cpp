@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 
+#include "diagnostics/output_file.hpp"
 #include "driver/command.hpp"
 #include "driver/live_view.hpp"
 #include "driver/options.hpp"
@@ -72,7 +73,9 @@ class RunOutputs {
   explicit RunOutputs(const RunCommandOptions& o) : o_(o) {}
   RunOutputs(const RunOutputs&) = delete;
   RunOutputs& operator=(const RunOutputs&) = delete;
-  ~RunOutputs() { closeTrace(); }
+  ~RunOutputs() {
+    if (traceFile_ != nullptr && traceFile_ != stdout) std::fclose(traceFile_);
+  }
 
   // Attaches the drawing to `world` and opens the trace: Usage after saying
   // why one cannot be.
@@ -80,6 +83,11 @@ class RunOutputs {
     std::string error;
     if (!o_.svgPath.empty() && !drawing_.attach(world, error)) {
       std::cerr << "marie run: " << error << "\n";
+      return ExitStatus::Usage;
+    }
+    if (!o_.svgPath.empty() && !canWriteFile(o_.svgPath, error)) {
+      std::cerr << "marie run: cannot write the picture to `" << o_.svgPath << "`: " << error
+                << "\n";
       return ExitStatus::Usage;
     }
     if (!o_.tracePath.empty()) {
@@ -102,24 +110,49 @@ class RunOutputs {
 
   marie::TraceSink* sink() { return sinks_.empty() ? nullptr : &sinks_; }
 
+  // Whether the trace or the live view could not be written: the run has no
+  // use in going on blind.
+  bool failed() const {
+    return (traceWriter_ && traceWriter_->failed()) || (live_ && live_->failed());
+  }
+
   // Closes the trace and draws the run, unless the world failed; the run's
-  // status, or Usage when the picture cannot be written after a success.
+  // status, or OutputError after saying which output could not be written
+  // (a world error or a signal keeps its own status).
   ExitStatus finish(ExitStatus status) {
-    closeTrace();
-    if (o_.svgPath.empty() || status == ExitStatus::WorldError) return status;
-    std::string title = o_.plan + " (" + o_.planner + ", seed " + std::to_string(o_.seed) + ")";
-    std::string error;
-    if (!drawing_.write(o_.svgPath, title, error)) {
-      std::cerr << "marie run: " << error << "\n";
-      if (status == ExitStatus::Ok) return ExitStatus::Usage;
+    bool written = closeTrace();
+    // A reader of standard output that went away is SIGPIPE's, which ends
+    // the run quietly.
+    if (live_ && live_->failed() && live_->error() != EPIPE) {
+      std::cerr << "marie run: cannot write the live view to standard output: "
+                << std::strerror(live_->error()) << "\n";
+      written = false;
     }
+    if (!o_.svgPath.empty() && status != ExitStatus::WorldError) {
+      std::string title = o_.plan + " (" + o_.planner + ", seed " + std::to_string(o_.seed) + ")";
+      std::string error;
+      if (!drawing_.write(o_.svgPath, title, error)) {
+        std::cerr << "marie run: " << error << "\n";
+        written = false;
+      }
+    }
+    if (!written && (status == ExitStatus::Ok || status == ExitStatus::Failed))
+      return ExitStatus::OutputError;
     return status;
   }
 
  private:
-  void closeTrace() {
-    if (traceFile_ != nullptr && traceFile_ != stdout) std::fclose(traceFile_);
+  // Closes the trace file; false after saying why it is not complete.
+  bool closeTrace() {
+    if (traceFile_ == nullptr) return true;
+    int error = traceWriter_->error();
+    if (traceFile_ != stdout && std::fclose(traceFile_) != 0 && error == 0) error = errno;
     traceFile_ = nullptr;
+    if (error == 0 || (error == EPIPE && o_.tracePath == "-")) return true;
+    std::string where = o_.tracePath == "-" ? "standard output" : "`" + o_.tracePath + "`";
+    std::cerr << "marie run: cannot write the trace to " << where << ": " << std::strerror(error)
+              << "\n";
+    return false;
   }
 
   const RunCommandOptions& o_;
@@ -172,7 +205,8 @@ CommandRun setupRun(CLI::App& command) {
       "Run the mission of PLAN tick by tick against a world. The on-line planner inserts\n"
       "macros when a node runs out of successors before its final condition holds.\n"
       "Exit status: 0 mission succeeded, 1 mission failed, 2 the plan did not compile,\n"
-      "3 a world error, 130 interrupted (Ctrl-C; the trace stays complete).");
+      "3 a world error, 4 the trace, the live view or the --svg picture could not be\n"
+      "written, 130 interrupted (Ctrl-C; the trace stays complete).");
   command.add_option("plan", options->plan, "The .plan file to run")->required();
   command
       .add_option("--world", options->world,
