@@ -167,15 +167,18 @@ def case_merge_refuses_corrupt_shards(marie):
             d["records"][0]["mission_time_ms"] = 2**63 - 1
         refused(marie, [edited(first, folder, "huge.json", huge_time), second], "mission_time_ms",
                 "huge.json")
-        for key, value in (("picks", -1), ("trial", 1.5), ("useless_picks", 2**40),
-                           ("planner_s", -3.0), ("seed", 12345)):
+        for key, value, needle in (("picks", -1, "`picks` is -1"),
+                                   ("trial", 1.5, "`trial` must be a whole number"),
+                                   ("useless_picks", 2**40, "beyond `picks`"),
+                                   ("planner_s", -3.0, "`planner_s` is -3.0"),
+                                   ("seed", 12345, "the seed of trial 0")):
             def bad(d, key=key, value=value):
                 d["records"][0][key] = value
-            refused(marie, [edited(first, folder, f"bad_{key}.json", bad), second], key)
+            refused(marie, [edited(first, folder, f"bad_{key}.json", bad), second], needle)
 
         def many_shards(d):
             d["shard"] = [1, 4294967297]
-        refused(marie, [edited(first, folder, "split.json", many_shards)], "shard")
+        refused(marie, [edited(first, folder, "split.json", many_shards)], "`shard` is 4294967297")
         not_json = os.path.join(folder, "garbage.json")
         with open(not_json, "wb") as f:
             f.write(b'{"marie_experiment_shard": 1, "plan": "\xff\xfe')
