@@ -112,7 +112,10 @@ bool readAll(int fd, std::string& text) {
 // written whole; a device or a pipe is just written.
 bool writeInPlace(const std::string& target, std::string_view text, bool regular,
                   std::string& error) {
-  HoldSignals hold;
+  // Only a regular file has an old text to protect; a pipe may block until
+  // its reader comes, and a signal must still end the wait.
+  std::optional<HoldSignals> hold;
+  if (regular) hold.emplace();
   int fd = ::open(target.c_str(), regular ? O_RDWR | O_CLOEXEC : O_WRONLY | O_CLOEXEC);
   if (fd < 0) {
     error = std::strerror(errno);
@@ -181,6 +184,8 @@ bool writeWholeFile(const std::string& path, std::string_view text, std::string&
   HoldSignals hold;
   std::string temporary;
   int fd = openTemporary(target, temporary);
+  // A file the user may write in a folder they may not: its own inode it is.
+  if (fd < 0 && errno == EACCES && old) return writeInPlace(target, text, true, error);
   if (fd < 0) {
     error = std::strerror(errno);
     return false;
@@ -192,7 +197,7 @@ bool writeWholeFile(const std::string& path, std::string_view text, std::string&
     return false;
   };
   if (old) {
-    if (::fchmod(fd, old->st_mode & 07777) != 0) return fail(errno);
+    // The owner first: changing it clears the set-user-ID and set-group-ID bits.
     if ((old->st_uid != ::geteuid() || old->st_gid != ::getegid()) &&
         ::fchown(fd, old->st_uid, old->st_gid) != 0) {
       // Only the file's own inode keeps an owner we may not give away.
@@ -200,6 +205,7 @@ bool writeWholeFile(const std::string& path, std::string_view text, std::string&
       ::unlink(temporary.c_str());
       return writeInPlace(target, text, true, error);
     }
+    if (::fchmod(fd, old->st_mode & 07777) != 0) return fail(errno);
   }
   if (!writeAll(fd, text, 0, false)) return fail(errno);
   if (::close(fd) != 0) {

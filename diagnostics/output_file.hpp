@@ -13,9 +13,10 @@ namespace marie {
 // and renamed over it, so that a reader sees the old file or the new one and
 // a failure (a full disk, a signal) leaves the old one intact and no
 // temporary behind. A symbolic link is written through: the file it points
-// to is replaced, the link stays. A file with several hard links, or whose
-// owner the temporary cannot be given, is rewritten in place (its old text is
-// put back when the write fails); a device or a pipe is written directly.
+// to is replaced, the link stays. A file with several hard links, whose
+// owner the temporary cannot be given, or in a folder the user may not
+// write, is rewritten in place (its old text is put back when the write
+// fails); a device or a pipe is written directly.
 // A file the user may not write, or that nobody may write (mode without any
 // `w`), is refused untouched. False, with `error` saying why, on failure.
 bool writeWholeFile(const std::string& path, std::string_view text, std::string& error);
