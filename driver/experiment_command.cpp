@@ -215,10 +215,13 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   }
 
   ex::PlanIndex index(program, classify);
+  // A signal cuts the wait on a silent world short.
+  worlds::WorldOptions worldOptions;
+  worldOptions.exec.interrupt = &CatchStopSignals::interrupt();
   ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
     SourceManager sources;  // each trial reads its own copy of a world file
     Diagnostics diags;
-    return worlds::makeWorld(o.world, program, sources, diags);
+    return worlds::makeWorld(o.world, program, sources, diags, worldOptions);
   };
   struct Job {
     std::size_t strategy;
@@ -241,12 +244,12 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   std::mutex errorMutex;
   std::string error;
 
-  std::optional<CatchCtrlC> ctrlC(std::in_place);
-  const std::atomic<bool>& interrupted = CatchCtrlC::pressed();
+  std::optional<CatchStopSignals> signals(std::in_place);
+  const runtime::Interrupt& interrupt = CatchStopSignals::interrupt();
   auto began = std::chrono::steady_clock::now();
   auto worker = [&] {
     for (;;) {
-      if (failed.load() || interrupted.load()) return;
+      if (failed.load() || interrupt.requested()) return;
       std::size_t j = next.fetch_add(1);
       if (j >= jobs.size()) return;
       ex::TrialSpec spec;
@@ -273,12 +276,13 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
   std::optional<ProgressBar> bar;
   if (isatty(STDERR_FILENO) != 0) bar.emplace(jobs.size());
-  while (done.load() < jobs.size() && !failed.load() && !interrupted.load()) {
+  while (done.load() < jobs.size() && !failed.load() && !interrupt.requested()) {
     if (bar) bar->draw(done.load());
     std::this_thread::sleep_for(std::chrono::milliseconds(150));
   }
   for (std::thread& t : pool) t.join();
-  ctrlC.reset();  // the trials are over: Ctrl-C ends the process again
+  worlds::reapLeftoverChildren();
+  signals.reset();  // the trials are over: a signal ends the process again
   if (bar) bar->finish();
   double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
 
@@ -286,10 +290,10 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
     std::cerr << "marie experiment: world error in " << error << "\n";
     return ExitStatus::WorldError;
   }
-  if (interrupted.load()) {
-    std::cerr << "marie experiment: interrupted after " << done.load() << " of " << jobs.size()
-              << " trials\n";
-    return ExitStatus::Interrupted;
+  if (interrupt.requested()) {
+    std::cerr << "marie experiment: " << CatchStopSignals::describe() << " after " << done.load()
+              << " of " << jobs.size() << " trials\n";
+    return static_cast<ExitStatus>(CatchStopSignals::exitCode());
   }
   if (bar) {
     std::fprintf(stderr, "%zu trials in %.1f s on %u threads\n", jobs.size(), elapsed, threads);

@@ -2,6 +2,7 @@
 // on-line planner, writing the trace and a live view.
 #include <cerrno>
 #include <climits>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -36,6 +37,7 @@ struct RunCommandOptions {
   bool realtime = false;
   bool quiet = false;
   double worldTimeoutSeconds = 10;
+  bool worldTimeoutGiven = false;  // then it bounds the wait for `hello` too
   compiler::CompileOptions compile;
 };
 
@@ -53,7 +55,7 @@ std::optional<runtime::RunOptions> runOptions(const RunCommandOptions& o) {
   run.tickMs = *tick;
   run.maxReplans = o.maxReplans;
   run.realtime = o.realtime;
-  run.interrupt = &CatchCtrlC::pressed();
+  run.interrupt = &CatchStopSignals::interrupt();
   if (!o.maxTime.empty()) {
     std::optional<marie::Millis> limit = parseDuration(o.maxTime, "s");
     if (!limit) {
@@ -163,20 +165,28 @@ class RunOutputs {
   marie::TraceFanout sinks_;
 };
 
-// Runs the mission, Ctrl-C ending it with a complete trace: how it ended.
+// Runs the mission, a signal (Ctrl-C, SIGTERM, SIGHUP, SIGPIPE) ending it
+// with a complete trace and the world stopped: how it ended.
 ExitStatus runInterruptible(const ir::Program& program, runtime::World& world,
                             runtime::Planner& planner, const runtime::RunOptions& run,
                             marie::TraceSink* sink) {
-  CatchCtrlC ctrlC;
+  CatchStopSignals signals;
+  ExitStatus status = ExitStatus::Ok;
   try {
     runtime::RunResult result = runtime::runMission(program, world, planner, run, sink);
-    if (result.reason == "interrupted") return ExitStatus::Interrupted;
-    return result.success ? ExitStatus::Ok : ExitStatus::Failed;
+    status = result.success ? ExitStatus::Ok : ExitStatus::Failed;
   } catch (const runtime::WorldError& e) {
     world.halt();
     std::cerr << "marie run: world error: " << e.what() << "\n";
-    return ExitStatus::WorldError;
+    status = ExitStatus::WorldError;
   }
+  worlds::reapLeftoverChildren();
+  const runtime::Interrupt& interrupt = CatchStopSignals::interrupt();
+  // Signal 0 is a stop that is no signal: the run's own status.
+  if (interrupt.signal.load() == 0 || status == ExitStatus::WorldError) return status;
+  // The reader of standard output has gone: what is still written there is lost, quietly.
+  if (interrupt.signal.load() == SIGPIPE) std::signal(SIGPIPE, SIG_IGN);
+  return static_cast<ExitStatus>(CatchStopSignals::exitCode());
 }
 
 ExitStatus runPlan(const RunCommandOptions& o) {
@@ -189,6 +199,8 @@ ExitStatus runPlan(const RunCommandOptions& o) {
   if (!planner) return planner.status();
   worlds::WorldOptions worldOptions;
   worldOptions.exec.answerTimeoutMs = static_cast<marie::Millis>(o.worldTimeoutSeconds * 1000);
+  if (o.worldTimeoutGiven) worldOptions.exec.startTimeoutMs = worldOptions.exec.answerTimeoutMs;
+  worldOptions.exec.interrupt = &CatchStopSignals::interrupt();
   Made<std::unique_ptr<runtime::World>> world = makeWorldFor(o.world, *plan, worldOptions);
   if (!world) return world.status();
 
@@ -206,7 +218,8 @@ CommandRun setupRun(CLI::App& command) {
       "macros when a node runs out of successors before its final condition holds.\n"
       "Exit status: 0 mission succeeded, 1 mission failed, 2 the plan did not compile,\n"
       "3 a world error, 4 the trace, the live view or the --svg picture could not be\n"
-      "written, 130 interrupted (Ctrl-C; the trace stays complete).");
+      "written, 130 interrupted (Ctrl-C; the trace stays complete);\n"
+      "128+N stopped by signal N, the trace complete too: 143 SIGTERM, 129 SIGHUP, 141 SIGPIPE.");
   command.add_option("plan", options->plan, "The .plan file to run")->required();
   command
       .add_option("--world", options->world,
@@ -241,14 +254,18 @@ CommandRun setupRun(CLI::App& command) {
       .add_option("--svg", options->svgPath,
                   "Draw the run (hallway world) as an SVG picture in FILE")
       ->type_name("FILE");
-  command
-      .add_option("--world-timeout", options->worldTimeoutSeconds,
-                  "exec: worlds: seconds to wait for each answer (default 10, at most a day)")
-      ->check(secondsValue(kMaxWorldTimeoutSeconds));
+  CLI::Option* worldTimeout = command
+                                  .add_option("--world-timeout", options->worldTimeoutSeconds,
+                                              "exec: worlds: seconds to wait for each answer, "
+                                              "`hello` included (default 10, at most a day)")
+                                  ->check(secondsValue(kMaxWorldTimeoutSeconds));
   command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
   command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
   addCompileOptions(command, options->compile);
-  return [options] { return runPlan(*options); };
+  return [options, worldTimeout] {
+    options->worldTimeoutGiven = worldTimeout->count() > 0;
+    return runPlan(*options);
+  };
 }
 
 }  // namespace marie::driver

@@ -1,20 +1,73 @@
 #include "driver/setup.hpp"
 
+#include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <iostream>
 #include <stdexcept>
+#include <thread>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <unistd.h>
 
 #include "driver/command.hpp"
 #include "remote/remote_planner.hpp"
+#include "worlds/exec_world.hpp"
 
 namespace marie::driver {
 namespace {
 
-std::atomic<bool> ctrlCPressed{false};
+constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
 
-extern "C" void onCtrlC(int) {
-  ctrlCPressed.store(true);
-  std::signal(SIGINT, SIG_DFL);
+runtime::Interrupt stopRequest;
+volatile sig_atomic_t sawBrokenPipe = 0;
+// Wakes the watchdog: `f` when a second signal arrived, `q` when the run is over.
+int watchdogPipe[2] = {-1, -1};
+struct sigaction savedActions[std::size(kStopSignals)];
+std::thread watchdog;
+
+extern "C" void onStopSignal(int number) {
+  if (number == SIGPIPE) {
+    if (sawBrokenPipe != 0) return;
+    sawBrokenPipe = 1;
+  }
+  int savedErrno = errno;
+  stopRequest.request(number);
+  if (stopRequest.forced()) {
+    char byte = 'f';
+    if (::write(watchdogPipe[1], &byte, 1) < 0) {
+      // Nothing to do in a signal handler: the runs still see forced().
+    }
+  }
+  errno = savedErrno;
+}
+
+// After a second signal, the run has one second to end by itself; then the
+// worlds are killed and the process ends.
+void watch() {
+  using Clock = std::chrono::steady_clock;
+  std::optional<Clock::time_point> deadline;
+  for (;;) {
+    int timeout = -1;
+    if (deadline) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(*deadline - Clock::now());
+      timeout = static_cast<int>(std::max<std::int64_t>(left.count(), 0));
+    }
+    pollfd pfd{watchdogPipe[0], POLLIN, 0};
+    int ready = ::poll(&pfd, 1, timeout);
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready < 0) return;
+    if (ready == 0) {
+      worlds::killExecWorlds();
+      ::_exit(CatchStopSignals::exitCode());
+    }
+    char byte = 0;
+    ssize_t n = ::read(watchdogPipe[0], &byte, 1);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0 || byte == 'q') return;
+    if (!deadline) deadline = Clock::now() + std::chrono::seconds(1);
+  }
 }
 
 }  // namespace
@@ -69,20 +122,57 @@ Made<std::unique_ptr<runtime::World>> makeWorldFor(const std::string& spec,
       worlds::makeWorld(spec, *plan.program, plan.sources, diags, options);
   reportDiagnostics(plan.sources, diags);
   if (!world) return ExitStatus::WorldError;
+  worlds::adoptOrphanedDescendants();
   return world;
 }
 
-CatchCtrlC::CatchCtrlC() {
-  ctrlCPressed.store(false);
-  std::signal(SIGINT, onCtrlC);
+CatchStopSignals::CatchStopSignals() {
+  stopRequest.signal.store(0);
+  stopRequest.count.store(0);
+  sawBrokenPipe = 0;
+  if (::pipe2(watchdogPipe, O_CLOEXEC) == 0) {
+    watchdog = std::thread(watch);
+  } else {
+    watchdogPipe[0] = watchdogPipe[1] = -1;  // a second signal still skips the graces
+  }
+  struct sigaction action {};
+  action.sa_handler = onStopSignal;
+  action.sa_flags = SA_RESTART;
+  sigemptyset(&action.sa_mask);
+  for (std::size_t i = 0; i < std::size(kStopSignals); ++i) {
+    ::sigaction(kStopSignals[i], &action, &savedActions[i]);
+  }
 }
 
-CatchCtrlC::~CatchCtrlC() {
-  std::signal(SIGINT, SIG_DFL);
+CatchStopSignals::~CatchStopSignals() {
+  for (std::size_t i = 0; i < std::size(kStopSignals); ++i) {
+    ::sigaction(kStopSignals[i], &savedActions[i], nullptr);
+  }
+  if (watchdog.joinable()) {
+    char byte = 'q';
+    while (::write(watchdogPipe[1], &byte, 1) < 0 && errno == EINTR) {
+    }
+    watchdog.join();
+  }
+  for (int& fd : watchdogPipe) {
+    if (fd >= 0) ::close(fd);
+    fd = -1;
+  }
 }
 
-const std::atomic<bool>& CatchCtrlC::pressed() {
-  return ctrlCPressed;
+const runtime::Interrupt& CatchStopSignals::interrupt() {
+  return stopRequest;
+}
+
+int CatchStopSignals::exitCode() {
+  int number = stopRequest.signal.load();
+  return number == 0 ? driver::exitCode(ExitStatus::Ok) : signalExitCode(number);
+}
+
+std::string CatchStopSignals::describe() {
+  int number = stopRequest.signal.load();
+  if (number == SIGINT) return "interrupted";
+  return "stopped by " + worlds::signalName(number);
 }
 
 }  // namespace marie::driver

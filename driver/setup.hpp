@@ -15,6 +15,7 @@
 
 #include "compiler/compile.hpp"
 #include "driver/exit_status.hpp"
+#include "runtime/executor.hpp"
 #include "runtime/planner.hpp"
 #include "runtime/world.hpp"
 #include "worlds/worlds.hpp"
@@ -64,22 +65,31 @@ Made<std::unique_ptr<runtime::Planner>> makePlannerFor(std::string_view command,
 
 // The world of `spec` for the compiled plan; its diagnostics are reported with
 // the plan's sources, which a `.world` file joins. WorldError when it cannot
-// be made.
+// be made. From then on this process adopts the orphaned descendants of its
+// worlds, so that none outlives the run (docs/world-protocol.md).
 Made<std::unique_ptr<runtime::World>> makeWorldFor(const std::string& spec,
                                                    compiler::Compilation& plan,
                                                    const worlds::WorldOptions& options = {});
 
-// While one lives, Ctrl-C sets pressed() instead of ending the process, so
-// that `run` and `experiment` stop with a complete trace and summary; a second
-// Ctrl-C ends the process at once.
-class CatchCtrlC {
+// While one lives, SIGINT (Ctrl-C), SIGTERM, SIGHUP and SIGPIPE request the
+// run to stop (interrupt()) instead of ending the process, so that `run` and
+// `experiment` stop with a complete trace and summary and the world stopped.
+// A second signal forces the end: the runs stop waiting on their worlds, and
+// a process still alive one second later kills the world processes and exits
+// with 128 + the first signal's number. SIGPIPE counts once, since every
+// write to a closed pipe raises it again.
+class CatchStopSignals {
  public:
-  CatchCtrlC();
-  ~CatchCtrlC();
-  CatchCtrlC(const CatchCtrlC&) = delete;
-  CatchCtrlC& operator=(const CatchCtrlC&) = delete;
+  CatchStopSignals();
+  ~CatchStopSignals();
+  CatchStopSignals(const CatchStopSignals&) = delete;
+  CatchStopSignals& operator=(const CatchStopSignals&) = delete;
 
-  static const std::atomic<bool>& pressed();
+  static const runtime::Interrupt& interrupt();
+  // 128 + the number of the signal that stopped the run (130 for Ctrl-C).
+  static int exitCode();
+  // How a message names the stop: "interrupted", "terminated (SIGTERM)".
+  static std::string describe();
 };
 
 }  // namespace marie::driver

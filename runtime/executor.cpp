@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <queue>
 #include <thread>
 #include <unordered_map>
@@ -888,6 +889,19 @@ RunResult MissionRun::end(const char* cutReason) {
   return executor_->end(cutReason);
 }
 
+const char* interruptReason(int number) {
+  switch (number) {
+    case SIGTERM:
+      return "terminated";
+    case SIGHUP:
+      return "hangup";
+    case SIGPIPE:
+      return "broken_pipe";
+    default:
+      return "interrupted";
+  }
+}
+
 // The executor's own loop: simulated time in steps of the tick, or paced by
 // the wall clock, until the mission ends or is cut.
 RunResult runMission(const ir::Program& program, World& world, Planner& planner,
@@ -898,8 +912,8 @@ RunResult runMission(const ir::Program& program, World& world, Planner& planner,
   const char* cutReason = nullptr;
   Millis now = 0;
   while (run.running()) {
-    if (options.interrupt != nullptr && options.interrupt->load()) {
-      cutReason = "interrupted";
+    if (options.interrupt != nullptr && options.interrupt->requested()) {
+      cutReason = interruptReason(options.interrupt->signal.load());
       break;
     }
     if (options.maxTimeMs >= 0 && now >= options.maxTimeMs) {

@@ -15,18 +15,42 @@
 
 namespace marie::runtime {
 
+// A request from outside to stop a run, set by a signal handler or another
+// thread: the number of the first signal (SIGINT for Ctrl-C; any non-zero
+// number for a stop that is no signal) and how many requests arrived. A second
+// request asks to end at once, without waiting on the world.
+struct Interrupt {
+  std::atomic<int> signal{0};
+  std::atomic<int> count{0};
+
+  bool requested() const { return count.load() > 0; }
+  bool forced() const { return count.load() > 1; }
+  // Usable in a signal handler: lock-free atomics only.
+  void request(int number) {
+    int expected = 0;
+    signal.compare_exchange_strong(expected, number);
+    count.fetch_add(1);
+  }
+};
+
+// The `reason` of the `mission` event of a run cut by signal `number`
+// (docs/runtime.md): `interrupted` for SIGINT (and any number that is not one
+// of these), `terminated` for SIGTERM, `hangup` for SIGHUP, `broken_pipe` for
+// SIGPIPE.
+const char* interruptReason(int number);
+
 struct RunOptions {
   std::uint64_t seed = 0;
   Millis tickMs = 100;
-  int maxReplans = 100;                          // mission-wide budget of inserted macros
-  Millis maxTimeMs = -1;                         // -1: no limit
-  bool realtime = false;                         // pace ticks by the wall clock
-  const std::atomic<bool>* interrupt = nullptr;  // set by a signal handler: stop and report
+  int maxReplans = 100;                  // mission-wide budget of inserted macros
+  Millis maxTimeMs = -1;                 // -1: no limit
+  bool realtime = false;                 // pace ticks by the wall clock
+  const Interrupt* interrupt = nullptr;  // set by a signal handler: stop and report
 };
 
 struct RunResult {
   bool success = false;
-  std::string reason;  // empty, `interrupted` or `max_time`
+  std::string reason;  // empty, `max_time`, or an interruptReason()
   int replans = 0;
   Millis endTimeMs = 0;
   double plannerSeconds = 0;  // wall time spent choosing macros
@@ -53,8 +77,9 @@ class MissionRun {
   Millis now() const;
   // The flags now (program.flagWords words).
   const std::uint64_t* status() const;
-  // `cutReason` is null when the mission ended by itself, else `interrupted`,
-  // `max_time` or the host's own word, which the `mission` event carries.
+  // `cutReason` is null when the mission ended by itself, else an
+  // interruptReason(), `max_time` or the host's own word, which the `mission`
+  // event carries.
   RunResult end(const char* cutReason);
 
  private:

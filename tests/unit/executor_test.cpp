@@ -2,6 +2,8 @@
 // inline and the trace asserted.
 #include <doctest/doctest.h>
 
+#include <csignal>
+
 #include "tests/unit/runtime_support.hpp"
 
 using marie::testing::InlineOptions;
@@ -277,7 +279,8 @@ TEST_CASE("the same program, world and seed give the same trace byte for byte") 
 }
 
 TEST_CASE("an interrupt halts the running nodes and reports why") {
-  std::atomic<bool> stop{true};
+  marie::runtime::Interrupt stop;
+  stop.request(SIGINT);
   InlineOptions options = withWorld("world w { crawl -> ok after 60 s; }");
   options.run.interrupt = &stop;
   auto run = runInline(R"(
@@ -290,6 +293,30 @@ TEST_CASE("an interrupt halts the running nodes and reports why") {
                              "failure m aborted", "mission failure"}));
   CHECK(run.result.reason == "interrupted");
   CHECK(run.trace.back().reason == "interrupted");
+}
+
+TEST_CASE("an interrupt by SIGTERM, SIGHUP or SIGPIPE names the signal in the mission event") {
+  const std::pair<int, const char*> cases[] = {
+      {SIGTERM, "terminated"}, {SIGHUP, "hangup"}, {SIGPIPE, "broken_pipe"}};
+  for (const auto& [number, reason] : cases) {
+    CAPTURE(reason);
+    marie::runtime::Interrupt stop;
+    stop.request(number);
+    stop.request(SIGINT);  // a second request keeps the first one's reason
+    CHECK(stop.forced());
+    InlineOptions options = withWorld("world w { crawl -> ok after 60 s; }");
+    options.run.interrupt = &stop;
+    auto run = runInline(R"(
+      operation crawl();
+      mission m { simple crawl(); }
+    )",
+                         options);
+    REQUIRE(run.compiled);
+    CHECK(run.events == lines({"start m", "start m/crawl", "failure m/crawl aborted",
+                               "failure m aborted", "mission failure"}));
+    CHECK(run.result.reason == reason);
+    CHECK(run.trace.back().reason == reason);
+  }
 }
 
 namespace {

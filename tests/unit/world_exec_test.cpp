@@ -299,3 +299,106 @@ TEST_CASE("exec world: each bind starts the process anew") {
   world.reset();  // destroying the world stops its process
   checkStopped(scratch);
 }
+
+TEST_CASE("exec world: a stop request cuts a silent world's answer short") {
+  ExecPlan plan;
+  Scratch scratch;
+  runtime::Interrupt interrupt;
+  worlds::ExecWorldOptions options;
+  options.exitGraceMs = 100;
+  options.interrupt = &interrupt;
+  std::vector<std::string> warnings;
+  options.warn = [&](const std::string& warning) { warnings.push_back(warning); };
+  auto world = worlds::makeExecWorld(worldCommand("hang", scratch), plan.program(), options);
+  {
+    WorldDriver run(*world, plan.program());
+    std::thread signal([&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      interrupt.request(SIGTERM);
+    });
+    auto began = std::chrono::steady_clock::now();
+    run.advance(100);  // the world sleeps instead of answering; the 10 s timeout is not reached
+    auto took = std::chrono::steady_clock::now() - began;
+    signal.join();
+    CHECK(took < std::chrono::seconds(5));
+    // The rest of the run sends nothing: the world is in the middle of an answer.
+    run.start(plan.waitCall, 100);
+    run.advance(200);
+    CHECK(run.finished(200).empty());
+    world->halt();
+  }
+  checkStopped(scratch);
+  auto lines = loggedLines(scratch);
+  REQUIRE(!lines.empty());
+  CHECK(lines.back() == nlohmann::json::parse(R"({"type":"tick","t":0.1,"ms":100})"));
+  // Still asleep in its answer, it never read the `halt`: SIGTERM ended it.
+  REQUIRE(warnings.size() == 1);
+  CHECK(contains(warnings[0], "did not exit within 0.1 s of `halt`; sending it SIGTERM"));
+}
+
+TEST_CASE("exec world: an answer has a bound on its events") {
+  ExecPlan plan;
+  Scratch scratch;
+  worlds::ExecWorldOptions options;
+  options.maxAnswerEvents = 50;
+  options.exitGraceMs = 100;
+  auto world = worlds::makeExecWorld(worldCommand("flood", scratch), plan.program(), options);
+  std::string message = worldError([&] {
+    WorldDriver run(*world, plan.program());
+    run.advance(100);
+  });
+  CAPTURE(message);
+  CHECK(contains(message, "wrote more than 50 events in its answer to `tick` at t = 0.1 s"));
+  checkStopped(scratch);
+}
+
+TEST_CASE("exec world: the lines of an answer, parsed on their own") {
+  std::string problem;
+  auto parse = [&](std::string_view line) {
+    problem.clear();
+    return worlds::parseWorldLine(line, problem);
+  };
+  CHECK(parse("")->kind == worlds::WorldLine::Kind::Blank);
+  CHECK(parse(" \t\r")->kind == worlds::WorldLine::Kind::Blank);
+  CHECK(parse(R"({"type":"done"})"
+              "\r")
+            ->kind == worlds::WorldLine::Kind::Done);
+  auto hello = parse(R"({"type":"hello","version":1,"name":"w"})");
+  REQUIRE(hello);
+  CHECK(hello->version == 1);
+  auto sensor = parse(R"({"type":"sensor","flag":"obstacle","value":true})");
+  REQUIRE(sensor);
+  CHECK(sensor->flag == "obstacle");
+  CHECK(sensor->value);
+  auto finished = parse(R"({"type":"finished","id":7,"ok":false})");
+  REQUIRE(finished);
+  CHECK(finished->id == 7);
+  CHECK_FALSE(finished->value);
+  CHECK(parse(R"({"type":"error"})")->message == "(no message)");
+  CHECK(parse(R"({"type":"teleport"})")->type == "teleport");
+  CHECK(parse(R"({"type":"hello","version":18446744073709551615})")->version == INT64_MAX);
+
+  const std::pair<const char*, const char*> bad[] = {
+      {"{not json", "is not valid JSON"},
+      {"\"\xff\"", "is not valid JSON"},
+      {"[1]", "is not a JSON object with a string `type`"},
+      {R"({"type":3})", "is not a JSON object with a string `type`"},
+      {R"({"type":"hello","version":1.5})", "is a `hello` without an integer `version`"},
+      {R"({"type":"sensor","flag":"a","value":1})", "without a string `flag` and a boolean"},
+      {R"({"type":"finished","id":-1,"ok":true})", "without an integer `id` and a boolean"},
+  };
+  for (const auto& [line, expected] : bad) {
+    CAPTURE(line);
+    CHECK_FALSE(parse(line));
+    CHECK(contains(problem, expected));
+  }
+}
+
+TEST_CASE("exec world: text from a world is escaped for the terminal") {
+  CHECK(worlds::escapeWorldText("plain\ttext\n") == "plain\ttext\n");
+  CHECK(worlds::escapeWorldText("\x1b[31mred\r\x7f") == "\\x1b[31mred\\x0d\\x7f");
+  CHECK(worlds::escapeWorldText("csi \xc2\x9b"
+                                "2J, caf\xc3\xa9") == "csi \\xc2\\x9b2J, caf\xc3\xa9");
+  CHECK(worlds::signalName(SIGSEGV) == "SIGSEGV");
+  CHECK(worlds::signalName(SIGKILL) == "SIGKILL");
+}
