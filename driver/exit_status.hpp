@@ -20,9 +20,9 @@ enum class ExitStatus : int {
   DidNotCompile = 2,
   // run, experiment: the world could not be made, or it failed while running.
   WorldError = 3,
-  // experiment, planner serve: the work stopped for a reason outside the plan
-  // and its world: the records or the report could not be written, the
-  // service could not listen.
+  // planner serve: the work stopped for a reason outside the plan and its
+  // world: the service could not listen. (Records and reports that cannot be
+  // written are OutputError.)
   RunError = 3,
   // An output could not be written: a trace, a report, the records, a
   // formatted file or standard output (a full disk, a closed pipe). What was
