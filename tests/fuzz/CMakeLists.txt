@@ -4,6 +4,8 @@
 #       build/fuzz/fuzz_corpus
 #   cmake --build build/fuzz --target ir_reader_fuzzer
 #   build/fuzz/ir_reader_fuzzer -max_total_time=600 build/fuzz/ir_corpus
+# Each fuzzer below runs the same way, on the corpus folder its target makes:
+#   build/fuzz/lsp_framing_fuzzer -max_total_time=600 build/fuzz/lsp_corpus
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "the fuzz targets need clang (libFuzzer): configure with the `fuzz` preset")
 endif()
@@ -11,19 +13,26 @@ endif()
 set(MARIE_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined
                           -fno-omit-frame-pointer)
 
-# The libraries the target reaches get coverage instrumentation too, so that
-# the fuzzer is guided through the parser and the checks.
-foreach(library marie_diagnostics marie_ir marie_grammar marie_compiler marie_runtime)
+# The libraries the targets reach get coverage instrumentation too, so that
+# each fuzzer is guided through the code behind its entry point.
+foreach(library marie_diagnostics marie_ir marie_grammar marie_compiler marie_format marie_runtime
+                marie_worlds marie_remote marie_lsp)
   get_target_property(kind ${library} TYPE)
   if(NOT kind STREQUAL "INTERFACE_LIBRARY")
     target_compile_options(${library} PRIVATE -fsanitize=fuzzer-no-link ${MARIE_FUZZ_SANITIZERS})
   endif()
 endforeach()
 
-add_executable(parse_check_fuzzer parse_check_fuzzer.cpp)
-target_link_libraries(parse_check_fuzzer PRIVATE marie_compiler)
-target_compile_options(parse_check_fuzzer PRIVATE -fsanitize=fuzzer ${MARIE_FUZZ_SANITIZERS})
-target_link_options(parse_check_fuzzer PRIVATE -fsanitize=fuzzer ${MARIE_FUZZ_SANITIZERS})
+# marie_fuzzer(NAME LIBRARY...): NAME.cpp, linked with libFuzzer and LIBRARY.
+function(marie_fuzzer name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer ${MARIE_FUZZ_SANITIZERS})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer ${MARIE_FUZZ_SANITIZERS})
+  target_compile_definitions(${name} PRIVATE MARIE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endfunction()
+
+marie_fuzzer(parse_check_fuzzer marie_compiler)
 
 # The seed corpus: the example plans, the standard macros, the conformance
 # cases and the broken inputs, gathered in one folder of the build tree.
@@ -35,10 +44,7 @@ add_custom_target(parse_check_fuzzer_corpus
 add_dependencies(parse_check_fuzzer parse_check_fuzzer_corpus)
 
 # The IR reader, seeded with the IR of the examples and the standard macros.
-add_executable(ir_reader_fuzzer ir_reader_fuzzer.cpp)
-target_link_libraries(ir_reader_fuzzer PRIVATE marie_worlds)
-target_compile_options(ir_reader_fuzzer PRIVATE -fsanitize=fuzzer ${MARIE_FUZZ_SANITIZERS})
-target_link_options(ir_reader_fuzzer PRIVATE -fsanitize=fuzzer ${MARIE_FUZZ_SANITIZERS})
+marie_fuzzer(ir_reader_fuzzer marie_worlds)
 add_executable(ir_seed_writer ir_seed_writer.cpp)
 target_link_libraries(ir_seed_writer PRIVATE marie_compiler)
 target_compile_options(ir_seed_writer PRIVATE ${MARIE_FUZZ_SANITIZERS})
@@ -52,3 +58,31 @@ add_custom_target(ir_reader_fuzzer_corpus
   DEPENDS ir_seed_writer
   COMMENT "Writing the IR seed corpus of ir_reader_fuzzer")
 add_dependencies(ir_reader_fuzzer ir_reader_fuzzer_corpus)
+
+# marie_fuzzer_corpus(NAME DIR FILE...): NAME's seed corpus, DIR in the build
+# tree, starts with copies of FILE.
+function(marie_fuzzer_corpus name dir)
+  add_custom_target(${name}_corpus
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/${dir}
+    COMMAND ${CMAKE_COMMAND} -E copy ${ARGN} ${CMAKE_BINARY_DIR}/${dir}
+    COMMENT "Copying the seed corpus of ${name}")
+  add_dependencies(${name} ${name}_corpus)
+endfunction()
+
+# The language server's framing and message handling, from bytes on its
+# input; seeded with a short editing session (tests/fuzz/seeds/lsp).
+marie_fuzzer(lsp_framing_fuzzer marie_lsp nlohmann_json::nlohmann_json)
+file(GLOB lsp_seeds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/seeds/lsp/*)
+marie_fuzzer_corpus(lsp_framing_fuzzer lsp_corpus ${lsp_seeds})
+
+# The .world parser and checker, against examples/quickstart/delivery.plan,
+# seeded with every world of the examples.
+marie_fuzzer(world_parse_fuzzer marie_worlds)
+file(GLOB_RECURSE world_seeds CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/examples/*.world)
+marie_fuzzer_corpus(world_parse_fuzzer world_corpus ${world_seeds})
+
+# The exec world's answer lines and the escaping of a world's text
+# (tests/fuzz/seeds/exec_world).
+marie_fuzzer(exec_world_line_fuzzer marie_worlds)
+file(GLOB exec_world_seeds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/seeds/exec_world/*)
+marie_fuzzer_corpus(exec_world_line_fuzzer exec_world_corpus ${exec_world_seeds})
