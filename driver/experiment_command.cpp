@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include "diagnostics/file_read.hpp"
 #include "diagnostics/output_file.hpp"
 #include "driver/command.hpp"
 #include "driver/options.hpp"
@@ -35,6 +36,8 @@ namespace ex = study::experiment;
 // would never end or the threads would not start.
 constexpr std::uint64_t kMaxTrials = 1'000'000'000;
 constexpr std::uint64_t kMaxJobs = 1024;
+// A shard file of a million trials has some hundred megabytes.
+constexpr std::size_t kMaxShardBytes = std::size_t{1} << 30;
 
 struct ExperimentOptions {
   std::string plan;
@@ -322,14 +325,15 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
 ExitStatus runMerge(const MergeOptions& o) {
   std::vector<ex::Shard> shards;
   for (const std::string& path : o.files) {
-    std::ifstream file(path, std::ios::binary);
-    if (!file) {
-      std::cerr << "marie experiment merge: cannot read `" << path << "`: " << std::strerror(errno)
-                << "\n";
+    // A regular file under a limit: a FIFO would block, /dev/zero fill the memory.
+    FileRead file = readBoundedFile(path, kMaxShardBytes);
+    if (!file.ok()) {
+      std::cerr << "marie experiment merge: cannot read `" << path
+                << "`: " << file.why(kMaxShardBytes) << "\n";
       return ExitStatus::Usage;
     }
     try {
-      shards.push_back(ex::parseShard(nlohmann::json::parse(file)));
+      shards.push_back(ex::parseShard(nlohmann::json::parse(file.text)));
       shards.back().file = path;
     } catch (const nlohmann::json::parse_error& e) {
       // The library's own text names its internals, not the file.

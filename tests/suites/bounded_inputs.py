@@ -117,13 +117,17 @@ def file_cases(marie, tmp):
     check("fmt --check /dev/zero is refused as not a regular file",
           status not in (None, 0) and "not a regular file" in err, f"exit {status}: {err[-300:]}")
 
-    # graph --trace reads its input whole too.
+    # graph --trace and experiment merge read their inputs whole too.
     fifo_trace = os.path.join(tmp, "trace.fifo")
     os.mkfifo(fifo_trace)
     status, err = run(marie, ["graph", PLAN, "--trace", fifo_trace,
                               "-o", os.path.join(tmp, "g.dot")])
     check("graph --trace FIFO is refused as not a regular file",
           status not in (None, 0) and "not a regular file" in err, f"exit {status}: {err[-300:]}")
+    for shard in ("/dev/zero", fifo_trace):
+        status, err = run(marie, ["experiment", "merge", shard])
+        check(f"experiment merge {os.path.basename(shard)} is refused as not a regular file",
+              status == 2 and "not a regular file" in err, f"exit {status}: {err[-300:]}")
 
 
 # --- numeric options --------------------------------------------------------
