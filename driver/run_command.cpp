@@ -107,6 +107,7 @@ class RunOutputs {
       live_ = std::make_unique<LiveView>(stdout, colourStdout());
       sinks_.add(live_.get());
     }
+    if (traceWriter_ || live_) sinks_.add(&stopWhenBlind_);
     return ExitStatus::Ok;
   }
 
@@ -138,8 +139,10 @@ class RunOutputs {
         written = false;
       }
     }
-    if (!written && (status == ExitStatus::Ok || status == ExitStatus::Failed))
+    if (!written &&
+        (stopWhenBlind_.stopped() || status == ExitStatus::Ok || status == ExitStatus::Failed)) {
       return ExitStatus::OutputError;
+    }
     return status;
   }
 
@@ -157,7 +160,30 @@ class RunOutputs {
     return false;
   }
 
+  // The last sink: once the trace or the live view failed, asks the run to
+  // stop as a signal does (every running node halted, the world stopped, a
+  // `mission` event for the outputs that still work), rather than run blind.
+  class StopWhenBlind : public marie::TraceSink {
+   public:
+    explicit StopWhenBlind(const RunOutputs& outputs) : outputs_(outputs) {}
+    void event(const marie::TraceEvent&) override {
+      if (stopped_ || !outputs_.failed()) return;
+      // SIGPIPE, raised by the write to a closed pipe, has asked already.
+      if (CatchStopSignals::interrupt().requested()) return;
+      stopped_ = true;
+      // The stop request is the one the executor polls each tick; it is written
+      // by signal handlers, so it is no const object. 0: a stop that is no signal.
+      const_cast<runtime::Interrupt&>(CatchStopSignals::interrupt()).request(0);
+    }
+    bool stopped() const { return stopped_; }
+
+   private:
+    const RunOutputs& outputs_;
+    bool stopped_ = false;
+  };
+
   const RunCommandOptions& o_;
+  StopWhenBlind stopWhenBlind_{*this};
   study::report::RunDrawing drawing_;
   std::FILE* traceFile_ = nullptr;
   std::unique_ptr<marie::JsonTraceWriter> traceWriter_;
@@ -218,7 +244,8 @@ CommandRun setupRun(CLI::App& command) {
       "macros when a node runs out of successors before its final condition holds.\n"
       "Exit status: 0 mission succeeded, 1 mission failed, 2 the plan did not compile,\n"
       "3 a world error, 4 the trace, the live view or the --svg picture could not be\n"
-      "written, 130 interrupted (Ctrl-C; the trace stays complete);\n"
+      "written (a full disk: the run stops), 130 interrupted (Ctrl-C; the trace stays\n"
+      "complete);\n"
       "128+N stopped by signal N, the trace complete too: 143 SIGTERM, 129 SIGHUP, 141 SIGPIPE.");
   command.add_option("plan", options->plan, "The .plan file to run")->required();
   command

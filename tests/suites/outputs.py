@@ -92,13 +92,19 @@ def case_trace_cut_by_file_size_limit(marie):
         size = os.path.getsize(trace)
         limit = 4096
         check(size > 2 * limit, f"the trace has {size} bytes only")
+        whole = run(marie, "run", HALLWAY, "--world", "hallway", "--seed", "1")
         cut = run(marie, "run", HALLWAY, "--world", "hallway", "--seed", "1", "--trace", trace,
                   limit=limit)
         expect_output_error(cut, "cannot write the trace", "File too large")
         check(os.path.getsize(trace) <= limit, "the trace went past the limit")
-        lines = cut.stdout.splitlines()
-        check(lines and "mission" in lines[-1], f"the live view does not end the mission: {lines[-1:]}")
-    return f"a trace of {size} bytes cut at {limit}: exit 4"
+        # The run stops rather than going on blind, and ends its mission.
+        lines, all_lines = cut.stdout.splitlines(), whole.stdout.splitlines()
+        check(lines and "mission failed" in lines[-1],
+              f"the live view does not end the mission: {lines[-1:]}")
+        check(len(lines) < len(all_lines) // 2,
+              f"the run went on: {len(lines)} of {len(all_lines)} lines of the live view")
+    return (f"a trace of {size} bytes cut at {limit}: exit 4, the run stopped after "
+            f"{len(lines)} of {len(all_lines)} live-view lines")
 
 
 def case_standard_output_on_dev_full(marie):
@@ -272,7 +278,19 @@ def case_fmt_in_place_keeps_the_file(marie):
             expect_output_error(result, "cannot write", "Permission denied")
             check(open(theirs).read() == UNFORMATTED, "a file the user may not write was rewritten")
             check(os.stat(theirs).st_uid == 0, "the file changed hands")
-            notes.append("another owner, another user's file")
+            # A file the user may write in a folder they may not: rewritten in place.
+            locked = os.path.join(folder, "locked")
+            os.mkdir(locked)
+            os.chmod(locked, 0o755)
+            open_file = os.path.join(locked, "open.plan")
+            with open(open_file, "w") as f:
+                f.write(UNFORMATTED)
+            os.chmod(open_file, 0o666)
+            result = run(marie, "fmt", "-i", open_file, user=NOBODY, cwd="/")
+            check(result.returncode == 0, f"locked folder: exit {result.returncode}: {result.stderr.strip()}")
+            check(open(open_file).read() == formatted, "the file in a locked folder was not formatted")
+            check(os.stat(open_file).st_uid == 0, "the file in a locked folder changed hands")
+            notes.append("another owner, another user's file, a locked folder")
     return ", ".join(notes)
 
 
