@@ -25,13 +25,15 @@ void require(bool holds) {
   if (!holds) __builtin_trap();
 }
 
-// What the server sends must be JSON-RPC in the project's own words.
-void checkOutgoing(marie::lsp::Server& server) {
+// What the server sends must be JSON-RPC in the project's own words. A reply
+// may quote what the client sent (a document's text, a method's name), so the
+// JSON library's wording is a finding only when the input does not carry it.
+void checkOutgoing(marie::lsp::Server& server, bool inputQuotesLibraryText) {
   for (const std::string& body : server.takeOutgoing()) {
     nlohmann::json reply = nlohmann::json::parse(body, nullptr, /*allow_exceptions=*/false);
     require(!reply.is_discarded() && reply.is_object());
     require(reply.value("jsonrpc", "") == "2.0");
-    require(body.find("json.exception") == std::string::npos);
+    require(inputQuotesLibraryText || body.find("json.exception") == std::string::npos);
     const std::string framed = marie::lsp::frameMessage(body);
     require(framed.size() > body.size() &&
             framed.compare(framed.size() - body.size(), body.size(), body) == 0);
@@ -47,6 +49,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // headers and bodies are split at every place; the rest is the stream.
   const std::size_t step = static_cast<std::size_t>(data[0] % 31) + 1;
   const std::string_view input(reinterpret_cast<const char*>(data) + 1, size - 1);
+  const bool quotesLibraryText = input.find("json.exception") != std::string_view::npos;
   std::size_t at = 0;
   std::size_t round = 0;
   MessageReader reader([&](char* buffer, std::size_t room) -> long {
@@ -61,7 +64,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   options.version = "fuzz";
   marie::lsp::Server server(options);
   server.receive(R"({"jsonrpc":"2.0","id":0,"method":"initialize","params":{"capabilities":{}}})");
-  checkOutgoing(server);
+  checkOutgoing(server, quotesLibraryText);
 
   std::string body, error;
   for (int messages = 0; messages < 64 && !server.exitRequested(); ++messages) {
@@ -83,10 +86,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       case MessageReader::Status::End:
         break;
     }
-    checkOutgoing(server);
+    checkOutgoing(server, quotesLibraryText);
     if (server.hasPending() && !reader.hasCompleteMessage()) {
       server.publishPending();
-      checkOutgoing(server);
+      checkOutgoing(server, quotesLibraryText);
     }
   }
   return 0;
