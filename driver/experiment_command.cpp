@@ -7,6 +7,7 @@
 #include <climits>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -128,6 +129,31 @@ std::string commandLine(const ExperimentOptions& o) {
   return line;
 }
 
+// Whether --report DIR can be written: DIR/index.html, or the first folder
+// above DIR that exists, in which writeExperimentReport makes the rest.
+// False after saying why not, so that the trials are not run for nothing.
+bool reportWritable(const std::string& command, const std::string& dir) {
+  if (dir.empty()) return true;
+  namespace fs = std::filesystem;
+  std::error_code ignored;
+  std::string error;
+  fs::path path = fs::absolute(dir, ignored);
+  if (fs::is_directory(path, ignored)) {
+    if (canWriteFile((path / "index.html").string(), error)) return true;
+  } else {
+    while (!fs::exists(path, ignored) && path.has_relative_path()) path = path.parent_path();
+    if (!fs::is_directory(path, ignored)) {
+      error = "`" + path.string() + "` is not a directory";
+    } else if (::access(path.c_str(), W_OK | X_OK) != 0) {
+      error = "`" + path.string() + "`: " + std::strerror(errno);
+    } else {
+      return true;
+    }
+  }
+  std::cerr << command << ": cannot write the report to `" << dir << "`: " << error << "\n";
+  return false;
+}
+
 ExitStatus printSummary(const std::vector<std::string>& strategies,
                         const std::vector<ex::TrialRecord>& records, const std::string& format,
                         const std::string& reportDir, const std::string& world,
@@ -216,6 +242,7 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
     std::cerr << "marie experiment: cannot write `" << o.output << "`: " << error << "\n";
     return ExitStatus::Usage;
   }
+  if (!reportWritable("marie experiment", o.reportDir)) return ExitStatus::Usage;
 
   ex::PlanIndex index(program, classify);
   // A signal cuts the wait on a silent world short.
@@ -323,6 +350,7 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
 }
 
 ExitStatus runMerge(const MergeOptions& o) {
+  if (!reportWritable("marie experiment merge", o.reportDir)) return ExitStatus::Usage;
   std::vector<ex::Shard> shards;
   for (const std::string& path : o.files) {
     // A regular file under a limit: a FIFO would block, /dev/zero fill the memory.

@@ -184,6 +184,25 @@ def case_whole_files_survive_a_failed_write(marie):
     return "fmt -i, graph -o, compile -o, --output and --report keep the old file on EFBIG"
 
 
+def case_outputs_refused_up_front(marie):
+    with tempfile.TemporaryDirectory() as folder:
+        plain = os.path.join(folder, "plain")
+        with open(plain, "w") as f:
+            f.write("not a folder\n")
+        base = ("experiment", QUICKSTART, "--world", QUICKSTART_WORLD, "--trials", "2")
+        for args, needle in ((("--report", plain), "is not a directory"),
+                             (("--report", os.path.join(plain, "sub")), "is not a directory"),
+                             (("--output", os.path.join(folder, "no", "shard.json")),
+                              "No such file or directory")):
+            result = run(marie, *base, *args)
+            check(result.returncode == 2, f"{args}: exit {result.returncode}: {result.stderr.strip()!r}")
+            check(needle in result.stderr, f"{args}: no {needle!r} in {result.stderr.strip()!r}")
+            check(result.stdout == "", f"{args}: the trials ran before the refusal")
+        merge = run(marie, "experiment", "merge", plain, "--report", plain)
+        check(merge.returncode == 2 and "report" in merge.stderr, f"merge --report: {merge.stderr!r}")
+    return "--report on a file and --output in a missing folder refused before the trials"
+
+
 def case_output_survives_signals(marie):
     with tempfile.TemporaryDirectory() as folder:
         shard = os.path.join(folder, "shard.json")
@@ -303,7 +322,7 @@ def main():
     for case in (case_trace_on_dev_full, case_live_view_on_dev_full,
                  case_trace_cut_by_file_size_limit, case_standard_output_on_dev_full,
                  case_files_on_dev_full, case_whole_files_survive_a_failed_write,
-                 case_output_survives_signals, case_fmt_in_place_keeps_the_file):
+                 case_outputs_refused_up_front, case_output_survives_signals, case_fmt_in_place_keeps_the_file):
         try:
             note = case(marie)
             print(f"PASS {case.__name__}: {note}")
