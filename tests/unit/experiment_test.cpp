@@ -486,8 +486,8 @@ world random_trip {
 
   std::vector<ex::Shard> shards;
   for (std::uint64_t k : {3, 1, 2}) {  // in any order
-    ex::ExperimentHeader header{"trip.plan", worldPath, strategies, kSeed, kTrials,
-                                300000,      100,       100,        k,     3};
+    ex::ExperimentHeader header{"trip.plan", worldPath, strategies, kSeed, kTrials,       300000,
+                                100,         100,       k,          3,     "fnv1a64:trip"};
     std::string text = ex::shardJson(header, run(k, 3)).dump();
     shards.push_back(ex::parseShard(nlohmann::json::parse(text)));
   }
@@ -504,6 +504,22 @@ world random_trip {
     std::vector<ex::Shard> mixed{shards[0], shards[1]};
     mixed[1].header.seed = kSeed + 1;
     CHECK_THROWS_WITH_AS(ex::merge(mixed), doctest::Contains("seed"), std::runtime_error);
+  }
+  SUBCASE("shards of an edited plan are refused, naming both files") {
+    std::vector<ex::Shard> edited{shards[0], shards[1]};
+    edited[0].file = "a.json";
+    edited[1].file = "b.json";
+    edited[1].header.planDigest = "fnv1a64:edited";
+    CHECK_THROWS_WITH_AS(ex::merge(edited),
+                         doctest::Contains("a.json and b.json ran different plans"),
+                         std::runtime_error);
+  }
+  SUBCASE("a shard without one of its trials is refused") {
+    std::vector<ex::Shard> partial{shards[0], shards[1]};
+    partial[0].file = "a.json";
+    partial[0].records.pop_back();
+    CHECK_THROWS_WITH_AS(ex::merge(partial), doctest::Contains("is missing from a.json"),
+                         std::runtime_error);
   }
   SUBCASE("a missing shard is reported") {
     std::vector<ex::Shard> two{shards[0], shards[1]};
