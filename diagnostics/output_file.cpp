@@ -197,8 +197,11 @@ bool writeWholeFile(const std::string& path, std::string_view text, std::string&
     return false;
   };
   if (old) {
-    // The owner first: changing it clears the set-user-ID and set-group-ID bits.
-    if ((old->st_uid != ::geteuid() || old->st_gid != ::getegid()) &&
+    // The owner first: changing it clears the set-user-ID and set-group-ID
+    // bits. (A folder's set-group-ID bit may have given the temporary its group.)
+    struct stat made {};
+    if (::fstat(fd, &made) != 0) return fail(errno);
+    if ((old->st_uid != made.st_uid || old->st_gid != made.st_gid) &&
         ::fchown(fd, old->st_uid, old->st_gid) != 0) {
       // Only the file's own inode keeps an owner we may not give away.
       ::close(fd);
