@@ -196,17 +196,19 @@ class RunOutputs {
 ExitStatus runInterruptible(const ir::Program& program, runtime::World& world,
                             runtime::Planner& planner, const runtime::RunOptions& run,
                             marie::TraceSink* sink) {
-  CatchStopSignals signals;
   ExitStatus status = ExitStatus::Ok;
-  try {
-    runtime::RunResult result = runtime::runMission(program, world, planner, run, sink);
-    status = result.success ? ExitStatus::Ok : ExitStatus::Failed;
-  } catch (const runtime::WorldError& e) {
-    world.halt();
-    std::cerr << "marie run: world error: " << e.what() << "\n";
-    status = ExitStatus::WorldError;
-  }
-  worlds::reapLeftoverChildren();
+  {
+    CatchStopSignals signals;
+    try {
+      runtime::RunResult result = runtime::runMission(program, world, planner, run, sink);
+      status = result.success ? ExitStatus::Ok : ExitStatus::Failed;
+    } catch (const runtime::WorldError& e) {
+      world.halt();
+      std::cerr << "marie run: world error: " << e.what() << "\n";
+      status = ExitStatus::WorldError;
+    }
+    worlds::reapLeftoverChildren();
+  }  // the signals have their own dispositions again
   const runtime::Interrupt& interrupt = CatchStopSignals::interrupt();
   // Signal 0 is a stop that is no signal: the run's own status.
   if (interrupt.signal.load() == 0 || status == ExitStatus::WorldError) return status;
