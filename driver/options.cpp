@@ -111,11 +111,12 @@ CLI::Validator secondsValue(double maxSeconds) {
         double seconds = 0;
         if (used != 0 && used == value.size()) {
           auto [end, error] = std::from_chars(value.data(), value.data() + used, seconds);
-          if (error == std::errc{} && end == value.data() + used && seconds > 0 &&
+          // At least a millisecond: the consumers count in milliseconds.
+          if (error == std::errc{} && end == value.data() + used && seconds >= 0.001 &&
               seconds <= maxSeconds)
             return "";
         }
-        return "expects a number of seconds more than 0 and at most " +
+        return "expects a number of seconds from 0.001 to " +
                std::to_string(static_cast<long long>(maxSeconds)) +
                ", such as `10` or `0.5`, found " + backticked(value);
       },

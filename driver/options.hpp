@@ -40,7 +40,8 @@ CLI::Validator durationValue(const std::string& bareUnit, bool allowZero);
 // would otherwise read as octal.
 CLI::Validator wholeNumberIn(std::uint64_t min, std::uint64_t max);
 
-// A decimal number of seconds, more than 0 and at most `maxSeconds`.
+// A decimal number of seconds, at least 0.001 (a millisecond) and at most
+// `maxSeconds`.
 CLI::Validator secondsValue(double maxSeconds);
 
 // A shard `K/N` with 1 <= K <= N <= maxCount.

@@ -145,7 +145,7 @@ def option_cases(marie, tmp):
         (plan, "--tick", NOT_NUMBERS + ["0", "1e3", "1e400ms", "99999999999s", "5 parsecs"]),
         (plan, "--max-time", NOT_NUMBERS + ["1e3", "1e400", "99999999999999min"]),
         (plan, "--max-replans", NOT_NUMBERS + [OVERFLOW, "2147483648", "1.5"]),
-        (plan, "--world-timeout", NOT_NUMBERS + ["0", "1e300", "86401", OVERFLOW]),
+        (plan, "--world-timeout", NOT_NUMBERS + ["0", "0.0004", "1e300", "86401", OVERFLOW]),
         (experiment, "--trials", NOT_NUMBERS + ["0", OVERFLOW, "1000000001"]),
         (experiment, "--jobs", NOT_NUMBERS + ["0", "4294967297", "100000"]),
         (experiment, "--seed", NOT_NUMBERS + [OVERFLOW]),
