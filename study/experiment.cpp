@@ -893,13 +893,14 @@ Merged merge(std::vector<Shard> shards) {
       if (absent == 0) continue;
       missingCount += absent;
       // Stops at the first few: a file may claim far more trials than it holds.
-      for (std::uint64_t i = b.shardIndex - 1, found = 0;
-           i < b.trials && found < absent && missing.size() < 5; i += b.shardCount) {
-        if (seen[s].contains(i)) continue;
-        ++found;
-        missing.push_back(
-            fmt::format("trial {} of `{}` is missing from {}", i, b.strategies[s], shard.file));
-        if (b.trials - i <= b.shardCount) break;
+      for (std::uint64_t i = b.shardIndex - 1, found = 0; found < absent && missing.size() < 5;
+           i += b.shardCount) {
+        if (!seen[s].contains(i)) {
+          ++found;
+          missing.push_back(
+              fmt::format("trial {} of `{}` is missing from {}", i, b.strategies[s], shard.file));
+        }
+        if (b.trials - i <= b.shardCount) break;  // the shard's last trial (i + N would wrap)
       }
     }
     if (missingCount > 0) throw std::runtime_error(listed(missing, missingCount));
