@@ -247,8 +247,8 @@ CommandRun setupRun(CLI::App& command) {
       "Exit status: 0 mission succeeded, 1 mission failed, 2 the plan did not compile,\n"
       "3 a world error, 4 the trace, the live view or the --svg picture could not be\n"
       "written (a full disk: the run stops), 130 interrupted (Ctrl-C; the trace stays\n"
-      "complete);\n"
-      "128+N stopped by signal N, the trace complete too: 143 SIGTERM, 129 SIGHUP, 141 SIGPIPE.");
+      "complete), 128+N stopped by signal N the same way (143 SIGTERM, 129 SIGHUP,\n"
+      "141 SIGPIPE: standard output's reader went away).");
   command.add_option("plan", options->plan, "The .plan file to run")->required();
   command
       .add_option("--world", options->world,
