@@ -418,7 +418,8 @@ CommandRun setupExperiment(CLI::App& command) {
       "Exit status: 0 every trial ran, 2 a bad command line or plan (merge: a shard file\n"
       "that is malformed or does not fit the others), 3 a world error, 4 the records,\n"
       "the report or the summary could not be written (--output and --report appear\n"
-      "whole or not at all), 130 interrupted (an earlier --output file stays intact).");
+      "whole or not at all), 130 interrupted (an earlier --output file stays intact),\n"
+      "128+N stopped by signal N the same way (143 SIGTERM, 129 SIGHUP).");
   command.add_option("plan", options->plan, "The .plan file to run");
   command.add_option("--world", options->world, "hallway[:MAP], FILE.world or exec:COMMAND")
       ->type_name("SPEC");
