@@ -133,7 +133,9 @@ def case_files_on_dev_full(marie):
         expect_output_error(run(marie, "compile", QUICKSTART, "--emit", "ir", "-o", "/dev/full"),
                             "cannot write `/dev/full`")
         check(os.path.islink(full_dot), "the link to /dev/full was replaced")
-    return "graph -o and compile -o on /dev/full exit 4"
+        expect_output_error(run(marie, "run", HALLWAY, "--world", "hallway", "-q", "--svg", "/dev/full"),
+                            "cannot write `/dev/full`", "No space left on device")
+    return "graph -o, compile -o and run --svg on /dev/full exit 4"
 
 
 def case_whole_files_survive_a_failed_write(marie):
