@@ -1,3 +1,7 @@
+// The client of the planner service, `--planner remote:HOST:PORT`: one
+// connection per request, every answer checked as a local choice would be,
+// and a local choice when the server does not answer or answers wrong
+// (docs/runtime.md, "The planner service").
 #include "remote/remote_planner.hpp"
 
 #include <arpa/inet.h>
@@ -14,21 +18,13 @@
 #include <stdexcept>
 #include <unordered_map>
 
-#include <nlohmann/json.hpp>
+#include "remote/wire.hpp"
 
 namespace marie::remote {
 namespace {
 
-using Json = nlohmann::json;
-
 bool bit(const std::uint64_t* words, ir::FlagId f) {
   return (words[f / 64] >> (f % 64)) & 1u;
-}
-
-std::string literal(const ir::Program& program, ir::FlagId flag, bool value) {
-  std::string text = value ? "" : "!";  // built in place: GCC 12 misreports `"!" + string`
-  text += program.str(program.flags[flag].name);
-  return text;
 }
 
 class Socket {
@@ -107,12 +103,25 @@ std::string exchange(const std::string& host, const std::string& port, const std
   return answer;
 }
 
+// The literals of `condition` that do not hold in `status`, as `a, !b`.
+std::string unmetLiterals(const ir::Program& program, ir::CondId condition,
+                          const std::uint64_t* status) {
+  std::string text;
+  program.forEachLiteral(condition, [&](ir::FlagId flag, bool value) {
+    if (bit(status, flag) == value) return;
+    if (!text.empty()) text += ", ";
+    if (!value) text += "!";
+    text += program.str(program.flags[flag].name);
+  });
+  return text;
+}
+
 class RemotePlanner : public runtime::Planner {
  public:
   RemotePlanner(std::string host, std::string port, const ir::Program& program, int timeoutMs)
       : host_(std::move(host)),
         port_(std::move(port)),
-        program_(program),
+        library_(program),
         fallback_(runtime::makePlanner("marie2001", program)),
         timeoutMs_(timeoutMs) {
     for (ir::MacroId m = 0; m < program.macros.size(); ++m) {
@@ -120,109 +129,96 @@ class RemotePlanner : public runtime::Planner {
     }
   }
 
-  std::string name() const override { return "remote:" + host_ + ":" + port_; }
+  std::string name() const override {
+    return "remote:" + (host_.find(':') == std::string::npos ? host_ : "[" + host_ + "]") + ":" +
+           port_;
+  }
 
   std::optional<runtime::PlanChoice> choose(const runtime::PlanRequest& request,
                                             runtime::Random& random) override {
-    std::string why;
+    std::string line;
     try {
-      Json answer =
-          Json::parse(exchange(host_, port_, encodeRequest(program_, request), timeoutMs_));
-      if (answer.at("macro").is_null()) return std::nullopt;
-      auto found = macros_.find(answer.at("macro").get<std::string>());
-      if (found == macros_.end()) throw std::runtime_error("it chose an unknown macro");
-      if (request.excluded[found->second]) throw std::runtime_error("it chose an excluded macro");
-      return runtime::PlanChoice{found->second, runtime::PlanStep::Remote, {}, {}};
+      line = exchange(host_, port_, encodeRequest(library_.program(), request), timeoutMs_);
     } catch (const std::exception& e) {
-      why = e.what();
+      return fallBack(request, random, "did not answer (" + escapeText(e.what()) + ")");
     }
+    Answer answer = read(line);
+    if (!answer.macro) {
+      if (answer.why.empty()) return std::nullopt;  // the server found no macro
+      return fallBack(request, random, answer.why);
+    }
+    if (std::string why = whyNotUsable(*answer.macro, request); !why.empty())
+      return fallBack(request, random, why);
+    return runtime::PlanChoice{macros_.at(*answer.macro), runtime::PlanStep::Remote, {}, {}};
+  }
+
+ private:
+  // The macro the server named; none with `why` empty when it chose none,
+  // with `why` saying what the server did otherwise.
+  struct Answer {
+    std::optional<std::string> macro;
+    std::string why;
+  };
+
+  static Answer read(const std::string& line) {
+    auto outOfProtocol = [&](const std::string& what) {
+      return Answer{std::nullopt, "answered with " + what + ": `" + escapeText(line, 80) + "`"};
+    };
+    std::string why;
+    std::optional<wire::Json> answer = wire::parseLine(line, why);
+    if (!answer) return outOfProtocol("a line that " + why);
+    if (!answer->is_object()) return outOfProtocol("a line that is not a JSON object");
+    if (auto error = answer->find("error"); error != answer->end()) {
+      std::string text = error->is_string() ? error->get<std::string>() : error->dump();
+      return {std::nullopt, "answered with an error: " + escapeText(text)};
+    }
+    auto macro = answer->find("macro");
+    if (macro != answer->end() && macro->is_null()) return {};
+    if (macro == answer->end() || !macro->is_string()) {
+      return outOfProtocol("no macro name");
+    }
+    return {macro->get<std::string>(), {}};
+  }
+
+  // Empty when the server's macro is one a local strategy could choose: it
+  // exists and MacroLibrary::usable holds for it; otherwise what is wrong.
+  std::string whyNotUsable(const std::string& name, const runtime::PlanRequest& request) const {
+    std::string named = "named `" + escapeText(name, 80) + "`";
+    auto found = macros_.find(name);
+    if (found == macros_.end()) return named + ", which is not a macro of the plan";
+    ir::MacroId m = found->second;
+    if (library_.usable(m, request)) return {};
+    const ir::Program& program = library_.program();
+    const ir::Node& root = program.nodes[program.macros[m].root];
+    if (request.excluded[m]) {
+      return named + ", which is excluded: an instance of it is among the node's ancestors";
+    }
+    if (library_.finalHolds(m, request.status)) return named + ", whose final already holds";
+    if (std::string unmet = unmetLiterals(program, root.initial, request.status); !unmet.empty())
+      return named + ", whose initial `" + unmet + "` does not hold";
+    if (std::string unmet = unmetLiterals(program, root.during, request.status); !unmet.empty())
+      return named + ", whose during `" + unmet + "` does not hold";
+    return named + ", but the during of the node it would go under does not hold";
+  }
+
+  std::optional<runtime::PlanChoice> fallBack(const runtime::PlanRequest& request,
+                                              runtime::Random& random, const std::string& why) {
     std::optional<runtime::PlanChoice> choice = fallback_->choose(request, random);
     if (choice) {
       choice->strategy = fallback_->name();
-      choice->note =
-          name() + " did not answer (" + why + "); chose locally with " + fallback_->name();
+      choice->note = name() + " " + why + "; chose locally with " + fallback_->name();
     }
     return choice;
   }
 
- private:
   std::string host_, port_;
-  const ir::Program& program_;
+  runtime::MacroLibrary library_;
   std::unique_ptr<runtime::Planner> fallback_;
   int timeoutMs_;
-  std::unordered_map<std::string_view, ir::MacroId> macros_;
+  std::unordered_map<std::string, ir::MacroId> macros_;
 };
 
 }  // namespace
-
-std::string encodeRequest(const ir::Program& program, const runtime::PlanRequest& request) {
-  Json status = Json::array(), goals = Json::array(), during = Json::array(),
-       excluded = Json::array();
-  for (ir::FlagId f = 0; f < program.flags.size(); ++f) {
-    if (bit(request.status, f)) status.push_back(program.str(program.flags[f].name));
-    if (bit(request.duringMustTrue, f)) during.push_back(literal(program, f, true));
-    if (bit(request.duringMustFalse, f)) during.push_back(literal(program, f, false));
-  }
-  for (const runtime::Goal& g : request.goals) goals.push_back(literal(program, g.flag, g.value));
-  for (ir::MacroId m = 0; m < request.excluded.size(); ++m) {
-    if (request.excluded[m]) excluded.push_back(program.str(program.macros[m].name));
-  }
-  Json j = {{"version", 1},
-            {"status", status},
-            {"goals", goals},
-            {"during", during},
-            {"excluded", excluded}};
-  return j.dump();
-}
-
-std::string answerRequest(const ir::Program& program, runtime::Planner& local,
-                          runtime::Random& random, const std::string& line) {
-  try {
-    Json j = Json::parse(line);
-    std::unordered_map<std::string_view, ir::FlagId> flags;
-    for (ir::FlagId f = 0; f < program.flags.size(); ++f)
-      flags.emplace(program.str(program.flags[f].name), f);
-    std::unordered_map<std::string_view, ir::MacroId> macros;
-    for (ir::MacroId m = 0; m < program.macros.size(); ++m)
-      macros.emplace(program.str(program.macros[m].name), m);
-    auto parseLiteral = [&](const std::string& text) {
-      bool negated = !text.empty() && text[0] == '!';
-      auto found = flags.find(std::string_view(text).substr(negated ? 1 : 0));
-      if (found == flags.end()) throw std::runtime_error("unknown flag `" + text + "`");
-      return runtime::Goal{found->second, !negated};
-    };
-    std::vector<std::uint64_t> status(program.flagWords, 0), duringTrue(program.flagWords, 0),
-        duringFalse(program.flagWords, 0);
-    for (const auto& name : j.at("status")) {
-      runtime::Goal g = parseLiteral(name.get<std::string>());
-      status[g.flag / 64] |= std::uint64_t{1} << (g.flag % 64);
-    }
-    for (const auto& text : j.at("during")) {
-      runtime::Goal g = parseLiteral(text.get<std::string>());
-      (g.value ? duringTrue : duringFalse)[g.flag / 64] |= std::uint64_t{1} << (g.flag % 64);
-    }
-    runtime::PlanRequest request;
-    request.status = status.data();
-    request.duringMustTrue = duringTrue.data();
-    request.duringMustFalse = duringFalse.data();
-    for (const auto& text : j.at("goals"))
-      request.goals.push_back(parseLiteral(text.get<std::string>()));
-    request.excluded.assign(program.macros.size(), false);
-    for (const auto& name : j.at("excluded")) {
-      auto found = macros.find(name.get<std::string>());
-      if (found != macros.end()) request.excluded[found->second] = true;
-    }
-    std::optional<runtime::PlanChoice> choice = local.choose(request, random);
-    Json answer = {{"macro", nullptr}};
-    if (choice) {
-      answer["macro"] = program.str(program.macros[choice->macro].name);
-      answer["step"] = runtime::stepName(choice->step);
-    }
-    return answer.dump();
-  } catch (const std::exception& e) {
-    return Json{{"error", e.what()}}.dump();
-  }
-}
 
 runtime::PlannerMaker remotePlannerMaker(int timeoutMs) {
   return {"remote:", "remote:HOST:PORT",
@@ -233,60 +229,25 @@ runtime::PlannerMaker remotePlannerMaker(int timeoutMs) {
 
 std::unique_ptr<runtime::Planner> makeRemotePlanner(const std::string& address,
                                                     const ir::Program& program, int timeoutMs) {
+  std::string shown = "`remote:" + escapeText(address, 80) + "`";
   auto colon = address.rfind(':');
   if (colon == std::string::npos || colon == 0 || colon + 1 == address.size()) {
-    throw std::invalid_argument("expected remote:HOST:PORT, found `remote:" + address + "`");
+    throw std::invalid_argument("expected remote:HOST:PORT, found " + shown);
+  }
+  std::string host = address.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);  // an IPv6 address
+  } else if (host.find(':') != std::string::npos) {
+    throw std::invalid_argument("an IPv6 host goes in brackets, as in `remote:[::1]:7411`; found " +
+                                shown);
   }
   std::string port = address.substr(colon + 1);
-  if (port.find_first_not_of("0123456789") != std::string::npos || port.size() > 5) {
-    throw std::invalid_argument("the port of `remote:" + address + "` is not a number");
+  bool digits = port.find_first_not_of("0123456789") == std::string::npos;
+  std::size_t value = digits && port.size() <= 5 ? std::stoul(port) : 0;
+  if (value < 1 || value > 65535) {
+    throw std::invalid_argument("the port of " + shown + " must be a number from 1 to 65535");
   }
-  return std::make_unique<RemotePlanner>(address.substr(0, colon), port, program, timeoutMs);
-}
-
-void servePlanner(const ir::Program& program, runtime::Planner& planner,
-                  const PlannerServerOptions& options) {
-  runtime::Random random(options.seed);
-  Socket listener(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
-  int yes = 1;
-  ::setsockopt(listener.fd(), SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<std::uint16_t>(options.port));
-  if (::inet_pton(AF_INET, options.host.c_str(), &address.sin_addr) != 1) {
-    throw std::runtime_error("`" + options.host + "` is not an IPv4 address");
-  }
-  if (::bind(listener.fd(), reinterpret_cast<sockaddr*>(&address), sizeof address) != 0 ||
-      ::listen(listener.fd(), 16) != 0) {
-    throw std::runtime_error("cannot listen on " + options.host + ":" +
-                             std::to_string(options.port) + ": " + std::strerror(errno));
-  }
-  socklen_t size = sizeof address;
-  ::getsockname(listener.fd(), reinterpret_cast<sockaddr*>(&address), &size);
-  if (options.onListening != nullptr) options.onListening(ntohs(address.sin_port), options.context);
-
-  while (options.stop == nullptr || !options.stop->load()) {
-    pollfd p{listener.fd(), POLLIN, 0};
-    if (::poll(&p, 1, 200) <= 0) continue;
-    Socket client(::accept4(listener.fd(), nullptr, nullptr, SOCK_CLOEXEC));
-    if (client.fd() < 0) continue;
-    // One connection at a time, each line a request; a slow client is cut off.
-    std::string pending;
-    char buffer[4096];
-    auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-    while (waitFor(client.fd(), POLLIN, deadline)) {
-      ssize_t n = ::recv(client.fd(), buffer, sizeof buffer, 0);
-      if (n <= 0) break;
-      pending.append(buffer, static_cast<std::size_t>(n));
-      if (pending.size() > (1u << 20)) break;
-      std::size_t end;
-      while ((end = pending.find('\n')) != std::string::npos) {
-        std::string answer = answerRequest(program, planner, random, pending.substr(0, end)) + "\n";
-        pending.erase(0, end + 1);
-        ::send(client.fd(), answer.data(), answer.size(), MSG_NOSIGNAL);
-      }
-    }
-  }
+  return std::make_unique<RemotePlanner>(host, std::to_string(value), program, timeoutMs);
 }
 
 }  // namespace marie::remote

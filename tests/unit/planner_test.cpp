@@ -1,6 +1,14 @@
 // The planner strategies of docs/runtime.md ("The on-line planner") against hand-set statuses,
 // and the remote planner over loopback.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <chrono>
+#include <optional>
+#include <stdexcept>
 #include <thread>
 
 #include <doctest/doctest.h>
@@ -214,5 +222,185 @@ TEST_CASE("the remote planner answers over loopback and falls back when nobody a
   auto fallback = unreachable->choose(r, random);
   REQUIRE(fallback);
   CHECK(fallback->strategy == "marie2001");
-  CHECK(fallback->note.find("did not answer") != std::string::npos);
+  CHECK(fallback->note.find("did not answer (cannot connect") != std::string::npos);
+}
+
+namespace {
+
+// A server planner that always names one macro, or fails: stands for a
+// server whose answers the client must not take on trust.
+class FixedPlanner : public runtime::Planner {
+ public:
+  FixedPlanner(std::optional<ir::MacroId> macro) : macro_(macro) {}
+  std::string name() const override { return "fixed"; }
+  std::optional<runtime::PlanChoice> choose(const PlanRequest&, runtime::Random&) override {
+    if (!macro_) throw std::runtime_error("out of \x1b[31mideas\xff");
+    return runtime::PlanChoice{*macro_, PlanStep::Goal, {}, {}};
+  }
+
+ private:
+  std::optional<ir::MacroId> macro_;
+};
+
+// `servePlanner` on a free loopback port, on a thread, for the life of the object.
+struct Serving {
+  Serving(const ir::Program& program, runtime::Planner& planner) {
+    options.port = 0;
+    options.stop = &stop;
+    options.context = &port;
+    options.onListening = [](int bound, void* context) {
+      static_cast<std::atomic<int>*>(context)->store(bound);
+    };
+    thread = std::thread(
+        [&program, &planner, this] { remote::servePlanner(program, planner, options); });
+    while (port.load() == 0) std::this_thread::yield();
+  }
+  ~Serving() {
+    stop = true;
+    thread.join();
+  }
+  std::string address() const { return "127.0.0.1:" + std::to_string(port.load()); }
+
+  std::atomic<bool> stop{false};
+  std::atomic<int> port{0};
+  remote::PlannerServerOptions options;
+  std::thread thread;
+};
+
+ir::MacroId macroNamed(const Fixture& f, std::string_view name) {
+  for (ir::MacroId m = 0; m < f.program.macros.size(); ++m)
+    if (f.nameOf(m) == name) return m;
+  FAIL("no macro " << name);
+  return 0;
+}
+
+}  // namespace
+
+TEST_CASE("the server answers a malformed request with an error in its own words") {
+  Fixture f;
+  auto first = runtime::makePlanner("first", f.program);
+  runtime::Random random(0);
+  auto answer = [&](const std::string& line) {
+    return remote::answerRequest(f.program, *first, random, line);
+  };
+  CHECK(answer(R"({"version":1,"status":["have_map"],"goals":["path_found"]})") ==
+        R"({"macro":"find_path","step":"goal","version":1})");
+  for (const auto& [line, expected] : std::vector<std::pair<std::string, std::string>>{
+           {"{\"version\":1,\"status\":[\"\xff\"],\"goals\":[]}", "not valid UTF-8"},
+           {"{\"version\":1", "is not JSON (at byte"},
+           {R"({"version":2,"status":[],"goals":[]})", "protocol version `2`"},
+           {R"({"status":[],"goals":[]})", "has no `version`"},
+           {R"([1,2])", "must be a JSON object"},
+           {R"({"version":1,"status":{},"goals":[]})", "`status` must be"},
+           {R"({"version":1,"status":["!have_map"],"goals":[]})", "is not a flag name"},
+           {R"({"version":1,"status":[],"goals":["nowhere"]})", "unknown flag `nowhere`"},
+           {std::string(100, '[') + std::string(100, ']'), "nests deeper"},
+       }) {
+    CAPTURE(line);
+    std::string reply = answer(line);
+    CHECK(reply.find("\"error\":") != std::string::npos);
+    CHECK(reply.find(expected) != std::string::npos);
+    CHECK(reply.find("json.exception") == std::string::npos);
+  }
+  FixedPlanner failing(std::nullopt);
+  CHECK(remote::answerRequest(f.program, failing, random,
+                              R"({"version":1,"status":[],"goals":["at_goal"]})") ==
+        R"({"error":"the planner `fixed` failed: out of \\x1B[31mideas\\xFF","version":1})");
+}
+
+TEST_CASE("text from outside is escaped") {
+  CHECK(remote::escapeText("plain é") == "plain é");
+  CHECK(remote::escapeText("a\x1b[2Jb\n\\") == "a\\x1B[2Jb\\x0A\\");
+  CHECK(remote::escapeText("\xff\xc3(\xe2\x80\xae") == "\\xFF\\xC3(\\u{202E}");
+  CHECK(remote::escapeText("\xed\xa0\x80") == "\\xED\\xA0\\x80");  // a surrogate
+  CHECK(remote::escapeText(std::string(500, 'x'), 10) == std::string(10, 'x') + "...");
+  CHECK(remote::validUtf8("ok é"));
+  CHECK_FALSE(remote::validUtf8("\xc0\xaf"));  // overlong
+}
+
+TEST_CASE("remote:HOST:PORT takes ports from 1 to 65535 only") {
+  Fixture f;
+  for (const char* address : {"127.0.0.1:99999", "127.0.0.1:0", "127.0.0.1:http",
+                              "127.0.0.1:", "127.0.0.1:-5", ":7411", "::1:7411"}) {
+    CAPTURE(address);
+    CHECK_THROWS_AS(remote::makeRemotePlanner(address, f.program), std::invalid_argument);
+  }
+  CHECK_THROWS_WITH(remote::makeRemotePlanner("127.0.0.1:65536", f.program),
+                    doctest::Contains("from 1 to 65535"));
+  CHECK(remote::makeRemotePlanner("localhost:65535", f.program)->name() ==
+        "remote:localhost:65535");
+  CHECK(remote::makeRemotePlanner("[::1]:1", f.program)->name() == "remote:[::1]:1");
+}
+
+TEST_CASE("the remote planner checks the server's choice as a local one and says what was wrong") {
+  Fixture f;
+  f.set("have_map");
+  runtime::Random random(0);
+  struct Case {
+    const char* serverChooses;
+    const char* note;
+  };
+  for (const Case& c : {
+           Case{"drive_there", "named `drive_there`, whose initial `path_found` does not hold"},
+           Case{"make_map", "named `make_map`, whose final already holds"},
+       }) {
+    CAPTURE(c.serverChooses);
+    FixedPlanner fixed(macroNamed(f, c.serverChooses));
+    Serving serving(f.program, fixed);
+    auto remote = remote::makeRemotePlanner(serving.address(), f.program, 2000);
+    auto choice = remote->choose(f.request({{f.flag("at_goal"), true}}), random);
+    REQUIRE(choice);
+    CHECK(choice->strategy == "marie2001");
+    CHECK(choice->note ==
+          "remote:" + serving.address() + " " + c.note + "; chose locally with marie2001");
+  }
+  // The no-recursion rule: a macro with an instance among the node's ancestors.
+  FixedPlanner fixed(macroNamed(f, "find_path"));
+  Serving serving(f.program, fixed);
+  auto remote = remote::makeRemotePlanner(serving.address(), f.program, 2000);
+  PlanRequest excluded = f.request({{f.flag("path_found"), true}});
+  excluded.excluded[macroNamed(f, "find_path")] = true;
+  auto choice = remote->choose(excluded, random);
+  CHECK(
+      (!choice || choice->note.find("named `find_path`, which is excluded") != std::string::npos));
+  // An allowed choice is taken as the server's.
+  choice = remote->choose(f.request({{f.flag("path_found"), true}}), random);
+  REQUIRE(choice);
+  CHECK(choice->step == PlanStep::Remote);
+  CHECK(choice->note.empty());
+}
+
+TEST_CASE("the remote planner keeps the text of a server's error, escaped") {
+  Fixture f;
+  FixedPlanner failing(std::nullopt);
+  Serving serving(f.program, failing);
+  auto remote = remote::makeRemotePlanner(serving.address(), f.program, 2000);
+  runtime::Random random(0);
+  auto choice = remote->choose(f.request({{f.flag("tidy"), true}}), random);
+  REQUIRE(choice);
+  CHECK(f.nameOf(choice->macro) == "tidy_up");
+  CHECK(choice->note == "remote:" + serving.address() +
+                            " answered with an error: the planner `fixed` failed: out of "
+                            "\\x1B[31mideas\\xFF; chose locally with marie2001");
+}
+
+TEST_CASE("the server answers one client while another holds its connection idle") {
+  Fixture f;
+  f.set("have_map");
+  auto first = runtime::makePlanner("first", f.program);
+  Serving serving(f.program, *first);
+  int idle = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(serving.port.load()));
+  ::inet_pton(AF_INET, "127.0.0.1", &address.sin_addr);
+  REQUIRE(::connect(idle, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // accepted before the client asks
+  auto remote = remote::makeRemotePlanner(serving.address(), f.program, 2000);
+  runtime::Random random(0);
+  auto choice = remote->choose(f.request({{f.flag("at_goal"), true}}), random);
+  REQUIRE(choice);
+  CHECK(choice->step == PlanStep::Remote);
+  CHECK(choice->note.empty());
+  ::close(idle);
 }
