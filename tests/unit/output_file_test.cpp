@@ -3,6 +3,8 @@
 // trace writer that says when it could not write.
 #include <doctest/doctest.h>
 
+#include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,8 +14,6 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include <csignal>
 
 #include "diagnostics/output_file.hpp"
 #include "runtime/trace.hpp"
