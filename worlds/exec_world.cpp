@@ -47,6 +47,9 @@ using Clock = std::chrono::steady_clock;
 constexpr std::size_t kQuotedLineBytes = 200;
 // How often a wait on the world looks at the interrupt.
 constexpr int kInterruptPollMs = 100;
+// The grace of a world whose answer a stop request cut short: it is silent
+// already, and the user asked for a prompt end.
+constexpr Millis kInterruptedGraceMs = 200;
 // Each world process's environment carries `MARIE_WORLD_TOKEN=<our pid>-<n>`,
 // so that its descendants can be found even after they left its group.
 constexpr std::string_view kTokenVariable = "MARIE_WORLD_TOKEN=";
@@ -661,12 +664,14 @@ class ExecWorld final : public World {
   // how it ended ("exited with status 3"), or "" when no process ran.
   std::string stopProcess(bool orderly) {
     if (pid_ < 0) return {};
-    const Clock::time_point graceEnd = after(options_.exitGraceMs);
+    const Millis graceMs =
+        interrupted_ ? std::min(options_.exitGraceMs, kInterruptedGraceMs) : options_.exitGraceMs;
+    const Clock::time_point graceEnd = after(graceMs);
     const std::string halt = Json({{"type", "halt"}}).dump() + "\n";
     if (orderly && failure_.empty() && !interrupted_) {
       try {
-        writeLine(halt, "halt", graceEnd, options_.exitGraceMs);
-        readAnswer("halt", Answer::Halt, graceEnd, options_.exitGraceMs);
+        writeLine(halt, "halt", graceEnd, graceMs);
+        readAnswer("halt", Answer::Halt, graceEnd, graceMs);
       } catch (const WorldError&) {
         return {};  // fail() has stopped the process and recorded why
       } catch (const Interrupted&) {
@@ -685,7 +690,7 @@ class ExecWorld final : public World {
     } else if (how.empty()) {
       if (orderly) {
         warn(fmt::format("world process `{}` did not exit within {} of `halt`; sending it SIGTERM",
-                         command_, seconds(options_.exitGraceMs)));
+                         command_, seconds(graceMs)));
       }
       ::kill(-pid_, SIGTERM);
       // The shell leading the group may die of SIGTERM while the world ignores it.
