@@ -86,3 +86,9 @@ marie_fuzzer_corpus(world_parse_fuzzer world_corpus ${world_seeds})
 marie_fuzzer(exec_world_line_fuzzer marie_worlds)
 file(GLOB exec_world_seeds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/seeds/exec_world/*)
 marie_fuzzer_corpus(exec_world_line_fuzzer exec_world_corpus ${exec_world_seeds})
+
+# The planner service's request lines, answered as `marie planner serve`
+# answers them, seeded with requests of the quick start's delivery plan.
+marie_fuzzer(planner_request_fuzzer marie_remote marie_compiler nlohmann_json::nlohmann_json)
+file(GLOB planner_request_seeds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/seeds/planner_request/*)
+marie_fuzzer_corpus(planner_request_fuzzer planner_request_corpus ${planner_request_seeds})

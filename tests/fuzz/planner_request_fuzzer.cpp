@@ -58,14 +58,17 @@ struct Service {
   std::unique_ptr<remote::RequestAnswerer> answerer;
 };
 
-// One line of the protocol: a JSON object, UTF-8, no newline, an answer or an error.
-void checkAnswer(const std::string& answer) {
+// One line of the protocol: a JSON object, UTF-8, no newline, an answer or an
+// error. An error may quote the request (an unknown flag's name), so the JSON
+// library's wording is a finding only when the request does not carry it.
+void checkAnswer(const std::string& answer, std::string_view request) {
   require(answer.size() >= 2 && answer.front() == '{' && answer.back() == '}');
   require(answer.find('\n') == std::string::npos);
   require(remote::validUtf8(answer));
   require(answer.find("\"error\":") != std::string::npos ||
           answer.find("\"macro\":") != std::string::npos);
-  require(answer.find("json.exception") == std::string::npos);
+  require(request.find("json.exception") != std::string_view::npos ||
+          answer.find("json.exception") == std::string::npos);
 }
 
 void checkEscaped(std::string_view text) {
@@ -85,7 +88,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::size_t end = input.find('\n', start);
     if (end == std::string_view::npos) end = input.size();
     std::string_view line = input.substr(start, end - start);
-    checkAnswer(service.answerer->answer(line, random));
+    checkAnswer(service.answerer->answer(line, random), line);
     start = end + 1;
   }
   checkEscaped(input);
