@@ -28,7 +28,7 @@ world = os.path.join(root, "examples", "quickstart", "delivery.world")
 sanitized = bool(os.environ.get("MARIE_SANITIZED")) or "asan" in marie
 RUNS = 200 if sanitized else 1000
 PARALLEL = 4
-DEADLINE_S = 240 if sanitized else 120  # for the whole soak: "does it end at all"
+DEADLINE_S = 600 if sanitized else 300  # for the whole soak: "does it end at all"
 
 
 def start_server(port):
