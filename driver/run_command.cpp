@@ -171,9 +171,7 @@ class RunOutputs {
       // SIGPIPE, raised by the write to a closed pipe, has asked already.
       if (CatchStopSignals::interrupt().requested()) return;
       stopped_ = true;
-      // The stop request is the one the executor polls each tick; it is written
-      // by signal handlers, so it is no const object. 0: a stop that is no signal.
-      const_cast<runtime::Interrupt&>(CatchStopSignals::interrupt()).request(0);
+      CatchStopSignals::requestStop(runtime::Interrupt::kOutputFailed);
     }
     bool stopped() const { return stopped_; }
 
@@ -210,8 +208,8 @@ ExitStatus runInterruptible(const ir::Program& program, runtime::World& world,
     worlds::reapLeftoverChildren();
   }  // the signals have their own dispositions again
   const runtime::Interrupt& interrupt = CatchStopSignals::interrupt();
-  // Signal 0 is a stop that is no signal: the run's own status.
-  if (interrupt.signal.load() == 0 || status == ExitStatus::WorldError) return status;
+  // A stop that is no signal (a failed output) keeps the run's own status.
+  if (interrupt.signal.load() <= 0 || status == ExitStatus::WorldError) return status;
   // The reader of standard output has gone: what is still written there is lost, quietly.
   if (interrupt.signal.load() == SIGPIPE) std::signal(SIGPIPE, SIG_IGN);
   return static_cast<ExitStatus>(CatchStopSignals::exitCode());

@@ -164,9 +164,13 @@ const runtime::Interrupt& CatchStopSignals::interrupt() {
   return stopRequest;
 }
 
+void CatchStopSignals::requestStop(int reason) {
+  stopRequest.request(reason);
+}
+
 int CatchStopSignals::exitCode() {
   int number = stopRequest.signal.load();
-  return number == 0 ? driver::exitCode(ExitStatus::Ok) : signalExitCode(number);
+  return number <= 0 ? driver::exitCode(ExitStatus::Ok) : signalExitCode(number);
 }
 
 std::string CatchStopSignals::describe() {

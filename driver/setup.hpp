@@ -86,6 +86,9 @@ class CatchStopSignals {
   CatchStopSignals& operator=(const CatchStopSignals&) = delete;
 
   static const runtime::Interrupt& interrupt();
+  // Asks the run to stop as a signal would, for a reason that is no signal
+  // (runtime::Interrupt::kOutputFailed); does not change the exit status.
+  static void requestStop(int reason);
   // 128 + the number of the signal that stopped the run (130 for Ctrl-C).
   static int exitCode();
   // How a message names the stop: "interrupted", "terminated (SIGTERM)".

@@ -701,7 +701,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     for (const Goal& g : request.goals) texts.push_back(literalText(g.flag, g.value));
     return texts;
   };
-  auto replanFailed = [&](const char* why) {
+  auto replanFailed = [&](const char* why, std::string note = {}) {
     if (trace_ == nullptr) return;
     TraceEvent event;
     event.kind = EventKind::ReplanFailed;
@@ -710,6 +710,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.depth = nodes_[n].depth;
     event.goals = goalTexts();
     event.why = why;
+    event.note = std::move(note);
     trace_->event(event);
   };
   if (nodes_[n].replans >= ir.maxReplans || missionReplans_ >= options_.maxReplans) {
@@ -733,7 +734,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
   plannerSeconds_ +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
   if (!choice) {
-    replanFailed("no_macro");
+    replanFailed("no_macro", planner_.noteOfNoChoice());
     return kNone;
   }
   ++nodes_[n].replans;
@@ -897,6 +898,8 @@ const char* interruptReason(int number) {
       return "hangup";
     case SIGPIPE:
       return "broken_pipe";
+    case Interrupt::kOutputFailed:
+      return "output_error";
     default:
       return "interrupted";
   }

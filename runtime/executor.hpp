@@ -20,6 +20,9 @@ namespace marie::runtime {
 // number for a stop that is no signal) and how many requests arrived. A second
 // request asks to end at once, without waiting on the world.
 struct Interrupt {
+  // A stop that is no signal: an output of the run could not be written.
+  static constexpr int kOutputFailed = -1;
+
   std::atomic<int> signal{0};
   std::atomic<int> count{0};
 
@@ -36,7 +39,7 @@ struct Interrupt {
 // The `reason` of the `mission` event of a run cut by signal `number`
 // (docs/runtime.md): `interrupted` for SIGINT (and any number that is not one
 // of these), `terminated` for SIGTERM, `hangup` for SIGHUP, `broken_pipe` for
-// SIGPIPE.
+// SIGPIPE, `output_error` for Interrupt::kOutputFailed.
 const char* interruptReason(int number);
 
 struct RunOptions {

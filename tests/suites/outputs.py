@@ -101,6 +101,8 @@ def case_trace_cut_by_file_size_limit(marie):
         lines, all_lines = cut.stdout.splitlines(), whole.stdout.splitlines()
         check(lines and "mission failed" in lines[-1],
               f"the live view does not end the mission: {lines[-1:]}")
+        check("(output_error)" in lines[-1],
+              f"the mission's reason is not the failed output: {lines[-1:]}")
         check(len(lines) < len(all_lines) // 2,
               f"the run went on: {len(lines)} of {len(all_lines)} lines of the live view")
     return (f"a trace of {size} bytes cut at {limit}: exit 4, the run stopped after "
