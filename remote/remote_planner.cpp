@@ -136,6 +136,7 @@ class RemotePlanner : public runtime::Planner {
 
   std::optional<runtime::PlanChoice> choose(const runtime::PlanRequest& request,
                                             runtime::Random& random) override {
+    noteOfNoChoice_.clear();
     std::string line;
     try {
       line = exchange(host_, port_, encodeRequest(library_.program(), request), timeoutMs_);
@@ -207,15 +208,20 @@ class RemotePlanner : public runtime::Planner {
     if (choice) {
       choice->strategy = fallback_->name();
       choice->note = name() + " " + why + "; chose locally with " + fallback_->name();
+    } else {
+      noteOfNoChoice_ = name() + " " + why + "; " + fallback_->name() + " found no macro either";
     }
     return choice;
   }
+
+  std::string noteOfNoChoice() const override { return noteOfNoChoice_; }
 
   std::string host_, port_;
   runtime::MacroLibrary library_;
   std::unique_ptr<runtime::Planner> fallback_;
   int timeoutMs_;
   std::unordered_map<std::string, ir::MacroId> macros_;
+  std::string noteOfNoChoice_;
 };
 
 }  // namespace

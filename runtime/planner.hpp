@@ -48,6 +48,9 @@ class Planner {
   // The strategy's name for the trace (`marie2001`, `first`, ...).
   virtual std::string name() const = 0;
   virtual std::optional<PlanChoice> choose(const PlanRequest& request, Random& random) = 0;
+  // After a choose() that found no macro: why, for the trace, when there is
+  // more to say than that none was usable (a remote server's failure).
+  virtual std::string noteOfNoChoice() const { return {}; }
 };
 
 // The macros of a program with what the strategies ask of them; built once per run.

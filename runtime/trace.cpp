@@ -55,6 +55,7 @@ std::string JsonTraceWriter::toJson(const TraceEvent& e) {
       j["node"] = e.node;
       j["goals"] = e.goals;
       j["why"] = e.why;
+      if (!e.note.empty()) j["note"] = e.note;
       break;
     case EventKind::Flag:
       j["flag"] = e.flag;

@@ -38,12 +38,12 @@ struct TraceEvent {
   std::string macro;               // Replan
   std::string step;                // Replan: goal, regression, random, remote
   std::string strategy;            // Replan
-  std::string note;                // Replan: why a fallback chose (remote planner timeouts)
-  std::string why;                 // ReplanFailed: no_macro, budget
-  std::string flag;                // Flag
-  bool value = false;              // Flag
-  std::string by;                  // Flag: a node path, or `world`
-  bool success = false;            // Mission
+  std::string note;      // Replan, ReplanFailed: what a remote planner did, when it failed
+  std::string why;       // ReplanFailed: no_macro, budget
+  std::string flag;      // Flag
+  bool value = false;    // Flag
+  std::string by;        // Flag: a node path, or `world`
+  bool success = false;  // Mission
   std::vector<std::pair<std::string, bool>> flags;  // Mission: every flag's final value
   int replans = 0;                                  // Mission
   int depth = 0;                                    // tree depth of `node` (for the live view)

@@ -414,6 +414,27 @@ def client_checks(tmp):
         check(f"remote answer with {what}: no raw control character reaches the terminal",
               not any(ord(c) < 32 and c not in "\n\t" for c in shown), repr(shown[:200]))
 
+    # When the local fallback finds no macro either, the note is on the failure.
+    lone = os.path.join(tmp, "lone.plan")
+    with open(lone, "w") as f:
+        f.write("flags { ready, done }\noperation go();\n"
+                "macro finish { initial: ready; final: done; simple go() { turn_on: done; } }\n"
+                "mission m { final: done; simple go(); }\n")
+    server = FakeServer(b'{"version":1,"error":"out of service"}')
+    trace = os.path.join(tmp, "lone.jsonl")
+    strategy = f"remote:127.0.0.1:{server.port}"
+    try:
+        proc = subprocess.run([marie, "run", lone, "--planner", strategy, "--trace", trace,
+                               "--quiet"], capture_output=True, timeout=60)
+    finally:
+        server.close()
+    events = [json.loads(line) for line in open(trace, encoding="utf-8")]
+    failed = [e for e in events if e["event"] == "replan_failed"]
+    check("a remote error with no local macro either: the failure's note says so",
+          proc.returncode == 1 and failed != [] and failed[0].get("note") ==
+          f"{strategy} answered with an error: out of service; marie2001 found no macro either",
+          repr(failed[:1]))
+
     for port in ["99999", "0", "http", "-1", ""]:
         proc = subprocess.run([marie, "run", plan, "--world", world,
                                "--planner", f"remote:127.0.0.1:{port}", "--quiet"],
