@@ -27,6 +27,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using wire::Json;
+using wire::Socket;
 
 constexpr int kStopCheckMs = 100;         // the longest poll(), so that `stop` is seen in time
 constexpr std::size_t kReadChunk = 4096;  // read per connection per round: fair to the others
@@ -40,25 +41,6 @@ constexpr int kClosingGraceMs = 1000;
 // does not read its answers is held back after a few hundred of them rather
 // than after megabytes of work for the server.
 constexpr int kSendBufferBytes = 32 * 1024;
-
-class Socket {
- public:
-  explicit Socket(int fd = -1) : fd_(fd) {}
-  Socket(Socket&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
-  Socket& operator=(Socket&& other) noexcept {
-    std::swap(fd_, other.fd_);
-    return *this;
-  }
-  Socket(const Socket&) = delete;
-  Socket& operator=(const Socket&) = delete;
-  ~Socket() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  int fd() const { return fd_; }
-
- private:
-  int fd_;
-};
 
 std::string errorLine(const std::string& message) {
   return Json{{"version", kProtocolVersion}, {"error", message}}.dump() + "\n";

@@ -23,26 +23,11 @@
 namespace marie::remote {
 namespace {
 
+using wire::Socket;
+
 bool bit(const std::uint64_t* words, ir::FlagId f) {
   return (words[f / 64] >> (f % 64)) & 1u;
 }
-
-class Socket {
- public:
-  explicit Socket(int fd = -1) : fd_(fd) {}
-  Socket(Socket&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
-  Socket& operator=(Socket&& other) noexcept {
-    std::swap(fd_, other.fd_);
-    return *this;
-  }
-  ~Socket() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  int fd() const { return fd_; }
-
- private:
-  int fd_;
-};
 
 // Waits until fd is ready for `events` or the deadline passes.
 bool waitFor(int fd, short events, std::chrono::steady_clock::time_point deadline) {
