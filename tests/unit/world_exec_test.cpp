@@ -258,7 +258,12 @@ TEST_CASE("exec world: a world that hangs, or never ends its answer, is stopped 
       took = std::chrono::steady_clock::now() - began;
     }
     CAPTURE(message);
-    CHECK(contains(message, "did not answer `tick` within 0.3 s at t = 0.1 s"));
+    // A flood is cut by the timeout or, on a fast machine, by the bound on
+    // an answer's events first ("an answer has a bound on its events").
+    CHECK(
+        (contains(message, "did not answer `tick` within 0.3 s at t = 0.1 s") ||
+         (std::string(mode) == "flood" &&
+          contains(message, "wrote more than 10000 events in its answer to `tick` at t = 0.1 s"))));
     CHECK(
         contains(message, std::string(mode) == "hang"
                               ? "line 3: {\"type\": \"done\"}"
