@@ -58,6 +58,10 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
                                    "`or` nodes");
         }
         checkCount(clause, "max_retries", diags);
+        // The count gates every try, the first included: 0 would run nothing.
+        if (isOr && clause.value.kind == ast::Value::Kind::Int && clause.value.integer == 0) {
+          diags.zero_retries(clause.value.span);
+        }
         break;
       case ast::ClauseKind::Concurrency:
         if (!isAction) {
