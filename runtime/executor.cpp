@@ -784,6 +784,11 @@ void Executor::settle(Millis now) {
       }
       propagate(n);
     }
+    if (!running(root_)) return;
+    // A timeout is judged only once the world has reported everything that
+    // finished at `now`: an operation started by what just happened may end
+    // at this very instant, and must not lose to its own `timeout: 0 s`.
+    if (happened) continue;
 
     while (!deadlines_.empty() && deadlines_.top().at <= now) {
       Deadline due = deadlines_.top();
