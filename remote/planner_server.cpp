@@ -86,6 +86,8 @@ class Server {
   void answerLines(Connection& c, Clock::time_point now);
   void queue(Connection& c, const std::string& line, Clock::time_point now);
   void closeAfter(Connection& c, const std::string& line, Clock::time_point now);
+  // A request line over --max-request: an error line, then the connection closes.
+  void refuseLongRequest(Connection& c, Clock::time_point now);
   void expire(Connection& c);
   std::size_t serving() const { return connections_.size() - closingCount(); }
   std::size_t closingCount() const {
@@ -240,10 +242,7 @@ void Server::answerLines(Connection& c, Clock::time_point now) {
     start = end + 1;
     if (line.size() > options_.maxRequestBytes) {
       start = c.input.size();
-      closeAfter(c,
-                 errorLine("the request is longer than the limit of " +
-                           std::to_string(options_.maxRequestBytes) + " bytes"),
-                 now);
+      refuseLongRequest(c, now);
       break;
     }
     if (line.find_first_not_of(" \t") == std::string_view::npos) continue;  // a blank line
@@ -252,13 +251,16 @@ void Server::answerLines(Connection& c, Clock::time_point now) {
   c.input.erase(0, start);
   if (!c.closing && c.input.find('\n') == std::string::npos &&
       c.input.size() > options_.maxRequestBytes) {
-    c.input.clear();
-    closeAfter(c,
-               errorLine("the request is longer than the limit of " +
-                         std::to_string(options_.maxRequestBytes) + " bytes"),
-               now);
+    refuseLongRequest(c, now);
   }
   if (c.input.empty() && c.input.capacity() > kReadChunk) c.input.shrink_to_fit();
+}
+
+void Server::refuseLongRequest(Connection& c, Clock::time_point now) {
+  closeAfter(c,
+             errorLine("the request is longer than the limit of " +
+                       std::to_string(options_.maxRequestBytes) + " bytes"),
+             now);
 }
 
 void Server::queue(Connection& c, const std::string& line, Clock::time_point now) {
