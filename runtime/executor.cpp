@@ -762,12 +762,16 @@ std::uint32_t Executor::replan(std::uint32_t n) {
 // operations, timeouts, and the work they start that takes no time.
 void Executor::settle(Millis now) {
   for (;;) {
+    // A mission that is over asks the world nothing more: what it still had
+    // pending is dropped when it is halted (docs/worlds.md).
+    if (!running(root_)) return;
     bool happened = false;
     sensorBuffer_.clear();
     world_.sensorChanges(now, sensorBuffer_);
     for (const SensorChange& change : sensorBuffer_) setFlag(change.flag, change.value, kNone);
     happened |= !sensorBuffer_.empty();
     checkDuring();
+    if (!running(root_)) return;
 
     finishedBuffer_.clear();
     world_.finished(now, finishedBuffer_);
@@ -798,7 +802,7 @@ void Executor::settle(Millis now) {
       fail(due.node, "timeout");
       propagate(due.node);
     }
-    if (!happened || !running(root_)) return;
+    if (!happened) return;
   }
 }
 
