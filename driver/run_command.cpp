@@ -166,16 +166,20 @@ class RunOutputs {
   class StopWhenBlind : public marie::TraceSink {
    public:
     explicit StopWhenBlind(const RunOutputs& outputs) : outputs_(outputs) {}
-    void event(const marie::TraceEvent&) override {
+    void event(const marie::TraceEvent&) override { stopIfBlind(); }
+    // The trace is written at the end of each tick: that is when it fails.
+    void flush() override { stopIfBlind(); }
+    bool stopped() const { return stopped_; }
+
+   private:
+    void stopIfBlind() {
       if (stopped_ || !outputs_.failed()) return;
       // SIGPIPE, raised by the write to a closed pipe, has asked already.
       if (CatchStopSignals::interrupt().requested()) return;
       stopped_ = true;
       CatchStopSignals::requestStop(runtime::Interrupt::kOutputFailed);
     }
-    bool stopped() const { return stopped_; }
 
-   private:
     const RunOutputs& outputs_;
     bool stopped_ = false;
   };

@@ -84,6 +84,7 @@ class Executor {
   bool missionRunning() const { return running(root_); }
   Millis now() const { return now_; }
   const std::uint64_t* status() const { return status_.data(); }
+  void flushTrace();
 
  private:
   // --- conditions
@@ -842,6 +843,12 @@ void Executor::tick(Millis now) {
   settle(now_);
 }
 
+// The trace is written out at the end of each tick, and before a world error
+// goes up, so that every event is on disk by the end of its tick.
+void Executor::flushTrace() {
+  if (trace_ != nullptr) trace_->flush();
+}
+
 RunResult Executor::end(const char* cutReason) {
   if (cutReason != nullptr) cut();
   world_.halt();
@@ -866,6 +873,7 @@ RunResult Executor::end(const char* cutReason) {
     }
     trace_->event(event);
   }
+  flushTrace();
   return result;
 }
 
@@ -876,11 +884,23 @@ MissionRun::MissionRun(const ir::Program& program, World& world, Planner& planne
 MissionRun::~MissionRun() = default;
 
 void MissionRun::begin() {
-  executor_->begin();
+  try {
+    executor_->begin();
+  } catch (...) {
+    executor_->flushTrace();
+    throw;
+  }
+  executor_->flushTrace();
 }
 
 void MissionRun::tick(Millis now) {
-  executor_->tick(now);
+  try {
+    executor_->tick(now);
+  } catch (...) {
+    executor_->flushTrace();
+    throw;
+  }
+  executor_->flushTrace();
 }
 
 bool MissionRun::running() const {
@@ -896,7 +916,12 @@ const std::uint64_t* MissionRun::status() const {
 }
 
 RunResult MissionRun::end(const char* cutReason) {
-  return executor_->end(cutReason);
+  try {
+    return executor_->end(cutReason);
+  } catch (...) {
+    executor_->flushTrace();
+    throw;
+  }
 }
 
 const char* interruptReason(int number) {

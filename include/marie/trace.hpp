@@ -53,18 +53,30 @@ class TraceSink {
  public:
   virtual ~TraceSink() = default;
   virtual void event(const TraceEvent& event) = 0;
+  // The end of a tick (and of the mission, and the moment before a world
+  // error goes up): a sink that buffers writes out what it holds.
+  virtual void flush() {}
 };
 
-// One JSON object per line, flushed line by line so that the file is complete
-// up to the last event even when the run is interrupted. A line that cannot
-// be written (a full disk, a closed pipe) is remembered and nothing more is
-// written: the host asks failed() after each tick, or at the end, and stops.
+// One JSON object per line. Lines are buffered within a tick and written out
+// at every flush(), so that the file is complete up to the last tick even when
+// the run is interrupted (and at most 1 MiB is held in between). A line that
+// cannot be written (a full disk, a closed pipe) is remembered and nothing
+// more is written: the host asks failed() after each tick, or at the end, and
+// stops.
 class JsonTraceWriter : public TraceSink {
  public:
   explicit JsonTraceWriter(std::FILE* out) : out_(out) {}
+  ~JsonTraceWriter() override;
+  JsonTraceWriter(const JsonTraceWriter&) = delete;
+  JsonTraceWriter& operator=(const JsonTraceWriter&) = delete;
+
   void event(const TraceEvent& event) override;
+  void flush() override;
   // The event as one JSON object, without the line break.
   static std::string toJson(const TraceEvent& event);
+  // The same, appended to `out`.
+  static void appendJson(std::string& out, const TraceEvent& event);
 
   // Whether a write failed; error() is its errno value (EIO when the stream
   // did not say).
@@ -73,6 +85,7 @@ class JsonTraceWriter : public TraceSink {
 
  private:
   std::FILE* out_;
+  std::string pending_;  // lines not yet written
   int error_ = 0;
 };
 
@@ -89,6 +102,9 @@ class TraceFanout : public TraceSink {
   void add(TraceSink* sink) { sinks_.push_back(sink); }
   void event(const TraceEvent& event) override {
     for (TraceSink* sink : sinks_) sink->event(event);
+  }
+  void flush() override {
+    for (TraceSink* sink : sinks_) sink->flush();
   }
   bool empty() const { return sinks_.empty(); }
 

@@ -140,7 +140,11 @@ TEST_CASE("JsonTraceWriter: a failed write is remembered, and nothing more is wr
   event.node = "m";
   CHECK_FALSE(writer.failed());
   writer.event(event);
+  writer.flush();  // the end of the tick, when the lines are written
   CHECK(writer.failed());
+  CHECK(writer.error() == ENOSPC);
+  writer.event(event);
+  writer.flush();
   CHECK(writer.error() == ENOSPC);
   std::fclose(full);
 }

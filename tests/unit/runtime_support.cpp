@@ -61,8 +61,10 @@ class JsonCollector : public marie::TraceSink {
     json += marie::JsonTraceWriter::toJson(e);
     json += '\n';
   }
+  void flush() override { flushedAt.push_back(events.size()); }
   std::vector<marie::TraceEvent> events;
   std::string json;
+  std::vector<std::size_t> flushedAt;
 };
 
 }  // namespace
@@ -102,6 +104,7 @@ InlineRun runInline(const std::string& plan, const InlineOptions& options) {
   out.result = runtime::runMission(program, *world, *planner, options.run, &sink);
   out.trace = sink.events;
   out.json = sink.json;
+  out.flushedAt = sink.flushedAt;
   for (const marie::TraceEvent& e : sink.events) {
     if (e.kind != marie::EventKind::Flag) out.events.push_back(describe(e));
   }

@@ -18,7 +18,8 @@ struct InlineRun {
   runtime::RunResult result;
   std::vector<std::string> events;  // `start m`, `failure m/x during`, `replan m mac goal`...
   std::vector<marie::TraceEvent> trace;
-  std::string json;  // the JSON-lines trace
+  std::string json;                    // the JSON-lines trace
+  std::vector<std::size_t> flushedAt;  // at each flush of the sink, the events so far
 };
 
 struct InlineOptions {
