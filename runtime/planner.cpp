@@ -4,6 +4,7 @@
 #include "runtime/planner.hpp"
 
 #include <algorithm>
+#include <iterator>
 #include <stdexcept>
 
 namespace marie::runtime {
@@ -34,11 +35,35 @@ std::uint32_t literalIndex(ir::FlagId flag, bool value) {
 }  // namespace
 
 MacroLibrary::MacroLibrary(const ir::Program& program) : program_(program) {
+  const std::uint32_t words = program.flagWords;
+  const std::size_t macros = program.macros.size();
   achievers_.resize(program.flags.size() * 2);
-  for (ir::MacroId m = 0; m < program.macros.size(); ++m) {
-    program.forEachLiteral(
-        program.nodes[program.macros[m].root].final,
-        [&](ir::FlagId flag, bool value) { achievers_[literalIndex(flag, value)].push_back(m); });
+  requiring_.resize(program.flags.size() * 2);
+  preTrue_.assign(macros * words, 0);
+  preFalse_.assign(macros * words, 0);
+  finalTrue_.assign(macros * words, 0);
+  finalFalse_.assign(macros * words, 0);
+  finalEmpty_.assign(macros, 0);
+  for (ir::MacroId m = 0; m < macros; ++m) {
+    const ir::Node& root = program.nodes[program.macros[m].root];
+    for (std::uint32_t w = 0; w < words; ++w) {
+      preTrue_[m * words + w] =
+          program.mustTrue(root.initial)[w] | program.mustTrue(root.during)[w];
+      preFalse_[m * words + w] =
+          program.mustFalse(root.initial)[w] | program.mustFalse(root.during)[w];
+      finalTrue_[m * words + w] = program.mustTrue(root.final)[w];
+      finalFalse_[m * words + w] = program.mustFalse(root.final)[w];
+    }
+    finalEmpty_[m] = program.empty(root.final) ? 1 : 0;
+    program.forEachLiteral(root.final, [&](ir::FlagId flag, bool value) {
+      achievers_[literalIndex(flag, value)].push_back(m);
+    });
+    for (std::uint32_t w = 0; w < words; ++w) {
+      for (std::uint64_t bits = preTrue_[m * words + w]; bits != 0; bits &= bits - 1)
+        requiring_[literalIndex(w * 64 + __builtin_ctzll(bits), true)].push_back(m);
+      for (std::uint64_t bits = preFalse_[m * words + w]; bits != 0; bits &= bits - 1)
+        requiring_[literalIndex(w * 64 + __builtin_ctzll(bits), false)].push_back(m);
+    }
   }
 }
 
@@ -46,56 +71,161 @@ const std::vector<ir::MacroId>& MacroLibrary::achievers(const Goal& goal) const 
   return achievers_[literalIndex(goal.flag, goal.value)];
 }
 
-bool MacroLibrary::allowed(ir::MacroId macro, const PlanRequest& request) const {
-  const ir::Node& root = program_.nodes[program_.macros[macro].root];
-  if (!program_.holds(root.initial, request.status) || !program_.holds(root.during, request.status))
-    return false;
+const std::vector<ir::MacroId>& MacroLibrary::requiring(const Goal& literal) const {
+  return requiring_[literalIndex(literal.flag, literal.value)];
+}
+
+bool MacroLibrary::contextHolds(const ir::Program& program, const PlanRequest& request) {
   const std::uint64_t* t = request.duringMustTrue;
   const std::uint64_t* f = request.duringMustFalse;
-  for (std::uint32_t w = 0; w < program_.flagWords; ++w) {
+  for (std::uint32_t w = 0; w < program.flagWords; ++w) {
     if ((request.status[w] & t[w]) != t[w] || (request.status[w] & f[w]) != 0) return false;
   }
   return true;
 }
 
+bool MacroLibrary::preconditionsHold(ir::MacroId macro, const std::uint64_t* status) const {
+  const std::uint64_t* t = row(preTrue_, macro);
+  const std::uint64_t* f = row(preFalse_, macro);
+  for (std::uint32_t w = 0; w < program_.flagWords; ++w) {
+    if ((status[w] & t[w]) != t[w] || (status[w] & f[w]) != 0) return false;
+  }
+  return true;
+}
+
+bool MacroLibrary::allowed(ir::MacroId macro, const PlanRequest& request) const {
+  return preconditionsHold(macro, request.status) && contextHolds(program_, request);
+}
+
 bool MacroLibrary::finalHolds(ir::MacroId macro, const std::uint64_t* status) const {
-  const ir::Node& root = program_.nodes[program_.macros[macro].root];
-  return !program_.empty(root.final) && program_.holds(root.final, status);
+  return !finalEmpty_[macro] && unmetFinalCount(macro, status) == 0;
 }
 
 bool MacroLibrary::usable(ir::MacroId macro, const PlanRequest& request) const {
   return !request.excluded[macro] && !finalHolds(macro, request.status) && allowed(macro, request);
 }
 
+std::uint32_t MacroLibrary::unmetPreconditionCount(ir::MacroId macro,
+                                                   const std::uint64_t* status) const {
+  const std::uint64_t* t = row(preTrue_, macro);
+  const std::uint64_t* f = row(preFalse_, macro);
+  std::uint32_t unmet = 0;
+  for (std::uint32_t w = 0; w < program_.flagWords; ++w)
+    unmet +=
+        static_cast<std::uint32_t>(__builtin_popcountll((t[w] & ~status[w]) | (f[w] & status[w])));
+  return unmet;
+}
+
+std::uint32_t MacroLibrary::unmetFinalCount(ir::MacroId macro, const std::uint64_t* status) const {
+  const std::uint64_t* t = row(finalTrue_, macro);
+  const std::uint64_t* f = row(finalFalse_, macro);
+  std::uint32_t unmet = 0;
+  for (std::uint32_t w = 0; w < program_.flagWords; ++w)
+    unmet +=
+        static_cast<std::uint32_t>(__builtin_popcountll((t[w] & ~status[w]) | (f[w] & status[w])));
+  return unmet;
+}
+
 std::vector<Goal> MacroLibrary::unmetPreconditions(ir::MacroId macro,
                                                    const std::uint64_t* status) const {
-  const ir::Node& root = program_.nodes[program_.macros[macro].root];
+  const std::uint64_t* t = row(preTrue_, macro);
+  const std::uint64_t* f = row(preFalse_, macro);
   std::vector<Goal> unmet;
-  for (ir::CondId c : {root.initial, root.during}) {
-    const std::uint64_t* t = program_.mustTrue(c);
-    const std::uint64_t* f = program_.mustFalse(c);
-    for (std::uint32_t w = 0; w < program_.flagWords; ++w) {
-      std::uint64_t missingTrue = t[w] & ~status[w];
-      std::uint64_t missingFalse = f[w] & status[w];
-      for (std::uint64_t bits = missingTrue | missingFalse; bits != 0; bits &= bits - 1) {
-        auto flag = static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits));
-        Goal goal{flag, ((missingTrue >> (flag % 64)) & 1u) != 0};
-        if (std::find(unmet.begin(), unmet.end(), goal) == unmet.end()) unmet.push_back(goal);
-      }
+  for (std::uint32_t w = 0; w < program_.flagWords; ++w) {
+    std::uint64_t missingTrue = t[w] & ~status[w];
+    for (std::uint64_t bits = missingTrue | (f[w] & status[w]); bits != 0; bits &= bits - 1) {
+      auto bit = static_cast<std::uint32_t>(__builtin_ctzll(bits));
+      unmet.push_back({w * 64 + bit, ((missingTrue >> bit) & 1u) != 0});
     }
   }
   return unmet;
 }
 
+void MacroLibrary::achieversOf(const std::vector<Goal>& goals,
+                               std::vector<ir::MacroId>& out) const {
+  out.clear();
+  if (goals.empty()) return;
+  const auto& first = achievers(goals[0]);
+  out.assign(first.begin(), first.end());
+  // Each list is in library order: merging keeps the union in order.
+  std::vector<ir::MacroId> merged;
+  for (std::size_t g = 1; g < goals.size(); ++g) {
+    const auto& list = achievers(goals[g]);
+    if (list.empty()) continue;
+    merged.clear();
+    merged.reserve(out.size() + list.size());
+    std::set_union(out.begin(), out.end(), list.begin(), list.end(), std::back_inserter(merged));
+    out.swap(merged);
+  }
+}
+
 std::vector<ir::MacroId> MacroLibrary::achieversOf(const std::vector<Goal>& goals) const {
   std::vector<ir::MacroId> out;
-  for (const Goal& goal : goals) {
-    const auto& list = achievers(goal);
-    out.insert(out.end(), list.begin(), list.end());
-  }
-  std::sort(out.begin(), out.end());  // library order, each once
-  out.erase(std::unique(out.begin(), out.end()), out.end());
+  achieversOf(goals, out);
   return out;
+}
+
+UsableMacros::UsableMacros(const MacroLibrary& library)
+    : library_(library),
+      status_(library.program().flagWords, 0),
+      unmetPre_(library.program().macros.size(), 0),
+      unmetFinal_(library.program().macros.size(), 0),
+      bits_((library.program().macros.size() + 63) / 64, 0) {}
+
+void UsableMacros::refresh(ir::MacroId m) {
+  bool in = unmetPre_[m] == 0 && (library_.finalEmpty(m) || unmetFinal_[m] > 0);
+  std::uint64_t bit = std::uint64_t{1} << (m % 64);
+  bits_[m / 64] = in ? bits_[m / 64] | bit : bits_[m / 64] & ~bit;
+}
+
+void UsableMacros::rebuild(const std::uint64_t* status) {
+  for (ir::MacroId m = 0; m < unmetPre_.size(); ++m) {
+    unmetPre_[m] = library_.unmetPreconditionCount(m, status);
+    unmetFinal_[m] = library_.unmetFinalCount(m, status);
+    refresh(m);
+  }
+}
+
+void UsableMacros::update(const std::uint64_t* status) {
+  const std::uint32_t words = library_.program().flagWords;
+  if (!valid_) {
+    rebuild(status);
+    std::copy(status, status + words, status_.begin());
+    valid_ = true;
+    return;
+  }
+  // What the changed flags touch, against a rebuild: the cheaper one.
+  std::size_t touched = 0;
+  for (std::uint32_t w = 0; w < words; ++w) {
+    for (std::uint64_t bits = status[w] ^ status_[w]; bits != 0; bits &= bits - 1) {
+      ir::FlagId flag = w * 64 + __builtin_ctzll(bits);
+      for (bool value : {false, true}) {
+        touched +=
+            library_.requiring({flag, value}).size() + library_.achievers({flag, value}).size();
+      }
+    }
+  }
+  if (touched == 0) return;
+  if (touched > unmetPre_.size() * words) {
+    rebuild(status);
+  } else {
+    for (std::uint32_t w = 0; w < words; ++w) {
+      for (std::uint64_t bits = status[w] ^ status_[w]; bits != 0; bits &= bits - 1) {
+        ir::FlagId flag = w * 64 + __builtin_ctzll(bits);
+        bool now = ((status[w] >> (flag % 64)) & 1u) != 0;
+        // The literal `flag = now` came to hold; `flag = !now` no longer does.
+        for (ir::MacroId m : library_.requiring({flag, now})) --unmetPre_[m];
+        for (ir::MacroId m : library_.requiring({flag, !now})) ++unmetPre_[m];
+        for (ir::MacroId m : library_.achievers({flag, now})) --unmetFinal_[m];
+        for (ir::MacroId m : library_.achievers({flag, !now})) ++unmetFinal_[m];
+        for (bool value : {false, true}) {
+          for (ir::MacroId m : library_.requiring({flag, value})) refresh(m);
+          for (ir::MacroId m : library_.achievers({flag, value})) refresh(m);
+        }
+      }
+    }
+  }
+  std::copy(status, status + words, status_.begin());
 }
 
 namespace {
@@ -103,26 +233,31 @@ namespace {
 // marie2001 and first: goal, then one step of regression, then any allowed macro.
 class PaperPlanner : public Planner {
  public:
-  PaperPlanner(const ir::Program& program, bool random) : library_(program), random_(random) {}
+  PaperPlanner(const ir::Program& program, bool random)
+      : library_(program), usable_(library_), random_(random) {}
   std::string name() const override { return random_ ? "marie2001" : "first"; }
 
   std::optional<PlanChoice> choose(const PlanRequest& request, Random& random) override {
-    return choosePaper(library_, request, random, random_);
+    return choosePaper(library_, request, random, random_, &usable_);
   }
 
  private:
   MacroLibrary library_;
+  UsableMacros usable_;
   bool random_;
 };
 
 class RegressPlanner : public Planner {
  public:
-  explicit RegressPlanner(const ir::Program& program) : library_(program) {}
+  explicit RegressPlanner(const ir::Program& program) : library_(program), usable_(library_) {}
   std::string name() const override { return "regress"; }
 
   // Breadth-first backwards from the goals through unmet preconditions; the
   // allowed macros found at the shallowest level start a shortest chain.
   std::optional<PlanChoice> choose(const PlanRequest& request, Random& random) override {
+    // Under a context whose during does not hold no macro is allowed.
+    if (!MacroLibrary::contextHolds(library_.program(), request)) return std::nullopt;
+    usable_.update(request.status);
     constexpr int kMaxDepth = 16;
     std::vector<std::uint8_t> visitedLiteral(library_.program().flags.size() * 2, 0);
     std::vector<bool> visitedMacro(library_.program().macros.size(), false);
@@ -133,15 +268,17 @@ class RegressPlanner : public Planner {
         frontier.push_back(g);
       }
     }
+    std::vector<ir::MacroId> achieving;
     for (int depth = 0; depth < kMaxDepth && !frontier.empty(); ++depth) {
       std::vector<ir::MacroId> candidates;
       std::vector<Goal> next;
-      for (ir::MacroId m : library_.achieversOf(frontier)) {
+      library_.achieversOf(frontier, achieving);
+      for (ir::MacroId m : achieving) {
         if (request.excluded[m] || visitedMacro[m]) continue;
         visitedMacro[m] = true;
-        if (library_.usable(m, request)) {
+        if (usable_.contains(m)) {
           candidates.push_back(m);
-        } else if (!library_.allowed(m, request)) {
+        } else if (!usable_.preconditionsHold(m)) {
           for (const Goal& g : library_.unmetPreconditions(m, request.status)) {
             if (!visitedLiteral[literalIndex(g.flag, g.value)]) {
               visitedLiteral[literalIndex(g.flag, g.value)] = 1;
@@ -158,11 +295,12 @@ class RegressPlanner : public Planner {
       }
       frontier = std::move(next);
     }
-    return choosePaper(library_, request, random, true);
+    return choosePaper(library_, request, random, true, &usable_);
   }
 
  private:
   MacroLibrary library_;
+  UsableMacros usable_;
 };
 
 class OfflinePlanner : public Planner {
@@ -174,16 +312,29 @@ class OfflinePlanner : public Planner {
 }  // namespace
 
 std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanRequest& request,
-                                      Random& random, bool randomChoice) {
+                                      Random& random, bool randomChoice, UsableMacros* usable) {
+  // Under a context whose during does not hold no macro is allowed.
+  if (!MacroLibrary::contextHolds(library.program(), request)) return std::nullopt;
+  if (usable != nullptr) usable->update(request.status);
+  auto isUsable = [&](ir::MacroId m) {
+    if (request.excluded[m]) return false;
+    if (usable != nullptr) return usable->contains(m);
+    return !library.finalHolds(m, request.status) && library.preconditionsHold(m, request.status);
+  };
+  auto preconditionsHold = [&](ir::MacroId m) {
+    return usable != nullptr ? usable->preconditionsHold(m)
+                             : library.preconditionsHold(m, request.status);
+  };
   auto pick = [&](const std::vector<ir::MacroId>& candidates, PlanStep step) {
     std::size_t index = randomChoice ? drawIndex(random, candidates.size()) : 0;
     return PlanChoice{candidates[index], step, {}, {}};
   };
   // 1. Allowed macros that achieve a goal.
-  std::vector<ir::MacroId> achieving = library.achieversOf(request.goals);
+  std::vector<ir::MacroId> achieving;
+  library.achieversOf(request.goals, achieving);
   std::vector<ir::MacroId> candidates;
   for (ir::MacroId m : achieving) {
-    if (library.usable(m, request)) candidates.push_back(m);
+    if (isUsable(m)) candidates.push_back(m);
   }
   if (!candidates.empty()) return pick(candidates, PlanStep::Goal);
 
@@ -191,19 +342,32 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
   //    that are not allowed become the goals.
   std::vector<Goal> newGoals;
   for (ir::MacroId m : achieving) {
-    if (request.excluded[m] || library.allowed(m, request)) continue;
+    if (request.excluded[m] || preconditionsHold(m)) continue;
     for (const Goal& g : library.unmetPreconditions(m, request.status)) {
       if (std::find(newGoals.begin(), newGoals.end(), g) == newGoals.end()) newGoals.push_back(g);
     }
   }
-  for (ir::MacroId m : library.achieversOf(newGoals)) {
-    if (library.usable(m, request)) candidates.push_back(m);
+  std::vector<ir::MacroId> regressing;
+  library.achieversOf(newGoals, regressing);
+  for (ir::MacroId m : regressing) {
+    if (isUsable(m)) candidates.push_back(m);
   }
   if (!candidates.empty()) return pick(candidates, PlanStep::Regression);
 
   // 3. Any allowed macro (the only step that can choose one with an empty final).
-  for (ir::MacroId m = 0; m < library.program().macros.size(); ++m) {
-    if (library.usable(m, request)) candidates.push_back(m);
+  const auto macros = static_cast<ir::MacroId>(library.program().macros.size());
+  if (usable != nullptr) {
+    const std::vector<std::uint64_t>& bits = usable->bits();
+    for (std::size_t w = 0; w < bits.size(); ++w) {
+      for (std::uint64_t word = bits[w]; word != 0; word &= word - 1) {
+        auto m = static_cast<ir::MacroId>(w * 64 + __builtin_ctzll(word));
+        if (!request.excluded[m]) candidates.push_back(m);
+      }
+    }
+  } else {
+    for (ir::MacroId m = 0; m < macros; ++m) {
+      if (isUsable(m)) candidates.push_back(m);
+    }
   }
   if (!candidates.empty()) return pick(candidates, PlanStep::Random);
   return std::nullopt;

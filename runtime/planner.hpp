@@ -54,6 +54,8 @@ class Planner {
 };
 
 // The macros of a program with what the strategies ask of them; built once per run.
+// Each macro's preconditions (its root's initial and during) and final are
+// kept as flat bitsets, one row per macro, so a check reads one row.
 class MacroLibrary {
  public:
   explicit MacroLibrary(const ir::Program& program);
@@ -63,24 +65,74 @@ class MacroLibrary {
   const std::vector<ir::MacroId>& achievers(const Goal& goal) const;
   // The union over goals, in library order, each macro once.
   std::vector<ir::MacroId> achieversOf(const std::vector<Goal>& goals) const;
+  void achieversOf(const std::vector<Goal>& goals, std::vector<ir::MacroId>& out) const;
+  // Macros whose initial or own during has the literal, in library order.
+  const std::vector<ir::MacroId>& requiring(const Goal& literal) const;
   // Its initial, own during and the context's during hold.
   bool allowed(ir::MacroId macro, const PlanRequest& request) const;
+  // Its initial and own during hold in `status`.
+  bool preconditionsHold(ir::MacroId macro, const std::uint64_t* status) const;
+  // The context's during (the node's effective during) holds.
+  static bool contextHolds(const ir::Program& program, const PlanRequest& request);
   // A non-empty final that already holds: choosing it would do nothing.
   bool finalHolds(ir::MacroId macro, const std::uint64_t* status) const;
+  bool finalEmpty(ir::MacroId macro) const { return finalEmpty_[macro] != 0; }
   // Not excluded, not already achieved, and allowed.
   bool usable(ir::MacroId macro, const PlanRequest& request) const;
-  // The literals of its initial and during that do not hold.
+  // The literals of its initial and during that do not hold, in flag order.
   std::vector<Goal> unmetPreconditions(ir::MacroId macro, const std::uint64_t* status) const;
+  // How many of the literals of its initial and during, and of its final, do
+  // not hold.
+  std::uint32_t unmetPreconditionCount(ir::MacroId macro, const std::uint64_t* status) const;
+  std::uint32_t unmetFinalCount(ir::MacroId macro, const std::uint64_t* status) const;
 
  private:
+  const std::uint64_t* row(const std::vector<std::uint64_t>& rows, ir::MacroId macro) const {
+    return &rows[std::size_t{macro} * program_.flagWords];
+  }
+
   const ir::Program& program_;
   std::vector<std::vector<ir::MacroId>> achievers_;  // by literal: flag * 2 + value
+  std::vector<std::vector<ir::MacroId>> requiring_;  // by literal
+  std::vector<std::uint64_t> preTrue_, preFalse_;    // by macro, flagWords words each
+  std::vector<std::uint64_t> finalTrue_, finalFalse_;
+  std::vector<std::uint8_t> finalEmpty_;
+};
+
+// The macros whose preconditions hold and whose final does not already hold,
+// as a bitset kept up to date from one status to the next: a change of a flag
+// touches only the macros that mention it (docs/runtime.md, "The on-line
+// planner"). One per planner, as the runs that use it are one at a time.
+class UsableMacros {
+ public:
+  explicit UsableMacros(const MacroLibrary& library);
+  // Brings the set to `status` (program.flagWords words).
+  void update(const std::uint64_t* status);
+  // After update(): its initial and own during hold, and its final does not.
+  bool contains(ir::MacroId macro) const { return ((bits_[macro / 64] >> (macro % 64)) & 1u) != 0; }
+  // After update(): its initial and own during hold.
+  bool preconditionsHold(ir::MacroId macro) const { return unmetPre_[macro] == 0; }
+  // The set, 64 macros a word.
+  const std::vector<std::uint64_t>& bits() const { return bits_; }
+
+ private:
+  void rebuild(const std::uint64_t* status);
+  void refresh(ir::MacroId macro);
+
+  const MacroLibrary& library_;
+  bool valid_ = false;
+  std::vector<std::uint64_t> status_;  // the status the set is for
+  std::vector<std::uint32_t> unmetPre_, unmetFinal_;
+  std::vector<std::uint64_t> bits_;
 };
 
 // The paper's algorithm (figure 5): goal, one step of regression, random.
-// With randomChoice false it takes the first candidate of each step.
+// With randomChoice false it takes the first candidate of each step. With
+// `usable` (brought to request.status here) the checks read its bitset; the
+// choice is the same either way.
 std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanRequest& request,
-                                      Random& random, bool randomChoice);
+                                      Random& random, bool randomChoice,
+                                      UsableMacros* usable = nullptr);
 
 // A family of strategies that a layer above the runtime provides, such as
 // `remote:HOST:PORT` (remote/remote_planner.hpp): a name that starts with

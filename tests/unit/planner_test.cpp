@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <optional>
+#include <random>
 #include <stdexcept>
 #include <thread>
 
@@ -403,4 +404,171 @@ TEST_CASE("the server answers one client while another holds its connection idle
   CHECK(choice->step == PlanStep::Remote);
   CHECK(choice->note.empty());
   ::close(idle);
+}
+
+namespace {
+
+// The paper's algorithm written plainly from the program's conditions, each
+// check made afresh: the reference for the planner's index and bitsets.
+struct ReferencePlanner {
+  const ir::Program& program;
+
+  bool holds(ir::CondId c, const PlanRequest& r) const { return program.holds(c, r.status); }
+  const ir::Node& root(ir::MacroId m) const { return program.nodes[program.macros[m].root]; }
+  bool contextHolds(const PlanRequest& r) const {
+    for (std::uint32_t w = 0; w < program.flagWords; ++w) {
+      if ((r.status[w] & r.duringMustTrue[w]) != r.duringMustTrue[w] ||
+          (r.status[w] & r.duringMustFalse[w]) != 0)
+        return false;
+    }
+    return true;
+  }
+  bool allowed(ir::MacroId m, const PlanRequest& r) const {
+    return holds(root(m).initial, r) && holds(root(m).during, r) && contextHolds(r);
+  }
+  bool usable(ir::MacroId m, const PlanRequest& r) const {
+    bool achieved = !program.empty(root(m).final) && holds(root(m).final, r);
+    return !r.excluded[m] && !achieved && allowed(m, r);
+  }
+  bool achieves(ir::MacroId m, const std::vector<Goal>& goals) const {
+    bool any = false;
+    program.forEachLiteral(root(m).final, [&](ir::FlagId flag, bool value) {
+      for (const Goal& g : goals) any |= g.flag == flag && g.value == value;
+    });
+    return any;
+  }
+  std::vector<Goal> unmet(ir::MacroId m, const PlanRequest& r) const {
+    std::vector<Goal> out;
+    for (ir::CondId c : {root(m).initial, root(m).during}) {
+      program.forEachLiteral(c, [&](ir::FlagId flag, bool value) {
+        bool now = ((r.status[flag / 64] >> (flag % 64)) & 1u) != 0;
+        Goal g{flag, value};
+        if (now != value && std::find(out.begin(), out.end(), g) == out.end()) out.push_back(g);
+      });
+    }
+    return out;
+  }
+  std::optional<runtime::PlanChoice> choose(const PlanRequest& r, runtime::Random& random,
+                                            bool randomChoice) const {
+    auto pick = [&](const std::vector<ir::MacroId>& c, PlanStep step) {
+      std::size_t i = randomChoice ? runtime::drawIndex(random, c.size()) : 0;
+      return runtime::PlanChoice{c[i], step, {}, {}};
+    };
+    const auto macros = static_cast<ir::MacroId>(program.macros.size());
+    std::vector<ir::MacroId> candidates;
+    for (ir::MacroId m = 0; m < macros; ++m)
+      if (achieves(m, r.goals) && usable(m, r)) candidates.push_back(m);
+    if (!candidates.empty()) return pick(candidates, PlanStep::Goal);
+    std::vector<Goal> goals;
+    for (ir::MacroId m = 0; m < macros; ++m) {
+      if (!achieves(m, r.goals) || r.excluded[m] || allowed(m, r)) continue;
+      for (const Goal& g : unmet(m, r))
+        if (std::find(goals.begin(), goals.end(), g) == goals.end()) goals.push_back(g);
+    }
+    for (ir::MacroId m = 0; m < macros; ++m)
+      if (achieves(m, goals) && usable(m, r)) candidates.push_back(m);
+    if (!candidates.empty()) return pick(candidates, PlanStep::Regression);
+    for (ir::MacroId m = 0; m < macros; ++m)
+      if (usable(m, r)) candidates.push_back(m);
+    if (!candidates.empty()) return pick(candidates, PlanStep::Random);
+    return std::nullopt;
+  }
+};
+
+// 70 flags (two words), 300 macros with random preconditions and finals.
+std::string randomLibrary(std::mt19937& random) {
+  std::string text = "flags {";
+  for (int f = 0; f < 70; ++f) text += (f ? ", f" : " f") + std::to_string(f);
+  text += " }\noperation op();\n";
+  for (int f = 0; f < 70; ++f)
+    text += "macro set" + std::to_string(f) + " { final: f" + std::to_string(f) +
+            "; simple op() { turn_on: f" + std::to_string(f) + "; } }\n";
+  auto literal = [&](int f) {
+    return std::string(random() % 2 ? "!" : "") + "f" + std::to_string(f);
+  };
+  for (int m = 0; m < 230; ++m) {
+    int a = static_cast<int>(random() % 70), b = (a + 1 + static_cast<int>(random() % 69)) % 70;
+    int goal = static_cast<int>(random() % 70);
+    std::string clauses = "initial: " + literal(a) + "; ";
+    if (m % 3 == 0) clauses += "during: " + literal(b) + "; ";
+    if (m % 7 != 0) clauses += "final: f" + std::to_string(goal) + "; ";
+    text += "macro m" + std::to_string(m) + " { " + clauses + "simple op() { turn_on: f" +
+            std::to_string(goal) + "; } }\n";
+  }
+  text += "mission m { final: f0; }\n";
+  return text;
+}
+
+}  // namespace
+
+TEST_CASE("planner: one planner over a run of statuses chooses as the plain algorithm does") {
+  std::mt19937 random(11);
+  auto compilation = testing::compileInline(randomLibrary(random));
+  REQUIRE(compilation);
+  const ir::Program& program = *compilation->program;
+  ReferencePlanner reference{program};
+  for (const char* strategy : {"marie2001", "first"}) {
+    auto planner = runtime::makePlanner(strategy, program);
+    std::vector<std::uint64_t> status(program.flagWords, 0), none(program.flagWords, 0);
+    std::vector<std::uint64_t> context(program.flagWords, 0);
+    for (int step = 0; step < 3000; ++step) {
+      // Mostly a few flags change between choices, sometimes many.
+      int changes = step % 50 == 0 ? 40 : static_cast<int>(random() % 4);
+      for (int c = 0; c < changes; ++c) {
+        auto f = random() % 70;
+        status[f / 64] ^= std::uint64_t{1} << (f % 64);
+      }
+      PlanRequest r;
+      r.status = status.data();
+      context.assign(program.flagWords, 0);
+      if (step % 13 == 0) context[0] = std::uint64_t{1} << (random() % 64);
+      r.duringMustTrue = context.data();
+      r.duringMustFalse = none.data();
+      for (int g = 0; g < 1 + step % 3; ++g) {
+        auto f = static_cast<ir::FlagId>(random() % 70);
+        r.goals.push_back({f, random() % 4 != 0});
+      }
+      r.excluded.assign(program.macros.size(), false);
+      for (int e = 0; e < step % 5; ++e) r.excluded[random() % program.macros.size()] = true;
+      runtime::Random ours(step), theirs(step);
+      auto got = planner->choose(r, ours);
+      auto want = reference.choose(r, theirs, std::string(strategy) == "marie2001");
+      INFO(strategy << ", step " << step);
+      REQUIRE(got.has_value() == want.has_value());
+      if (got) {
+        CHECK(got->macro == want->macro);
+        CHECK(got->step == want->step);
+      }
+    }
+  }
+}
+
+TEST_CASE("planner: regress kept over a run of statuses chooses as a fresh one does") {
+  std::mt19937 random(5);
+  auto compilation = testing::compileInline(randomLibrary(random));
+  REQUIRE(compilation);
+  const ir::Program& program = *compilation->program;
+  auto kept = runtime::makePlanner("regress", program);
+  std::vector<std::uint64_t> status(program.flagWords, 0), none(program.flagWords, 0);
+  for (int step = 0; step < 1500; ++step) {
+    for (int c = 0; c < static_cast<int>(random() % 5); ++c) {
+      auto f = random() % 70;
+      status[f / 64] ^= std::uint64_t{1} << (f % 64);
+    }
+    PlanRequest r;
+    r.status = status.data();
+    r.duringMustTrue = none.data();
+    r.duringMustFalse = none.data();
+    r.goals.push_back({static_cast<ir::FlagId>(random() % 70), true});
+    r.excluded.assign(program.macros.size(), false);
+    runtime::Random ours(step), theirs(step);
+    auto got = kept->choose(r, ours);
+    auto want = runtime::makePlanner("regress", program)->choose(r, theirs);
+    INFO("step " << step);
+    REQUIRE(got.has_value() == want.has_value());
+    if (got) {
+      CHECK(got->macro == want->macro);
+      CHECK(got->step == want->step);
+    }
+  }
 }
