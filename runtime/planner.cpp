@@ -329,14 +329,39 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
     std::size_t index = randomChoice ? drawIndex(random, candidates.size()) : 0;
     return PlanChoice{candidates[index], step, {}, {}};
   };
-  // 1. Allowed macros that achieve a goal.
-  std::vector<ir::MacroId> achieving;
-  library.achieversOf(request.goals, achieving);
+  // 1. Allowed macros that achieve a goal: each goal's achievers filtered
+  //    (without a branch per macro: which pass is random), then merged in
+  //    library order.
   std::vector<ir::MacroId> candidates;
-  for (ir::MacroId m : achieving) {
-    if (isUsable(m)) candidates.push_back(m);
+  if (usable != nullptr) {
+    std::vector<ir::MacroId> merged;
+    for (const Goal& goal : request.goals) {
+      const std::vector<ir::MacroId>& list = library.achievers(goal);
+      std::size_t before = candidates.size(), kept = before;
+      candidates.resize(before + list.size());
+      for (ir::MacroId m : list) {
+        candidates[kept] = m;
+        kept += static_cast<std::size_t>(usable->contains(m) & !request.excluded[m]);
+      }
+      candidates.resize(kept);
+      if (before != 0 && kept != before) {
+        merged.clear();
+        std::set_union(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(before),
+                       candidates.begin() + static_cast<std::ptrdiff_t>(before), candidates.end(),
+                       std::back_inserter(merged));
+        candidates.swap(merged);
+      }
+    }
+  }
+  std::vector<ir::MacroId> achieving;
+  if (usable == nullptr) {
+    library.achieversOf(request.goals, achieving);
+    for (ir::MacroId m : achieving) {
+      if (isUsable(m)) candidates.push_back(m);
+    }
   }
   if (!candidates.empty()) return pick(candidates, PlanStep::Goal);
+  if (usable != nullptr) library.achieversOf(request.goals, achieving);
 
   // 2. One step of regression: the unmet preconditions of the achieving macros
   //    that are not allowed become the goals.
