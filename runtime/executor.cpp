@@ -74,6 +74,8 @@ class Executor {
         watchLimit_(program.flags.size(), 64),
         macroMarks_(program.macros.size(), false) {
     if (conditions_.empty()) conditions_.assign(2 * words_, 0);
+    emptyCondition_.resize(program.conditionCount());
+    for (CondId c = 0; c < emptyCondition_.size(); ++c) emptyCondition_[c] = program.empty(c);
     strategy_ = planner_.name();
   }
 
@@ -159,6 +161,7 @@ class Executor {
 
   std::vector<std::uint64_t> conditions_;  // the program's conditions, then conjunctions made here
   std::unordered_map<std::uint64_t, CondId> conjunctions_;
+  std::vector<std::uint8_t> emptyCondition_;  // by the program's CondId: no literal at all
   std::vector<std::uint64_t> status_;
   std::vector<std::uint64_t> changed_;  // flags changed since the last during check
   bool anyChanged_ = false;
@@ -213,9 +216,9 @@ std::uint32_t Executor::addNode(std::uint32_t source, std::uint32_t parent, std:
   node.source = source;
   node.name = name;
   node.parent = parent;
-  node.hasFinal = !program_.empty(ir.final);
-  node.hasDuring = !program_.empty(ir.during);
-  node.hasTurns = !program_.empty(ir.turns);
+  node.hasFinal = !emptyCondition_[ir.final];
+  node.hasDuring = !emptyCondition_[ir.during];
+  node.hasTurns = !emptyCondition_[ir.turns];
   CondId inherited = parent == kNone ? ir::kEmpty : nodes_[parent].effectiveDuring;
   node.effectiveInitial = conjunction(ir.initial, inherited);
   node.effectiveDuring = conjunction(ir.during, inherited);
