@@ -916,10 +916,11 @@ RunResult runMission(const ir::Program& program, World& world, Planner& planner,
                      const RunOptions& options, TraceSink* trace) {
   MissionRun run(program, world, planner, options, trace);
   run.begin();
-  const auto wallStart = std::chrono::steady_clock::now();
+  auto wallStart = std::chrono::steady_clock::now();
   const char* cutReason = nullptr;
   Millis now = 0;
   while (run.running()) {
+    if (options.tickHook != nullptr) wallStart += options.tickHook->betweenTicks(now);
     if (options.interrupt != nullptr && options.interrupt->requested()) {
       cutReason = interruptReason(options.interrupt->signal.load());
       break;

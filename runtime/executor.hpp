@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -42,6 +43,16 @@ struct Interrupt {
 // SIGPIPE, `output_error` for Interrupt::kOutputFailed.
 const char* interruptReason(int number);
 
+// Called by runMission between ticks, on the thread that ticks: a live
+// monitor publishes what the tick did there and may hold the run while its
+// page has it paused. Returns the wall time it held the run, which a
+// --realtime run does not make up for afterwards.
+class TickHook {
+ public:
+  virtual ~TickHook() = default;
+  virtual std::chrono::steady_clock::duration betweenTicks(Millis now) = 0;
+};
+
 struct RunOptions {
   std::uint64_t seed = 0;
   Millis tickMs = 100;
@@ -49,6 +60,7 @@ struct RunOptions {
   Millis maxTimeMs = -1;                 // -1: no limit
   bool realtime = false;                 // pace ticks by the wall clock
   const Interrupt* interrupt = nullptr;  // set by a signal handler: stop and report
+  TickHook* tickHook = nullptr;          // a live monitor (monitor/monitor.hpp)
 };
 
 struct RunResult {
