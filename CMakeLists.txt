@@ -79,6 +79,7 @@ marie_layer(worlds DIRS worlds worlds/hallway DEPS marie_runtime marie_compiler 
             PRIVATE_DEPS Eigen3::Eigen nlohmann_json::nlohmann_json)
 marie_layer(remote DIRS remote DEPS marie_runtime PRIVATE_DEPS nlohmann_json::nlohmann_json)
 marie_layer(study DIRS study DEPS marie_runtime PRIVATE_DEPS nlohmann_json::nlohmann_json)
+include(monitor/monitor.cmake)
 marie_layer(lsp DIRS lsp DEPS marie_compiler marie_format PRIVATE_DEPS nlohmann_json::nlohmann_json)
 # The headers of these layers include Eigen and nlohmann/json; the layers
 # that use them inside the build get them too.
@@ -87,7 +88,7 @@ target_link_libraries(marie_lsp INTERFACE $<BUILD_INTERFACE:nlohmann_json::nlohm
 
 file(GLOB driver_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/driver/*.cpp)
 add_executable(marie ${driver_sources})
-target_link_libraries(marie PRIVATE marie_study marie_worlds marie_remote marie_lsp CLI11::CLI11
+target_link_libraries(marie PRIVATE marie_study marie_worlds marie_remote marie_lsp marie_monitor CLI11::CLI11
                                     nlohmann_json::nlohmann_json)
 
 include(cmake/install.cmake)

@@ -3,7 +3,8 @@
 # a CMake package with namespaced targets plus a pkg-config file.
 include(CMakePackageConfigHelpers)
 
-set(MARIE_INSTALLED_LAYERS marie_diagnostics marie_ir marie_runtime marie_grammar marie_compiler)
+set(MARIE_INSTALLED_LAYERS marie_diagnostics marie_ir marie_runtime marie_grammar marie_compiler
+                           marie_monitor)
 install(TARGETS ${MARIE_INSTALLED_LAYERS} EXPORT marieTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

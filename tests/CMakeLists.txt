@@ -3,7 +3,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(marie_tests ${unit_sources})
-target_link_libraries(marie_tests PRIVATE marie_study marie_worlds marie_remote marie_lsp doctest::doctest
+target_link_libraries(marie_tests PRIVATE marie_study marie_worlds marie_remote marie_lsp marie_monitor doctest::doctest
                                           nlohmann_json::nlohmann_json)
 target_compile_definitions(marie_tests PRIVATE
   MARIE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MARIE_BINARY="$<TARGET_FILE:marie>")

@@ -26,7 +26,7 @@ import sys
 import tempfile
 
 FOLDERS = ["diagnostics", "grammar", "ir", "compiler", "format", "runtime", "worlds", "remote",
-           "study", "lsp", "driver", "include"]
+           "study", "lsp", "monitor", "driver", "include"]
 EXTENSIONS = (".cpp", ".hpp", ".def", ".hpp.in")
 
 # What each folder may include besides itself; what those may include, it
@@ -43,6 +43,7 @@ LAYERS = {
     "remote": ["runtime"],
     "study": ["runtime", "worlds"],
     "lsp": ["compiler", "format"],
+    "monitor": ["runtime"],
     "driver": [f for f in FOLDERS if f != "driver"],
 }
 # Sub-folders some layers must not reach into, though their folder is allowed,
