@@ -23,6 +23,7 @@ CommandRun setupGraph(CLI::App& command);       // graph_command.cpp
 CommandRun setupExperiment(CLI::App& command);  // experiment_command.cpp
 CommandRun setupPlanner(CLI::App& command);     // planner_command.cpp
 CommandRun setupLsp(CLI::App& command);         // lsp_command.cpp
+CommandRun setupMonitor(CLI::App& command);     // monitor_command.cpp
 
 // Whether standard output / error should be coloured: a terminal, and no NO_COLOR.
 bool colourStdout();

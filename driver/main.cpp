@@ -29,6 +29,7 @@ constexpr Subcommand kSubcommands[] = {
     {"experiment", "Run a mission many times and summarise it per planner strategy",
      setupExperiment},
     {"planner", "Serve the on-line planner over the network (`planner serve`)", setupPlanner},
+    {"monitor", "Replay a run's trace in the monitor's page (live: `run --monitor`)", setupMonitor},
     {"lsp", "Run the language server over standard input and output (for editors)", setupLsp},
 };
 

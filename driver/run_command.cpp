@@ -14,6 +14,7 @@
 #include "driver/live_view.hpp"
 #include "driver/options.hpp"
 #include "driver/setup.hpp"
+#include "monitor/monitor.hpp"
 #include "runtime/executor.hpp"
 #include "study/report.hpp"
 #include "worlds/worlds.hpp"
@@ -38,6 +39,9 @@ struct RunCommandOptions {
   bool quiet = false;
   double worldTimeoutSeconds = 10;
   bool worldTimeoutGiven = false;  // then it bounds the wait for `hello` too
+  std::string monitorAddress;      // --monitor [HOST:]PORT
+  bool monitorControl = false;
+  bool monitorPaused = false;
   compiler::CompileOptions compile;
 };
 
@@ -113,6 +117,36 @@ class RunOutputs {
 
   marie::TraceSink* sink() { return sinks_.empty() ? nullptr : &sinks_; }
 
+  // Starts the --monitor server, which then receives every event: Usage
+  // after saying why it cannot listen.
+  ExitStatus openMonitor(const ir::Program& program, runtime::World& world,
+                         runtime::RunOptions& run) {
+    if (o_.monitorAddress.empty()) return ExitStatus::Ok;
+    monitor::MonitorOptions options;
+    std::string error;
+    if (!monitor::parseListenAddress(o_.monitorAddress, options, error)) {
+      std::cerr << "marie run: --monitor " << error << "\n";
+      return ExitStatus::Usage;
+    }
+    options.control = o_.monitorControl;
+    options.startPaused = o_.monitorPaused;
+    options.title = o_.plan;
+    options.interrupt = &CatchStopSignals::interrupt();
+    monitor_ = std::make_unique<monitor::Monitor>(&program, options);
+    monitor_->watchWorld(world.observable());
+    // The page's stop is Ctrl-C's: the trace stays complete, the exit is 130.
+    monitor_->onStop([] { CatchStopSignals::requestStop(SIGINT); });
+    if (!monitor_->listen(error)) {
+      std::cerr << "marie run: --monitor: " << error << "\n";
+      return ExitStatus::Usage;
+    }
+    std::cerr << "marie run: monitor at " << monitor_->url()
+              << (o_.monitorPaused ? " (paused: resume or step from the page)" : "") << "\n";
+    sinks_.add(monitor_.get());
+    run.tickHook = monitor_.get();
+    return ExitStatus::Ok;
+  }
+
   // Whether the trace or the live view could not be written: the run has no
   // use in going on blind.
   bool failed() const {
@@ -123,6 +157,7 @@ class RunOutputs {
   // status, or OutputError after saying which output could not be written
   // (a world error or a signal keeps its own status).
   ExitStatus finish(ExitStatus status) {
+    if (monitor_) monitor_->close();  // the last events reach the pages first
     bool written = closeTrace();
     // A reader of standard output that went away is SIGPIPE's, which ends
     // the run quietly.
@@ -186,6 +221,7 @@ class RunOutputs {
   std::FILE* traceFile_ = nullptr;
   std::unique_ptr<marie::JsonTraceWriter> traceWriter_;
   std::unique_ptr<LiveView> live_;
+  std::unique_ptr<monitor::Monitor> monitor_;
   marie::TraceFanout sinks_;
 };
 
@@ -230,8 +266,20 @@ ExitStatus runPlan(const RunCommandOptions& o) {
   Made<std::unique_ptr<runtime::World>> world = makeWorldFor(o.world, *plan, worldOptions);
   if (!world) return world.status();
 
+  if (o.monitorPaused && !o.monitorControl) {
+    std::cerr << "marie run: --monitor-paused needs --monitor-control: only the page can resume\n";
+    return ExitStatus::Usage;
+  }
+  if ((o.monitorControl || o.monitorPaused) && o.monitorAddress.empty()) {
+    std::cerr << "marie run: --monitor-control and --monitor-paused need --monitor [HOST:]PORT\n";
+    return ExitStatus::Usage;
+  }
   RunOutputs outputs(o);
   if (ExitStatus opened = outputs.open(**world); opened != ExitStatus::Ok) return opened;
+  if (ExitStatus opened = outputs.openMonitor(*plan->program, **world, *run);
+      opened != ExitStatus::Ok) {
+    return opened;
+  }
   return outputs.finish(runInterruptible(*plan->program, **world, **planner, *run, outputs.sink()));
 }
 
@@ -288,6 +336,16 @@ CommandRun setupRun(CLI::App& command) {
                                   ->check(secondsValue(kMaxWorldTimeoutSeconds));
   command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
   command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
+  command
+      .add_option("--monitor", options->monitorAddress,
+                  "Serve a live page of the run on [HOST:]PORT (loopback unless HOST is given; "
+                  "0: a free port, named on stderr); see docs/monitor.md")
+      ->type_name("[HOST:]PORT");
+  command.add_flag("--monitor-control", options->monitorControl,
+                   "Let the --monitor page pause, step and stop the run");
+  command.add_flag("--monitor-paused", options->monitorPaused,
+                   "Start paused before the first tick, for the page to resume or step "
+                   "(with --monitor-control)");
   addCompileOptions(command, options->compile);
   return [options, worldTimeout] {
     options->worldTimeoutGiven = worldTimeout->count() > 0;
