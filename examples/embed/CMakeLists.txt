@@ -14,5 +14,6 @@ find_package(marie 0.2 REQUIRED)
 
 add_executable(delivery_robot delivery_robot.cpp)
 target_compile_options(delivery_robot PRIVATE -Wall -Wextra)
-# marie::runtime alone runs IR files; marie::compiler also compiles plans.
-target_link_libraries(delivery_robot PRIVATE marie::compiler marie::runtime)
+# marie::runtime alone runs IR files; marie::compiler also compiles plans;
+# marie::monitor serves the live page (docs/monitor.md).
+target_link_libraries(delivery_robot PRIVATE marie::compiler marie::runtime marie::monitor)

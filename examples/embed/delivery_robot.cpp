@@ -2,12 +2,15 @@
 // its control loop, binds the plan's operations to C++ handlers of a small
 // simulated robot, reports its sensor, and ticks the mission at 10 Hz.
 //
-//   delivery_robot PLAN [--trace FILE] [--realtime]
+//   delivery_robot PLAN [--trace FILE] [--realtime] [--monitor [HOST:]PORT [--monitor-paused]]
 //
 // PLAN is a `.plan` file (compiled here) or the IR of one that `marie compile
 // --emit ir` wrote (a `.json` file, which needs no compiler on board). The
 // robot drives a 4 m corridor to room 2; its route planner finds nothing the
 // first time it is asked, and a person crosses the corridor from 6 s to 7.5 s.
+// With --monitor, the mission is shown live in a browser (docs/monitor.md),
+// whose page may pause, step and stop it; --monitor-paused waits for the
+// page before the first tick.
 // Exit status: 0 when the parcel was delivered, 1 when the mission failed,
 // 2 for a bad command line or plan.
 #include <chrono>
@@ -20,6 +23,7 @@
 #include <vector>
 
 #include <marie/marie.hpp>
+#include <marie/monitor.hpp>
 
 namespace {
 
@@ -150,11 +154,16 @@ std::optional<marie::Program> loadPlan(const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string planPath, tracePath;
+  std::string planPath, tracePath, monitorAddress;
   bool realtime = false;
+  bool monitorPaused = false;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--trace") == 0 && i + 1 < argc) {
       tracePath = argv[++i];
+    } else if (std::strcmp(argv[i], "--monitor") == 0 && i + 1 < argc) {
+      monitorAddress = argv[++i];
+    } else if (std::strcmp(argv[i], "--monitor-paused") == 0) {
+      monitorPaused = true;
     } else if (std::strcmp(argv[i], "--realtime") == 0) {
       realtime = true;
     } else if (planPath.empty() && argv[i][0] != '-') {
@@ -165,7 +174,8 @@ int main(int argc, char** argv) {
     }
   }
   if (planPath.empty()) {
-    std::cerr << "usage: delivery_robot PLAN [--trace FILE] [--realtime]\n";
+    std::cerr << "usage: delivery_robot PLAN [--trace FILE] [--realtime] "
+                 "[--monitor [HOST:]PORT [--monitor-paused]]\n";
     return 2;
   }
   std::optional<marie::Program> program = loadPlan(planPath);
@@ -186,17 +196,31 @@ int main(int argc, char** argv) {
     traceWriter.emplace(traceFile);
     mission.addTraceSink(*traceWriter);
   }
+  std::optional<marie::MissionMonitor> monitor;
+  if (!monitorAddress.empty()) {
+    try {
+      monitor.emplace(
+          mission, marie::MissionMonitorOptions{
+                       .address = monitorAddress, .control = true, .startPaused = monitorPaused});
+    } catch (const std::exception& e) {
+      std::cerr << "delivery_robot: --monitor: " << e.what() << "\n";
+      return 2;
+    }
+    std::cerr << "delivery_robot: monitor at " << monitor->url() << "\n";
+  }
 
   // The loop is the robot's: simulated time in steps of the period, or the
   // steady clock paced to the period with --realtime.
   using Clock = std::chrono::steady_clock;
-  const Clock::time_point begin = Clock::now();
+  Clock::time_point begin = Clock::now();
   auto hostNow = [&](Millis simulated) {
     if (!realtime) return simulated;
     return static_cast<Millis>(
         std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - begin).count());
   };
   mission.start(hostNow(0));
+  // The time the page held the mission paused is left out of its clock.
+  if (monitor) begin += monitor->afterTick();
   for (Millis next = kTickMs; mission.running(); next += kTickMs) {
     if (realtime) std::this_thread::sleep_until(begin + std::chrono::milliseconds(next));
     const Millis now = hostNow(next);
@@ -206,7 +230,9 @@ int main(int argc, char** argv) {
     }
     robot.step(now);
     mission.tick(now);
+    if (monitor) begin += monitor->afterTick();
   }
+  if (monitor) monitor->close();
   if (traceFile != nullptr) std::fclose(traceFile);
 
   const marie::MissionOutcome& outcome = *mission.outcome();

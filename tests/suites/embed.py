@@ -2,15 +2,18 @@
 """The installed package as a robot program uses it (docs/embedding.md):
 installs MARIE from this build into a temporary prefix, copies
 examples/embed out of the tree, configures, builds and runs it against that
-prefix with find_package(marie), once on the plan and once on its IR, and
-builds it again with pkg-config. Also checks that no path of the source tree
+prefix with find_package(marie), once on the plan and once on its IR, once
+watched by the library's live monitor (a page's requests: the structure,
+resume), and builds it again with pkg-config. Also checks that no path of the source tree
 is compiled into what was installed."""
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
 import tempfile
+import urllib.request
 
 marie = os.path.abspath(sys.argv[1])
 build_dir = os.path.dirname(marie)
@@ -116,6 +119,30 @@ with tempfile.TemporaryDirectory() as tmp:
     check("the trace file ends with the mission event",
           bool(lines) and '"event":"mission"' in lines[-1] and '"outcome":"success"' in lines[-1],
           lines[-1:] if lines else "empty")
+
+    # The library's live monitor (docs/monitor.md): the robot waits for the page to resume it.
+    watched = subprocess.Popen([robot, plan, "--monitor", "0", "--monitor-paused"], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    try:
+        line = watched.stderr.readline()
+        served = re.search(r"monitor at (http://\S+/)", line)
+        if check("the robot serves the monitor's page", served is not None, line):
+            url = served.group(1)
+            structure = json.load(urllib.request.urlopen(url + "api/structure", timeout=30))
+            check("the page sees the robot's mission", structure["tree"][0][1] == "deliver" and
+                  structure["control"], structure)
+            page = urllib.request.urlopen(url, timeout=30).read().decode()
+            check("the page is built into the installed library", "monitor.js" in page, page[:200])
+            urllib.request.urlopen(urllib.request.Request(url + "api/control?do=resume",
+                                                          data=b"", method="POST"), timeout=30)
+        watched_out, watched_err = watched.communicate(timeout=120)
+        check("the watched robot delivers as the unwatched one",
+              watched.returncode == 0 and watched_out == out, watched_out + watched_err)
+    finally:
+        if watched.poll() is None:
+            watched.kill()
+            watched.wait()
 
     # The same plan compiled elsewhere: the robot reads its IR.
     ir = os.path.join(tmp, "delivery.json")
