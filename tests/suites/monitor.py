@@ -239,7 +239,8 @@ class Marie:
             found.set()
 
         threading.Thread(target=read, daemon=True).start()
-        if not found.wait(DEADLINE) or self.url is None:
+        # A large plan compiles first: slow under the sanitizers.
+        if not found.wait(4 * DEADLINE) or self.url is None:
             raise RuntimeError("marie named no address: " + "".join(self.lines))
 
     def wait(self, timeout=DEADLINE):
