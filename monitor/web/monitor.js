@@ -404,14 +404,14 @@ $('collapse').addEventListener('click', () => {
   treeDirty = true; render();
 });
 
+// Opens the tree down to node `id`, past any "more" line on the way.
 function reveal(id) {
   const n = model.nodes[id];
-  for (let p = n.parent; p >= 0; p = model.nodes[p].parent) {
+  for (let child = id, p = n.parent; p >= 0; child = p, p = model.nodes[p].parent) {
     const parent = model.nodes[p];
     parent.expanded = true;
-    const at = parent.children.indexOf(id === n.id ? n.id : id);
+    const at = parent.children.indexOf(child);
     if (at >= parent.shown) parent.shown = at + 1;
-    id = p;
   }
   treeDirty = true;
   render();
