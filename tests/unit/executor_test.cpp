@@ -2,7 +2,9 @@
 // inline and the trace asserted.
 #include <doctest/doctest.h>
 
+#include <chrono>
 #include <csignal>
+#include <vector>
 
 #include "tests/unit/runtime_support.hpp"
 
@@ -360,4 +362,21 @@ TEST_CASE("a leaf that fails on its own during has its operation aborted in the 
   marie::runtime::runMission(*compilation->program, world, *planner, options, nullptr);
   REQUIRE(world.started.size() == 1);
   CHECK(world.aborted == world.started);
+}
+
+TEST_CASE("runMission calls its tick hook before each tick, with the time of the last") {
+  struct RecordingHook : marie::runtime::TickHook {
+    std::vector<marie::Millis> seen;
+    std::chrono::steady_clock::duration betweenTicks(marie::Millis now) override {
+      seen.push_back(now);
+      return {};
+    }
+  } hook;
+  InlineOptions options;
+  options.world = "world w {\n  op -> ok after 300 ms;\n}\n";
+  options.run.tickHook = &hook;
+  auto run = runInline("operation op();\nmission m { simple op(); }\n", options);
+  REQUIRE(run.compiled);
+  CHECK(run.result.success);
+  CHECK(hook.seen == std::vector<marie::Millis>{0, 100, 200});
 }
