@@ -30,7 +30,7 @@ ClassifyOptions classifyOptionsFor(runtime::World& world) {
 }
 
 PlanIndex::PlanIndex(const ir::Program& program, const ClassifyOptions& options)
-    : program_(program), options_(options) {
+    : program_(program), options_(options), usefulnessRules_(program) {
   auto named = [](const std::vector<std::string>& names, std::string_view name) {
     return std::find(names.begin(), names.end(), name) != names.end();
   };
@@ -113,7 +113,7 @@ PlanIndex::NodeInfo PlanIndex::resolve(std::string_view path) const {
 // ---------------------------------------------------------------- classification
 
 TrialObserver::TrialObserver(const PlanIndex& index)
-    : index_(index), flags_(index.program().flags.size(), false) {
+    : index_(index), judge_(index.usefulnessRules()), flags_(index.program().flags.size(), false) {
   const ir::Program& program = index.program();
   for (ir::FlagId f = 0; f < program.flags.size(); ++f) flags_[f] = program.flags[f].initial;
   if (program.mission != ir::kNone) missionNode_ = program.str(program.nodes[program.mission].name);
@@ -138,23 +138,20 @@ bool isInstance(const std::string& node, const std::string& prefix) {
 
 }  // namespace
 
-void TrialObserver::closeInstance(const std::string& path, Millis t) {
+void TrialObserver::closeInstance(const std::string& path) {
   for (std::size_t i = open_.size(); i-- > 0;) {
     if (open_[i].path != path) continue;
     bool achieved = false;
     for (const auto& [flag, value] : open_[i].goals) achieved |= flags_[flag] == value;
-    if (!achieved) {
-      ++uselessPicks_;
-      uselessIntervals_.emplace_back(open_[i].started, t);
-    } else if (!frozen_) {
+    if (achieved && !frozen_)
       sinceSuccess_.reset();  // a repair that reached a goal: the plan went on
-    }
     open_.erase(open_.begin() + static_cast<std::ptrdiff_t>(i));
     return;
   }
 }
 
 void TrialObserver::event(const TraceEvent& e) {
+  judge_.event(e);
   // The first node event after a replan is the new instance's.
   bool nodeEvent = e.kind == EventKind::Start || e.kind == EventKind::Success ||
                    e.kind == EventKind::Skip || e.kind == EventKind::Failure;
@@ -187,7 +184,7 @@ void TrialObserver::event(const TraceEvent& e) {
       if (node.role == PlanIndex::Role::PathPlanner && planFailedThenReplanned_) retry_ = true;
       if (node.role == PlanIndex::Role::Driver && node.inMacro && driveInterruptedThenReplanned_)
         stepByStep_ = true;
-      closeInstance(e.node, e.t);
+      closeInstance(e.node);
       break;
     }
     case EventKind::Failure: {
@@ -197,7 +194,7 @@ void TrialObserver::event(const TraceEvent& e) {
       if (node.role == PlanIndex::Role::PathPlanner && e.reason == "operation") planFailed_ = true;
       if (node.role == PlanIndex::Role::Driver && index_.interruptReason(e.reason))
         driveInterrupted_ = true;
-      closeInstance(e.node, e.t);
+      closeInstance(e.node);
       break;
     }
     case EventKind::Replan: {
@@ -241,9 +238,17 @@ void TrialObserver::fill(TrialRecord& record) const {
   record.retry = retry_;
   record.stepByStep = stepByStep_;
   record.picks = picks_;
-  record.uselessPicks = uselessPicks_;
+  std::vector<std::pair<Millis, Millis>> intervals;
+  for (const usefulness::Verdict& verdict : judge_.verdicts()) {
+    bool random = verdict.step == "random";
+    record.randomPicks += random;
+    record.choices.emplace_back(verdict.node, verdict.macro);
+    if (verdict.useful) continue;
+    ++record.uselessPicks;
+    record.uselessRandomPicks += random;
+    intervals.emplace_back(verdict.started, verdict.ended);
+  }
   // Useless instances nest (a macro repaired inside a macro): count time once.
-  std::vector<std::pair<Millis, Millis>> intervals = uselessIntervals_;
   std::sort(intervals.begin(), intervals.end());
   Millis total = 0, coveredUntil = -1;
   for (const auto& [from, to] : intervals) {
@@ -400,6 +405,26 @@ double share(double part, double whole) {
   return whole > 0 ? part / whole : 0;
 }
 
+// Pairs the k-th pick at a node in one run with the k-th pick at the same
+// node in the other (docs/experiment.md, "Choosing differently"): how many
+// pairs there are, and in how many the macros differ.
+std::pair<std::uint64_t, std::uint64_t> compareChoices(
+    const std::vector<std::pair<std::string, std::string>>& mine,
+    const std::vector<std::pair<std::string, std::string>>& theirs) {
+  std::map<std::string, std::vector<const std::string*>> theirsByNode;
+  for (const auto& [node, macro] : theirs) theirsByNode[node].push_back(&macro);
+  std::map<std::string, std::size_t> seen;
+  std::uint64_t paired = 0, different = 0;
+  for (const auto& [node, macro] : mine) {
+    std::size_t k = seen[node]++;
+    auto other = theirsByNode.find(node);
+    if (other == theirsByNode.end() || k >= other->second.size()) continue;
+    ++paired;
+    different += *other->second[k] != macro;
+  }
+  return {paired, different};
+}
+
 StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRecord*>& trials) {
   // Index order makes the floating-point sums independent of thread timing.
   std::sort(trials.begin(), trials.end(),
@@ -413,6 +438,8 @@ StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRec
     s.missionTimeMs += t->missionTimeMs;
     s.picks += static_cast<std::uint64_t>(t->picks);
     s.uselessPicks += static_cast<std::uint64_t>(t->uselessPicks);
+    s.randomPicks += static_cast<std::uint64_t>(t->randomPicks);
+    s.uselessRandomPicks += static_cast<std::uint64_t>(t->uselessRandomPicks);
     s.uselessTimeMs += t->uselessTimeMs;
     s.plannerSeconds += t->plannerSeconds;
     s.wallSeconds += t->wallSeconds;
@@ -438,6 +465,8 @@ StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRec
   s.successRate = share(static_cast<double>(s.successes), static_cast<double>(s.trials));
   s.successCi95 = wilson95(s.successes, s.trials);
   s.uselessPickShare = share(static_cast<double>(s.uselessPicks), static_cast<double>(s.picks));
+  s.uselessRandomPickShare =
+      share(static_cast<double>(s.uselessRandomPicks), static_cast<double>(s.randomPicks));
   s.uselessTimeShare =
       share(static_cast<double>(s.uselessTimeMs), static_cast<double>(s.missionTimeMs));
   s.medianMissionTimeS = median(std::move(successTimes));
@@ -455,12 +484,32 @@ std::vector<StrategySummary> summarize(const std::vector<std::string>& strategie
       order.push_back(r.strategy);
   }
   std::vector<StrategySummary> summaries;
+  std::vector<std::map<std::uint64_t, const TrialRecord*>> byTrial;
   for (const std::string& name : order) {
     std::vector<const TrialRecord*> trials;
     for (const TrialRecord& r : records) {
       if (r.strategy == name) trials.push_back(&r);
     }
     summaries.push_back(summarizeOne(name, trials));
+    byTrial.emplace_back();
+    for (const TrialRecord* r : trials) byTrial.back().emplace(r->index, r);
+  }
+  for (std::size_t a = 0; a < summaries.size(); ++a) {
+    for (std::size_t b = 0; b < summaries.size(); ++b) {
+      if (a == b) continue;
+      StrategySummary::ChoiceComparison comparison;
+      comparison.other = summaries[b].name;
+      for (const auto& [index, mine] : byTrial[a]) {
+        auto theirs = byTrial[b].find(index);
+        if (theirs == byTrial[b].end()) continue;
+        auto [paired, different] = compareChoices(mine->choices, theirs->second->choices);
+        comparison.pairedPicks += paired;
+        comparison.differentPicks += different;
+      }
+      comparison.share = share(static_cast<double>(comparison.differentPicks),
+                               static_cast<double>(comparison.pairedPicks));
+      summaries[a].choosingDifferently.push_back(std::move(comparison));
+    }
   }
   return summaries;
 }
@@ -483,6 +532,15 @@ nlohmann::ordered_json summaryJson(const std::vector<StrategySummary>& summaries
     j["picks"] = s.picks;
     j["useless_picks"] = s.uselessPicks;
     j["useless_pick_share"] = s.uselessPickShare;
+    j["random_picks"] = s.randomPicks;
+    j["useless_random_picks"] = s.uselessRandomPicks;
+    j["useless_random_pick_share"] = s.uselessRandomPickShare;
+    nlohmann::ordered_json different = nlohmann::ordered_json::object();
+    for (const auto& c : s.choosingDifferently) {
+      different[c.other] = {
+          {"paired_picks", c.pairedPicks}, {"different", c.differentPicks}, {"share", c.share}};
+    }
+    j["choosing_differently"] = std::move(different);
     j["useless_time_s"] = static_cast<double>(s.uselessTimeMs) / 1000;
     j["mission_time_s"] = static_cast<double>(s.missionTimeMs) / 1000;
     j["useless_time_share"] = s.uselessTimeShare;
@@ -527,6 +585,19 @@ std::vector<SummaryRow> summaryRows(const std::vector<StrategySummary>& summarie
   row("useless picks", [&](const StrategySummary& s) {
     return fmt::format("{} ({})", s.uselessPicks, percent(s.uselessPickShare));
   });
+  row("useless random picks", [&](const StrategySummary& s) {
+    return fmt::format("{} of {} ({})", s.uselessRandomPicks, s.randomPicks,
+                       percent(s.uselessRandomPickShare));
+  });
+  for (const StrategySummary& other : summaries) {
+    row(fmt::format("choosing unlike {}", other.name), [&](const StrategySummary& s) {
+      for (const auto& c : s.choosingDifferently) {
+        if (c.other == other.name)
+          return fmt::format("{} of {} ({})", c.differentPicks, c.pairedPicks, percent(c.share));
+      }
+      return std::string("-");
+    });
+  }
   row("useless time", [&](const StrategySummary& s) {
     return fmt::format("{:.1f} s ({})", double(s.uselessTimeMs) / 1000,
                        percent(s.uselessTimeShare));
@@ -610,7 +681,12 @@ nlohmann::ordered_json recordJson(const TrialRecord& r) {
   j["step_by_step"] = r.stepByStep;
   j["picks"] = r.picks;
   j["useless_picks"] = r.uselessPicks;
+  j["random_picks"] = r.randomPicks;
+  j["useless_random_picks"] = r.uselessRandomPicks;
   j["useless_time_ms"] = r.uselessTimeMs;
+  nlohmann::ordered_json choices = nlohmann::ordered_json::array();
+  for (const auto& [node, macro] : r.choices) choices.push_back({node, macro});
+  j["choices"] = std::move(choices);
   j["planner_s"] = r.plannerSeconds;
   j["wall_s"] = r.wallSeconds;
   // Centimetres as integers keep the files small.
@@ -729,8 +805,21 @@ TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h,
   constexpr std::int64_t kMaxInt = std::numeric_limits<int>::max();
   r.picks = static_cast<int>(integerField(j, "picks", where, 0, kMaxInt));
   r.uselessPicks = static_cast<int>(integerField(j, "useless_picks", where, 0, r.picks, "`picks`"));
+  r.randomPicks = static_cast<int>(integerField(j, "random_picks", where, 0, r.picks, "`picks`"));
+  r.uselessRandomPicks = static_cast<int>(integerField(j, "useless_random_picks", where, 0,
+                                                       std::min(r.randomPicks, r.uselessPicks),
+                                                       "`random_picks` and `useless_picks`"));
   r.uselessTimeMs =
       integerField(j, "useless_time_ms", where, 0, r.missionTimeMs, "`mission_time_ms`");
+  const nlohmann::json& choices = field(j, "choices", where);
+  if (!choices.is_array() || choices.size() != static_cast<std::size_t>(r.picks))
+    throw wrongType("choices", where, "an array of one [node, macro] pair per pick");
+  for (const nlohmann::json& choice : choices) {
+    if (!choice.is_array() || choice.size() != 2 || !choice[0].is_string() ||
+        !choice[1].is_string())
+      throw wrongType("choices", where, "an array of one [node, macro] pair per pick");
+    r.choices.emplace_back(choice[0].get<std::string>(), choice[1].get<std::string>());
+  }
   r.plannerSeconds = secondsField(j, "planner_s", where);
   r.wallSeconds = secondsField(j, "wall_s", where);
   const nlohmann::json& cm = field(j, "trajectory_cm", where);

@@ -23,6 +23,7 @@
 #include "runtime/planner.hpp"
 #include "runtime/trace.hpp"
 #include "runtime/world.hpp"
+#include "study/usefulness.hpp"
 
 namespace marie::study::experiment {
 
@@ -60,8 +61,13 @@ struct TrialRecord {
   bool retry = false;
   bool stepByStep = false;
   int picks = 0;
-  int uselessPicks = 0;
+  int uselessPicks = 0;  // by the one rule of study/usefulness.hpp
+  int randomPicks = 0;   // picks of the planner's random step
+  int uselessRandomPicks = 0;
   Millis uselessTimeMs = 0;
+  // Each pick's node and macro, in pick order: to pair with another
+  // strategy's picks at the same seed (docs/experiment.md, "Choosing differently").
+  std::vector<std::pair<std::string, std::string>> choices;
   double plannerSeconds = 0;
   double wallSeconds = 0;
   std::vector<Point> trajectory;  // the true path, simplified; empty when the world has none
@@ -87,6 +93,7 @@ class PlanIndex {
   bool interruptReason(std::string_view reason) const;
   // The literals of a library macro's `final` (empty for an unknown name).
   std::vector<std::pair<ir::FlagId, bool>> macroFinal(std::string_view macro) const;
+  const usefulness::Rules& usefulnessRules() const { return usefulnessRules_; }
 
  private:
   const ir::Program& program_;
@@ -95,6 +102,7 @@ class PlanIndex {
   std::unordered_map<std::string, ir::FlagId> flags_;
   std::vector<bool> terminal_;  // by FlagId
   std::unordered_map<std::string, ir::MacroId> macros_;
+  usefulness::Rules usefulnessRules_;
 };
 
 // A trace sink that classifies one trial as its events arrive, keeping only
@@ -121,13 +129,13 @@ class TrialObserver : public TraceSink {
   };
 
   const PlanIndex::NodeInfo& info(const std::string& path);
-  void closeInstance(const std::string& path, Millis t);
+  void closeInstance(const std::string& path);
 
   const PlanIndex& index_;
+  usefulness::Judge judge_;
   std::unordered_map<std::string, PlanIndex::NodeInfo> infoCache_;
   std::vector<bool> flags_;
   std::vector<OpenInstance> open_;
-  std::vector<std::pair<Millis, Millis>> uselessIntervals_;
   std::optional<FailureMark> sinceSuccess_;  // first leaf failure since the plan last went on
   bool frozen_ = false;                      // a terminal flag rose: no more resets
   std::string lastReplanFailedNode_, lastReplanFailedWhy_;
@@ -135,7 +143,7 @@ class TrialObserver : public TraceSink {
   bool planFailed_ = false, planFailedThenReplanned_ = false;
   bool driveInterrupted_ = false, driveInterruptedThenReplanned_ = false;
   bool retry_ = false, stepByStep_ = false;
-  int picks_ = 0, uselessPicks_ = 0;
+  int picks_ = 0;
   bool missionSeen_ = false, success_ = false;
   std::string cut_;
   Millis end_ = 0;
@@ -197,6 +205,18 @@ struct StrategySummary {
   std::uint64_t picks = 0;
   std::uint64_t uselessPicks = 0;
   double uselessPickShare = 0;
+  std::uint64_t randomPicks = 0;  // the paper's "random choices"
+  std::uint64_t uselessRandomPicks = 0;
+  double uselessRandomPickShare = 0;
+  // How often this strategy chose otherwise than each other one, in paired
+  // picks (docs/experiment.md, "Choosing differently"), in `strategies` order.
+  struct ChoiceComparison {
+    std::string other;
+    std::uint64_t pairedPicks = 0;
+    std::uint64_t differentPicks = 0;
+    double share = 0;
+  };
+  std::vector<ChoiceComparison> choosingDifferently;
   Millis uselessTimeMs = 0;
   Millis missionTimeMs = 0;  // summed over all trials
   double uselessTimeShare = 0;

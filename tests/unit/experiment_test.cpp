@@ -308,11 +308,12 @@ TEST_CASE("experiment: a driver that ends by itself after a plain re-run is not 
   CHECK(r.uselessPicks == 0);
 }
 
-TEST_CASE("experiment: a regression pick is useful when it reaches its own final") {
+TEST_CASE("experiment: a pick is judged by one rule whichever step chose it") {
   Compiled c(kPlan);
-  // The path planner fails; rescan is picked for path_found, the unmet
-  // precondition of drive_on, and reaches it; then drive_on ends the trip.
-  auto trial = [&](const std::string& step) {
+  // The path planner fails; rescan reaches path_found, a precondition of
+  // drive_on, which then ends the trip: both picks are useful, whether rescan
+  // came from the regression step or the random one.
+  auto trial = [&](const std::string& step, bool driveReachesEnd) {
     TraceBuilder trace;
     trace.start(0, "trip")
         .start(0, "trip/plan_path")
@@ -327,21 +328,34 @@ TEST_CASE("experiment: a regression pick is useful when it reaches its own final
         .ok(8, "trip/rescan")
         .replan(8, "trip", {"at_end"}, "drive_on")
         .start(8, "trip/drive_on")
-        .start(8, "trip/drive_on/drive_path")
-        .flag(60, "at_end", true, "trip/drive_on/drive_path")
-        .ok(60, "trip/drive_on/drive_path")
-        .ok(60, "trip/drive_on")
-        .ok(60, "trip")
-        .mission(60, true);
+        .start(8, "trip/drive_on/drive_path");
+    if (driveReachesEnd) {
+      trace.flag(60, "at_end", true, "trip/drive_on/drive_path")
+          .ok(60, "trip/drive_on/drive_path")
+          .ok(60, "trip/drive_on")
+          .ok(60, "trip")
+          .mission(60, true);
+    } else {
+      trace.fail(60, "trip/drive_on/drive_path", "during")
+          .fail(60, "trip/drive_on", "exhausted")
+          .fail(60, "trip", "exhausted")
+          .mission(60, false);
+    }
     return trace.classify(c.program());
   };
-  ex::TrialRecord regression = trial("regression");
-  CHECK(regression.picks == 2);
-  CHECK(regression.uselessPicks == 0);
-  // Picked at random, rescan served none of the node's goals (at_end).
-  ex::TrialRecord random = trial("random");
-  CHECK(random.uselessPicks == 1);
-  CHECK(random.uselessTimeMs == 6000);
+  for (const char* step : {"regression", "random", "goal"}) {
+    CAPTURE(step);
+    ex::TrialRecord reached = trial(step, true);
+    CHECK(reached.picks == 2);
+    CHECK(reached.uselessPicks == 0);
+    CHECK(reached.uselessTimeMs == 0);
+    // The drive that rescan made possible fails: rescan served nothing either.
+    ex::TrialRecord stopped = trial(step, false);
+    CHECK(stopped.uselessPicks == 2);
+    CHECK(stopped.uselessTimeMs == 58000);
+    CHECK(stopped.randomPicks == (std::string(step) == "random" ? 1 : 0));
+    CHECK(stopped.uselessRandomPicks == stopped.randomPicks);
+  }
 }
 
 TEST_CASE("experiment: a failed trial names the first leaf failure since the plan last went on") {
