@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """`marie experiment` end to end: a 50-trial run of the hallway example checked
-against loose bounds, shards merged back into the single run's summary, merge
+against loose bounds, marie2001 and regress choosing differently at the same
+seeds, shards merged back into the single run's summary, merge
 refusing corrupt shards and shards of an edited plan, the HTML report,
 `marie run --svg`, and the usage errors.
 
@@ -81,6 +82,33 @@ def case_fifty_trials(marie):
               f"{name}: failure nodes outside the mission")
     return (f"none {none['success_rate']:.0%}, marie2001 {paper['success_rate']:.0%} "
             f"(median {paper['median_mission_time_s']:.0f} s)")
+
+
+def case_strategies_choose_differently(marie):
+    # The random step meets real alternatives where the path planner found no
+    # path: marie2001 tries any allowed macro, regress only those on a chain
+    # to the goal, so the runs of one seed part ways at some picks.
+    summary = experiment_json(marie, "--trials", "30", "--planner", "marie2001,regress",
+                              "--seed", "5")
+    paper, regress = summary["strategies"]["marie2001"], summary["strategies"]["regress"]
+    for name, s in (("marie2001", paper), ("regress", regress)):
+        for key in ("random_picks", "useless_random_picks", "useless_random_pick_share",
+                    "choosing_differently"):
+            check(key in s, f"{name}: no `{key}`")
+        check(0 <= s["useless_random_picks"] <= min(s["random_picks"], s["useless_picks"]),
+              f"{name}: useless random picks {s['useless_random_picks']}")
+    check(paper["random_picks"] > 0, "marie2001 made no random picks")
+    mine, theirs = paper["choosing_differently"]["regress"], regress["choosing_differently"]["marie2001"]
+    check(mine["paired_picks"] > 0 and mine["different"] > 0,
+          f"marie2001 and regress chose alike: {mine}")
+    check(mine["paired_picks"] == theirs["paired_picks"] and mine["different"] == theirs["different"],
+          f"the pairing is not symmetric: {mine} against {theirs}")
+    # One rule for both: the random step's extra choices cost marie2001
+    # useless picks that regress does not make.
+    check(regress["useless_pick_share"] < paper["useless_pick_share"],
+          f"useless shares {paper['useless_pick_share']:.2f} and {regress['useless_pick_share']:.2f}")
+    return (f"{mine['different']} of {mine['paired_picks']} paired picks differ; useless "
+            f"{paper['useless_pick_share']:.0%} against {regress['useless_pick_share']:.0%}")
 
 
 def case_shards_merge(marie):
@@ -170,6 +198,8 @@ def case_merge_refuses_corrupt_shards(marie):
         for key, value, needle in (("picks", -1, "`picks` is -1"),
                                    ("trial", 1.5, "`trial` must be a whole number"),
                                    ("useless_picks", 2**40, "beyond `picks`"),
+                                   ("random_picks", 2**40, "beyond `picks`"),
+                                   ("choices", [["m/n", "x"]] * 3, "`choices` must be"),
                                    ("planner_s", -3.0, "`planner_s` is -3.0"),
                                    ("seed", 12345, "the seed of trial 0")):
             def bad(d, key=key, value=value):
@@ -249,7 +279,7 @@ def main():
         return 2
     marie = os.path.abspath(sys.argv[1])
     passed = failed = 0
-    for case in (case_fifty_trials, case_shards_merge, case_merge_refuses_corrupt_shards,
+    for case in (case_fifty_trials, case_strategies_choose_differently, case_shards_merge, case_merge_refuses_corrupt_shards,
                  case_merge_compares_plans_by_content, case_report, case_usage_errors):
         try:
             note = case(marie)
