@@ -19,6 +19,10 @@ Rules::Rules(const ir::Program& program) : program_(program) {
     program.forEachLiteral(root.initial, add);
     program.forEachLiteral(root.during, add);
     preconditions_.emplace(std::string(program.str(macro.name)), std::move(literals));
+    program.forEachLiteral(root.final, [&](ir::FlagId flag, bool value) {
+      Literal literal{flag, value};
+      if (!achievable(literal)) achievable_.push_back(literal);
+    });
   }
 }
 
@@ -26,6 +30,10 @@ std::optional<ir::FlagId> Rules::flag(std::string_view name) const {
   auto found = flags_.find(std::string(name));
   if (found == flags_.end()) return std::nullopt;
   return found->second;
+}
+
+bool Rules::achievable(Literal literal) const {
+  return std::find(achievable_.begin(), achievable_.end(), literal) != achievable_.end();
 }
 
 const std::vector<Literal>& Rules::preconditions(std::string_view macro) const {
@@ -136,6 +144,7 @@ std::vector<Verdict> Judge::verdicts() const {
       const Pick& later = picks[j];
       if (!verdicts[j].useful || later.node != pick.node) continue;
       for (const Literal& needed : rules_.preconditions(later.macro)) {
+        if (!rules_.achievable(needed)) continue;  // a guard, not a preparation
         for (const auto& [literal, changes] : pick.madeTrue) {
           // Made true by this pick, and untouched from its end to the later pick.
           if (literal == needed && later.changesAtPick[literal.first] == changes) useful = true;

@@ -2,7 +2,8 @@
 // strategy or the step that chose it (docs/experiment.md, "Useless picks"):
 // a pick is useful when, as its macro instance ends, one of the goals of its
 // `replan` event holds, or when it made true a precondition of a later
-// useful pick at the same node that still held when that pick was made.
+// useful pick at the same node that still held when that pick was made (a
+// condition that some macro's final names: docs/experiment.md).
 // Judged from the trace and the program alone.
 #pragma once
 
@@ -21,9 +22,10 @@ namespace marie::study::usefulness {
 
 using Literal = std::pair<ir::FlagId, bool>;
 
-// What the rule needs of a program: its flags by name and each macro's
-// preconditions (the literals of its initial and of its during). Built once,
-// shared read-only between threads.
+// What the rule needs of a program: its flags by name, each macro's
+// preconditions (the literals of its initial and of its during) and the
+// literals some macro's final names, the ones a repair can be for. Built
+// once, shared read-only between threads.
 class Rules {
  public:
   explicit Rules(const ir::Program& program);
@@ -32,11 +34,15 @@ class Rules {
   std::optional<ir::FlagId> flag(std::string_view name) const;
   // The preconditions of the macro named `macro`; empty for an unknown name.
   const std::vector<Literal>& preconditions(std::string_view macro) const;
+  // Whether some macro's final names `literal`: a condition the library
+  // knows how to bring about, rather than a guard of the state.
+  bool achievable(Literal literal) const;
 
  private:
   const ir::Program& program_;
   std::unordered_map<std::string, ir::FlagId> flags_;
   std::unordered_map<std::string, std::vector<Literal>> preconditions_;
+  std::vector<Literal> achievable_;
   std::vector<Literal> none_;
 };
 

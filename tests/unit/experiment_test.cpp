@@ -358,6 +358,37 @@ TEST_CASE("experiment: a pick is judged by one rule whichever step chose it") {
   }
 }
 
+TEST_CASE("experiment: two strategies' picks pair by trial, node and occurrence") {
+  auto record = [](const std::string& strategy, std::uint64_t trial,
+                   std::vector<std::pair<std::string, std::string>> choices) {
+    ex::TrialRecord r;
+    r.strategy = strategy;
+    r.index = trial;
+    r.picks = static_cast<int>(choices.size());
+    r.choices = std::move(choices);
+    return r;
+  };
+  std::vector<ex::TrialRecord> records = {
+      record("a", 0, {{"m/go", "x"}, {"m/go", "y"}, {"m/back", "z"}}),
+      record("b", 0, {{"m/go", "x"}, {"m/go", "w"}, {"m/other", "z"}}),
+      record("a", 1, {{"m/go", "x"}}),
+      record("b", 1, {}),
+      record("b", 2, {{"m/go", "x"}}),  // a has no trial 2
+  };
+  std::vector<ex::StrategySummary> s = ex::summarize({"a", "b"}, records);
+  REQUIRE(s.size() == 2);
+  REQUIRE(s[0].choosingDifferently.size() == 1);
+  const auto& ab = s[0].choosingDifferently[0];
+  CHECK(ab.other == "b");
+  CHECK(ab.pairedPicks == 2);  // m/go's first and second picks of trial 0
+  CHECK(ab.differentPicks == 1);
+  CHECK(ab.share == doctest::Approx(0.5));
+  const auto& ba = s[1].choosingDifferently[0];
+  CHECK(ba.other == "a");
+  CHECK(ba.pairedPicks == 2);
+  CHECK(ba.differentPicks == 1);
+}
+
 TEST_CASE("experiment: a failed trial names the first leaf failure since the plan last went on") {
   Compiled c(kPlan);
   SUBCASE("successes inside macros that reach none of their goals repair nothing") {

@@ -203,3 +203,18 @@ TEST_CASE("usefulness: only later useful picks at the same node lend their usefu
     CHECK(trace.usefulness(c.program()) == std::vector<bool>{true});
   }
 }
+
+TEST_CASE("usefulness: undoing a guard of a later pick prepares nothing") {
+  Compiled c;
+  // The first find_path uses up the fresh map and fails; that makes
+  // `!map_fresh`, the guard of refresh, true, but no macro is for
+  // `!map_fresh`: the failed attempt gets no credit from the chain after it.
+  Trace trace;
+  trace.start(0, "trip").start(0, "trip/leg").flag(1, "map_fresh", true);
+  trace.replan(2, "trip/leg", "find_path", "regression").start(2, "trip/leg/find_path");
+  trace.flag(3, "map_fresh", false).fail(4, "trip/leg/find_path", "exhausted");
+  trace.instance(4, 16, "refresh", "random", "map_fresh");
+  trace.instance(16, 18, "find_path", "regression", "path_found");
+  trace.instance(18, 60, "drive_on", "goal", "at_end");
+  CHECK(trace.usefulness(c.program()) == std::vector<bool>{false, true, true, true});
+}
