@@ -246,9 +246,10 @@ TEST_CASE("experiment: a path found after the planner's macros is a retry") {
   CHECK(r.retry);
   CHECK_FALSE(r.stepByStep);
   CHECK(r.picks == 3);
-  // drive_on failed at once and rescan ended without at_end: both useless.
-  CHECK(r.uselessPicks == 2);
-  CHECK(r.uselessTimeMs == 6500);
+  // drive_on failed at once: useless. rescan ended without at_end but made
+  // path_found true for the drive_on that reached it: useful.
+  CHECK(r.uselessPicks == 1);
+  CHECK(r.uselessTimeMs == 0);
   CHECK(r.missionTimeMs == 90000);
   CHECK(r.failureNode.empty());
 }
