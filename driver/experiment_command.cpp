@@ -6,6 +6,7 @@
 #include <chrono>
 #include <climits>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -26,6 +27,7 @@
 #include "runtime/planner.hpp"
 #include "study/experiment.hpp"
 #include "study/report.hpp"
+#include "worlds/hallway/parameters.hpp"
 #include "worlds/worlds.hpp"
 
 namespace marie::driver {
@@ -54,6 +56,8 @@ struct ExperimentOptions {
   std::string maxTime = "300s";
   std::string tick = "100ms";
   int maxReplans = 100;
+  std::vector<std::string> settings;  // --set NAME=V1,V2,...
+  bool listParameters = false;
   compiler::CompileOptions compile;
 };
 
@@ -91,6 +95,98 @@ bool parseShard(const std::string& text, std::uint64_t& k, std::uint64_t& n) {
   }
 }
 
+// A whole number of an environment variable, or nullopt when it is not set;
+// `bad` is set when it is set to something else.
+std::optional<std::uint64_t> environmentNumber(const char* name, std::string& bad) {
+  const char* text = std::getenv(name);
+  if (text == nullptr) return std::nullopt;
+  std::string value(text);
+  if (value.empty() || value.find_first_not_of("0123456789") != std::string::npos ||
+      value.size() > 18) {
+    bad = fmt::format("{} is `{}`, not a whole number", name, value);
+    return std::nullopt;
+  }
+  return std::stoull(value);
+}
+
+// `--shard auto` or `auto/N`: K and N from a Slurm job array
+// (SLURM_ARRAY_TASK_ID, _MIN, _STEP, _COUNT, _MAX) or a Kubernetes Indexed
+// Job (JOB_COMPLETION_INDEX, which gives no count: N is given). Returns the
+// reason when the environment gives no shard.
+std::string shardFromEnvironment(const std::string& text, std::uint64_t& k, std::uint64_t& n) {
+  std::optional<std::uint64_t> given;
+  if (text.starts_with("auto/")) given = std::stoull(text.substr(5));
+  std::string bad;
+  std::optional<std::uint64_t> id = environmentNumber("SLURM_ARRAY_TASK_ID", bad);
+  if (!bad.empty()) return bad;
+  if (id) {
+    std::optional<std::uint64_t> count = environmentNumber("SLURM_ARRAY_TASK_COUNT", bad);
+    std::optional<std::uint64_t> low = environmentNumber("SLURM_ARRAY_TASK_MIN", bad);
+    std::optional<std::uint64_t> high = environmentNumber("SLURM_ARRAY_TASK_MAX", bad);
+    std::optional<std::uint64_t> step = environmentNumber("SLURM_ARRAY_TASK_STEP", bad);
+    if (!bad.empty()) return bad;
+    if (!count || !low) return "SLURM_ARRAY_TASK_ID is set without SLURM_ARRAY_TASK_COUNT and _MIN";
+    std::uint64_t stride = step && *step > 0 ? *step : 1;
+    // An array of `--array=3,5,11` has no step that reaches every index.
+    if (*id < *low || (*id - *low) % stride != 0 || (high && (*high - *low) / stride + 1 != *count))
+      return fmt::format(
+          "the job array's indices are not one range (task {} of {} from {}): submit it with "
+          "--array=A-B or --array=A-B:STEP",
+          *id, *count, *low);
+    k = (*id - *low) / stride + 1;
+    n = *count;
+    if (given && *given != n)
+      return fmt::format("--shard {} names {} shards, but the job array has {} tasks", text, *given,
+                         n);
+    if (k > n) return fmt::format("task {} lies beyond the job array's {} tasks", *id, n);
+    return "";
+  }
+  std::optional<std::uint64_t> index = environmentNumber("JOB_COMPLETION_INDEX", bad);
+  if (!bad.empty()) return bad;
+  if (index) {
+    if (!given)
+      return "a Kubernetes Indexed Job gives no count of shards: write --shard auto/N with N the "
+             "Job's `completions`";
+    k = *index + 1;
+    n = *given;
+    if (k > n)
+      return fmt::format("JOB_COMPLETION_INDEX {} lies beyond --shard {}'s {} shards", *index, text,
+                         n);
+    return "";
+  }
+  return "--shard " + text +
+         " found neither a Slurm job array (SLURM_ARRAY_TASK_ID) nor a Kubernetes Indexed Job "
+         "(JOB_COMPLETION_INDEX) in the environment";
+}
+
+// `--list-parameters`: the parameters --set takes for the world.
+ExitStatus listParameters(const std::string& world) {
+  if (world.starts_with("exec:")) {
+    std::cout << "an exec world takes any parameter: `--set NAME=V1,V2,...` passes each point's\n"
+                 "values to the world in its `hello` (docs/world-protocol.md); the world's own\n"
+                 "documentation says which it reads\n";
+    return ExitStatus::Ok;
+  }
+  if (world != "hallway" && !world.starts_with("hallway:")) {
+    std::cerr << "marie experiment: --list-parameters needs --world hallway (or exec:COMMAND); "
+              << (world.empty() ? std::string("the default world") : "`" + world + "`")
+              << " takes no parameters\n";
+    return ExitStatus::Usage;
+  }
+  const auto& list = worlds::hallway::namedParameters();
+  worlds::hallway::HallwayParameters defaults;
+  std::size_t width = 4;
+  for (const auto& p : list) width = std::max(width, p.name.size());
+  std::cout << fmt::format("{:<{}}  {:<6}  {:>8}  {:<16}  {}\n", "name", width, "unit", "default",
+                           "range", "meaning");
+  for (const auto& p : list) {
+    std::cout << fmt::format("{:<{}}  {:<6}  {:>8}  {:<16}  {}\n", p.name, width, p.unit,
+                             fmt::format("{:.6g}", p.get(defaults)),
+                             fmt::format("{:g} to {:g}", p.low, p.high), p.meaning);
+  }
+  return ExitStatus::Ok;
+}
+
 // Progress on stderr, redrawn in place: only for a terminal.
 class ProgressBar {
  public:
@@ -124,6 +220,7 @@ std::string commandLine(const ExperimentOptions& o) {
   std::string line = fmt::format("marie experiment {}", o.plan);
   if (!o.world.empty()) line += " --world " + o.world;
   line += fmt::format(" --trials {} --planner {} --seed {}", o.trials, o.planners, o.seed);
+  for (const std::string& setting : o.settings) line += " --set " + setting;
   if (o.maxTime != "300s") line += " --max-time " + o.maxTime;
   if (!o.shard.empty()) line += " --shard " + o.shard;
   return line;
@@ -154,15 +251,18 @@ bool reportWritable(const std::string& command, const std::string& dir) {
   return false;
 }
 
-ExitStatus printSummary(const std::vector<std::string>& strategies,
+ExitStatus printSummary(const std::vector<std::string>& strategies, const ex::Sweep& sweep,
                         const std::vector<ex::TrialRecord>& records, const std::string& format,
                         const std::string& reportDir, const std::string& world,
                         const std::string& command) {
   std::vector<ex::StrategySummary> summaries = ex::summarize(strategies, records);
+  std::vector<ex::PointSummary> points;
+  if (!sweep.parameters.empty()) points = ex::summarizePoints(strategies, sweep, records);
   if (format == "json") {
-    std::cout << ex::summaryJson(summaries).dump(2) << "\n";
+    std::cout << (points.empty() ? ex::summaryJson(summaries) : ex::pointsJson(points)).dump(2)
+              << "\n";
   } else {
-    std::cout << ex::summaryText(summaries);
+    std::cout << (points.empty() ? ex::summaryText(summaries) : ex::pointsText(points));
   }
   ExitStatus status = ExitStatus::Ok;
   std::string error;
@@ -173,7 +273,8 @@ ExitStatus printSummary(const std::vector<std::string>& strategies,
   if (!reportDir.empty()) {
     try {
       std::optional<runtime::MapDrawing> map = worlds::mapDrawing(world);
-      study::report::ExperimentReport report{command, summaries, &records, map ? &*map : nullptr};
+      study::report::ExperimentReport report{command, summaries, &records, map ? &*map : nullptr,
+                                             points};
       study::report::writeExperimentReport(reportDir, report);
     } catch (const std::exception& e) {
       std::cerr << "marie experiment: cannot write the report: " << e.what() << "\n";
@@ -184,6 +285,7 @@ ExitStatus printSummary(const std::vector<std::string>& strategies,
 }
 
 ExitStatus runExperiment(const ExperimentOptions& o) {
+  if (o.listParameters) return listParameters(o.world);
   if (o.plan.empty()) {
     std::cerr
         << "marie experiment: a PLAN to run is required (or `marie experiment merge FILE...`)\n";
@@ -195,15 +297,54 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
                  "`none,marie2001,regress`\n";
     return ExitStatus::Usage;
   }
+  ex::Sweep sweep;
+  for (const std::string& setting : o.settings) {
+    try {
+      sweep.parameters.push_back(ex::parseSetting(setting));
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "marie experiment: --set " << e.what() << "\n";
+      return ExitStatus::Usage;
+    }
+    for (std::size_t i = 0; i + 1 < sweep.parameters.size(); ++i) {
+      if (sweep.parameters[i].name == sweep.parameters.back().name) {
+        std::cerr << "marie experiment: --set names `" << sweep.parameters.back().name
+                  << "` twice: give all its values in one --set, separated by commas\n";
+        return ExitStatus::Usage;
+      }
+    }
+  }
+  if (!sweep.parameters.empty() && !worlds::takesParameters(o.world)) {
+    std::cerr << "marie experiment: --set needs a world that takes parameters (--world hallway "
+                 "or exec:COMMAND); "
+              << (o.world.empty() ? std::string("the default world") : "`" + o.world + "`")
+              << " takes none\n";
+    return ExitStatus::Usage;
+  }
+  if (sweep.points() > 1'000'000) {
+    std::cerr << "marie experiment: --set gives " << sweep.points()
+              << " points, more than the 1,000,000 a run may have\n";
+    return ExitStatus::Usage;
+  }
+  const std::uint64_t units = sweep.points() * o.trials;  // (point, trial) pairs
   std::uint64_t shardIndex = 1, shardCount = 1;
-  if (!o.shard.empty() && !parseShard(o.shard, shardIndex, shardCount)) {
+  std::string shardText = o.shard;
+  if (o.shard.starts_with("auto")) {
+    std::string why = shardFromEnvironment(o.shard, shardIndex, shardCount);
+    if (!why.empty()) {
+      std::cerr << "marie experiment: --shard " << o.shard << ": " << why << "\n";
+      return ExitStatus::Usage;
+    }
+    shardText = fmt::format("{}/{}", shardIndex, shardCount);
+  } else if (!o.shard.empty() && !parseShard(o.shard, shardIndex, shardCount)) {
     std::cerr << "marie experiment: --shard expects K/N with 1 <= K <= N, such as `2/4`, found `"
               << o.shard << "`\n";
     return ExitStatus::Usage;
   }
-  if (shardCount > o.trials) {
-    std::cerr << "marie experiment: --shard " << o.shard << " splits " << o.trials
-              << " trials into " << shardCount << " shards: N can be at most --trials\n";
+  if (shardCount > units) {
+    std::cerr << "marie experiment: --shard " << shardText << " splits " << units
+              << (sweep.points() > 1 ? " trials (of all points)" : " trials") << " into "
+              << shardCount << " shards: N can be at most --trials"
+              << (sweep.points() > 1 ? " times the points" : "") << "\n";
     return ExitStatus::Usage;
   }
   std::optional<marie::Millis> maxTime = parseDuration(o.maxTime, "s");
@@ -230,11 +371,15 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   }
   // Made once here so that a bad spec is reported once, with its diagnostics;
   // it names the operations the trials are classified by.
+  // Each point's world is made once, so that a value the world does not take
+  // is reported before any trial runs.
   ex::ClassifyOptions classify;
-  {
-    Made<std::unique_ptr<runtime::World>> world = makeWorldFor(o.world, *plan);
+  for (std::size_t p = 0; p < sweep.points(); ++p) {
+    worlds::WorldOptions pointOptions;
+    pointOptions.parameters = sweep.point(p);
+    Made<std::unique_ptr<runtime::World>> world = makeWorldFor(o.world, *plan, pointOptions);
     if (!world) return world.status();
-    classify = ex::classifyOptionsFor(**world);
+    if (p == 0) classify = ex::classifyOptionsFor(**world);
   }
   // Refused now rather than after the trials; written whole at the end, so
   // that an interrupted or failed run leaves a file of an earlier run intact.
@@ -248,18 +393,27 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   // A signal cuts the wait on a silent world short.
   worlds::WorldOptions worldOptions;
   worldOptions.exec.interrupt = &CatchStopSignals::interrupt();
-  ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
+  std::vector<std::vector<std::pair<std::string, std::string>>> pointValues;
+  for (std::size_t p = 0; p < sweep.points(); ++p) pointValues.push_back(sweep.point(p));
+  ex::WorldFactory makeWorld = [&](const ex::TrialSpec& spec) -> std::unique_ptr<runtime::World> {
     SourceManager sources;  // each trial reads its own copy of a world file
     Diagnostics diags;
-    return worlds::makeWorld(o.world, program, sources, diags, worldOptions);
+    worlds::WorldOptions options = worldOptions;
+    options.seed = ex::trialSeed(spec.experimentSeed, spec.index);
+    options.trial = spec.index;
+    options.parameters = pointValues[spec.point];
+    return worlds::makeWorld(o.world, program, sources, diags, options);
   };
   struct Job {
     std::size_t strategy;
     std::uint64_t trial;
+    std::uint32_t point;
   };
+  // A shard holds the units u = point * trials + trial with u % N == K-1.
   std::vector<Job> jobs;
-  for (std::uint64_t i = shardIndex - 1; i < o.trials; i += shardCount) {
-    for (std::size_t s = 0; s < strategies.size(); ++s) jobs.push_back({s, i});
+  for (std::uint64_t u = shardIndex - 1; u < units; u += shardCount) {
+    for (std::size_t s = 0; s < strategies.size(); ++s)
+      jobs.push_back({s, u % o.trials, static_cast<std::uint32_t>(u / o.trials)});
   }
 
   ex::keepMemoryBetweenTrials();
@@ -285,6 +439,7 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
       ex::TrialSpec spec;
       spec.strategy = strategies[jobs[j].strategy];
       spec.index = jobs[j].trial;
+      spec.point = jobs[j].point;
       spec.experimentSeed = o.seed;
       spec.maxTimeMs = *maxTime;
       spec.tickMs = *tick;
@@ -295,7 +450,11 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(errorMutex);
         if (error.empty())
-          error = fmt::format("trial {} of `{}`: {}", spec.index, spec.strategy, e.what());
+          error = fmt::format("trial {}{} of `{}`: {}", spec.index,
+                              sweep.points() > 1
+                                  ? " at point " + ex::pointLabel(pointValues[spec.point])
+                                  : std::string(),
+                              spec.strategy, e.what());
         failed.store(true);
         return;
       }
@@ -339,14 +498,15 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
                                 o.maxReplans,
                                 shardIndex,
                                 shardCount,
-                                ex::planDigest(program)};
+                                ex::planDigest(program),
+                                sweep};
     std::string text = ex::shardJson(header, records).dump() + "\n";
     if (std::string error; !writeWholeFile(o.output, text, error)) {
       std::cerr << "marie experiment: cannot write `" << o.output << "`: " << error << "\n";
       return ExitStatus::OutputError;
     }
   }
-  return printSummary(strategies, records, o.format, o.reportDir, o.world, commandLine(o));
+  return printSummary(strategies, sweep, records, o.format, o.reportDir, o.world, commandLine(o));
 }
 
 ExitStatus runMerge(const MergeOptions& o) {
@@ -399,10 +559,16 @@ ExitStatus runMerge(const MergeOptions& o) {
               << " missing; the summary covers the others only\n";
   }
   const ex::ExperimentHeader& h = merged.header;
+  std::string settings;
+  for (const ex::SweepParameter& p : h.sweep.parameters) {
+    settings += " --set " + p.name + "=";
+    for (std::size_t i = 0; i < p.values.size(); ++i) settings += (i ? "," : "") + p.values[i];
+  }
   std::string command =
-      fmt::format("marie experiment merge (of {} --world {} --trials {} --seed {})", h.plan,
-                  h.world, h.trials, h.seed);
-  return printSummary(h.strategies, merged.records, o.format, o.reportDir, h.world, command);
+      fmt::format("marie experiment merge (of {} --world {} --trials {} --seed {}{})", h.plan,
+                  h.world, h.trials, h.seed, settings);
+  return printSummary(h.strategies, h.sweep, merged.records, o.format, o.reportDir, h.world,
+                      command);
 }
 
 }  // namespace
@@ -414,6 +580,9 @@ CommandRun setupExperiment(CLI::App& command) {
       "Run the mission of PLAN --trials times per strategy, each trial with its own world,\n"
       "planner and seed (derived from --seed and the trial number), on --jobs threads.\n"
       "Prints the summary per strategy (docs/experiment.md defines every figure).\n"
+      "--set NAME=V1,V2,... (repeatable) sweeps world parameters: every point of the\n"
+      "cartesian product runs the trials; --list-parameters --world hallway lists them.\n"
+      "--shard auto takes K/N from a Slurm job array or (auto/N) a Kubernetes Indexed Job.\n"
       "`marie experiment merge FILE...` merges the --output files of --shard runs.\n"
       "Exit status: 0 every trial ran, 2 a bad command line or plan (merge: a shard file\n"
       "that is malformed or does not fit the others), 3 a world error, 4 the records,\n"
@@ -439,8 +608,10 @@ CommandRun setupExperiment(CLI::App& command) {
       ->type_name("DIR");
   command
       .add_option("--shard", options->shard,
-                  "Run only trials i with i % N == K-1 (use with --output, then merge)")
-      ->type_name("K/N")
+                  "Run only trials i (point p: p * trials + i) with i % N == K-1; `auto`: K and N "
+                  "from a Slurm job array, `auto/N`: K from a Kubernetes Indexed Job (use with "
+                  "--output, then merge)")
+      ->type_name("K/N|auto[/N]")
       ->transform(shardValue(kMaxTrials));
   command.add_option("-o,--output", options->output, "Write the per-trial records to FILE (JSON)")
       ->type_name("FILE");
@@ -456,6 +627,14 @@ CommandRun setupExperiment(CLI::App& command) {
       .add_option("--max-replans", options->maxReplans,
                   "Macros the planner may insert per mission (default 100)")
       ->transform(wholeNumberIn(0, INT_MAX));
+  command
+      .add_option("--set", options->settings,
+                  "A world parameter's values, comma-separated; repeat for more parameters "
+                  "(every combination runs)")
+      ->type_name("NAME=V1,V2,...")
+      ->allow_extra_args(false);
+  command.add_flag("--list-parameters", options->listParameters,
+                   "List the parameters --set takes for --world, with units and defaults");
   addCompileOptions(command, options->compile);
 
   CLI::App* merge = command.add_subcommand("merge", "Merge the --output files of --shard runs");

@@ -126,6 +126,18 @@ CLI::Validator secondsValue(double maxSeconds) {
 CLI::Validator shardValue(std::uint64_t maxCount) {
   return CLI::Validator(
       [maxCount](std::string& value) -> std::string {
+        // `auto` and `auto/N` take K (and N) from a scheduler's environment
+        // when the command runs (`marie experiment --shard auto`).
+        if (value == "auto") return "";
+        if (value.starts_with("auto/")) {
+          std::optional<std::uint64_t> n = parseWholeNumber(std::string_view(value).substr(5));
+          if (n && *n >= 1 && *n <= maxCount) {
+            value = "auto/" + std::to_string(*n);
+            return "";
+          }
+          return "expects auto/N with 1 <= N <= " + std::to_string(maxCount) + ", found " +
+                 backticked(value);
+        }
         std::size_t slash = value.find('/');
         if (slash != std::string::npos) {
           std::optional<std::uint64_t> k =
@@ -138,7 +150,7 @@ CLI::Validator shardValue(std::uint64_t maxCount) {
           }
         }
         return "expects K/N with 1 <= K <= N <= " + std::to_string(maxCount) +
-               ", such as `2/4`, found " + backticked(value);
+               ", such as `2/4`, or `auto`, found " + backticked(value);
       },
       "");
 }

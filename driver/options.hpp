@@ -44,7 +44,8 @@ CLI::Validator wholeNumberIn(std::uint64_t min, std::uint64_t max);
 // `maxSeconds`.
 CLI::Validator secondsValue(double maxSeconds);
 
-// A shard `K/N` with 1 <= K <= N <= maxCount.
+// A shard `K/N` with 1 <= K <= N <= maxCount, or `auto` or `auto/N` (K, and
+// N unless given, from a scheduler's environment when the command runs).
 CLI::Validator shardValue(std::uint64_t maxCount);
 
 }  // namespace marie::driver

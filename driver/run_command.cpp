@@ -37,7 +37,8 @@ struct RunCommandOptions {
   bool realtime = false;
   bool quiet = false;
   double worldTimeoutSeconds = 10;
-  bool worldTimeoutGiven = false;  // then it bounds the wait for `hello` too
+  bool worldTimeoutGiven = false;     // then it bounds the wait for `hello` too
+  std::vector<std::string> settings;  // --set NAME=VALUE: the world's parameters
   compiler::CompileOptions compile;
 };
 
@@ -227,6 +228,18 @@ ExitStatus runPlan(const RunCommandOptions& o) {
   worldOptions.exec.answerTimeoutMs = static_cast<marie::Millis>(o.worldTimeoutSeconds * 1000);
   if (o.worldTimeoutGiven) worldOptions.exec.startTimeoutMs = worldOptions.exec.answerTimeoutMs;
   worldOptions.exec.interrupt = &CatchStopSignals::interrupt();
+  worldOptions.seed = o.seed;  // an exec world's `hello` carries it
+  for (const std::string& setting : o.settings) {
+    std::size_t equals = setting.find('=');
+    if (equals == 0 || equals == std::string::npos || equals + 1 == setting.size() ||
+        setting.find(',') != std::string::npos) {
+      std::cerr << "marie run: --set expects NAME=VALUE, one value (a sweep of several is `marie "
+                   "experiment --set NAME=V1,V2`), found `"
+                << setting << "`\n";
+      return ExitStatus::Usage;
+    }
+    worldOptions.parameters.emplace_back(setting.substr(0, equals), setting.substr(equals + 1));
+  }
   Made<std::unique_ptr<runtime::World>> world = makeWorldFor(o.world, *plan, worldOptions);
   if (!world) return world.status();
 
@@ -259,6 +272,11 @@ CommandRun setupRun(CLI::App& command) {
       ->type_name("NAME");
   command.add_option("--seed", options->seed, "Seed of the one random generator (default 0)")
       ->transform(wholeNumberIn(0, UINT64_MAX));
+  command
+      .add_option("--set", options->settings,
+                  "A parameter of the hallway model or of an exec world; repeatable")
+      ->type_name("NAME=VALUE")
+      ->allow_extra_args(false);
   command
       .add_option("--tick", options->tick,
                   "Length of a tick: 100ms (default), 0.05s; a bare number is ms")

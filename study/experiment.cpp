@@ -31,6 +31,7 @@ ClassifyOptions classifyOptionsFor(runtime::World& world) {
 
 PlanIndex::PlanIndex(const ir::Program& program, const ClassifyOptions& options)
     : program_(program), options_(options) {
+  namedModules_ = !options_.roles.pathPlanners.empty() || !options_.roles.drivers.empty();
   auto named = [](const std::vector<std::string>& names, std::string_view name) {
     return std::find(names.begin(), names.end(), name) != names.end();
   };
@@ -105,7 +106,8 @@ PlanIndex::NodeInfo PlanIndex::resolve(std::string_view path) const {
   if (!ir::isLeaf(n.kind)) {
     info.role = Role::Composite;
   } else {
-    info.role = operationRole_[program_.calls[n.call].operation];
+    info.operation = program_.calls[n.call].operation;
+    info.role = operationRole_[info.operation];
   }
   return info;
 }
@@ -117,6 +119,21 @@ TrialObserver::TrialObserver(const PlanIndex& index)
   const ir::Program& program = index.program();
   for (ir::FlagId f = 0; f < program.flags.size(); ++f) flags_[f] = program.flags[f].initial;
   if (program.mission != ir::kNone) missionNode_ = program.str(program.nodes[program.mission].name);
+}
+
+std::optional<std::uint32_t> TrialObserver::retryKey(const PlanIndex::NodeInfo& node) const {
+  if (index_.namedModules())
+    return node.role == PlanIndex::Role::PathPlanner ? std::optional<std::uint32_t>(0)
+                                                     : std::nullopt;
+  if (node.role == PlanIndex::Role::Composite || node.role == PlanIndex::Role::Unknown)
+    return std::nullopt;
+  return node.operation;
+}
+
+std::optional<std::uint32_t> TrialObserver::stepKey(const PlanIndex::NodeInfo& node) const {
+  if (index_.namedModules())
+    return node.role == PlanIndex::Role::Driver ? std::optional<std::uint32_t>(0) : std::nullopt;
+  return retryKey(node);
 }
 
 const PlanIndex::NodeInfo& TrialObserver::info(const std::string& path) {
@@ -145,6 +162,7 @@ void TrialObserver::closeInstance(const std::string& path, Millis t) {
     for (const auto& [flag, value] : open_[i].goals) achieved |= flags_[flag] == value;
     if (!achieved) {
       ++uselessPicks_;
+      ++macros_[open_[i].macro].useless;
       uselessIntervals_.emplace_back(open_[i].started, t);
     } else if (!frozen_) {
       sinceSuccess_.reset();  // a repair that reached a goal: the plan went on
@@ -184,9 +202,10 @@ void TrialObserver::event(const TraceEvent& e) {
       // Progress of the skeleton plan; inside a macro, only a pick that
       // reaches one of its goals counts (closeInstance).
       if (!frozen_ && !node.inMacro) sinceSuccess_.reset();
-      if (node.role == PlanIndex::Role::PathPlanner && planFailedThenReplanned_) retry_ = true;
-      if (node.role == PlanIndex::Role::Driver && node.inMacro && driveInterruptedThenReplanned_)
-        stepByStep_ = true;
+      if (std::optional<std::uint32_t> key = retryKey(node))
+        retry_ |= planFailedThenReplanned_.contains(*key);
+      if (std::optional<std::uint32_t> key = stepKey(node); key && node.inMacro)
+        stepByStep_ |= driveInterruptedThenReplanned_.contains(*key);
       closeInstance(e.node, e.t);
       break;
     }
@@ -194,18 +213,21 @@ void TrialObserver::event(const TraceEvent& e) {
       const PlanIndex::NodeInfo& node = info(e.node);
       bool leaf = node.role != PlanIndex::Role::Composite && node.role != PlanIndex::Role::Unknown;
       if (leaf && !sinceSuccess_) sinceSuccess_ = FailureMark{e.node, e.reason};
-      if (node.role == PlanIndex::Role::PathPlanner && e.reason == "operation") planFailed_ = true;
-      if (node.role == PlanIndex::Role::Driver && index_.interruptReason(e.reason))
-        driveInterrupted_ = true;
+      if (std::optional<std::uint32_t> key = retryKey(node); key && e.reason == "operation")
+        planFailed_.insert(*key);
+      if (std::optional<std::uint32_t> key = stepKey(node); key && index_.interruptReason(e.reason))
+        driveInterrupted_.insert(*key);
       closeInstance(e.node, e.t);
       break;
     }
     case EventKind::Replan: {
       ++picks_;
-      planFailedThenReplanned_ |= planFailed_;
-      driveInterruptedThenReplanned_ |= driveInterrupted_;
+      ++macros_[e.macro].inserted;
+      planFailedThenReplanned_.insert(planFailed_.begin(), planFailed_.end());
+      driveInterruptedThenReplanned_.insert(driveInterrupted_.begin(), driveInterrupted_.end());
       OpenInstance instance;
       instance.path = e.node + "/" + e.macro;
+      instance.macro = e.macro;
       // A regression step chose the macro for the unmet preconditions it
       // reaches, which its `final` names; the other steps for the node's goals.
       if (e.step == "regression") {
@@ -242,6 +264,7 @@ void TrialObserver::fill(TrialRecord& record) const {
   record.stepByStep = stepByStep_;
   record.picks = picks_;
   record.uselessPicks = uselessPicks_;
+  record.macros = macros_;
   // Useless instances nest (a macro repaired inside a macro): count time once.
   std::vector<std::pair<Millis, Millis>> intervals = uselessIntervals_;
   std::sort(intervals.begin(), intervals.end());
@@ -335,10 +358,11 @@ TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
   record.strategy = spec.strategy;
   record.index = spec.index;
   record.seed = trialSeed(spec.experimentSeed, spec.index);
+  record.point = spec.point;
 
   std::unique_ptr<runtime::Planner> planner =
       runtime::makePlanner(spec.strategy, program, spec.planners);
-  std::unique_ptr<runtime::World> world = makeWorld();
+  std::unique_ptr<runtime::World> world = makeWorld(spec);
   if (!world)
     throw runtime::WorldError("the world could not be made for trial " +
                               std::to_string(spec.index));
@@ -353,6 +377,7 @@ TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
   record.plannerSeconds = result.plannerSeconds;
 
   if (const runtime::Observable* seen = world->observable()) {
+    record.observed = true;
     std::optional<runtime::MapPoint> collision = seen->collision();
     record.collided = collision.has_value();
     std::vector<runtime::PathSample> samples = seen->trajectory();
@@ -418,6 +443,13 @@ StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRec
     s.wallSeconds += t->wallSeconds;
     s.maxTimeCuts += t->cut == "max_time";
     s.collisions += t->collided;
+    s.observed |= t->observed;
+    for (const auto& [macro, use] : t->macros) {
+      MacroSummary& m = s.macros[macro];
+      m.inserted += static_cast<std::uint64_t>(use.inserted);
+      m.useless += static_cast<std::uint64_t>(use.useless);
+      m.inSuccesses += t->success && use.inserted > 0;
+    }
     if (t->success) {
       ++s.successes;
       successTimes.push_back(t->missionTimeMs);
@@ -432,7 +464,7 @@ StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRec
       }
     } else {
       if (!t->failureRegion.empty()) ++s.failuresByRegion[t->failureRegion];
-      ++s.failuresByNode[t->failureNode];
+      ++s.failuresByNode[t->failureNode][t->failureReason];
     }
   }
   s.successRate = share(static_cast<double>(s.successes), static_cast<double>(s.trials));
@@ -475,8 +507,11 @@ nlohmann::ordered_json summaryJson(const std::vector<StrategySummary>& summaries
     j["success_rate"] = s.successRate;
     j["success_ci95"] = {s.successCi95.low, s.successCi95.high};
     j["max_time_cuts"] = s.maxTimeCuts;
-    j["collisions"] = s.collisions;
-    j["failures_by_region"] = s.failuresByRegion;
+    // Figures of a world that shows its runs (the hallway); absent otherwise.
+    if (s.observed) {
+      j["collisions"] = s.collisions;
+      j["failures_by_region"] = s.failuresByRegion;
+    }
     j["failures_by_node"] = s.failuresByNode;
     j["success_classes"] = {
         {"retry", s.retry}, {"step_by_step", s.stepByStep}, {"both", s.both}, {"none", s.none}};
@@ -490,6 +525,11 @@ nlohmann::ordered_json summaryJson(const std::vector<StrategySummary>& summaries
         s.medianMissionTimeS ? nlohmann::ordered_json(*s.medianMissionTimeS) : nullptr;
     j["median_mission_time_all_s"] =
         s.medianMissionTimeAllS ? nlohmann::ordered_json(*s.medianMissionTimeAllS) : nullptr;
+    nlohmann::ordered_json macros = nlohmann::ordered_json::object();
+    for (const auto& [name, m] : s.macros)
+      macros[name] = {
+          {"inserted", m.inserted}, {"useless", m.useless}, {"in_successes", m.inSuccesses}};
+    j["macros"] = std::move(macros);
     j["planner_time_s"] = s.plannerSeconds;
     j["wall_time_s"] = s.wallSeconds;
     strategies[s.name] = std::move(j);
@@ -517,7 +557,6 @@ std::vector<SummaryRow> summaryRows(const std::vector<StrategySummary>& summarie
   row("95% interval", [&](const StrategySummary& s) {
     return fmt::format("{} - {}", percent(s.successCi95.low), percent(s.successCi95.high));
   });
-  row("collisions", [](const StrategySummary& s) { return std::to_string(s.collisions); });
   row("max-time cuts", [](const StrategySummary& s) { return std::to_string(s.maxTimeCuts); });
   row("retry only", [&](const StrategySummary& s) { return ofSuccesses(s.retry, s); });
   row("step by step only", [&](const StrategySummary& s) { return ofSuccesses(s.stepByStep, s); });
@@ -562,15 +601,147 @@ std::string summaryText(const std::vector<StrategySummary>& summaries) {
   }
   for (const StrategySummary& s : summaries) {
     if (s.trials == s.successes) continue;
-    out += fmt::format("\n{}: failures by region", s.name);
-    for (const auto& [region, n] : s.failuresByRegion) out += fmt::format("  {} {}", region, n);
-    out += fmt::format("\n{}: failures by node\n", s.name);
+    out += fmt::format("\n{}: failures by node (and reason)\n", s.name);
     std::vector<std::pair<std::uint64_t, std::string>> nodes;
-    for (const auto& [node, n] : s.failuresByNode) nodes.emplace_back(n, node);
+    for (const auto& [node, reasons] : s.failuresByNode) {
+      std::uint64_t n = 0;
+      for (const auto& [reason, count] : reasons) n += count;
+      nodes.emplace_back(n, node);
+    }
     std::sort(nodes.begin(), nodes.end(), [](const auto& a, const auto& b) {
       return a.first != b.first ? a.first > b.first : a.second < b.second;
     });
-    for (const auto& [n, node] : nodes) out += fmt::format("  {:>6}  {}\n", n, node);
+    for (const auto& [n, node] : nodes) {
+      std::string reasons;
+      for (const auto& [reason, count] : s.failuresByNode.at(node))
+        reasons += fmt::format("{}{} {}", reasons.empty() ? "" : ", ", reason, count);
+      out += fmt::format("  {:>6}  {}  ({})\n", n, node, reasons);
+    }
+  }
+  for (const StrategySummary& s : summaries) {
+    if (s.macros.empty()) continue;
+    std::size_t width = std::string_view("macro").size();
+    for (const auto& [name, m] : s.macros) width = std::max(width, name.size());
+    out += fmt::format("\n{}: macros\n  {:<{}}  {:>8}  {:>8}  {:>12}\n", s.name, "macro", width,
+                       "inserted", "useless", "in successes");
+    for (const auto& [name, m] : s.macros)
+      out += fmt::format("  {:<{}}  {:>8}  {:>8}  {:>12}\n", name, width, m.inserted, m.useless,
+                         m.inSuccesses);
+  }
+  // What only a world that shows its runs gives (the hallway).
+  bool observed = std::any_of(summaries.begin(), summaries.end(),
+                              [](const StrategySummary& s) { return s.observed; });
+  if (observed) {
+    out += "\nthe world's figures\n";
+    for (const StrategySummary& s : summaries) {
+      out += fmt::format("{}: collisions {}; failures by region", s.name, s.collisions);
+      if (s.failuresByRegion.empty()) out += " -";
+      for (const auto& [region, n] : s.failuresByRegion) out += fmt::format("  {} {}", region, n);
+      out += '\n';
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- sweeps
+
+std::size_t Sweep::points() const {
+  std::size_t n = 1;
+  for (const SweepParameter& p : parameters) n *= p.values.size();
+  return n;
+}
+
+std::vector<std::pair<std::string, std::string>> Sweep::point(std::size_t p) const {
+  std::vector<std::pair<std::string, std::string>> values(parameters.size());
+  for (std::size_t i = parameters.size(); i-- > 0;) {
+    std::size_t count = parameters[i].values.size();
+    values[i] = {parameters[i].name, parameters[i].values[p % count]};
+    p /= count;
+  }
+  return values;
+}
+
+SweepParameter parseSetting(const std::string& text) {
+  std::size_t equals = text.find('=');
+  SweepParameter parameter;
+  parameter.name = text.substr(0, equals);
+  auto isNameChar = [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+  };
+  if (equals == std::string::npos || parameter.name.empty() ||
+      !std::all_of(parameter.name.begin(), parameter.name.end(), isNameChar))
+    throw std::invalid_argument(
+        fmt::format("expects NAME=V1,V2,... with a NAME of letters, digits and `_`, such as "
+                    "`look_ahead=0.6,0.75`, found `{}`",
+                    text));
+  std::string rest = text.substr(equals + 1);
+  std::size_t begin = 0;
+  for (;;) {
+    std::size_t comma = rest.find(',', begin);
+    std::string value = rest.substr(begin, comma == std::string::npos ? comma : comma - begin);
+    if (value.empty())
+      throw std::invalid_argument(
+          fmt::format("`{}` has an empty value in `{}`", parameter.name, text));
+    if (std::find(parameter.values.begin(), parameter.values.end(), value) !=
+        parameter.values.end())
+      throw std::invalid_argument(
+          fmt::format("`{}` is given the value `{}` twice", parameter.name, value));
+    parameter.values.push_back(std::move(value));
+    if (comma == std::string::npos) break;
+    begin = comma + 1;
+  }
+  return parameter;
+}
+
+std::vector<PointSummary> summarizePoints(const std::vector<std::string>& strategies,
+                                          const Sweep& sweep,
+                                          const std::vector<TrialRecord>& records) {
+  std::vector<std::vector<TrialRecord>> byPoint(sweep.points());
+  for (const TrialRecord& r : records) {
+    if (r.point < byPoint.size()) byPoint[r.point].push_back(r);
+  }
+  std::vector<PointSummary> points;
+  for (std::size_t p = 0; p < byPoint.size(); ++p)
+    points.push_back({sweep.point(p), summarize(strategies, std::move(byPoint[p]))});
+  return points;
+}
+
+nlohmann::ordered_json pointsJson(const std::vector<PointSummary>& points) {
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const PointSummary& point : points) {
+    nlohmann::ordered_json parameters = nlohmann::ordered_json::object();
+    for (const auto& [name, value] : point.parameters) parameters[name] = value;
+    nlohmann::ordered_json j;
+    j["parameters"] = std::move(parameters);
+    j["strategies"] = summaryJson(point.strategies)["strategies"];
+    list.push_back(std::move(j));
+  }
+  nlohmann::ordered_json document;
+  document["points"] = std::move(list);
+  return document;
+}
+
+std::string pointLabel(const std::vector<std::pair<std::string, std::string>>& parameters) {
+  std::string label;
+  for (const auto& [name, value] : parameters)
+    label += fmt::format("{}{}={}", label.empty() ? "" : " ", name, value);
+  return label;
+}
+
+std::string pointsText(const std::vector<PointSummary>& points) {
+  std::string out = "the sweep: success [95% interval] and median time of the successes\n";
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    out += fmt::format("  {:>3}  {}\n", p + 1, pointLabel(points[p].parameters));
+    for (const StrategySummary& s : points[p].strategies) {
+      out += fmt::format(
+          "         {:<12} {:5.1f}% [{:.1f}, {:.1f}]  {}\n", s.name, 100 * s.successRate,
+          100 * s.successCi95.low, 100 * s.successCi95.high,
+          s.medianMissionTimeS ? fmt::format("{:.1f} s", *s.medianMissionTimeS) : std::string("-"));
+    }
+  }
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    out += fmt::format("\n== point {}: {}\n", p + 1, pointLabel(points[p].parameters));
+    out += summaryText(points[p].strategies);
   }
   return out;
 }
@@ -590,7 +761,9 @@ std::string planDigest(const ir::Program& program) {
 
 namespace {
 
-constexpr int kShardFormatVersion = 1;
+// Version 2 added the sweep (`parameters`, a record's `point`), `observed`
+// and `macros`; version 1 files still read.
+constexpr int kShardFormatVersion = 2;
 // Ten thousand kilometres: a trajectory point beyond is no robot's.
 constexpr long kMaxTrajectoryCm = 1'000'000'000;
 
@@ -598,6 +771,7 @@ nlohmann::ordered_json recordJson(const TrialRecord& r) {
   nlohmann::ordered_json j;
   j["strategy"] = r.strategy;
   j["trial"] = r.index;
+  j["point"] = r.point;
   j["seed"] = r.seed;
   j["success"] = r.success;
   j["cut"] = r.cut;
@@ -605,6 +779,7 @@ nlohmann::ordered_json recordJson(const TrialRecord& r) {
   j["failure_node"] = r.failureNode;
   j["failure_reason"] = r.failureReason;
   j["failure_region"] = r.failureRegion;
+  j["observed"] = r.observed;
   j["collided"] = r.collided;
   j["retry"] = r.retry;
   j["step_by_step"] = r.stepByStep;
@@ -613,6 +788,9 @@ nlohmann::ordered_json recordJson(const TrialRecord& r) {
   j["useless_time_ms"] = r.uselessTimeMs;
   j["planner_s"] = r.plannerSeconds;
   j["wall_s"] = r.wallSeconds;
+  nlohmann::ordered_json macros = nlohmann::ordered_json::object();
+  for (const auto& [name, use] : r.macros) macros[name] = {use.inserted, use.useless};
+  j["macros"] = std::move(macros);
   // Centimetres as integers keep the files small.
   std::vector<long> cm;
   cm.reserve(2 * r.trajectory.size());
@@ -699,7 +877,7 @@ double secondsField(const nlohmann::json& j, const char* key, const std::string&
   return seconds;
 }
 
-TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h,
+TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h, int version,
                         const std::string& where) {
   TrialRecord r;
   r.strategy = stringField(j, "strategy", where);
@@ -707,9 +885,14 @@ TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h,
     throw std::runtime_error(
         fmt::format("{}: strategy `{}` is not among the file's `strategies`", where, r.strategy));
   r.index = unsignedField(j, "trial", where, 0, h.trials - 1);
-  if (r.index % h.shardCount != h.shardIndex - 1)
-    throw std::runtime_error(fmt::format("{}: trial {} does not belong to shard {}/{}", where,
-                                         r.index, h.shardIndex, h.shardCount));
+  std::size_t points = h.sweep.points();
+  if (version >= 2)
+    r.point = static_cast<std::uint32_t>(unsignedField(j, "point", where, 0, points - 1));
+  if ((r.point * h.trials + r.index) % h.shardCount != h.shardIndex - 1)
+    throw std::runtime_error(
+        fmt::format("{}: trial {}{} does not belong to shard {}/{}", where, r.index,
+                    points > 1 ? fmt::format(" of point {}", r.point + 1) : std::string(),
+                    h.shardIndex, h.shardCount));
   r.seed = unsignedField(j, "seed", where);
   if (r.seed != trialSeed(h.seed, r.index))
     throw std::runtime_error(
@@ -723,6 +906,7 @@ TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h,
   r.failureNode = stringField(j, "failure_node", where);
   r.failureReason = stringField(j, "failure_reason", where);
   r.failureRegion = stringField(j, "failure_region", where);
+  r.observed = version >= 2 ? boolField(j, "observed", where) : !r.failureRegion.empty();
   r.collided = boolField(j, "collided", where);
   r.retry = boolField(j, "retry", where);
   r.stepByStep = boolField(j, "step_by_step", where);
@@ -733,6 +917,18 @@ TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h,
       integerField(j, "useless_time_ms", where, 0, r.missionTimeMs, "`mission_time_ms`");
   r.plannerSeconds = secondsField(j, "planner_s", where);
   r.wallSeconds = secondsField(j, "wall_s", where);
+  if (version >= 2) {
+    const nlohmann::json& macros = field(j, "macros", where);
+    const char* shape = "an object of macro names and [inserted, useless] pairs";
+    if (!macros.is_object()) throw wrongType("macros", where, shape);
+    for (const auto& [name, use] : macros.items()) {
+      if (!use.is_array() || use.size() != 2) throw wrongType("macros", where, shape);
+      MacroUse& m = r.macros[name];
+      m.inserted = static_cast<int>(integerIn(use[0], "macros", where, 1, r.picks, "`picks`"));
+      m.useless = static_cast<int>(
+          integerIn(use[1], "macros", where, 0, m.inserted, "the macro's insertions"));
+    }
+  }
   const nlohmann::json& cm = field(j, "trajectory_cm", where);
   if (!cm.is_array()) throw wrongType("trajectory_cm", where, "an array of whole centimetres");
   if (cm.size() % 2 != 0) throw std::runtime_error(where + ": `trajectory_cm` has an odd length");
@@ -745,9 +941,9 @@ TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h,
   return r;
 }
 
-// How many trials i < `trials` have i % n == k - 1.
-std::uint64_t trialsOfShard(std::uint64_t trials, std::uint64_t k, std::uint64_t n) {
-  return k - 1 < trials ? (trials - (k - 1) - 1) / n + 1 : 0;
+// How many units u < `units` have u % n == k - 1.
+std::uint64_t unitsOfShard(std::uint64_t units, std::uint64_t k, std::uint64_t n) {
+  return k - 1 < units ? (units - (k - 1) - 1) / n + 1 : 0;
 }
 
 // Lists at most `shown` items, then how many more there are.
@@ -773,10 +969,15 @@ nlohmann::ordered_json shardJson(const ExperimentHeader& h,
   j["max_time_ms"] = h.maxTimeMs;
   j["tick_ms"] = h.tickMs;
   j["max_replans"] = h.maxReplans;
+  nlohmann::ordered_json parameters = nlohmann::ordered_json::array();
+  for (const SweepParameter& p : h.sweep.parameters)
+    parameters.push_back({{"name", p.name}, {"values", p.values}});
+  j["parameters"] = std::move(parameters);
   j["shard"] = {h.shardIndex, h.shardCount};
   std::vector<const TrialRecord*> sorted;
   for (const TrialRecord& r : records) sorted.push_back(&r);
   std::sort(sorted.begin(), sorted.end(), [](const TrialRecord* a, const TrialRecord* b) {
+    if (a->point != b->point) return a->point < b->point;
     return a->index != b->index ? a->index < b->index : a->strategy < b->strategy;
   });
   nlohmann::ordered_json list = nlohmann::ordered_json::array();
@@ -790,10 +991,12 @@ Shard parseShard(const nlohmann::json& j) {
   if (!j.is_object() || !j.contains("marie_experiment_shard"))
     throw std::runtime_error(
         "not a shard file of `marie experiment` (no `marie_experiment_shard` key)");
-  const nlohmann::json& version = j["marie_experiment_shard"];
-  if (version != kShardFormatVersion)
-    throw std::runtime_error(fmt::format("shard format version {} is not supported (expected {})",
-                                         version.dump(), kShardFormatVersion));
+  const nlohmann::json& versionField = j["marie_experiment_shard"];
+  if (versionField != 1 && versionField != kShardFormatVersion)
+    throw std::runtime_error(
+        fmt::format("shard format version {} is not supported (expected 1 to {})",
+                    versionField.dump(), kShardFormatVersion));
+  const int version = versionField.get<int>();
   Shard shard;
   ExperimentHeader& h = shard.header;
   h.plan = stringField(j, "plan", where);
@@ -817,16 +1020,36 @@ Shard parseShard(const nlohmann::json& j) {
   h.tickMs = integerField(j, "tick_ms", where, 1, kLongestMaxTimeMs);
   h.maxReplans =
       static_cast<int>(integerField(j, "max_replans", where, 0, std::numeric_limits<int>::max()));
+  if (version >= 2) {
+    const nlohmann::json& parameters = field(j, "parameters", where);
+    const char* shape = "a list of {\"name\", \"values\"} objects";
+    if (!parameters.is_array()) throw wrongType("parameters", where, shape);
+    for (const nlohmann::json& p : parameters) {
+      SweepParameter parameter;
+      parameter.name = stringField(p, "name", where + ": `parameters`");
+      const nlohmann::json& values = field(p, "values", where + ": `parameters`");
+      if (!values.is_array() || values.empty()) throw wrongType("parameters", where, shape);
+      for (const nlohmann::json& v : values) {
+        if (!v.is_string()) throw wrongType("parameters", where, shape);
+        parameter.values.push_back(v.get<std::string>());
+      }
+      h.sweep.parameters.push_back(std::move(parameter));
+    }
+    // A bound that keeps point * trials + trial within 64 bits.
+    if (h.sweep.points() > 1'000'000 || h.sweep.points() * h.trials > (std::uint64_t{1} << 62))
+      throw std::runtime_error(where + ": `parameters` give too many points");
+  }
+  const std::uint64_t units = h.sweep.points() * h.trials;
   const nlohmann::json& split = field(j, "shard", where);
   if (!split.is_array() || split.size() != 2)
-    throw wrongType("shard", where, "[K, N] with 1 <= K <= N <= `trials`");
-  h.shardCount = unsignedIn(split[1], "shard", where, 1, h.trials);
+    throw wrongType("shard", where, "[K, N] with 1 <= K <= N <= `trials` times the points");
+  h.shardCount = unsignedIn(split[1], "shard", where, 1, units);
   h.shardIndex = unsignedIn(split[0], "shard", where, 1, h.shardCount);
   const nlohmann::json& records = field(j, "records", where);
   if (!records.is_array()) throw wrongType("records", where, "an array of trial records");
   std::size_t i = 0;
   for (const nlohmann::json& r : records) {
-    shard.records.push_back(parseRecord(r, h, fmt::format("{}: record {}", where, i++)));
+    shard.records.push_back(parseRecord(r, h, version, fmt::format("{}: record {}", where, i++)));
   }
   return shard;
 }
@@ -867,25 +1090,33 @@ Merged merge(std::vector<Shard> shards) {
     if (a.maxTimeMs != b.maxTimeMs) throw disagree("--max-time values");
     if (a.tickMs != b.tickMs) throw disagree("ticks");
     if (a.maxReplans != b.maxReplans) throw disagree("--max-replans values");
+    if (!(a.sweep == b.sweep)) throw disagree("parameter sweeps (--set)");
     if (a.shardCount != b.shardCount) throw disagree("numbers of shards");
     auto [given, fresh] = fileOfShard.emplace(b.shardIndex, shard.file);
     if (!fresh)
       throw std::runtime_error(fmt::format("shard {}/{} is given twice: {} and {}", b.shardIndex,
                                            b.shardCount, given->second, shard.file));
 
-    // Every trial of the shard, for every strategy, exactly once.
+    // Every unit (point, trial) of the shard, for every strategy, exactly once.
+    const std::uint64_t units = b.sweep.points() * b.trials;
+    const bool swept = b.sweep.points() > 1;
+    auto unitName = [&](std::uint64_t u) {
+      return swept ? fmt::format("trial {} of point {}", u % b.trials, u / b.trials + 1)
+                   : fmt::format("trial {}", u);
+    };
     std::vector<std::set<std::uint64_t>> seen(b.strategies.size());
     std::vector<std::string> doubled;
     std::uint64_t doubledCount = 0;
     for (const TrialRecord& r : shard.records) {
       auto s = static_cast<std::size_t>(
           std::find(b.strategies.begin(), b.strategies.end(), r.strategy) - b.strategies.begin());
-      if (!seen[s].insert(r.index).second && doubledCount++ < 5)
+      std::uint64_t u = r.point * b.trials + r.index;
+      if (!seen[s].insert(u).second && doubledCount++ < 5)
         doubled.push_back(
-            fmt::format("trial {} of `{}` appears twice in {}", r.index, r.strategy, shard.file));
+            fmt::format("{} of `{}` appears twice in {}", unitName(u), r.strategy, shard.file));
     }
     if (doubledCount > 0) throw std::runtime_error(listed(doubled, doubledCount));
-    std::uint64_t expected = trialsOfShard(b.trials, b.shardIndex, b.shardCount);
+    std::uint64_t expected = unitsOfShard(units, b.shardIndex, b.shardCount);
     std::vector<std::string> missing;
     std::uint64_t missingCount = 0;
     for (std::size_t s = 0; s < b.strategies.size(); ++s) {
@@ -893,22 +1124,23 @@ Merged merge(std::vector<Shard> shards) {
       if (absent == 0) continue;
       missingCount += absent;
       // Stops at the first few: a file may claim far more trials than it holds.
-      for (std::uint64_t i = b.shardIndex - 1, found = 0; found < absent && missing.size() < 5;
-           i += b.shardCount) {
-        if (!seen[s].contains(i)) {
+      for (std::uint64_t u = b.shardIndex - 1, found = 0; found < absent && missing.size() < 5;
+           u += b.shardCount) {
+        if (!seen[s].contains(u)) {
           ++found;
-          missing.push_back(
-              fmt::format("trial {} of `{}` is missing from {}", i, b.strategies[s], shard.file));
+          missing.push_back(fmt::format("{} of `{}` is missing from {}", unitName(u),
+                                        b.strategies[s], shard.file));
         }
-        if (b.trials - i <= b.shardCount) break;  // the shard's last trial (i + N would wrap)
+        if (units - u <= b.shardCount) break;  // the shard's last unit (u + N would wrap)
       }
     }
     if (missingCount > 0) throw std::runtime_error(listed(missing, missingCount));
     for (TrialRecord& r : shard.records) merged.records.push_back(std::move(r));
   }
-  // Shards beyond the trial count would hold no trial: only those that hold
+  // Shards beyond the unit count would hold no trial: only those that hold
   // some can be missing.
-  std::uint64_t holding = std::min(merged.header.shardCount, merged.header.trials);
+  std::uint64_t holding =
+      std::min(merged.header.shardCount, merged.header.sweep.points() * merged.header.trials);
   merged.missingShardCount = holding - fileOfShard.size();
   for (std::uint64_t k = 1; k <= holding && merged.missingShards.size() < 10; ++k) {
     if (!fileOfShard.contains(k)) merged.missingShards.push_back(k);

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -27,8 +28,10 @@
 namespace marie::study::experiment {
 
 // How trials are classified. The world names the operations that play the
-// paper's modules and the flags that end every repair; a world that names
-// none gives no retries, no steps by step and no frozen failure node.
+// paper's modules and the flags that end every repair; in a world that names
+// no modules every operation plays both, each matched with itself
+// (docs/experiment.md, "Success classes in any plan"), and no flag ends the
+// repairs.
 struct ClassifyOptions {
   runtime::ModuleRoles roles;
   // Failure reasons of a driver leaf that mean "interrupted on the way": its
@@ -45,10 +48,17 @@ struct Point {
   float y = 0;
 };
 
+// What one macro did in one trial.
+struct MacroUse {
+  int inserted = 0;  // replan events that chose it
+  int useless = 0;   // of those, the useless picks
+};
+
 // Everything one trial yields; small, so that thousands fit in memory.
 struct TrialRecord {
   std::string strategy;
   std::uint64_t index = 0;  // trial number i, from 0
+  std::uint32_t point = 0;  // the sweep's point it ran at (Sweep::point), 0 without a sweep
   std::uint64_t seed = 0;   // the run's --seed, derived from the experiment's seed and i
   bool success = false;
   std::string cut;  // `max_time` when the run was stopped; empty otherwise
@@ -56,6 +66,7 @@ struct TrialRecord {
   std::string failureNode;    // failed trials: see docs/experiment.md
   std::string failureReason;  // the reason of that node's failure event
   std::string failureRegion;  // map region of the end (or collision) point; empty without a map
+  bool observed = false;      // the world showed its run (collisions, regions, trajectory)
   bool collided = false;
   bool retry = false;
   bool stepByStep = false;
@@ -64,6 +75,7 @@ struct TrialRecord {
   Millis uselessTimeMs = 0;
   double plannerSeconds = 0;
   double wallSeconds = 0;
+  std::map<std::string, MacroUse> macros;  // by macro name: those inserted at least once
   std::vector<Point> trajectory;  // the true path, simplified; empty when the world has none
 };
 
@@ -76,12 +88,16 @@ class PlanIndex {
   enum class Role : std::uint8_t { Composite, PathPlanner, Driver, OtherLeaf, Unknown };
   struct NodeInfo {
     Role role = Role::Unknown;
-    bool inMacro = false;  // the path runs through a macro instance
+    bool inMacro = false;                  // the path runs through a macro instance
+    std::uint32_t operation = UINT32_MAX;  // a leaf's operation (ir::OperationId)
   };
   // Resolves a trace path (`mission/go/scan_macro#2/plan_path`) to its IR node.
   NodeInfo resolve(std::string_view path) const;
 
   const ir::Program& program() const { return program_; }
+  // Whether the world named the operations of the paper's modules; without,
+  // every operation plays both (ClassifyOptions).
+  bool namedModules() const { return namedModules_; }
   std::optional<ir::FlagId> flag(std::string_view name) const;
   bool terminal(ir::FlagId flag) const { return terminal_[flag]; }
   bool interruptReason(std::string_view reason) const;
@@ -91,6 +107,7 @@ class PlanIndex {
  private:
   const ir::Program& program_;
   ClassifyOptions options_;
+  bool namedModules_ = false;
   std::vector<Role> operationRole_;  // by OperationId
   std::unordered_map<std::string, ir::FlagId> flags_;
   std::vector<bool> terminal_;  // by FlagId
@@ -111,6 +128,7 @@ class TrialObserver : public TraceSink {
  private:
   struct OpenInstance {
     std::string path;
+    std::string macro;
     std::vector<std::pair<ir::FlagId, bool>> goals;
     Millis started = 0;
     bool opened = false;  // its first event was seen
@@ -121,6 +139,10 @@ class TrialObserver : public TraceSink {
   };
 
   const PlanIndex::NodeInfo& info(const std::string& path);
+  // What a leaf is matched by for a retry and for a step by step: its module
+  // when the world names them, else its operation; nullopt when it plays no part.
+  std::optional<std::uint32_t> retryKey(const PlanIndex::NodeInfo& node) const;
+  std::optional<std::uint32_t> stepKey(const PlanIndex::NodeInfo& node) const;
   void closeInstance(const std::string& path, Millis t);
 
   const PlanIndex& index_;
@@ -132,8 +154,11 @@ class TrialObserver : public TraceSink {
   bool frozen_ = false;                      // a terminal flag rose: no more resets
   std::string lastReplanFailedNode_, lastReplanFailedWhy_;
   std::string missionNode_;
-  bool planFailed_ = false, planFailedThenReplanned_ = false;
-  bool driveInterrupted_ = false, driveInterruptedThenReplanned_ = false;
+  // Keys (retryKey, stepKey) of the leaves that failed, and of those that
+  // failed before a replan.
+  std::set<std::uint32_t> planFailed_, planFailedThenReplanned_;
+  std::set<std::uint32_t> driveInterrupted_, driveInterruptedThenReplanned_;
+  std::map<std::string, MacroUse> macros_;
   bool retry_ = false, stepByStep_ = false;
   int picks_ = 0, uselessPicks_ = 0;
   bool missionSeen_ = false, success_ = false;
@@ -145,12 +170,15 @@ class TrialObserver : public TraceSink {
 // every strategy and every shard sees the same seed for the same trial.
 std::uint64_t trialSeed(std::uint64_t experimentSeed, std::uint64_t trial);
 
-// Makes a fresh world for one trial; called from several threads at once.
-using WorldFactory = std::function<std::unique_ptr<runtime::World>()>;
+struct TrialSpec;
+// Makes a fresh world for one trial (its seed, trial number and point are in
+// the spec); called from several threads at once.
+using WorldFactory = std::function<std::unique_ptr<runtime::World>(const TrialSpec&)>;
 
 struct TrialSpec {
   std::string strategy;
   std::uint64_t index = 0;
+  std::uint32_t point = 0;  // of the sweep
   std::uint64_t experimentSeed = 0;
   Millis maxTimeMs = 300000;
   Millis tickMs = 100;
@@ -183,8 +211,16 @@ struct Interval {
 // The Wilson score interval for `successes` out of `trials` at 95 %.
 Interval wilson95(std::uint64_t successes, std::uint64_t trials);
 
+// Per macro, over a strategy's trials.
+struct MacroSummary {
+  std::uint64_t inserted = 0;     // replan events that chose it
+  std::uint64_t useless = 0;      // of those, useless picks
+  std::uint64_t inSuccesses = 0;  // successful trials in which it was inserted
+};
+
 struct StrategySummary {
   std::string name;
+  bool observed = false;  // a trial's world showed collisions and regions (the hallway)
   std::uint64_t trials = 0;
   std::uint64_t successes = 0;
   double successRate = 0;
@@ -192,7 +228,9 @@ struct StrategySummary {
   std::uint64_t maxTimeCuts = 0;
   std::uint64_t collisions = 0;
   std::map<std::string, std::uint64_t> failuresByRegion;
-  std::map<std::string, std::uint64_t> failuresByNode;
+  std::map<std::string, std::map<std::string, std::uint64_t>>
+      failuresByNode;  // node -> reason -> n
+  std::map<std::string, MacroSummary> macros;
   std::uint64_t retry = 0, stepByStep = 0, both = 0, none = 0;  // successes by class
   std::uint64_t picks = 0;
   std::uint64_t uselessPicks = 0;
@@ -221,6 +259,39 @@ std::vector<SummaryRow> summaryRows(const std::vector<StrategySummary>& summarie
 nlohmann::ordered_json summaryJson(const std::vector<StrategySummary>& summaries);
 std::string summaryText(const std::vector<StrategySummary>& summaries);
 
+// --- parameter sweeps: `--set NAME=V1,V2,...`, the cartesian product
+
+struct SweepParameter {
+  std::string name;
+  std::vector<std::string> values;  // as given on the command line
+  bool operator==(const SweepParameter&) const = default;
+};
+struct Sweep {
+  std::vector<SweepParameter> parameters;  // in command-line order; empty: one point
+  // The number of points: the product of the value counts (1 without parameters).
+  std::size_t points() const;
+  // Point p's value of each parameter; the last parameter varies fastest.
+  std::vector<std::pair<std::string, std::string>> point(std::size_t p) const;
+  bool operator==(const Sweep&) const = default;
+};
+// Parses one `NAME=V1,V2,...`; throws std::invalid_argument saying what is wrong.
+SweepParameter parseSetting(const std::string& text);
+
+struct PointSummary {
+  std::vector<std::pair<std::string, std::string>> parameters;
+  std::vector<StrategySummary> strategies;
+};
+// One summary per point of `sweep`, strategies in `strategies` order.
+std::vector<PointSummary> summarizePoints(const std::vector<std::string>& strategies,
+                                          const Sweep& sweep,
+                                          const std::vector<TrialRecord>& records);
+// `{"points": [{"parameters": {...}, "strategies": {...}}, ...]}`.
+nlohmann::ordered_json pointsJson(const std::vector<PointSummary>& points);
+// A table per point after one line of success and median time per point.
+std::string pointsText(const std::vector<PointSummary>& points);
+// `name=value` pairs, space-separated: how a point is named in texts.
+std::string pointLabel(const std::vector<std::pair<std::string, std::string>>& parameters);
+
 // --- shard files: the per-trial records of a run, to be merged
 
 // The longest --max-time, and so the bound of every time in a shard file:
@@ -240,6 +311,8 @@ struct ExperimentHeader {
   std::uint64_t shardIndex = 1;  // K of K/N, from 1
   std::uint64_t shardCount = 1;  // N
   std::string planDigest;        // planDigest() of the program; empty in files that predate it
+  Sweep sweep;                   // the points; a shard holds units u = point * trials + trial
+                                 // with u % N == K-1
 };
 
 // What the trials ran, as a short text (`fnv1a64:` and 16 hex digits): a

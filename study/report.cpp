@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <iterator>
 #include <optional>
 #include <stdexcept>
 
@@ -254,21 +256,186 @@ std::string failureTables(const StrategySummary& s) {
   if (s.successes == s.trials) return {};
   std::string out =
       fmt::format("<h3>Where <code>{}</code> failed</h3><div class=\"pair\">", escape(s.name));
-  auto table = [&](std::string_view heading, const std::map<std::string, std::uint64_t>& counts) {
+  if (s.observed) {
     std::vector<std::pair<std::uint64_t, std::string>> rows;
-    for (const auto& [key, n] : counts) rows.emplace_back(n, key);
+    for (const auto& [key, n] : s.failuresByRegion) rows.emplace_back(n, key);
     std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) {
       return a.first != b.first ? a.first > b.first : a.second < b.second;
     });
-    out += fmt::format("<table><tr><th>{}</th><th>failures</th></tr>", heading);
+    out += "<table><tr><th>region</th><th>failures</th></tr>";
     for (const auto& [n, key] : rows)
       out +=
           fmt::format("<tr><td><code>{}</code></td><td class=\"n\">{}</td></tr>", escape(key), n);
     out += "</table>";
+  }
+  out += "<table><tr><th>node</th><th>reason</th><th>failures</th></tr>";
+  for (const auto& [node, reasons] : s.failuresByNode) {
+    for (const auto& [reason, n] : reasons)
+      out += fmt::format(
+          "<tr><td><code>{}</code></td><td><code>{}</code></td><td class=\"n\">{}</td></tr>",
+          escape(node), escape(reason), n);
+  }
+  out += "</table></div>";
+  return out;
+}
+
+std::string macroTable(const StrategySummary& s) {
+  if (s.macros.empty()) return {};
+  std::string out = fmt::format(
+      "<h3>Macros of <code>{}</code></h3><table><tr><th>macro</th><th>inserted</th>"
+      "<th>useless</th><th>successful missions it took part in</th></tr>",
+      escape(s.name));
+  for (const auto& [name, m] : s.macros)
+    out += fmt::format(
+        "<tr><td><code>{}</code></td><td class=\"n\">{}</td><td class=\"n\">{}</td>"
+        "<td class=\"n\">{}</td></tr>",
+        escape(name), m.inserted, m.useless, m.inSuccesses);
+  out += "</table>";
+  return out;
+}
+
+// What only a world that shows its runs gives (the hallway).
+std::string worldTable(const std::vector<StrategySummary>& summaries) {
+  if (std::none_of(summaries.begin(), summaries.end(),
+                   [](const StrategySummary& s) { return s.observed; }))
+    return {};
+  std::string out = "<h2>The world's figures</h2><table><tr><th></th>";
+  for (const StrategySummary& s : summaries) out += "<th>" + escape(s.name) + "</th>";
+  out += "</tr><tr><td>collisions</td>";
+  for (const StrategySummary& s : summaries)
+    out += fmt::format("<td class=\"n\">{}</td>", s.collisions);
+  out += "</tr></table>";
+  return out;
+}
+
+constexpr std::string_view kSeriesColours[] = {"#3d7ebf", "#d62828", "#2a9d55", "#e08a2c",
+                                               "#8e44ad", "#17becf", "#7f7f7f", "#bcbd22"};
+
+// One figure of a sweep against its parameter `k`: success with its interval
+// (`time` false) or the median mission time of the successes (`time` true),
+// a line per strategy and per value of the other parameters.
+std::string sweepSvg(const std::vector<experiment::PointSummary>& points, std::size_t k,
+                     bool time) {
+  // The parameter's values in sweep order; at numeric positions when all are numbers.
+  std::vector<std::string> values;
+  for (const auto& point : points) {
+    if (std::find(values.begin(), values.end(), point.parameters[k].second) == values.end())
+      values.push_back(point.parameters[k].second);
+  }
+  std::vector<double> numeric;
+  for (const std::string& v : values) {
+    char* end = nullptr;
+    double x = std::strtod(v.c_str(), &end);
+    if (end == v.c_str() || *end != '\0' || !std::isfinite(x)) {
+      numeric.clear();
+      break;
+    }
+    numeric.push_back(x);
+  }
+  bool useNumbers = numeric.size() == values.size() && values.size() > 1 &&
+                    *std::max_element(numeric.begin(), numeric.end()) >
+                        *std::min_element(numeric.begin(), numeric.end());
+  double lowX = useNumbers ? *std::min_element(numeric.begin(), numeric.end()) : 0;
+  double highX = useNumbers ? *std::max_element(numeric.begin(), numeric.end())
+                            : std::max<double>(1, static_cast<double>(values.size()) - 1);
+  struct Series {
+    std::string label;
+    std::vector<std::pair<double, const StrategySummary*>> at;  // x, summary
   };
-  table("region", s.failuresByRegion);
-  table("node", s.failuresByNode);
-  out += "</div>";
+  std::vector<Series> series;
+  double highY = 1;
+  for (const auto& point : points) {
+    std::string others;
+    for (std::size_t i = 0; i < point.parameters.size(); ++i) {
+      if (i != k)
+        others += fmt::format(" {}={}", point.parameters[i].first, point.parameters[i].second);
+    }
+    auto v = static_cast<std::size_t>(
+        std::find(values.begin(), values.end(), point.parameters[k].second) - values.begin());
+    double x = useNumbers ? numeric[v] : static_cast<double>(v);
+    for (const StrategySummary& s : point.strategies) {
+      std::string label = s.name + others;
+      auto found = std::find_if(series.begin(), series.end(),
+                                [&](const Series& e) { return e.label == label; });
+      if (found == series.end()) found = series.insert(series.end(), Series{label, {}});
+      found->at.emplace_back(x, &s);
+      if (time && s.medianMissionTimeS) highY = std::max(highY, *s.medianMissionTimeS * 1.1);
+    }
+  }
+  constexpr double kLeft = 60, kTop = 20, kWidth = 420, kHeight = 220;
+  double legendHeight = 16.0 * static_cast<double>(series.size()) + 10;
+  double width = kLeft + kWidth + 30, height = kTop + kHeight + 45 + legendHeight;
+  std::string out = openSvg(width, height);
+  out += "<style>text{font:12px sans-serif;fill:#333}.grid{stroke:#ddd}</style>";
+  out += "<rect width=\"100%\" height=\"100%\" fill=\"#fff\"/>";
+  auto px = [&](double x) {
+    return kLeft + 15 + (highX > lowX ? (x - lowX) / (highX - lowX) : 0.5) * (kWidth - 30);
+  };
+  auto py = [&](double y) { return kTop + (1 - y / (time ? highY : 1)) * kHeight; };
+  for (int tick = 0; tick <= 5; ++tick) {
+    double y = (time ? highY : 1) * tick / 5;
+    out += fmt::format("<line class=\"grid\" x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\"/>",
+                       kLeft, py(y), kLeft + kWidth, py(y));
+    out +=
+        fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{}</text>", kLeft - 6,
+                    py(y) + 4, time ? fmt::format("{:.0f} s", y) : fmt::format("{:.0f}%", 100 * y));
+  }
+  for (std::size_t v = 0; v < values.size(); ++v) {
+    double x = px(useNumbers ? numeric[v] : static_cast<double>(v));
+    out += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>", x,
+                       kTop + kHeight + 16, escape(values[v]));
+  }
+  out += fmt::format(
+      "<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\" "
+      "style=\"font-weight:bold\">{}</text>",
+      kLeft + kWidth / 2, kTop + kHeight + 34, escape(points.front().parameters[k].first));
+  for (std::size_t i = 0; i < series.size(); ++i) {
+    std::string_view c = kSeriesColours[i % std::size(kSeriesColours)];
+    std::string line;
+    for (const auto& [x, s] : series[i].at) {
+      double y = time ? (s->medianMissionTimeS ? *s->medianMissionTimeS : -1) : s->successRate;
+      if (y < 0) continue;  // no success: no median time
+      line += fmt::format("{:.1f},{:.1f} ", px(x), py(y));
+      if (!time)
+        out += fmt::format(
+            "<path d=\"M{0:.1f} {1:.1f}V{2:.1f}M{3:.1f} {1:.1f}H{4:.1f}M{3:.1f} {2:.1f}H{4:.1f}\" "
+            "stroke=\"{5}\" stroke-width=\"1.2\"><title>{6:.1f}% [{7:.1f}, {8:.1f}]</title></path>",
+            px(x), py(s->successCi95.high), py(s->successCi95.low), px(x) - 5, px(x) + 5, c,
+            100 * s->successRate, 100 * s->successCi95.low, 100 * s->successCi95.high);
+      out +=
+          fmt::format("<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"3\" fill=\"{}\"/>", px(x), py(y), c);
+    }
+    if (!line.empty()) {
+      line.pop_back();
+      out += fmt::format(
+          "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"1.5\" points=\"{}\"/>", c, line);
+    }
+    double ly = kTop + kHeight + 50 + 16.0 * static_cast<double>(i);
+    out += fmt::format(
+        "<line x1=\"{0}\" y1=\"{1:.1f}\" x2=\"{2}\" y2=\"{1:.1f}\" stroke=\"{3}\" "
+        "stroke-width=\"3\"/>"
+        "<text x=\"{4}\" y=\"{5:.1f}\">{6}</text>",
+        kLeft, ly, kLeft + 20, c, kLeft + 26, ly + 4, escape(series[i].label));
+  }
+  out += "</svg>";
+  return out;
+}
+
+std::string sweepSection(const std::vector<experiment::PointSummary>& points) {
+  std::string out = "<h2>The sweep</h2>";
+  for (std::size_t k = 0; k < points.front().parameters.size(); ++k) {
+    out += fmt::format("<h3>Against <code>{}</code></h3><div class=\"pair\">",
+                       escape(points.front().parameters[k].first));
+    out += "<figure>" + sweepSvg(points, k, false) +
+           "<figcaption>success rate (bars: 95% Wilson interval)</figcaption></figure>";
+    out += "<figure>" + sweepSvg(points, k, true) +
+           "<figcaption>median mission time of the successes</figcaption></figure></div>";
+  }
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    out += fmt::format("<h3>Point {}: <code>{}</code></h3>", p + 1,
+                       escape(experiment::pointLabel(points[p].parameters)));
+    out += summaryTable(points[p].strategies);
+  }
   return out;
 }
 
@@ -285,7 +452,10 @@ std::string experimentHtml(const ExperimentReport& report) {
       "code{font-size:12px}</style></head><body>";
   out += "<h1>marie experiment</h1>";
   out += "<p><code>" + escape(report.command) + "</code></p>";
-  out += "<h2>Summary</h2>" + summaryTable(report.summaries);
+  out += fmt::format("<h2>Summary{}</h2>", report.points.empty() ? "" : " (all points together)") +
+         summaryTable(report.summaries);
+  out += worldTable(report.summaries);
+  if (!report.points.empty()) out += sweepSection(report.points);
   if (report.summaries.size() > 1)
     out += "<h2>Strategies compared</h2>" + comparisonSvg(report.summaries);
   if (report.map != nullptr && report.records != nullptr) {
@@ -295,7 +465,7 @@ std::string experimentHtml(const ExperimentReport& report) {
       out += trialsSvg(*report.map, s.name, *report.records);
     }
   }
-  for (const StrategySummary& s : report.summaries) out += failureTables(s);
+  for (const StrategySummary& s : report.summaries) out += failureTables(s) + macroTable(s);
   out += "</body></html>\n";
   return out;
 }

@@ -19,6 +19,9 @@ struct ExperimentReport {
   std::vector<experiment::StrategySummary> summaries;
   const std::vector<experiment::TrialRecord>* records = nullptr;
   const runtime::MapDrawing* map = nullptr;  // null: no map to draw on
+  // A sweep's points (`--set`): a table per point and, per swept parameter,
+  // the success (with its interval) and the median mission time against it.
+  std::vector<experiment::PointSummary> points = {};
 };
 
 std::string experimentHtml(const ExperimentReport& report);

@@ -350,10 +350,18 @@ class ExecWorld final : public World {
             {{"name", std::string(program_->str(flag.name))}, {"initial", flag.initial}});
       }
     }
+    Json parameters = Json::object();
+    for (const auto& [name, text] : options_.parameters) {
+      Json number = Json::parse(text, nullptr, false);
+      parameters[name] = number.is_number() ? number : Json(text);
+    }
     return {{"type", "hello"},
             {"version", kWorldProtocolVersion},
             {"operations", std::move(operations)},
-            {"sensors", std::move(sensors)}};
+            {"sensors", std::move(sensors)},
+            {"seed", options_.seed},
+            {"trial", options_.trial},
+            {"parameters", std::move(parameters)}};
   }
 
   bool stopRequested() const {
@@ -409,10 +417,12 @@ class ExecWorld final : public World {
       const std::string type = parsed->type;
       if (!greeted) {
         if (parsed->kind != WorldLine::Kind::Hello) badLine(line, "should be the world's `hello`");
-        if (parsed->version != kWorldProtocolVersion) {
-          badLine(line,
-                  fmt::format("speaks protocol version {}, but this runtime speaks version {}",
-                              parsed->version, kWorldProtocolVersion));
+        // A version-1 world ignores the seed, trial and parameters; nothing
+        // else differs between the versions.
+        if (parsed->version != 1 && parsed->version != kWorldProtocolVersion) {
+          badLine(line, fmt::format(
+                            "speaks protocol version {}, but this runtime speaks versions 1 and {}",
+                            parsed->version, kWorldProtocolVersion));
         }
         greeted = true;
         continue;

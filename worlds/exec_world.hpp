@@ -10,6 +10,8 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "ir/ir.hpp"
 #include "runtime/executor.hpp"
@@ -17,9 +19,17 @@
 
 namespace marie::worlds {
 
-inline constexpr int kWorldProtocolVersion = 1;
+// The version the runtime speaks; it also accepts worlds that answer with
+// version 1 (docs/world-protocol.md, "Versions").
+inline constexpr int kWorldProtocolVersion = 2;
 
 struct ExecWorldOptions {
+  // What `hello` tells the world of the run: the seed, the trial number (0
+  // outside an experiment) and the parameters given with `--set`. A value
+  // that is a JSON number is sent as one, any other as a string.
+  std::uint64_t seed = 0;
+  std::uint64_t trial = 0;
+  std::vector<std::pair<std::string, std::string>> parameters;
   Millis answerTimeoutMs = 10000;  // the longest wait for the whole answer to one request
   Millis startTimeoutMs = 30000;   // the same for `hello`: a simulator takes a while to start
   Millis exitGraceMs = 2000;       // after `halt`, how long the process may take to exit

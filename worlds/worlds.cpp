@@ -2,6 +2,8 @@
 #include "worlds/worlds.hpp"
 
 #include <filesystem>
+
+#include <fmt/format.h>
 #include <string_view>
 
 #include "worlds/hallway/hallway_world.hpp"
@@ -59,22 +61,33 @@ std::unique_ptr<World> makeDefaultWorld() {
 std::unique_ptr<World> makeWorld(const std::string& spec, const ir::Program& program,
                                  SourceManager& sources, Diagnostics& diags,
                                  const WorldOptions& options) {
-  if (spec.empty()) return makeDefaultWorld();
+  if (spec.empty() && options.parameters.empty()) return makeDefaultWorld();
   if (spec.starts_with(kExecPrefix)) {
     std::string command = spec.substr(kExecPrefix.size());
     if (command.find_first_not_of(" \t") == std::string::npos) {
       diags.world_exec_without_command(Span{});
       return nullptr;
     }
-    return makeExecWorld(command, program, options.exec);
+    ExecWorldOptions exec = options.exec;
+    exec.seed = options.seed;
+    exec.trial = options.trial;
+    exec.parameters = options.parameters;
+    return makeExecWorld(command, program, exec);
   }
   if (std::optional<std::string> map = hallwayMap(spec)) {
     try {
-      return makeHallwayWorld(*map);  // an empty map: the default course
+      return makeHallwayWorld(*map, options.parameters);  // an empty map: the default course
     } catch (const WorldError& error) {
       diags.world_setup_failed(Span{}, kHallway, error.what());
       return nullptr;
     }
+  }
+  if (!options.parameters.empty() && (spec.empty() || isWorldFile(spec))) {
+    diags.world_setup_failed(Span{}, spec.empty() ? "default" : spec,
+                             fmt::format("it takes no parameters (`--set {}=...`); only the "
+                                         "hallway and exec worlds do",
+                                         options.parameters.front().first));
+    return nullptr;
   }
   if (isWorldFile(spec)) return loadScriptedWorld(spec, program, sources, diags);
   diags.unknown_world(Span{}, spec, kValidForms);
@@ -86,6 +99,10 @@ std::optional<runtime::MapDrawing> mapDrawing(const std::string& spec) {
   if (!map) return std::nullopt;
   std::unique_ptr<World> world = makeHallwayWorld(*map);
   return world->observable()->map();
+}
+
+bool takesParameters(const std::string& spec) {
+  return spec.starts_with(kExecPrefix) || hallwayMap(spec).has_value();
 }
 
 }  // namespace marie::worlds

@@ -193,8 +193,9 @@ TEST_CASE("experiment: the world names the operations that play the paper's modu
   CHECK(index.resolve("trip/drive_on/drive_path").role == Role::Driver);
   CHECK(index.terminal(*index.flag("collided")));
 
-  // A world that shows nothing names no modules: a path found after the
-  // planner's macros is then no retry.
+  // A world that shows nothing names no modules: every operation then plays
+  // both, matched with itself, so plan_path failing and then succeeding
+  // after the planner's macros is a retry all the same.
   ex::ClassifyOptions unnamed = ex::classifyOptionsFor(*worlds::makeDefaultWorld());
   CHECK(unnamed.roles.pathPlanners.empty());
   CHECK(unnamed.roles.drivers.empty());
@@ -214,7 +215,7 @@ TEST_CASE("experiment: the world names the operations that play the paper's modu
       .ok(3.5, "trip/rescan")
       .mission(3.5, false);
   CHECK(trace.classify(c.program(), named).retry);
-  CHECK_FALSE(trace.classify(c.program(), unnamed).retry);
+  CHECK(trace.classify(c.program(), unnamed).retry);
 }
 
 TEST_CASE("experiment: a path found after the planner's macros is a retry") {
@@ -282,6 +283,114 @@ TEST_CASE("experiment: a driver interrupted by its during and finished by macros
   CHECK(r.picks == 2);
   CHECK(r.uselessPicks == 1);
   CHECK(r.uselessTimeMs == 0);
+}
+
+TEST_CASE("experiment: in a world that names no modules, each operation is matched with itself") {
+  Compiled c(kPlan);
+  // The retry trace above: plan_path failed, a replan, plan_path succeeded.
+  TraceBuilder retry;
+  retry.start(0, "trip")
+      .fail(1.5, "trip/plan_path", "operation")
+      .replan(1.5, "trip", {"at_end"}, "rescan")
+      .start(1.5, "trip/rescan")
+      .ok(6.5, "trip/rescan/scan")
+      .flag(8.0, "path_found", true, "trip/rescan/plan_path")
+      .ok(8.0, "trip/rescan/plan_path")
+      .ok(8.0, "trip/rescan")
+      .replan(8.0, "trip", {"at_end"}, "drive_on")
+      .start(8.0, "trip/drive_on")
+      .flag(90.0, "at_end", true, "trip/drive_on/drive_path")
+      .ok(90.0, "trip/drive_on/drive_path")
+      .ok(90.0, "trip/drive_on")
+      .mission(90.0, true);
+  ex::TrialRecord r = retry.classify(c.program(), ex::ClassifyOptions{});
+  CHECK(r.retry);
+  CHECK_FALSE(r.stepByStep);
+  // Per macro: inserted, and the useless ones (rescan did not reach at_end).
+  REQUIRE(r.macros.size() == 2);
+  CHECK(r.macros["rescan"].inserted == 1);
+  CHECK(r.macros["rescan"].useless == 1);
+  CHECK(r.macros["drive_on"].inserted == 1);
+  CHECK(r.macros["drive_on"].useless == 0);
+
+  // Another operation succeeding after the replan is no retry of plan_path.
+  TraceBuilder other;
+  other.start(0, "trip")
+      .fail(1.5, "trip/plan_path", "operation")
+      .replan(1.5, "trip", {"at_end"}, "drive_on")
+      .start(1.5, "trip/drive_on")
+      .flag(90.0, "at_end", true, "trip/drive_on/drive_path")
+      .ok(90.0, "trip/drive_on/drive_path")
+      .ok(90.0, "trip/drive_on")
+      .mission(90.0, true);
+  CHECK_FALSE(other.classify(c.program(), ex::ClassifyOptions{}).retry);
+  CHECK_FALSE(other.classify(c.program(), ex::ClassifyOptions{}).stepByStep);
+
+  // A leaf stopped by its during and finished inside a macro: step by step.
+  TraceBuilder step;
+  step.start(0, "trip")
+      .flag(1.5, "path_found", true, "trip/plan_path")
+      .ok(1.5, "trip/plan_path")
+      .flag(40, "obstacle_near", true, "world")
+      .fail(40, "trip/drive_path", "during")
+      .flag(42, "obstacle_near", false, "world")
+      .replan(42, "trip", {"at_end"}, "drive_on")
+      .start(42, "trip/drive_on")
+      .flag(100, "at_end", true, "trip/drive_on/drive_path")
+      .ok(100, "trip/drive_on/drive_path")
+      .ok(100, "trip/drive_on")
+      .mission(100, true);
+  ex::TrialRecord s = step.classify(c.program(), ex::ClassifyOptions{});
+  CHECK(s.stepByStep);
+  CHECK_FALSE(s.retry);
+}
+
+TEST_CASE("experiment: a summary counts failures by node and reason and each macro's part") {
+  std::vector<ex::TrialRecord> records(3);
+  records[0].success = true;
+  records[0].macros["rescan"] = {2, 1};
+  records[1].failureNode = "trip/plan_path";
+  records[1].failureReason = "operation";
+  records[1].macros["rescan"] = {1, 1};
+  records[1].macros["drive_on"] = {1, 0};
+  records[2].failureNode = "trip/plan_path";
+  records[2].failureReason = "initial";
+  for (std::uint64_t i = 0; i < 3; ++i) {
+    records[i].strategy = "marie2001";
+    records[i].index = i;
+  }
+  std::vector<ex::StrategySummary> s = ex::summarize({"marie2001"}, records);
+  REQUIRE(s.size() == 1);
+  CHECK(s[0].failuresByNode["trip/plan_path"]["operation"] == 1);
+  CHECK(s[0].failuresByNode["trip/plan_path"]["initial"] == 1);
+  CHECK(s[0].macros["rescan"].inserted == 3);
+  CHECK(s[0].macros["rescan"].useless == 2);
+  CHECK(s[0].macros["rescan"].inSuccesses == 1);
+  CHECK(s[0].macros["drive_on"].inSuccesses == 0);
+  nlohmann::ordered_json j = ex::summaryJson(s)["strategies"]["marie2001"];
+  CHECK(j["macros"]["rescan"] ==
+        nlohmann::ordered_json({{"inserted", 3}, {"useless", 2}, {"in_successes", 1}}));
+  CHECK(j["failures_by_node"]["trip/plan_path"]["initial"] == 1);
+  // No world showed these runs: no collisions or regions.
+  CHECK_FALSE(j.contains("collisions"));
+  CHECK_FALSE(j.contains("failures_by_region"));
+}
+
+TEST_CASE("experiment: a sweep's points are the cartesian product, the last parameter fastest") {
+  ex::Sweep sweep;
+  sweep.parameters.push_back(ex::parseSetting("look_ahead=0.6,0.75,0.9"));
+  sweep.parameters.push_back(ex::parseSetting("obstacle_growth=0.3,0.4"));
+  CHECK(sweep.points() == 6);
+  using Values = std::vector<std::pair<std::string, std::string>>;
+  CHECK(sweep.point(0) == Values{{"look_ahead", "0.6"}, {"obstacle_growth", "0.3"}});
+  CHECK(sweep.point(1) == Values{{"look_ahead", "0.6"}, {"obstacle_growth", "0.4"}});
+  CHECK(sweep.point(5) == Values{{"look_ahead", "0.9"}, {"obstacle_growth", "0.4"}});
+  CHECK_THROWS_WITH_AS(ex::parseSetting("look_ahead"), doctest::Contains("NAME=V1,V2"),
+                       std::invalid_argument);
+  CHECK_THROWS_WITH_AS(ex::parseSetting("look_ahead=0.6,,0.7"), doctest::Contains("empty value"),
+                       std::invalid_argument);
+  CHECK_THROWS_WITH_AS(ex::parseSetting("look_ahead=0.6,0.6"), doctest::Contains("twice"),
+                       std::invalid_argument);
 }
 
 TEST_CASE("experiment: a driver that ends by itself after a plain re-run is not step by step") {
@@ -447,12 +556,12 @@ world random_trip {
 }
 )");
   const ir::Program& program = c.program();
-  ex::WorldFactory makeWorld = [&]() -> std::unique_ptr<runtime::World> {
+  ex::WorldFactory makeWorld = [&](const ex::TrialSpec&) -> std::unique_ptr<runtime::World> {
     SourceManager sources;
     Diagnostics diags;
     return worlds::makeWorld(worldPath, program, sources, diags);
   };
-  ex::PlanIndex index(program, ex::classifyOptionsFor(*makeWorld()));
+  ex::PlanIndex index(program, ex::classifyOptionsFor(*makeWorld(ex::TrialSpec{})));
   const std::vector<std::string> strategies{"marie2001", "regress"};
   constexpr std::uint64_t kTrials = 24, kSeed = 7;
   auto run = [&](std::uint64_t k, std::uint64_t n) {
@@ -486,8 +595,8 @@ world random_trip {
 
   std::vector<ex::Shard> shards;
   for (std::uint64_t k : {3, 1, 2}) {  // in any order
-    ex::ExperimentHeader header{"trip.plan", worldPath, strategies, kSeed, kTrials,       300000,
-                                100,         100,       k,          3,     "fnv1a64:trip"};
+    ex::ExperimentHeader header{"trip.plan", worldPath, strategies, kSeed, kTrials,        300000,
+                                100,         100,       k,          3,     "fnv1a64:trip", {}};
     std::string text = ex::shardJson(header, run(k, 3)).dump();
     shards.push_back(ex::parseShard(nlohmann::json::parse(text)));
   }

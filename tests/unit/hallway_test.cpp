@@ -10,6 +10,7 @@
 #include "runtime/executor.hpp"
 #include "runtime/planner.hpp"
 #include "worlds/hallway/hallway_world.hpp"
+#include "worlds/hallway/parameters.hpp"
 
 namespace marie::worlds::hallway {
 namespace {
@@ -46,6 +47,47 @@ std::optional<bool> runUntil(HallwayWorld& world, OperationHandle handle, Millis
     done.clear();
     world.finished(t + 100, done);
   }
+}
+
+TEST_CASE("hallway parameters: set by name, in their units and ranges") {
+  HallwayParameters p;
+  applyParameters(p, {{"look_ahead", "0.6"},
+                      {"obstacle_growth", "0.3"},
+                      {"wide_beam", "10"},
+                      {"sonar_random_share", "0.1"},
+                      {"obstacle_confirmations", "4"}});
+  CHECK(p.lookAhead == 0.6);
+  CHECK(p.grid.inflation == 0.3);
+  CHECK(p.wideBeam.halfBeam == doctest::Approx(10 * kPi / 180));
+  CHECK(p.noise.random == 0.1);
+  CHECK(p.noise.hit == doctest::Approx(1 - 0.03 - 0.02 - 0.1));  // the rest are true echoes
+  CHECK(p.obstacleConfirmations == 4);
+  // Every listed default is the model's own.
+  HallwayParameters defaults;
+  for (const NamedParameter& n : namedParameters()) {
+    HallwayParameters copy;
+    n.set(copy, n.get(defaults));
+    CHECK_MESSAGE(n.get(copy) == doctest::Approx(n.get(defaults)), n.name);
+    CHECK(n.low <= n.get(defaults));
+    CHECK(n.get(defaults) <= n.high);
+  }
+  auto refused = [](std::vector<std::pair<std::string, std::string>> values) {
+    HallwayParameters q;
+    try {
+      applyParameters(q, values);
+    } catch (const WorldError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK(refused({{"wheels", "3"}}).find("no parameter `wheels`") != std::string::npos);
+  CHECK(refused({{"look_ahead", "far"}}).find("expects a number") != std::string::npos);
+  CHECK(refused({{"look_ahead", "0.6m"}}).find("expects a number") != std::string::npos);
+  CHECK(refused({{"look_ahead", "50"}}).find("0.1 to 5 m") != std::string::npos);
+  CHECK(refused({{"obstacle_confirmations", "2.5"}}).find("whole number") != std::string::npos);
+  CHECK(
+      refused({{"sonar_random_share", "0.6"}, {"sonar_short_share", "0.6"}}).find("more than 1") !=
+      std::string::npos);
 }
 
 TEST_CASE("hallway geometry: rays meet segments, regions hold points") {

@@ -2,6 +2,7 @@
 // driver, wall follower, turning, waiting, scanning, backing off, advancing)
 // driven by the executor's ticks, over the robot, sonar and map models.
 #include "worlds/hallway/hallway_world.hpp"
+#include "worlds/hallway/parameters.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -792,14 +793,20 @@ Map cachedMap(const std::string& path) {
 
 }  // namespace
 
-std::unique_ptr<HallwayWorld> makeHallway(const std::string& mapPath) {
-  return std::make_unique<HallwayWorld>(cachedMap(mapPath.empty() ? defaultMapPath() : mapPath));
+std::unique_ptr<HallwayWorld> makeHallway(const std::string& mapPath,
+                                          const HallwayParameters& parameters) {
+  return std::make_unique<HallwayWorld>(cachedMap(mapPath.empty() ? defaultMapPath() : mapPath),
+                                        parameters);
 }
 
 }  // namespace marie::worlds::hallway
 
 namespace marie::worlds {
-std::unique_ptr<World> makeHallwayWorld(const std::string& mapPath) {
-  return hallway::makeHallway(mapPath);
+std::unique_ptr<World> makeHallwayWorld(
+    const std::string& mapPath,
+    const std::vector<std::pair<std::string, std::string>>& parameters) {
+  hallway::HallwayParameters model;
+  hallway::applyParameters(model, parameters);
+  return hallway::makeHallway(mapPath, model);
 }
 }  // namespace marie::worlds

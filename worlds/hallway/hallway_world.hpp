@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "runtime/observable.hpp"
@@ -287,12 +288,17 @@ std::string defaultMapPath();
 
 // The hallway world on a map file (the default course for an empty path).
 // Throws WorldError for a map that cannot be read or parsed, naming file:line.
-std::unique_ptr<HallwayWorld> makeHallway(const std::string& mapPath);
+std::unique_ptr<HallwayWorld> makeHallway(const std::string& mapPath,
+                                          const HallwayParameters& parameters = {});
 
 }  // namespace marie::worlds::hallway
 
 namespace marie::worlds {
 // The world factory's entry point: a hallway::HallwayWorld behind the World
-// interface; its runs are seen through World::observable().
-std::unique_ptr<World> makeHallwayWorld(const std::string& mapPath);
+// interface; its runs are seen through World::observable(). `parameters` are
+// the model's by name (hallway/parameters.hpp); a name it does not have or a
+// value out of its range throws WorldError.
+std::unique_ptr<World> makeHallwayWorld(
+    const std::string& mapPath,
+    const std::vector<std::pair<std::string, std::string>>& parameters = {});
 }  // namespace marie::worlds
