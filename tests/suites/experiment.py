@@ -319,6 +319,28 @@ def case_exec_world_seeds(marie):
     return "seed 5 twice: equal; 4 trials: different; hello of marie run: seed 42, trial 0"
 
 
+def case_protocol_docs_world(marie):
+    """The example world of docs/world-protocol.md reads the seed and its parameter."""
+    text = open("docs/world-protocol.md", encoding="utf-8").read()
+    start = text.index("```python\n", text.index("## Writing a world")) + len("```python\n")
+    with tempfile.TemporaryDirectory() as folder:
+        world = os.path.join(folder, "world.py")
+        with open(world, "w", encoding="utf-8") as f:
+            f.write(text[start:text.index("```", start)])
+        def records(name, *args):
+            path = os.path.join(folder, name)
+            result = run(marie, "experiment", QUICKSTART, "--world", f"exec:python3 {world}",
+                         "--trials", "6", "--planner", "marie2001", "--output", path, *args)
+            check(result.returncode == 0, f"exit {result.returncode}: {result.stderr.strip()}")
+            return trial_records(path)
+        faulty = records("a.json", "--set", "fault_rate=0.4")
+        check(faulty == records("b.json", "--set", "fault_rate=0.4"), "a seed did not repeat")
+        check(len({(r["success"], r["picks"]) for r in faulty}) > 1, "every trial the same")
+        check(all(r["success"] and r["picks"] == 0 for r in records("c.json")),
+              "without fault_rate an operation failed")
+    return "seeded faults repeat, differ per trial, and follow --set fault_rate"
+
+
 def case_sweep(marie):
     """--set over two hallway parameters: one summary per point, plots in the report."""
     with tempfile.TemporaryDirectory() as folder:
@@ -429,7 +451,7 @@ def main():
     passed = failed = 0
     for case in (case_fifty_trials, case_shards_merge, case_merge_refuses_corrupt_shards,
                  case_merge_compares_plans_by_content, case_report, case_any_plan_and_world,
-                 case_exec_world_seeds, case_sweep, case_shard_auto, case_usage_errors):
+                 case_exec_world_seeds, case_protocol_docs_world, case_sweep, case_shard_auto, case_usage_errors):
         try:
             note = case(marie)
             print(f"PASS {case.__name__}: {note}")
