@@ -2,13 +2,15 @@
 """An exec world for delivery.plan with random faults (docs/world-protocol.md).
 
 The route planner sometimes finds no route, people step in front of the robot
-while it drives, and the hand-over sometimes fails. Every draw comes from a
+while it drives, a drive sometimes ends in a blocked corridor, and the
+hand-over sometimes fails. Every draw comes from a
 generator seeded with the `seed` of the runtime's `hello`, so a run repeats
 exactly with the same seed and two trials of `marie experiment` differ.
 
 Parameters (`--set NAME=VALUE`, sent in `hello`):
   route_failure   share of plan_route calls that find no route (default 0.3)
   person_rate     people stepping in front per second of driving (default 0.05)
+  block_rate      blocked corridors (the drive fails) per second of driving (default 0.01)
   hand_over_failure  share of failed hand-overs (default 0.1)
   route_length    metres from the depot to room 2 (default 10)
 
@@ -22,8 +24,8 @@ import json
 import random
 import sys
 
-DEFAULTS = {"route_failure": 0.3, "person_rate": 0.05, "hand_over_failure": 0.1,
-            "route_length": 10.0}
+DEFAULTS = {"route_failure": 0.3, "person_rate": 0.05, "block_rate": 0.01,
+            "hand_over_failure": 0.1, "route_length": 10.0}
 
 
 def send(message):
@@ -89,6 +91,9 @@ def main():
                 if route_left <= 0:
                     running.pop(i)
                     out.append({"type": "finished", "id": i, "ok": True})
+                elif not person and rng.random() < parameters["block_rate"] * step:
+                    running.pop(i)
+                    out.append({"type": "finished", "id": i, "ok": False})  # blocked
                 elif not person and rng.random() < parameters["person_rate"] * step:
                     person = True
                     person_until = now + rng.choice((1000, 2000, 3000, 4000))
