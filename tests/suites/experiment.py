@@ -53,10 +53,14 @@ def case_fifty_trials(marie):
         low, high = s["success_ci95"]
         check(0 <= low <= s["success_rate"] <= high <= 1, f"{name}: interval {low}..{high}")
         failures = s["trials"] - s["successes"]
-        check(sum(s["failures_by_node"].values()) == failures, f"{name}: failures by node")
+        check(sum(sum(reasons.values()) for reasons in s["failures_by_node"].values()) == failures,
+              f"{name}: failures by node")
         check(sum(s["failures_by_region"].values()) == failures, f"{name}: failures by region")
         check(sum(s["success_classes"].values()) == s["successes"], f"{name}: success classes")
         check(0 <= s["useless_picks"] <= s["picks"], f"{name}: useless picks")
+        check(sum(m["inserted"] for m in s["macros"].values()) == s["picks"], f"{name}: macros")
+        check(sum(m["useless"] for m in s["macros"].values()) == s["useless_picks"],
+              f"{name}: useless insertions by macro")
     none, paper = strategies["none"], strategies["marie2001"]
     # Loose bounds on what the models give (docs/experiment.md has the
     # measured figures): the off-line planner almost never arrives, the
