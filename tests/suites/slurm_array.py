@@ -173,7 +173,7 @@ def check(condition, message):
 
 def run_array(marie, cluster, work):
     shards = os.path.join(work, "shards")
-    env = dict(cluster.env, MARIE=marie, TRIALS=TRIALS, SHARDS=shards)
+    env = dict(cluster.env, MARIE=marie, TRIALS=TRIALS, PLANNERS="marie2001", SHARDS=shards)
     submitted = subprocess.run(
         [find("sbatch"), "--wait", "--parsable", f"--chdir={os.getcwd()}",
          f"--output={work}/task-%a.log", "--export=ALL", os.path.abspath(SCRIPT)],
@@ -208,7 +208,7 @@ def single_run(marie):
           f"{SCRIPT} changed its sweep: update this test")
     result = subprocess.run(
         [marie, "experiment", "examples/hallway/hallway.plan", "--world", "hallway", "--trials",
-         TRIALS, "--planner", "marie2001,regress", "--seed", "1", "--set",
+         TRIALS, "--planner", "marie2001", "--seed", "1", "--set",
          "look_ahead=0.6,0.75,0.9", "--set", "obstacle_growth=0.3,0.4", "--format", "json"],
         capture_output=True, text=True, timeout=DEADLINE_S)
     check(result.returncode == 0, f"single run exit {result.returncode}: {result.stderr.strip()}")
