@@ -307,10 +307,11 @@ TEST_CASE("experiment: in a world that names no modules, each operation is match
   ex::TrialRecord r = retry.classify(c.program(), ex::ClassifyOptions{});
   CHECK(r.retry);
   CHECK_FALSE(r.stepByStep);
-  // Per macro: inserted, and the useless ones (rescan did not reach at_end).
+  // Per macro: inserted, and the useless ones. rescan did not reach at_end,
+  // but it made true path_found, the initial of drive_on, which did: useful.
   REQUIRE(r.macros.size() == 2);
   CHECK(r.macros["rescan"].inserted == 1);
-  CHECK(r.macros["rescan"].useless == 1);
+  CHECK(r.macros["rescan"].useless == 0);
   CHECK(r.macros["drive_on"].inserted == 1);
   CHECK(r.macros["drive_on"].useless == 0);
 
