@@ -2,10 +2,36 @@
 // in its own file (see passes.hpp); they share the checked model.
 #include "compiler/compile.hpp"
 
+#include <algorithm>
+
 #include "compiler/passes.hpp"
 #include "grammar/parse.hpp"
 
 namespace marie::compiler {
+
+namespace {
+
+// A warning where an error already stands only repeats what must be fixed
+// first (docs/reference.md, "Warnings"): it is dropped.
+void dropWarningsAtErrors(Diagnostics& diags) {
+  std::vector<Diagnostic>& all = diags.all();
+  std::vector<Span> errors;
+  for (const Diagnostic& d : all) {
+    if (d.severity == Severity::Error && d.span.valid()) errors.push_back(d.span);
+  }
+  if (errors.empty()) return;
+  auto atError = [&](const Diagnostic& d) {
+    if (d.severity != Severity::Warning || !d.span.valid()) return false;
+    for (const Span& e : errors) {
+      bool overlap = d.span.begin < e.end && e.begin < d.span.end;
+      if (e.file == d.span.file && (overlap || d.span.begin == e.begin)) return true;
+    }
+    return false;
+  };
+  all.erase(std::remove_if(all.begin(), all.end(), atError), all.end());
+}
+
+}  // namespace
 
 void checkProgram(Model& model, Diagnostics& diags) {
   declareSymbols(model, diags);
@@ -15,6 +41,7 @@ void checkProgram(Model& model, Diagnostics& diags) {
   checkReachability(model, diags);
   checkFlow(model, diags);
   checkUsage(model, diags);
+  dropWarningsAtErrors(diags);
 }
 
 Compilation compileFile(const std::string& path, const CompileOptions& options) {

@@ -1,7 +1,8 @@
 // Warnings about the order of successors. Along an `and` list, a three-valued
 // analysis (each flag known true, known false, or unknown) finds a successor
 // whose `initial` can never hold after its predecessors; in an `or`, a
-// successor after an earlier one with a strictly weaker `initial` is shadowed.
+// successor after an earlier one with a strictly weaker `initial` is shadowed
+// when the `or` tries only once.
 #include <algorithm>
 
 #include <fmt/format.h>
@@ -174,8 +175,11 @@ class FlowAnalysis {
 
   // Like `catch (Base)` before `catch (Derived)`: an earlier successor whose
   // initial is a proper subset of a later one's is tried first whenever the
-  // later one could start. Equal initials are a retry, not shadowing.
+  // later one could start. Equal initials are a retry, not shadowing. Only an
+  // `or` that tries once (`max_retries: 1`) never runs the later one: any
+  // other chooses again among the untried successors when the earlier fails.
   void checkShadowing(const CheckedNode& node) {
+    if (node.maxRetries != 1) return;
     std::vector<std::pair<ir::NodeId, std::vector<std::uint32_t>>> earlier;
     for (ir::NodeId c = node.firstChild; c != ir::kNone; c = model_.nodes[c].nextSibling) {
       std::vector<std::uint32_t> set = literalSet(model_.nodes[c].initial);

@@ -103,7 +103,7 @@ struct CheckedNode {
   ir::OperationId operation = ir::kNone;  // leaves whose call resolved
   std::uint32_t firstArgument = 0;        // into Model::arguments, one per parameter
   Span keyword;
-  const std::vector<ast::Clause>* clauses = nullptr;  // the node's or the tree's
+  const ast::List<ast::Clause>* clauses = nullptr;  // the node's or the tree's
 };
 
 struct Model {

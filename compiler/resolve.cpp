@@ -56,8 +56,7 @@ class Resolver {
     std::size_t literals = 0;
   };
 
-  static void count(const std::vector<ast::Clause>& clauses,
-                    const std::vector<ast::Node>& successors, Sizes& sizes) {
+  static void count(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Sizes& sizes) {
     for (const ast::Clause& clause : clauses) {
       sizes.literals += clause.condition.literals.size() + clause.flags.size();
     }
@@ -67,9 +66,8 @@ class Resolver {
     }
   }
 
-  ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast,
-                     const std::vector<ast::Clause>* clauses, Span keyword, std::uint32_t tree,
-                     ir::NodeId parent) {
+  ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, const ast::List<ast::Clause>* clauses,
+                     Span keyword, std::uint32_t tree, ir::NodeId parent) {
     auto id = static_cast<ir::NodeId>(model_.nodes.size());
     CheckedNode node;
     node.kind = kind;
@@ -84,8 +82,7 @@ class Resolver {
     return id;
   }
 
-  void addSuccessors(ir::NodeId parent, const std::vector<ast::Node>& successors,
-                     std::uint32_t tree) {
+  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t tree) {
     ir::NodeId previous = ir::kNone;
     for (const ast::Node& successor : successors) {
       ir::NodeId id = addNode(irKind(successor.kind), &successor, &successor.clauses,
@@ -118,17 +115,17 @@ class Resolver {
         model_.nodes[id].turnOff = resolveFlagList(clause.flags, true);
         break;
       case ast::ClauseKind::MaxRetries:
-        model_.nodes[id].maxRetries = clampCount(clause.value.integer);
+        model_.nodes[id].maxRetries = clampCount(clause.value->integer);
         break;
       case ast::ClauseKind::MaxReplans:
-        model_.nodes[id].maxReplans = clampCount(clause.value.integer);
+        model_.nodes[id].maxReplans = clampCount(clause.value->integer);
         break;
       case ast::ClauseKind::Concurrency:
         model_.nodes[id].concurrencyAny = clause.concurrencyAny;
         break;
       case ast::ClauseKind::Timeout: {
         ir::Value duration;
-        if (convertValue(model_, clause.value, ir::Type{ir::TypeKind::Duration, ir::kNone},
+        if (convertValue(model_, *clause.value, ir::Type{ir::TypeKind::Duration, ir::kNone},
                          "timeout", diags_, duration) &&
             duration.number >= 0) {
           double ms = duration.number * 1000.0 + 0.5;
@@ -158,7 +155,7 @@ class Resolver {
   }
 
   // A turn list as literals: `turn_on: a` sets `a`, `turn_off: a` sets `!a`.
-  LiteralRange resolveFlagList(const std::vector<ast::Ident>& flags, bool off) {
+  LiteralRange resolveFlagList(ast::List<ast::Ident> flags, bool off) {
     LiteralRange range;
     range.begin = static_cast<std::uint32_t>(model_.literals.size());
     for (const ast::Ident& flag : flags) {

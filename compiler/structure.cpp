@@ -40,8 +40,8 @@ void checkPlacement(const Model& model, const CheckedNode& node, Diagnostics& di
 }
 
 void checkCount(const ast::Clause& clause, std::string_view name, Diagnostics& diags) {
-  if (clause.value.kind == ast::Value::Kind::Int && clause.value.integer < 0) {
-    diags.negative_count(clause.value.span, name, clause.value.integer);
+  if (clause.value->kind == ast::Value::Kind::Int && clause.value->integer < 0) {
+    diags.negative_count(clause.value->span, name, clause.value->integer);
   }
 }
 
@@ -59,8 +59,8 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
         }
         checkCount(clause, "max_retries", diags);
         // The count gates every try, the first included: 0 would run nothing.
-        if (isOr && clause.value.kind == ast::Value::Kind::Int && clause.value.integer == 0) {
-          diags.zero_retries(clause.value.span);
+        if (isOr && clause.value->kind == ast::Value::Kind::Int && clause.value->integer == 0) {
+          diags.zero_retries(clause.value->span);
         }
         break;
       case ast::ClauseKind::Concurrency:
@@ -81,9 +81,9 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
           diags.clause_not_allowed(clause.keyword, "timeout", describe(model, node),
                                    "`simple` and `elementary` leaves");
         }
-        if (clause.value.number < 0) {
-          diags.negative_count(clause.value.span, "timeout",
-                               fmt::format("{} {}", clause.value.number, clause.value.text));
+        if (clause.value->number < 0) {
+          diags.negative_count(clause.value->span, "timeout",
+                               fmt::format("{} {}", clause.value->number, clause.value->text));
         }
         break;
       default:

@@ -82,7 +82,10 @@ void checkMacros(const Model& model, Diagnostics& diags) {
     bool used = false, implied = true;
     for (const Literal* goal = model.begin(root.final); goal != model.end(root.final); ++goal) {
       if (goal->flag == ir::kNone) {
-        used = true;  // an undeclared flag was reported; do not add noise
+        // An undeclared flag was reported; do not add noise, and nothing says
+        // the `initial` gives it.
+        used = true;
+        implied = false;
         continue;
       }
       used = used || uses.usedByOther(*goal, t);
@@ -101,8 +104,14 @@ void checkMacros(const Model& model, Diagnostics& diags) {
 }  // namespace
 
 void checkUsage(const Model& model, Diagnostics& diags) {
-  checkFlags(model, diags);
-  checkEnums(model, diags);
+  // A root file without a mission or a macro is a library of declarations
+  // for the files that import it: nothing in it is expected to use them.
+  bool rootHasTree = false;
+  for (const TreeSymbol& tree : model.trees) rootHasTree = rootHasTree || tree.inRoot;
+  if (rootHasTree) {
+    checkFlags(model, diags);
+    checkEnums(model, diags);
+  }
   checkMacros(model, diags);
 }
 

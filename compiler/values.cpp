@@ -115,7 +115,7 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
     return false;
   };
   if (value.kind == Kind::Quantity && !findUnit(value.text)) {
-    diags.unknown_unit(value.unitSpan, value.text);
+    diags.unknown_unit(value.unitSpan(), value.text);
     return false;
   }
   switch (type.kind) {
@@ -157,7 +157,20 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
     default:
       break;
   }
-  // A quantity.
+  // A quantity. A bare number is offered with the dimension's first unit:
+  // `timeout: 5` becomes `timeout: 5 s`.
+  if (value.kind == Kind::Int || value.kind == Kind::Number) {
+    mismatch();
+    for (const Unit& unit : kUnits) {
+      if (unit.dimension != type.kind) continue;
+      std::string number = value.kind == Kind::Int ? fmt::format("{}", value.integer)
+                                                   : fmt::format("{}", value.number);
+      std::string written = fmt::format("{} {}", number, unit.name);
+      diags.all().back().fix(value.span, written, fmt::format("write `{}`", written));
+      break;
+    }
+    return false;
+  }
   if (value.kind != Kind::Quantity) return mismatch();
   const Unit* unit = findUnit(value.text);
   if (unit->dimension != type.kind) {

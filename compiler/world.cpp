@@ -272,7 +272,7 @@ class ScriptChecker {
         if (value.kind != ast::Value::Kind::Quantity) return mismatch();
         const Unit* unit = findUnit(value.text);
         if (!unit) {
-          diags_.unknown_unit(value.unitSpan.valid() ? value.unitSpan : value.span, value.text);
+          diags_.unknown_unit(value.unitSpan().valid() ? value.unitSpan() : value.span, value.text);
           return std::nullopt;
         }
         if (unit->dimension != type.kind) {
@@ -295,7 +295,7 @@ class ScriptChecker {
     }
     const Unit* unit = findUnit(value.text);
     if (!unit) {
-      diags_.unknown_unit(value.unitSpan.valid() ? value.unitSpan : value.span, value.text);
+      diags_.unknown_unit(value.unitSpan().valid() ? value.unitSpan() : value.span, value.text);
       return std::nullopt;
     }
     if (unit->dimension != ir::TypeKind::Duration) {

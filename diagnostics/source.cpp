@@ -1,13 +1,17 @@
 #include "diagnostics/source.hpp"
 
 #include <algorithm>
+#include <cstring>
 
 namespace marie {
 
 FileId SourceManager::add(std::string path, std::string text) {
   SourceFile file{std::move(path), std::move(text), {0}};
-  for (std::uint32_t i = 0; i < file.text.size(); ++i) {
-    if (file.text[i] == '\n') file.lineStarts.push_back(i + 1);
+  const char* begin = file.text.data();
+  const char* end = begin + file.text.size();
+  for (const char* p = begin; (p = static_cast<const char*>(std::memchr(p, '\n', end - p)));) {
+    ++p;
+    file.lineStarts.push_back(static_cast<std::uint32_t>(p - begin));
   }
   files_.push_back(std::move(file));
   return static_cast<FileId>(files_.size() - 1);

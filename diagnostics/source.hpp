@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -46,7 +47,9 @@ class SourceManager {
   std::string_view text(Span span) const;
 
  private:
-  std::vector<SourceFile> files_;
+  // A deque: adding a file moves no other, so views of a file's text (the
+  // syntax trees' names) stay valid while the manager lives.
+  std::deque<SourceFile> files_;
 };
 
 }  // namespace marie

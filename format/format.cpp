@@ -448,7 +448,7 @@ class Printer {
         std::uint32_t end = numberEnd(v.span.begin);
         em_.token(text({v.span.file, v.span.begin, end}), {v.span.file, v.span.begin, end});
         em_.space();
-        em_.token(v.text, v.unitSpan);
+        em_.token(v.text, v.unitSpan());
         break;
       }
     }
@@ -537,8 +537,7 @@ class Printer {
   // --- nodes
 
   // `{ clauses successors }`, one per line; `{}` when there is nothing inside.
-  void body(const std::vector<ast::Clause>& clauses, const std::vector<ast::Node>& successors,
-            Span owner) {
+  void body(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Span owner) {
     em_.punct("{");
     if (clauses.empty() && successors.empty() && !hasComment(em_.cursor(), owner.end)) {
       em_.punct("}");
@@ -595,10 +594,10 @@ class Printer {
       case ast::ClauseKind::MaxRetries:
       case ast::ClauseKind::MaxReplans:
       case ast::ClauseKind::Timeout:
-        value(c.value);
+        value(*c.value);
         break;
       case ast::ClauseKind::Concurrency:
-        em_.token(c.concurrencyAny ? "any" : "all", c.valueSpan);
+        em_.token(c.concurrencyAny ? "any" : "all", c.valueSpan());
         break;
     }
     em_.punct(";");
@@ -611,7 +610,7 @@ class Printer {
     value(a.value);
   }
 
-  void arguments(const std::vector<ast::Argument>& args, bool oneLine) {
+  void arguments(ast::List<ast::Argument> args, bool oneLine) {
     list("(", ")", args.size(), oneLine, false, [&](std::size_t i) { argument(args[i]); });
   }
 
@@ -686,7 +685,7 @@ class Printer {
 
   // --- worlds
 
-  void assignments(const std::vector<ast::SensorAssignment>& list) {
+  void assignments(ast::List<ast::SensorAssignment> list) {
     for (std::size_t i = 0; i < list.size(); ++i) {
       if (i > 0) {
         em_.punct(",");

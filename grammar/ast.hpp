@@ -1,12 +1,23 @@
 // The syntax tree of one source file (.plan, .macro or .world), as written:
 // names are unresolved and every piece keeps its span. Produced by
 // grammar::parse, consumed by the compiler, the formatter and the LSP.
+//
+// The tree lives in its File's arena: every list (successors, clauses,
+// literals, arguments, ...) is one contiguous array there, and every name is
+// a view of the source text, so that parsing allocates per block of memory,
+// not per token. Names and comments view the SourceManager's text and string
+// literals with escapes view the arena: a tree is valid while its File and
+// the SourceManager it was parsed from live.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <variant>
 #include <vector>
 
@@ -14,21 +25,88 @@
 
 namespace marie::ast {
 
+// A read-only array of the tree, in its File's arena.
+template <typename T>
+class List {
+ public:
+  List() = default;
+  List(const T* data, std::size_t size) : data_(data), size_(static_cast<std::uint32_t>(size)) {}
+
+  const T* begin() const { return data_; }
+  const T* end() const { return data_ + size_; }
+  const T* data() const { return data_; }
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  const T& operator[](std::size_t i) const { return data_[i]; }
+  const T& at(std::size_t i) const {
+    if (i >= size_) throw std::out_of_range("ast::List::at");
+    return data_[i];
+  }
+  const T& front() const { return data_[0]; }
+  const T& back() const { return data_[size_ - 1]; }
+
+ private:
+  const T* data_ = nullptr;
+  std::uint32_t size_ = 0;
+};
+
+// Memory for a tree's lists and unescaped strings, taken from blocks that are
+// freed together. Only trivially destructible types are stored: nothing in the
+// tree owns anything.
+class Arena {
+ public:
+  Arena() = default;
+  Arena(const Arena&) = delete;
+  Arena& operator=(const Arena&) = delete;
+  Arena(Arena&&) = default;
+  Arena& operator=(Arena&&) = default;
+
+  template <typename T>
+  List<T> copy(const T* first, std::size_t count) {
+    static_assert(std::is_trivially_destructible_v<T>, "the arena runs no destructors");
+    if (count == 0) return {};
+    T* out = static_cast<T*>(allocate(count * sizeof(T), alignof(T)));
+    for (std::size_t i = 0; i < count; ++i) new (out + i) T(first[i]);
+    return List<T>(out, count);
+  }
+  template <typename T>
+  List<T> copy(const std::vector<T>& items) {
+    return copy(items.data(), items.size());
+  }
+  std::string_view copy(std::string_view text) {
+    if (text.empty()) return {};
+    char* out = static_cast<char*>(allocate(text.size(), 1));
+    text.copy(out, text.size());
+    return std::string_view(out, text.size());
+  }
+  // Bytes taken from the system, for measurements.
+  std::size_t reserved() const { return reserved_; }
+
+ private:
+  void* allocate(std::size_t bytes, std::size_t align);
+
+  std::vector<std::unique_ptr<std::byte[]>> blocks_;
+  std::byte* next_ = nullptr;
+  std::size_t left_ = 0;
+  std::size_t lastBlock_ = 0;
+  std::size_t reserved_ = 0;
+};
+
 struct Ident {
-  std::string text;
+  std::string_view text;
   Span span;
 };
 
 // `!flag` or `flag`. `span` covers the `!` when there is one.
 struct Literal {
-  bool negated = false;
   Ident flag;
+  bool negated = false;
   Span span;
 };
 
 // A conjunction of literals.
 struct Condition {
-  std::vector<Literal> literals;
+  List<Literal> literals;
   Span span;
 };
 
@@ -39,10 +117,18 @@ struct Value {
   bool boolean = false;
   std::int64_t integer = 0;  // Int
   double number = 0;         // Number, and the magnitude of a Quantity
-  std::string text;          // String (unescaped), Name (an enum value), Quantity (the unit)
+  std::string_view text;     // String (unescaped), Name (an enum value), Quantity (the unit)
   Span span;                 // the whole literal, unit included
-  Span unitSpan;             // Quantity only
+
+  // Quantity only: the unit, which ends the literal; invalid otherwise.
+  Span unitSpan() const {
+    if (kind != Kind::Quantity) return Span{};
+    return Span{span.file, span.end - static_cast<std::uint32_t>(text.size()), span.end};
+  }
 };
+
+// What a clause without a value points at.
+inline constexpr Value kNoValue{};
 
 enum class ClauseKind : std::uint8_t {
   Initial,
@@ -60,11 +146,16 @@ struct Clause {
   ClauseKind kind = ClauseKind::Initial;
   Span keyword;                 // the clause's keyword, e.g. `initial`
   Span span;                    // keyword to `;`
-  Condition condition;          // Initial, During, Final
-  std::vector<Ident> flags;     // TurnOn, TurnOff
-  Value value;                  // MaxRetries, MaxReplans (Int), Timeout (Quantity)
   bool concurrencyAny = false;  // Concurrency: `any` (true) or `all`
-  Span valueSpan;               // Concurrency: the `all`/`any` word
+  Condition condition;          // Initial, During, Final
+  List<Ident> flags;            // TurnOn, TurnOff
+  // MaxRetries, MaxReplans (Int), Timeout (Quantity), Concurrency (the
+  // `all`/`any` word as a Name); kNoValue for the other kinds. In the arena,
+  // since most clauses have none.
+  const Value* value = &kNoValue;
+
+  // Concurrency: the `all`/`any` word.
+  Span valueSpan() const { return value->span; }
 };
 
 struct Argument {
@@ -74,7 +165,7 @@ struct Argument {
 
 struct Call {
   Ident operation;
-  std::vector<Argument> arguments;
+  List<Argument> arguments;
   Span span;  // name to `)`
 };
 
@@ -106,14 +197,14 @@ struct Node {
   Span keyword;                // `and`, `or`, `action`, `simple`, `elementary`
   std::optional<Ident> label;  // composites: `and go {`; leaves: `simple go: op()`
   Call call;                   // leaves only
-  std::vector<Clause> clauses;
-  std::vector<Node> successors;  // composites only
-  bool hasBody = false;          // leaves: `{ ... }` rather than `;`
-  Span span;                     // keyword to the closing `}` or `;`
+  List<Clause> clauses;
+  List<Node> successors;  // composites only
+  bool hasBody = false;   // leaves: `{ ... }` rather than `;`
+  Span span;              // keyword to the closing `}` or `;`
 };
 
 struct Import {
-  std::string path;  // unescaped
+  std::string_view path;  // unescaped
   Span keyword;
   Span pathSpan;  // the string literal, quotes included
   Span span;
@@ -129,14 +220,14 @@ struct FlagDeclaration {
 struct FlagBlock {
   bool sensors = false;
   Span keyword;
-  std::vector<FlagDeclaration> flags;
+  List<FlagDeclaration> flags;
   Span span;
 };
 
 struct EnumDeclaration {
   Span keyword;
   Ident name;
-  std::vector<Ident> values;
+  List<Ident> values;
   Span span;
 };
 
@@ -149,7 +240,7 @@ struct Parameter {
 struct OperationDeclaration {
   Span keyword;
   Ident name;
-  std::vector<Parameter> parameters;
+  List<Parameter> parameters;
   Span span;
 };
 
@@ -158,8 +249,8 @@ struct Tree {
   bool isMission = false;
   Span keyword;
   Ident name;
-  std::vector<Clause> clauses;
-  std::vector<Node> successors;
+  List<Clause> clauses;
+  List<Node> successors;
   Span span;
 };
 
@@ -176,7 +267,7 @@ struct Outcome {
 
 // One call's outcome: alternatives separated by `|`.
 struct OutcomeChoice {
-  std::vector<Outcome> alternatives;
+  List<Outcome> alternatives;
   Span span;
 };
 
@@ -185,8 +276,8 @@ struct OperationRule {
   Ident operation;
   bool hasArguments =
       false;  // `op(a: v)`: matches calls with these arguments; `op` and `op()` match every call
-  std::vector<Argument> arguments;
-  std::vector<OutcomeChoice> sequence;  // the n-th call takes the n-th; the last repeats
+  List<Argument> arguments;
+  List<OutcomeChoice> sequence;  // the n-th call takes the n-th; the last repeats
   Span span;
 };
 
@@ -200,7 +291,7 @@ struct SensorAssignment {
 // `init: obstacle = false, door_open = true;`
 struct InitRule {
   Span keyword;
-  std::vector<SensorAssignment> assignments;
+  List<SensorAssignment> assignments;
   Span span;
 };
 
@@ -210,7 +301,7 @@ struct TimedRule {
   Span keyword;
   std::optional<Ident> operation;  // relative only
   Value time;                      // a duration
-  std::vector<SensorAssignment> assignments;
+  List<SensorAssignment> assignments;
   Span span;
 };
 
@@ -219,7 +310,7 @@ using WorldItem = std::variant<InitRule, OperationRule, TimedRule>;
 struct World {
   Span keyword;
   Ident name;
-  std::vector<WorldItem> items;
+  List<WorldItem> items;
   Span span;
 };
 
@@ -228,8 +319,8 @@ using Declaration =
 
 // A comment as written, kept for the formatter and the LSP.
 struct Comment {
-  bool block = false;  // `/* */` rather than `//`
-  std::string text;    // including the delimiters
+  bool block = false;     // `/* */` rather than `//`
+  std::string_view text;  // including the delimiters
   Span span;
 };
 
@@ -237,6 +328,7 @@ struct File {
   FileId file = kNoFile;
   std::vector<Declaration> declarations;
   std::vector<Comment> comments;  // in source order
+  Arena arena;                    // every list of the declarations
 };
 
 }  // namespace marie::ast

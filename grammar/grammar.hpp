@@ -174,7 +174,8 @@ struct count_value : integer {};
 MARIE_KEYWORD(all_word, "all");
 MARIE_KEYWORD(any_word, "any");
 struct concurrency_value : peg::sor<all_word, any_word> {};
-struct timeout_value : peg::seq<quantity> {};
+// A bare number parses too: the checker reports the missing unit and offers it.
+struct timeout_value : peg::sor<quantity_value, number_value> {};
 
 MARIE_KEYWORD(initial_keyword, "initial");
 MARIE_KEYWORD(during_keyword, "during");

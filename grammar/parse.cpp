@@ -55,19 +55,35 @@ struct ParseStop {
   Span span;
   std::string message;   // syntax_error only
   std::string argument;  // the formatted argument of other kinds
+  // syntax_error: a fix-it that writes `fix` over `fixAt` (an insertion when empty).
+  std::string fix = {};
+  Span fixAt = {};
+  std::string fixMessage = {};
 };
 
 // ---------------------------------------------------------------------------
 // The parse state: the file being built, the last token, and scratch values
-// that actions fill and the enclosing production's action consumes.
+// that actions fill and the enclosing production's action consumes. Lists are
+// gathered in scratch vectors, reused from one declaration to the next, and
+// copied into the file's arena once complete.
+
+// A composite or leaf being parsed: its clauses and finished successors are
+// at the top of ParseState::clauses and ParseState::successors, from these
+// indexes on.
+struct OpenNode {
+  ast::Node node;
+  std::uint32_t clausesBegin = 0;
+  std::uint32_t successorsBegin = 0;
+};
 
 struct ParseState {
   ParseState(FileId id, const char* text, ast::File& file, Diagnostics& diagnostics)
-      : file(id), base(text), out(file), diags(diagnostics) {}
+      : file(id), base(text), out(file), arena(file.arena), diags(diagnostics) {}
 
   FileId file;
   const char* base;
   ast::File& out;
+  ast::Arena& arena;
   Diagnostics& diags;
 
   std::uint32_t tokenBegin = 0;  // the token being tried
@@ -77,11 +93,18 @@ struct ParseState {
 
   ast::Import import;
   ast::FlagBlock flagBlock;
+  std::vector<ast::FlagDeclaration> flagDeclarations;
   ast::EnumDeclaration enumeration;
+  std::vector<ast::Ident> enumValues;
   ast::OperationDeclaration operation;
+  std::vector<ast::Parameter> parameters;
   ast::Tree tree;
-  std::vector<ast::Node> nodes;  // the nodes being built, innermost last
+  std::vector<OpenNode> open;         // the nodes being built, innermost last
+  std::vector<ast::Clause> clauses;   // of the tree and every open node, innermost last
+  std::vector<ast::Node> successors;  // finished, of the tree and every open node
   ast::Clause clause;
+  std::vector<ast::Literal> literals;  // of the clause being parsed
+  std::vector<ast::Ident> turnFlags;   // of the clause being parsed
   bool negated = false;
   std::uint32_t bangBegin = 0;
   ast::Ident ident;
@@ -91,11 +114,13 @@ struct ParseState {
   std::uint32_t numberBegin = 0;
   std::uint32_t numberEnd = 0;
   ast::World world;
+  std::vector<ast::WorldItem> worldItems;
   ast::InitRule init;
   ast::TimedRule timed;
   ast::OperationRule rule;
   std::vector<ast::SensorAssignment> assignments;
-  ast::OutcomeChoice choice;
+  std::vector<ast::OutcomeChoice> choices;  // of the operation rule being parsed
+  std::vector<ast::Outcome> outcomes;       // of the outcome choice being parsed
   ast::Outcome outcome;
 
   std::uint32_t offset(const char* p) const { return static_cast<std::uint32_t>(p - base); }
@@ -104,26 +129,30 @@ struct ParseState {
   std::string_view lastText() const {
     return std::string_view(base + lastBegin, lastEnd - lastBegin);
   }
-  ast::Ident lastIdent() const { return ast::Ident{std::string(lastText()), lastSpan()}; }
+  ast::Ident lastIdent() const { return ast::Ident{lastText(), lastSpan()}; }
   std::string_view text(Span s) const { return std::string_view(base + s.begin, s.end - s.begin); }
 };
 
 // ---------------------------------------------------------------------------
 // Literal values
 
-std::string unescape(std::string_view quoted) {
+// The text of a string literal without its quotes and escapes: a view of the
+// source when it has no escape, else a copy in the arena.
+std::string_view unescape(ParseState& st, std::string_view quoted) {
+  std::string_view inner = quoted.substr(1, quoted.size() >= 2 ? quoted.size() - 2 : 0);
+  if (inner.find('\\') == std::string_view::npos) return inner;
   std::string text;
-  text.reserve(quoted.size());
-  for (std::size_t i = 1; i + 1 < quoted.size(); ++i) {
-    char c = quoted[i];
+  text.reserve(inner.size());
+  for (std::size_t i = 0; i < inner.size(); ++i) {
+    char c = inner[i];
     if (c == '\\') {
-      c = quoted[++i];
+      c = inner[++i];
       if (c == 'n') c = '\n';
       if (c == 't') c = '\t';
     }
     text.push_back(c);
   }
-  return text;
+  return st.arena.copy(std::string_view(text));
 }
 
 bool isIntegerText(std::string_view text) {
@@ -163,60 +192,73 @@ ast::Value numberValue(ParseState& st) {
   return v;
 }
 
+// Moves the scratch items from `begin` on into the arena.
+template <typename T>
+ast::List<T> take(ParseState& st, std::vector<T>& items, std::size_t begin = 0) {
+  ast::List<T> list = st.arena.copy(items.data() + begin, items.size() - begin);
+  items.resize(begin);
+  return list;
+}
+
 // ---------------------------------------------------------------------------
 // Building the tree
 
-// Clauses belong to the innermost node being built, or to the mission or macro.
-std::vector<ast::Clause>& clauseOwner(ParseState& st, bool& hasSuccessors) {
-  if (!st.nodes.empty()) {
-    hasSuccessors = !st.nodes.back().successors.empty();
-    return st.nodes.back().clauses;
+// Clauses belong to the innermost node being built, or to the mission or
+// macro; returns where its clauses begin in st.clauses.
+std::size_t clauseOwner(ParseState& st, bool& hasSuccessors) {
+  std::size_t clausesBegin = 0, successorsBegin = 0;
+  if (!st.open.empty()) {
+    clausesBegin = st.open.back().clausesBegin;
+    successorsBegin = st.open.back().successorsBegin;
   }
-  hasSuccessors = !st.tree.successors.empty();
-  return st.tree.clauses;
+  hasSuccessors = st.successors.size() > successorsBegin;
+  return clausesBegin;
 }
 
 void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.keyword.begin, st.lastEnd);
-  if (!c.condition.literals.empty()) {
-    c.condition.span =
-        st.span(c.condition.literals.front().span.begin, c.condition.literals.back().span.end);
+  if (!st.literals.empty()) {
+    c.condition.span = st.span(st.literals.front().span.begin, st.literals.back().span.end);
   }
+  c.condition.literals = take(st, st.literals);
+  c.flags = take(st, st.turnFlags);
   bool hasSuccessors = false;
-  std::vector<ast::Clause>& clauses = clauseOwner(st, hasSuccessors);
+  std::size_t begin = clauseOwner(st, hasSuccessors);
   std::string_view keyword = st.text(c.keyword);
   if (hasSuccessors) st.diags.clause_after_successor(c.keyword, keyword);
-  for (const ast::Clause& earlier : clauses) {
+  for (std::size_t i = begin; i < st.clauses.size(); ++i) {
+    const ast::Clause& earlier = st.clauses[i];
     if (earlier.kind == c.kind) {
       st.diags.duplicate_clause(c.keyword, keyword)
           .note(earlier.keyword, fmt::format("`{}` is first given here", keyword));
       return;  // the first one stands
     }
   }
-  clauses.push_back(std::move(c));
+  st.clauses.push_back(c);
 }
 
 void startNode(ParseState& st, ast::NodeKind kind) {
-  ast::Node node;
-  node.kind = kind;
-  node.keyword = st.lastSpan();
+  OpenNode open;
+  open.node.kind = kind;
+  open.node.keyword = st.lastSpan();
+  open.clausesBegin = static_cast<std::uint32_t>(st.clauses.size());
+  open.successorsBegin = static_cast<std::uint32_t>(st.successors.size());
   // The mission or macro is level 1; its successors are level 2.
-  if (st.nodes.size() + 2 > kMaxNesting) {
-    throw ParseStop{DiagKind::nesting_too_deep, node.keyword, {}, std::to_string(kMaxNesting)};
+  if (st.open.size() + 2 > kMaxNesting) {
+    throw ParseStop{DiagKind::nesting_too_deep, open.node.keyword, {}, std::to_string(kMaxNesting)};
   }
-  st.nodes.push_back(std::move(node));
+  st.open.push_back(open);
 }
 
 void finishNode(ParseState& st) {
-  ast::Node node = std::move(st.nodes.back());
-  st.nodes.pop_back();
+  OpenNode open = st.open.back();
+  st.open.pop_back();
+  ast::Node& node = open.node;
+  node.clauses = take(st, st.clauses, open.clausesBegin);
+  node.successors = take(st, st.successors, open.successorsBegin);
   node.span = st.span(node.keyword.begin, st.lastEnd);
-  if (!st.nodes.empty()) {
-    st.nodes.back().successors.push_back(std::move(node));
-  } else {
-    st.tree.successors.push_back(std::move(node));
-  }
+  st.successors.push_back(node);
 }
 
 // ---------------------------------------------------------------------------
@@ -235,8 +277,8 @@ struct action<comment> {
     std::string_view text = in.string_view();
     bool block = text.size() > 1 && text[1] == '*';
     if (!block && !text.empty() && text.back() == '\r') text.remove_suffix(1);
-    st.out.comments.push_back(ast::Comment{
-        block, std::string(text), st.span(begin, begin + static_cast<std::uint32_t>(text.size()))});
+    st.out.comments.push_back(
+        ast::Comment{block, text, st.span(begin, begin + static_cast<std::uint32_t>(text.size()))});
   }
 };
 
@@ -263,8 +305,7 @@ struct action<quantity> {
     st.value = ast::Value{};
     st.value.kind = ast::Value::Kind::Quantity;
     st.value.number = parseNumber(st.text(st.span(st.numberBegin, st.numberEnd)));
-    st.value.text = std::string(st.lastText());
-    st.value.unitSpan = st.lastSpan();
+    st.value.text = st.lastText();  // the unit, which ends the span
     st.value.span = st.span(st.numberBegin, st.lastEnd);
   }
 };
@@ -277,7 +318,7 @@ struct action<string_value> {
   static void apply0(ParseState& st) {
     st.value = ast::Value{};
     st.value.kind = ast::Value::Kind::String;
-    st.value.text = unescape(st.lastText());
+    st.value.text = unescape(st, st.lastText());
     st.value.span = st.lastSpan();
   }
 };
@@ -286,7 +327,7 @@ struct action<name_value> {
   static void apply0(ParseState& st) {
     st.value = ast::Value{};
     st.value.kind = ast::Value::Kind::Name;
-    st.value.text = std::string(st.lastText());
+    st.value.text = st.lastText();
     st.value.span = st.lastSpan();
   }
 };
@@ -302,7 +343,7 @@ struct action<import_keyword> {
 template <>
 struct action<import_path> {
   static void apply0(ParseState& st) {
-    st.import.path = unescape(st.lastText());
+    st.import.path = unescape(st, st.lastText());
     st.import.pathSpan = st.lastSpan();
   }
 };
@@ -310,7 +351,7 @@ template <>
 struct action<import_declaration> {
   static void apply0(ParseState& st) {
     st.import.span = st.span(st.import.keyword.begin, st.lastEnd);
-    st.out.declarations.emplace_back(std::move(st.import));
+    st.out.declarations.emplace_back(st.import);
   }
 };
 
@@ -321,6 +362,7 @@ struct start_flag_block {
     st.flagBlock = ast::FlagBlock{};
     st.flagBlock.sensors = Sensors;
     st.flagBlock.keyword = st.lastSpan();
+    st.flagDeclarations.clear();
   }
 };
 template <>
@@ -330,21 +372,22 @@ struct action<sensors_keyword> : start_flag_block<true> {};
 template <>
 struct action<flag_name> {
   static void apply0(ParseState& st) {
-    st.flagBlock.flags.push_back(ast::FlagDeclaration{st.lastIdent(), false, std::nullopt});
+    st.flagDeclarations.push_back(ast::FlagDeclaration{st.lastIdent(), false, std::nullopt});
   }
 };
 template <>
 struct action<flag_initial_value> {
   static void apply0(ParseState& st) {
-    st.flagBlock.flags.back().initial = st.lastText() == "true";
-    st.flagBlock.flags.back().initialSpan = st.lastSpan();
+    st.flagDeclarations.back().initial = st.lastText() == "true";
+    st.flagDeclarations.back().initialSpan = st.lastSpan();
   }
 };
 template <>
 struct action<flag_block> {
   static void apply0(ParseState& st) {
+    st.flagBlock.flags = take(st, st.flagDeclarations);
     st.flagBlock.span = st.span(st.flagBlock.keyword.begin, st.lastEnd);
-    st.out.declarations.emplace_back(std::move(st.flagBlock));
+    st.out.declarations.emplace_back(st.flagBlock);
   }
 };
 
@@ -354,6 +397,7 @@ struct action<enum_keyword> {
   static void apply0(ParseState& st) {
     st.enumeration = ast::EnumDeclaration{};
     st.enumeration.keyword = st.lastSpan();
+    st.enumValues.clear();
   }
 };
 template <>
@@ -362,13 +406,14 @@ struct action<enum_name> {
 };
 template <>
 struct action<enum_value> {
-  static void apply0(ParseState& st) { st.enumeration.values.push_back(st.lastIdent()); }
+  static void apply0(ParseState& st) { st.enumValues.push_back(st.lastIdent()); }
 };
 template <>
 struct action<enum_declaration> {
   static void apply0(ParseState& st) {
+    st.enumeration.values = take(st, st.enumValues);
     st.enumeration.span = st.span(st.enumeration.keyword.begin, st.lastEnd);
-    st.out.declarations.emplace_back(std::move(st.enumeration));
+    st.out.declarations.emplace_back(st.enumeration);
   }
 };
 
@@ -378,6 +423,7 @@ struct action<operation_keyword> {
   static void apply0(ParseState& st) {
     st.operation = ast::OperationDeclaration{};
     st.operation.keyword = st.lastSpan();
+    st.parameters.clear();
   }
 };
 template <>
@@ -387,24 +433,23 @@ struct action<operation_name> {
 template <>
 struct action<parameter_name> {
   static void apply0(ParseState& st) {
-    st.operation.parameters.push_back(ast::Parameter{st.lastIdent(), {}, std::nullopt});
+    st.parameters.push_back(ast::Parameter{st.lastIdent(), {}, std::nullopt});
   }
 };
 template <>
 struct action<parameter_type> {
-  static void apply0(ParseState& st) { st.operation.parameters.back().type = st.lastIdent(); }
+  static void apply0(ParseState& st) { st.parameters.back().type = st.lastIdent(); }
 };
 template <>
 struct action<parameter_default> {
-  static void apply0(ParseState& st) {
-    st.operation.parameters.back().defaultValue = std::move(st.value);
-  }
+  static void apply0(ParseState& st) { st.parameters.back().defaultValue = st.value; }
 };
 template <>
 struct action<operation_declaration> {
   static void apply0(ParseState& st) {
+    st.operation.parameters = take(st, st.parameters);
     st.operation.span = st.span(st.operation.keyword.begin, st.lastEnd);
-    st.out.declarations.emplace_back(std::move(st.operation));
+    st.out.declarations.emplace_back(st.operation);
   }
 };
 
@@ -415,6 +460,8 @@ struct start_clause {
     st.clause = ast::Clause{};
     st.clause.kind = Kind;
     st.clause.keyword = st.lastSpan();
+    st.literals.clear();
+    st.turnFlags.clear();
   }
 };
 template <>
@@ -447,33 +494,37 @@ template <>
 struct action<literal_flag> {
   static void apply0(ParseState& st) {
     std::uint32_t begin = st.negated ? st.bangBegin : st.lastBegin;
-    st.clause.condition.literals.push_back(
-        ast::Literal{st.negated, st.lastIdent(), st.span(begin, st.lastEnd)});
+    st.literals.push_back(ast::Literal{st.lastIdent(), st.negated, st.span(begin, st.lastEnd)});
     st.negated = false;
   }
 };
 template <>
 struct action<turn_flag> {
-  static void apply0(ParseState& st) { st.clause.flags.push_back(st.lastIdent()); }
+  static void apply0(ParseState& st) { st.turnFlags.push_back(st.lastIdent()); }
 };
 template <>
 struct action<count_value> {
   static void apply0(ParseState& st) {
     st.numberBegin = st.lastBegin;
     st.numberEnd = st.lastEnd;
-    st.clause.value = numberValue(st);
+    ast::Value count = numberValue(st);
+    st.clause.value = st.arena.copy(&count, 1).data();
   }
 };
 template <>
 struct action<concurrency_value> {
   static void apply0(ParseState& st) {
     st.clause.concurrencyAny = st.lastText() == "any";
-    st.clause.valueSpan = st.lastSpan();
+    ast::Value word;
+    word.kind = ast::Value::Kind::Name;
+    word.text = st.lastText();
+    word.span = st.lastSpan();
+    st.clause.value = st.arena.copy(&word, 1).data();
   }
 };
 template <>
 struct action<timeout_value> {
-  static void apply0(ParseState& st) { st.clause.value = std::move(st.value); }
+  static void apply0(ParseState& st) { st.clause.value = st.arena.copy(&st.value, 1).data(); }
 };
 template <>
 struct action<clause> {
@@ -488,22 +539,21 @@ struct action<argument_name> {
 template <>
 struct action<argument> {
   static void apply0(ParseState& st) {
-    st.arguments.push_back(ast::Argument{std::move(st.argumentName), std::move(st.value)});
+    st.arguments.push_back(ast::Argument{st.argumentName, st.value});
   }
 };
 template <>
 struct action<call_operation> {
   static void apply0(ParseState& st) {
-    st.nodes.back().call.operation = st.lastIdent();
+    st.open.back().node.call.operation = st.lastIdent();
     st.arguments.clear();
   }
 };
 template <>
 struct action<call> {
   static void apply0(ParseState& st) {
-    ast::Call& call = st.nodes.back().call;
-    call.arguments = std::move(st.arguments);
-    st.arguments.clear();
+    ast::Call& call = st.open.back().node.call;
+    call.arguments = take(st, st.arguments);
     call.span = st.span(call.operation.span.begin, st.lastEnd);
   }
 };
@@ -525,7 +575,7 @@ template <>
 struct action<elementary_keyword> : start_node<ast::NodeKind::Elementary> {};
 template <>
 struct action<composite_label> {
-  static void apply0(ParseState& st) { st.nodes.back().label = st.lastIdent(); }
+  static void apply0(ParseState& st) { st.open.back().node.label = st.lastIdent(); }
 };
 template <>
 struct action<leaf_label_name> {
@@ -533,11 +583,11 @@ struct action<leaf_label_name> {
 };
 template <>
 struct action<leaf_label> {
-  static void apply0(ParseState& st) { st.nodes.back().label = std::move(st.ident); }
+  static void apply0(ParseState& st) { st.open.back().node.label = st.ident; }
 };
 template <>
 struct action<leaf_open> {
-  static void apply0(ParseState& st) { st.nodes.back().hasBody = true; }
+  static void apply0(ParseState& st) { st.open.back().node.hasBody = true; }
 };
 template <>
 struct action<composite> {
@@ -555,6 +605,9 @@ struct start_tree {
     st.tree = ast::Tree{};
     st.tree.isMission = IsMission;
     st.tree.keyword = st.lastSpan();
+    st.open.clear();
+    st.clauses.clear();
+    st.successors.clear();
   }
 };
 template <>
@@ -567,8 +620,10 @@ struct action<tree_name> {
 };
 struct finish_tree {
   static void apply0(ParseState& st) {
+    st.tree.clauses = take(st, st.clauses);
+    st.tree.successors = take(st, st.successors);
     st.tree.span = st.span(st.tree.keyword.begin, st.lastEnd);
-    st.out.declarations.emplace_back(std::move(st.tree));
+    st.out.declarations.emplace_back(st.tree);
   }
 };
 template <>
@@ -582,6 +637,7 @@ struct action<world_keyword> {
   static void apply0(ParseState& st) {
     st.world = ast::World{};
     st.world.keyword = st.lastSpan();
+    st.worldItems.clear();
   }
 };
 template <>
@@ -612,10 +668,9 @@ struct action<init_keyword> {
 template <>
 struct action<init_rule> {
   static void apply0(ParseState& st) {
-    st.init.assignments = std::move(st.assignments);
-    st.assignments.clear();
+    st.init.assignments = take(st, st.assignments);
     st.init.span = st.span(st.init.keyword.begin, st.lastEnd);
-    st.world.items.emplace_back(std::move(st.init));
+    st.worldItems.emplace_back(st.init);
   }
 };
 template <bool Relative>
@@ -636,7 +691,7 @@ struct action<on_operation> {
   static void apply0(ParseState& st) { st.timed.operation = st.lastIdent(); }
 };
 struct set_timed_time {
-  static void apply0(ParseState& st) { st.timed.time = std::move(st.value); }
+  static void apply0(ParseState& st) { st.timed.time = st.value; }
 };
 template <>
 struct action<at_time> : set_timed_time {};
@@ -644,10 +699,9 @@ template <>
 struct action<on_time> : set_timed_time {};
 struct finish_timed {
   static void apply0(ParseState& st) {
-    st.timed.assignments = std::move(st.assignments);
-    st.assignments.clear();
+    st.timed.assignments = take(st, st.assignments);
     st.timed.span = st.span(st.timed.keyword.begin, st.lastEnd);
-    st.world.items.emplace_back(std::move(st.timed));
+    st.worldItems.emplace_back(st.timed);
   }
 };
 template <>
@@ -660,14 +714,14 @@ struct action<rule_operation> {
     st.rule = ast::OperationRule{};
     st.rule.operation = st.lastIdent();
     st.arguments.clear();
-    st.choice = ast::OutcomeChoice{};
+    st.choices.clear();
+    st.outcomes.clear();
   }
 };
 template <>
 struct action<rule_arguments> {
   static void apply0(ParseState& st) {
-    st.rule.arguments = std::move(st.arguments);
-    st.arguments.clear();
+    st.rule.arguments = take(st, st.arguments);
     st.rule.hasArguments = !st.rule.arguments.empty();
   }
 };
@@ -681,43 +735,46 @@ struct action<outcome_word> {
 };
 template <>
 struct action<outcome_after> {
-  static void apply0(ParseState& st) { st.outcome.after = std::move(st.value); }
+  static void apply0(ParseState& st) { st.outcome.after = st.value; }
 };
 template <>
 struct action<outcome_probability> {
   static void apply0(ParseState& st) {
     ast::Value p = numberValue(st);
     p.kind = ast::Value::Kind::Number;
-    st.outcome.probability = std::move(p);
+    st.outcome.probability = p;
   }
 };
 template <>
 struct action<outcome> {
   static void apply0(ParseState& st) {
     st.outcome.span = st.span(st.outcome.word.begin, st.lastEnd);
-    st.choice.alternatives.push_back(std::move(st.outcome));
+    st.outcomes.push_back(st.outcome);
   }
 };
 template <>
 struct action<outcome_choice> {
   static void apply0(ParseState& st) {
-    st.choice.span = st.span(st.choice.alternatives.front().span.begin, st.lastEnd);
-    st.rule.sequence.push_back(std::move(st.choice));
-    st.choice = ast::OutcomeChoice{};
+    ast::OutcomeChoice choice;
+    choice.span = st.span(st.outcomes.front().span.begin, st.lastEnd);
+    choice.alternatives = take(st, st.outcomes);
+    st.choices.push_back(choice);
   }
 };
 template <>
 struct action<operation_rule> {
   static void apply0(ParseState& st) {
+    st.rule.sequence = take(st, st.choices);
     st.rule.span = st.span(st.rule.operation.span.begin, st.lastEnd);
-    st.world.items.emplace_back(std::move(st.rule));
+    st.worldItems.emplace_back(st.rule);
   }
 };
 template <>
 struct action<world> {
   static void apply0(ParseState& st) {
+    st.world.items = take(st, st.worldItems);
     st.world.span = st.span(st.world.keyword.begin, st.lastEnd);
-    st.out.declarations.emplace_back(std::move(st.world));
+    st.out.declarations.emplace_back(st.world);
   }
 };
 
@@ -743,6 +800,7 @@ struct ErrorPoint {
   Subject subject = Subject::None;
   NameHere name = NameHere::No;
   std::string_view afterOpen = {};  // the message when the last token is `{` or `(`
+  std::string_view insert = {};     // what a fix-it inserts: the token that ends a statement
 };
 
 template <typename Rule>
@@ -761,7 +819,7 @@ MARIE_ERROR_POINT(file_end,
                   "expected a declaration: `import`, `flags`, `sensors`, `enum`, `operation`, "
                   "`mission`, `macro` or `world`");
 MARIE_ERROR_POINT(import_path, "expected a file name in double quotes after `import`");
-MARIE_ERROR_POINT(import_end, "expected `;` after the import");
+MARIE_ERROR_POINT(import_end, "expected `;` after the import", S::None, N::No, {}, ";");
 MARIE_ERROR_POINT(flag_block_open, "expected `{` after `{}`", S::LastToken);
 MARIE_ERROR_POINT(flag_block_close, "expected `,` or `}` in the flag list", S::None, N::AfterOpen,
                   "expected a flag name or `}` after `{`");
@@ -781,7 +839,8 @@ MARIE_ERROR_POINT(parameter_default, "expected a default value after `=`");
 MARIE_ERROR_POINT(parameter, "expected a parameter after `,`", S::None, N::Yes);
 MARIE_ERROR_POINT(parameter_list_close, "expected `,` or `)` in the parameter list", S::None,
                   N::AfterOpen, "expected a parameter or `)` after `(`");
-MARIE_ERROR_POINT(operation_end, "expected `;` after the operation declaration");
+MARIE_ERROR_POINT(operation_end, "expected `;` after the operation declaration", S::None, N::No, {},
+                  ";");
 MARIE_ERROR_POINT(clause_colon, "expected `:` after `{}`", S::LastToken);
 MARIE_ERROR_POINT(condition, "expected a condition after `{}:`", S::Clause, N::Yes);
 MARIE_ERROR_POINT(literal, "expected a flag after `,`", S::None, N::Yes);
@@ -791,7 +850,7 @@ MARIE_ERROR_POINT(turn_flag, "expected a flag after `,`", S::None, N::Yes);
 MARIE_ERROR_POINT(count_value, "expected an integer after `{}:`", S::Clause);
 MARIE_ERROR_POINT(concurrency_value, "expected `all` or `any` after `concurrency:`");
 MARIE_ERROR_POINT(timeout_value, "expected a duration such as `5 s` after `timeout:`");
-MARIE_ERROR_POINT(clause_end, "expected `;` after the `{}` clause", S::Clause);
+MARIE_ERROR_POINT(clause_end, "expected `;` after the `{}` clause", S::Clause, N::No, {}, ";");
 MARIE_ERROR_POINT(argument_colon, "expected `:` after the argument's name");
 MARIE_ERROR_POINT(argument_value, "expected a value after `:`");
 MARIE_ERROR_POINT(argument, "expected an argument after `,`", S::None, N::Yes);
@@ -801,7 +860,7 @@ MARIE_ERROR_POINT(call, "expected an operation call after `{}`", S::LastToken, N
 MARIE_ERROR_POINT(node_open, "expected `{` after `{}`", S::LastToken, N::AfterKeyword);
 MARIE_ERROR_POINT(node_close, "expected a clause, a node or `}`");
 MARIE_ERROR_POINT(node_items, "expected a clause, a node or `}`");  // never fails: a star
-MARIE_ERROR_POINT(leaf_tail, "expected `{` or `;` after the call");
+MARIE_ERROR_POINT(leaf_tail, "expected `{` or `;` after the call", S::None, N::No, {}, ";");
 MARIE_ERROR_POINT(leaf_close, "expected a clause or `}` in the leaf's body");
 MARIE_ERROR_POINT(tree_name, "expected a name after `{}`", S::LastToken, N::Yes);
 MARIE_ERROR_POINT(tree_open, "expected `{` after the {}'s name", S::Tree);
@@ -817,7 +876,7 @@ MARIE_ERROR_POINT(assignments, "expected a sensor assignment such as `obstacle =
 MARIE_ERROR_POINT(assignment, "expected a sensor assignment after `,`", S::None, N::Yes);
 MARIE_ERROR_POINT(assignment_equals, "expected `=` after the sensor's name");
 MARIE_ERROR_POINT(assignment_value, "expected `true` or `false` after `=`");
-MARIE_ERROR_POINT(rule_end, "expected `;` after the world rule");
+MARIE_ERROR_POINT(rule_end, "expected `;` after the world rule", S::None, N::No, {}, ";");
 MARIE_ERROR_POINT(at_time, "expected a time such as `2 s` after `at`");
 MARIE_ERROR_POINT(on_operation, "expected an operation's name after `on`", S::None, N::Yes);
 MARIE_ERROR_POINT(on_plus, "expected `+` after the operation's name");
@@ -885,7 +944,38 @@ template <typename Rule, typename ParseInput>
   // Messages quote braces (`{`), so the placeholder is replaced by hand, not by fmt.
   std::string text(message);
   if (auto at = text.find("{}"); at != std::string::npos) text.replace(at, 2, subject);
-  throw ParseStop{DiagKind::syntax_error, st.span(st.lastEnd, st.lastEnd), std::move(text), {}};
+  Span at = st.span(st.lastEnd, st.lastEnd);
+  ParseStop stop{DiagKind::syntax_error, at, std::move(text), {}};
+  if (!point.insert.empty()) {
+    stop.fix = std::string(point.insert);
+    stop.fixAt = at;
+    stop.fixMessage = fmt::format("insert `{}`", point.insert);
+  }
+  // A misspelt outcome: the caret on the word, and the outcome it is closest to.
+  if constexpr (std::is_same_v<Rule, outcome_sequence> || std::is_same_v<Rule, outcome> ||
+                std::is_same_v<Rule, outcome_choice>) {
+    const char* next = skipBlanks(st.base + st.lastEnd, in.end());
+    const char* p = next;
+    while (p != in.end() && name_core::isIdentifierChar(*p)) ++p;
+    std::string_view word(next, static_cast<std::size_t>(p - next));
+    if (!word.empty() && name_core::isIdentifierStart(word[0])) {
+      stop.span = st.span(st.offset(next), st.offset(p));
+      std::string close = closestName(word, {"ok", "fail"});
+      for (std::string_view outcome : {"ok", "fail"}) {
+        // Letters swapped (`fial`) are one slip, though two edits.
+        std::string written(word), wanted(outcome);
+        std::sort(written.begin(), written.end());
+        std::sort(wanted.begin(), wanted.end());
+        if (close.empty() && written == wanted) close = std::string(outcome);
+      }
+      if (!close.empty()) {
+        stop.fix = close;
+        stop.fixAt = stop.span;
+        stop.fixMessage = fmt::format("did you mean `{}`?", close);
+      }
+    }
+  }
+  throw stop;
 }
 
 // The control: records token positions and turns each error point into a ParseStop.
@@ -1034,9 +1124,11 @@ ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
     peg::parse<grammar::file, action, control>(in, st);
   } catch (const ParseStop& stop) {
     switch (stop.kind) {
-      case DiagKind::syntax_error:
-        diags.syntax_error(stop.span, stop.message);
+      case DiagKind::syntax_error: {
+        Diagnostic& d = diags.syntax_error(stop.span, stop.message);
+        if (!stop.fixMessage.empty()) d.fix(stop.fixAt, stop.fix, stop.fixMessage);
         break;
+      }
       case DiagKind::reserved_word:
         diags.reserved_word(stop.span, stop.argument);
         break;

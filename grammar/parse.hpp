@@ -11,11 +11,12 @@ namespace marie::grammar {
 inline constexpr std::size_t kMaxNesting = 200;
 
 // Sources larger than this are refused before parsing (a plan of 100,000
-// nodes is about 6 MB).
-inline constexpr std::size_t kMaxSourceBytes = 32u << 20;
+// nodes is about 6 MB, one of 1,000,000 about 62 MB).
+inline constexpr std::size_t kMaxSourceBytes = 64u << 20;
 
 // Parses `file` of `sources`. On a syntax error, reports one diagnostic and
-// returns the declarations that were complete before it.
+// returns the declarations that were complete before it. The tree views the
+// file's text: it is valid while `sources` lives (grammar/ast.hpp).
 ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags);
 
 }  // namespace marie::grammar

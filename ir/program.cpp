@@ -79,7 +79,7 @@ ProgramLoad readProgramIr(std::string_view json) {
 }
 
 ProgramLoad loadProgramIr(const std::string& path) {
-  // The IR of the largest source (32 MB) stays well below this.
+  // The IR of the largest source (64 MB) stays well below this.
   constexpr std::size_t kMaxIrBytes = std::size_t{256} << 20;
   FileRead file = readBoundedFile(path, kMaxIrBytes);
   if (file.status == FileRead::Status::CannotOpen)

@@ -19,7 +19,7 @@ std::string conditionText(const ast::Condition& condition) {
   return text;
 }
 
-std::vector<std::string> Analysis::siblingNames(const std::vector<ast::Node>& nodes) {
+std::vector<std::string> Analysis::siblingNames(ast::List<ast::Node> nodes) {
   std::vector<std::string> names;
   std::map<std::string, int> seen;
   for (const ast::Node& node : nodes) {
@@ -134,12 +134,12 @@ void Analysis::mention(Span span, std::size_t symbol, bool declaration) {
   if (span.valid() && symbol != kNoSymbol) occurrences_.push_back({span, symbol, declaration});
 }
 
-std::size_t Analysis::lookup(const std::string& name) const {
-  auto found = names_.find(name);
+std::size_t Analysis::lookup(std::string_view name) const {
+  auto found = names_.find(std::string(name));
   return found == names_.end() ? kNoSymbol : found->second;
 }
 
-std::size_t Analysis::enumValue(std::size_t enumSymbol, const std::string& name) const {
+std::size_t Analysis::enumValue(std::size_t enumSymbol, std::string_view name) const {
   if (enumSymbol == kNoSymbol || symbols_[enumSymbol].kind != SymbolKind::Enum) return kNoSymbol;
   for (std::size_t value : symbols_[enumSymbol].children) {
     if (symbols_[value].name == name) return value;
@@ -248,7 +248,7 @@ void Analysis::index() {
 }
 
 void Analysis::indexTree(const ast::Tree& tree) {
-  const std::string& path = tree.name.text;
+  const std::string path(tree.name.text);
   indexClauses(tree.clauses, path);
   std::vector<std::string> names = siblingNames(tree.successors);
   for (std::size_t i = 0; i < tree.successors.size(); ++i) {
@@ -273,7 +273,7 @@ void Analysis::indexNode(const ast::Node& node, const std::string& path) {
   }
 }
 
-std::size_t Analysis::flagSymbol(const std::string& name) const {
+std::size_t Analysis::flagSymbol(std::string_view name) const {
   std::size_t symbol = lookup(name);
   if (symbol == kNoSymbol) return kNoSymbol;
   SymbolKind kind = symbols_[symbol].kind;
@@ -283,7 +283,7 @@ std::size_t Analysis::flagSymbol(const std::string& name) const {
 // A world names the plan's operations, parameters, enum values and flags.
 void Analysis::indexWorld(const ast::World& world) {
   for (const ast::WorldItem& item : world.items) {
-    const std::vector<ast::SensorAssignment>* assignments = nullptr;
+    const ast::List<ast::SensorAssignment>* assignments = nullptr;
     if (auto* rule = std::get_if<ast::OperationRule>(&item)) {
       indexCall(rule->operation, rule->arguments);
     } else if (auto* init = std::get_if<ast::InitRule>(&item)) {
@@ -298,7 +298,7 @@ void Analysis::indexWorld(const ast::World& world) {
   }
 }
 
-void Analysis::indexClauses(const std::vector<ast::Clause>& clauses, const std::string& path) {
+void Analysis::indexClauses(ast::List<ast::Clause> clauses, const std::string& path) {
   for (const ast::Clause& clause : clauses) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:
@@ -325,7 +325,7 @@ void Analysis::indexClauses(const std::vector<ast::Clause>& clauses, const std::
   }
 }
 
-void Analysis::indexCall(const ast::Ident& name, const std::vector<ast::Argument>& arguments) {
+void Analysis::indexCall(const ast::Ident& name, ast::List<ast::Argument> arguments) {
   std::size_t operation = lookup(name.text);
   if (operation != kNoSymbol && symbols_[operation].kind != SymbolKind::Operation) {
     operation = kNoSymbol;

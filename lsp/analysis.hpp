@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 #include <vector>
 
@@ -99,7 +100,7 @@ class Analysis {
   const Symbol& symbol(std::size_t index) const { return symbols_[index]; }
   // A declared name of the program's one namespace (flags, enums, operations,
   // macros, the mission), or kNoSymbol.
-  std::size_t lookup(const std::string& name) const;
+  std::size_t lookup(std::string_view name) const;
   // The occurrence under `offset` of `file`: the cursor may stand just after it.
   const Occurrence* occurrenceAt(FileId file, std::uint32_t offset) const;
   const ImportLink* importAt(FileId file, std::uint32_t offset) const;
@@ -113,7 +114,7 @@ class Analysis {
 
   // Node names as the language names them: label, else operation or kind;
   // `name#2` for the second sibling of a name.
-  static std::vector<std::string> siblingNames(const std::vector<ast::Node>& nodes);
+  static std::vector<std::string> siblingNames(ast::List<ast::Node> nodes);
 
  private:
   void compileWorld(const AnalysisOptions& options);
@@ -121,12 +122,12 @@ class Analysis {
   void indexWorld(const ast::World& world);
   void indexTree(const ast::Tree& tree);
   void indexNode(const ast::Node& node, const std::string& path);
-  void indexClauses(const std::vector<ast::Clause>& clauses, const std::string& path);
-  void indexCall(const ast::Ident& operation, const std::vector<ast::Argument>& arguments);
-  std::size_t flagSymbol(const std::string& name) const;
+  void indexClauses(ast::List<ast::Clause> clauses, const std::string& path);
+  void indexCall(const ast::Ident& operation, ast::List<ast::Argument> arguments);
+  std::size_t flagSymbol(std::string_view name) const;
   std::size_t add(Symbol symbol);
   void mention(Span span, std::size_t symbol, bool declaration = false);
-  std::size_t enumValue(std::size_t enumSymbol, const std::string& name) const;
+  std::size_t enumValue(std::size_t enumSymbol, std::string_view name) const;
   void resolveImports(const AnalysisOptions& options);
 
   std::string uri_;

@@ -183,7 +183,7 @@ class Completer {
       for (std::size_t child : analysis_.symbol(operation).children) {
         const Symbol& parameter = analysis_.symbol(child);
         if (named.count(parameter.name)) continue;
-        std::string detail = parameter.parameter->type.text;
+        std::string detail(parameter.parameter->type.text);
         if (parameter.parameter->defaultValue) {
           detail += " = " +
                     std::string(analysis_.sources().text(parameter.parameter->defaultValue->span));
@@ -203,7 +203,7 @@ class Completer {
     for (std::size_t child : analysis_.symbol(operation).children) {
       const Symbol& parameter = analysis_.symbol(child);
       if (parameter.name != name) continue;
-      const std::string& type = parameter.parameter->type.text;
+      const std::string type(parameter.parameter->type.text);
       if (type == "bool") {
         keyword("true", "bool");
         keyword("false", "bool");
@@ -315,12 +315,12 @@ class Completer {
       int placeholder = 0;
       for (std::size_t child : symbol.children) {
         const ast::Parameter& parameter = *analysis_.symbol(child).parameter;
-        detail +=
-            (detail.size() > 1 ? ", " : "") + parameter.name.text + ": " + parameter.type.text;
+        detail += fmt::format("{}{}: {}", detail.size() > 1 ? ", " : "", parameter.name.text,
+                              parameter.type.text);
         if (parameter.defaultValue) continue;
         if (placeholder++ > 0) snippet += ", ";
-        snippet += parameter.name.text + ": ${" + std::to_string(placeholder) + ":" +
-                   parameter.type.text + "}";
+        snippet +=
+            fmt::format("{}: ${{{}:{}}}", parameter.name.text, placeholder, parameter.type.text);
       }
       item["detail"] = detail + ")";
       if (asCall) {

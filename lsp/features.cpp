@@ -145,15 +145,14 @@ std::string flagList(const std::vector<std::string>& paths) {
   return text;
 }
 
-const ast::Condition* clauseCondition(const std::vector<ast::Clause>& clauses,
-                                      ast::ClauseKind kind) {
+const ast::Condition* clauseCondition(ast::List<ast::Clause> clauses, ast::ClauseKind kind) {
   for (const ast::Clause& clause : clauses) {
     if (clause.kind == kind) return &clause.condition;
   }
   return nullptr;
 }
 
-std::string conditionOrNone(const std::vector<ast::Clause>& clauses, ast::ClauseKind kind) {
+std::string conditionOrNone(ast::List<ast::Clause> clauses, ast::ClauseKind kind) {
   const ast::Condition* condition = clauseCondition(clauses, kind);
   if (!condition || condition->literals.empty()) return "none";
   // Built in place: GCC 12 misreports `"`" + std::string` under -O2 (-Wrestrict).
@@ -164,7 +163,7 @@ std::string conditionOrNone(const std::vector<ast::Clause>& clauses, ast::Clause
 }
 
 std::string parameterText(const Analysis& analysis, const ast::Parameter& parameter) {
-  std::string text = parameter.name.text + ": " + parameter.type.text;
+  std::string text = fmt::format("{}: {}", parameter.name.text, parameter.type.text);
   if (parameter.defaultValue) {
     text += " = " + std::string(analysis.sources().text(parameter.defaultValue->span));
   }
@@ -172,7 +171,7 @@ std::string parameterText(const Analysis& analysis, const ast::Parameter& parame
 }
 
 std::string signature(const Analysis& analysis, const ast::OperationDeclaration& operation) {
-  std::string text = "operation " + operation.name.text + "(";
+  std::string text = fmt::format("operation {}(", operation.name.text);
   for (std::size_t i = 0; i < operation.parameters.size(); ++i) {
     if (i > 0) text += ", ";
     text += parameterText(analysis, operation.parameters[i]);
@@ -210,7 +209,7 @@ std::string hoverText(const Analysis& analysis, const Symbol& symbol) {
       return codeBlock(signature(analysis, *symbol.operation));
     case SymbolKind::Parameter:
       return codeBlock(parameterText(analysis, *symbol.parameter)) + "parameter of operation `" +
-             symbol.operation->name.text + "`" +
+             std::string(symbol.operation->name.text) + "`" +
              (symbol.parameter->defaultValue ? "; may be left out" : "");
     case SymbolKind::Macro:
       return codeBlock("macro " + symbol.name) + "preconditions: initial " +
@@ -300,14 +299,14 @@ enum : int {
   kStruct = 23,
 };
 
-json documentSymbol(const Analysis& analysis, const std::string& name, const std::string& detail,
+json documentSymbol(const Analysis& analysis, std::string_view name, const std::string& detail,
                     int kind, Span span, Span selection) {
   if (!selection.valid()) selection = span;
   if (!span.valid()) span = selection;
   // The range must contain the selection, also in a partial tree.
   span.begin = std::min(span.begin, selection.begin);
   span.end = std::max(span.end, selection.end);
-  return {{"name", name.empty() ? std::string("?") : name},
+  return {{"name", name.empty() ? std::string("?") : std::string(name)},
           {"detail", detail},
           {"kind", kind},
           {"range", toJson(analysis.range(span))},
@@ -315,13 +314,13 @@ json documentSymbol(const Analysis& analysis, const std::string& name, const std
           {"children", json::array()}};
 }
 
-json nodeSymbols(const Analysis& analysis, const std::vector<ast::Node>& nodes,
-                 const std::string& parentPath) {
+json nodeSymbols(const Analysis& analysis, ast::List<ast::Node> nodes,
+                 std::string_view parentPath) {
   json children = json::array();
   std::vector<std::string> names = Analysis::siblingNames(nodes);
   for (std::size_t i = 0; i < nodes.size(); ++i) {
     const ast::Node& node = nodes[i];
-    std::string path = parentPath + "/" + names[i];
+    std::string path = fmt::format("{}/{}", parentPath, names[i]);
     bool leaf = ast::isLeaf(node.kind);
     json symbol = documentSymbol(
         analysis, names[i], std::string(ast::keyword(node.kind)) + " " + path,

@@ -61,7 +61,7 @@ def generate(folder):
 
     large = os.path.join(folder, "too_large.plan")
     leaf = "  simple op() { turn_on: done; }  // a leaf among very many\n"
-    count = (50 << 20) // len(leaf) + 1
+    count = (80 << 20) // len(leaf) + 1
     with open(large, "w", encoding="utf-8") as f:
         f.write("flags { done }\noperation op();\nmission m {\n")
         f.write(leaf * count)

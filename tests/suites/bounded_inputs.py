@@ -102,9 +102,9 @@ def file_cases(marie, tmp):
               f"exit {status}: {err[-300:]}")
 
     # A source over the limit is refused from its size, before it is read.
-    big_world = sparse_file(os.path.join(tmp, "big.world"), (32 << 20) + 1)
+    big_world = sparse_file(os.path.join(tmp, "big.world"), (64 << 20) + 1)
     status, err = run(marie, ["check", PLAN, big_world])
-    check("check PLAN a .world over 32 MB is file_too_large (E0002)",
+    check("check PLAN a .world over 64 MB is file_too_large (E0002)",
           status == 1 and "E0002" in err, f"exit {status}: {err[-300:]}")
 
     # fmt reads sources whole; a FIFO named .plan must not block it.

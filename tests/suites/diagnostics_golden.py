@@ -28,7 +28,7 @@ EXTENSIONS = (".plan", ".macro", ".world")
 EXEMPT = {
     "cannot_read_file": "needs a file that exists but cannot be read, which git cannot hold; "
                         "compiler_test covers a missing root file",
-    "file_too_large": "needs a source over the 32 MB limit; too large to keep in the repository",
+    "file_too_large": "needs a source over the 64 MB limit; too large to keep in the repository",
     "unknown_world": "a `--world` argument of `marie run`, not a source diagnostic",
     "world_exec_without_command": "a `--world` argument of `marie run`, not a source diagnostic",
     "world_setup_failed": "a world that cannot be set up when a run starts: covered by the "

@@ -306,6 +306,7 @@ operation op();
 mission m {
   final: goal;
   or {
+    max_retries: 1;
     simple op() { initial: a; turn_on: goal; }
     simple op() { initial: a; turn_on: goal; }
     simple op() { initial: b, a; turn_on: goal; }
@@ -313,9 +314,61 @@ mission m {
   simple op() { turn_on: a, b; }
 })");
   const Diagnostic& d = only(c);
-  CHECK(found(c) == Found{"shadowed_or_successor 8:5"});
+  CHECK(found(c) == Found{"shadowed_or_successor 9:5"});
   REQUIRE(d.notes.size() == 1);
-  CHECK(c.sources.lineColumn(d.notes[0].span.file, d.notes[0].span.begin).line == 6);
+  CHECK(c.sources.lineColumn(d.notes[0].span.file, d.notes[0].span.begin).line == 7);
+}
+
+TEST_CASE("an or that may choose again runs the later successor: not shadowed") {
+  Compilation c = compileSource(R"(flags { a, b, goal }
+operation op();
+mission m {
+  final: goal;
+  or {
+    simple op() { initial: a; turn_on: goal; }
+    simple op() { initial: b, a; turn_on: goal; }
+  }
+  simple op() { turn_on: a, b; }
+})");
+  CHECK(found(c) == Found{});
+}
+
+TEST_CASE("no warning at the place of an error, nor one that only follows from it") {
+  // `at_gaol` is undeclared: the macro is not also said to achieve nothing.
+  Compilation c = compileSource(R"(flags { a = true, goal }
+operation op();
+macro reach { initial: a; final: at_gaol; simple op() { turn_on: goal; } }
+mission m { final: goal; simple op() { turn_on: goal; } }
+)");
+  CHECK(found(c) == Found{"undeclared_flag 3:34"});
+}
+
+TEST_CASE("a file of declarations only reports no unused flag or enum") {
+  Compilation library = compileWith(
+      "decls.macro", Files{{{"decls.macro", "flags { a, b }\nenum place { hall }\n"}}, {}});
+  CHECK(found(library) == Found{});
+  // With a macro in the file, the declarations are expected to be used.
+  Compilation macros =
+      compileWith("lib.macro", Files{{{"lib.macro",
+                                       "flags { a, b }\noperation op();\nmacro m { final: a; "
+                                       "simple op() { turn_on: a; } }\n"}},
+                                     {}});
+  CHECK(found(macros) == Found{"unused_flag 1:12"});
+}
+
+TEST_CASE("a number without a unit where a quantity is expected is a type error with a fix-it") {
+  Compilation c = compileSource(R"(flags { goal }
+operation drive(distance: length);
+mission m {
+  final: goal;
+  simple drive(distance: 3) { timeout: 5; turn_on: goal; }
+})");
+  CHECK(found(c) == Found{"type_mismatch 5:26", "type_mismatch 5:40"});
+  REQUIRE(c.diagnostics.all().size() == 2);
+  REQUIRE(c.diagnostics.all()[0].fixes.size() == 1);
+  CHECK(c.diagnostics.all()[0].fixes[0].replacement == "3 m");
+  REQUIRE(c.diagnostics.all()[1].fixes.size() == 1);
+  CHECK(c.diagnostics.all()[1].fixes[0].replacement == "5 s");
 }
 
 TEST_CASE("unused flags, enums and macros of the root file; a macro that achieves nothing") {

@@ -14,6 +14,15 @@ namespace {
 
 using namespace marie;
 
+// The tree's names are views of the source; the dump below builds strings of them.
+std::string operator+(std::string text, std::string_view more) {
+  text += more;
+  return text;
+}
+std::string operator+(const char* text, std::string_view more) {
+  return std::string(text) + more;
+}
+
 // A dump of a syntax tree without its spans, to compare trees.
 class Dump {
  public:
@@ -21,7 +30,7 @@ class Dump {
     for (const ast::Declaration& d : f.declarations)
       std::visit([this](const auto& x) { put(x); }, d);
     for (const ast::Comment& c : f.comments) {
-      std::string text = c.text;
+      std::string text(c.text);
       if (!c.block) {
         while (!text.empty() &&
                (text.back() == ' ' || text.back() == '\t' || text.back() == '\r')) {
@@ -63,7 +72,7 @@ class Dump {
     out_ += "clause " + std::to_string(static_cast<int>(c.kind));
     for (const auto& l : c.condition.literals) out_ += (l.negated ? " !" : " ") + l.flag.text;
     for (const auto& f : c.flags) out_ += " " + f.text;
-    put(c.value);
+    put(*c.value);
     out_ += std::to_string(c.concurrencyAny) + "\n";
   }
   void put(const ast::Node& n) {

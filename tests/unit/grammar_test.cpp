@@ -131,7 +131,7 @@ operation stop();
   CHECK(speed.number == doctest::Approx(0.4));
   CHECK(speed.text == "m/s");
   CHECK(p.text(speed.span) == "0.4 m/s");
-  CHECK(p.text(speed.unitSpan) == "m/s");
+  CHECK(p.text(speed.unitSpan()) == "m/s");
   const ast::Value& name = drive.parameters[1].defaultValue.value();
   CHECK(name.kind == ast::Value::Kind::String);
   CHECK(name.text == "a\"b\\c\n");
@@ -218,7 +218,7 @@ macro find_path {
   CHECK(mission.name.text == "hallway");
   REQUIRE(mission.clauses.size() == 2);
   CHECK(mission.clauses[0].kind == ast::ClauseKind::MaxReplans);
-  CHECK(mission.clauses[0].value.integer == 2);
+  CHECK(mission.clauses[0].value->integer == 2);
   const ast::Clause& final = mission.clauses[1];
   CHECK(final.kind == ast::ClauseKind::Final);
   CHECK(p.text(final.keyword) == "final");
@@ -239,7 +239,7 @@ macro find_path {
   CHECK(p.text(go.keyword) == "or");
   REQUIRE(go.clauses.size() == 2);
   CHECK(go.clauses[0].kind == ast::ClauseKind::MaxRetries);
-  CHECK(go.clauses[0].value.integer == 3);
+  CHECK(go.clauses[0].value->integer == 3);
   CHECK(go.clauses[1].kind == ast::ClauseKind::During);
   REQUIRE(go.successors.size() == 2);
 
@@ -271,15 +271,15 @@ macro find_path {
   REQUIRE(action.clauses.size() == 2);
   CHECK(action.clauses[0].kind == ast::ClauseKind::Concurrency);
   CHECK(action.clauses[0].concurrencyAny);
-  CHECK(p.text(action.clauses[0].valueSpan) == "any");
+  CHECK(p.text(action.clauses[0].valueSpan()) == "any");
   CHECK(action.clauses[1].kind == ast::ClauseKind::TurnOff);
   REQUIRE(action.successors.size() == 2);
   const ast::Node& wall = action.successors[0];
   CHECK(wall.kind == ast::NodeKind::Elementary);
   REQUIRE(wall.clauses.size() == 1);
   CHECK(wall.clauses[0].kind == ast::ClauseKind::Timeout);
-  CHECK(wall.clauses[0].value.kind == ast::Value::Kind::Quantity);
-  CHECK(wall.clauses[0].value.text == "s");
+  CHECK(wall.clauses[0].value->kind == ast::Value::Kind::Quantity);
+  CHECK(wall.clauses[0].value->text == "s");
 
   const ast::Node& empty = mission.successors[2];
   CHECK(empty.kind == ast::NodeKind::And);
@@ -298,7 +298,7 @@ TEST_CASE("concurrency all") {
   REQUIRE(p.diags.all().empty());
   const ast::Clause& c = declaration<ast::Tree>(p, 0).successors.at(0).clauses.at(0);
   CHECK_FALSE(c.concurrencyAny);
-  CHECK(p.text(c.valueSpan) == "all");
+  CHECK(p.text(c.valueSpan()) == "all");
 }
 
 TEST_CASE("a world file parses to the expected tree") {
@@ -506,6 +506,36 @@ TEST_CASE("a syntax error is a zero-width span at the end of the previous token"
   const Diagnostic& d = p.only();
   CHECK(d.span.begin == 14);
   CHECK(d.span.end == 14);
+}
+
+TEST_CASE("a missing `;` is offered as a fix-it where it belongs") {
+  for (const char* source : {"operation op()\nmission m {}", "import \"a.macro\"\nflags { a }",
+                             "mission m { final: a }", "mission m { simple op() }"}) {
+    CAPTURE(source);
+    Parsed p = parseText(source);
+    const Diagnostic& d = p.only();
+    REQUIRE(d.fixes.size() == 1);
+    CHECK(d.fixes[0].replacement == ";");
+    CHECK(d.fixes[0].span == d.span);
+    CHECK(d.fixes[0].message == "insert `;`");
+  }
+}
+
+TEST_CASE("a misspelt outcome after `->` is pointed at with the closest outcome") {
+  Parsed p = parseText("world w { grasp -> fial; }", "test.world");
+  const Diagnostic& d = p.only();
+  CHECK(p.text(d.span) == "fial");
+  REQUIRE(d.fixes.size() == 1);
+  CHECK(d.fixes[0].replacement == "fail");
+  CHECK(d.fixes[0].message == "did you mean `fail`?");
+  Parsed far = parseText("world w { grasp -> done; }", "test.world");
+  CHECK(far.text(far.only().span) == "done");
+  CHECK(far.only().fixes.empty());
+}
+
+TEST_CASE("a timeout without a unit parses, for the checker to offer the unit") {
+  Parsed p = parseText("mission m { simple a() { timeout: 5; } }");
+  CHECK(p.diags.all().empty());
 }
 
 TEST_CASE("the declarations complete before a syntax error are kept") {

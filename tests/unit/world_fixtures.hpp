@@ -115,23 +115,27 @@ inline ir::Value boolean(bool b) {
 }
 
 // --- `world` syntax trees. Every piece gets its own span (file 0, distinct
-// offsets), so that tests can tell which one a diagnostic points at.
+// offsets), so that tests can tell which one a diagnostic points at. Names
+// and lists live in the builder's arena, as a parsed tree's live in its file's.
 class WorldBuilder {
  public:
-  Span span() {
-    Span s{0, next_, next_ + 1};
-    next_ += 2;
+  WorldBuilder() { items_.reserve(64); }  // rule() hands out references into it
+
+  Span span(std::uint32_t width = 1) {
+    Span s{0, next_, next_ + width};
+    next_ += width + 1;
     return s;
   }
-  ast::Ident ident(const std::string& text) { return {text, span()}; }
+  std::string_view text(const std::string& text) { return arena_.copy(std::string_view(text)); }
+  ast::Ident ident(const std::string& name) { return {text(name), span()}; }
 
+  // The unit ends the literal's span, as in a parsed one.
   ast::Value quantity(double magnitude, const std::string& unit) {
     ast::Value v;
     v.kind = ast::Value::Kind::Quantity;
     v.number = magnitude;
-    v.text = unit;
-    v.span = span();
-    v.unitSpan = span();
+    v.text = text(unit);
+    v.span = span(static_cast<std::uint32_t>(unit.size()) + 1);
     return v;
   }
   ast::Value number(double n) {
@@ -151,14 +155,14 @@ class WorldBuilder {
   ast::Value name(const std::string& text) {
     ast::Value v;
     v.kind = ast::Value::Kind::Name;
-    v.text = text;
+    v.text = this->text(text);
     v.span = span();
     return v;
   }
   ast::Value string(const std::string& text) {
     ast::Value v;
     v.kind = ast::Value::Kind::String;
-    v.text = text;
+    v.text = this->text(text);
     v.span = span();
     return v;
   }
@@ -186,7 +190,7 @@ class WorldBuilder {
   }
 
   ast::OutcomeChoice choice(std::vector<ast::Outcome> alternatives) {
-    return {std::move(alternatives), span()};
+    return {arena_.copy(alternatives), span()};
   }
 
   // `op -> o1, o2;` with one alternative per call, or `op(args) -> ...`.
@@ -202,22 +206,24 @@ class WorldBuilder {
     ast::OperationRule r;
     r.operation = ident(op);
     r.hasArguments = !args.empty();
-    for (auto& [name, value] : args) r.arguments.push_back({ident(name), std::move(value)});
-    r.sequence = std::move(sequence);
+    std::vector<ast::Argument> arguments;
+    for (auto& [name, value] : args) arguments.push_back({ident(name), value});
+    r.arguments = arena_.copy(arguments);
+    r.sequence = arena_.copy(sequence);
     r.span = span();
-    world.items.emplace_back(std::move(r));
-    return std::get<ast::OperationRule>(world.items.back());
+    add(r);
+    return std::get<ast::OperationRule>(items_.back());
   }
 
-  std::vector<ast::SensorAssignment> assignments(
+  ast::List<ast::SensorAssignment> assignments(
       const std::vector<std::pair<std::string, bool>>& values) {
     std::vector<ast::SensorAssignment> out;
     for (const auto& [flag, value] : values) out.push_back({ident(flag), value, span()});
-    return out;
+    return arena_.copy(out);
   }
 
   void init(const std::vector<std::pair<std::string, bool>>& values) {
-    world.items.emplace_back(ast::InitRule{span(), assignments(values), span()});
+    add(ast::InitRule{span(), assignments(values), span()});
   }
 
   void at(ast::Value time, const std::vector<std::pair<std::string, bool>>& values) {
@@ -226,7 +232,7 @@ class WorldBuilder {
     r.time = std::move(time);
     r.assignments = assignments(values);
     r.span = span();
-    world.items.emplace_back(std::move(r));
+    add(r);
   }
 
   void on(const std::string& op, ast::Value delay,
@@ -238,13 +244,20 @@ class WorldBuilder {
     r.time = std::move(delay);
     r.assignments = assignments(values);
     r.span = span();
-    world.items.emplace_back(std::move(r));
+    add(r);
   }
 
   ast::World world;
 
  private:
+  void add(const ast::WorldItem& item) {
+    items_.push_back(item);
+    world.items = ast::List<ast::WorldItem>(items_.data(), items_.size());
+  }
+
   std::uint32_t next_ = 0;
+  ast::Arena arena_;
+  std::vector<ast::WorldItem> items_;
 };
 
 // Plays the executor: starts calls, aborts them, and collects what the world

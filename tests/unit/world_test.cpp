@@ -547,7 +547,7 @@ TEST_CASE("scripted world check: arguments the operation does not have or of the
     WorldBuilder w;
     auto& rule = w.rule(c.op, {w.ok()}, {{c.parameter, c.value}});
     Span where = c.atName ? rule.arguments[0].name.span : rule.arguments[0].value.span;
-    if (c.kind == DiagKind::unknown_unit) where = rule.arguments[0].value.unitSpan;
+    if (c.kind == DiagKind::unknown_unit) where = rule.arguments[0].value.unitSpan();
     checkOnly(refused(plan, w), c.kind, where);
   }
 }
