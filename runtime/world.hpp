@@ -65,6 +65,11 @@ class World {
   virtual void finished(Millis now, std::vector<FinishedOperation>& out) = 0;
   // The mission is over (or interrupted): stop every operation.
   virtual void halt() = 0;
+  // The run is held between two ticks (`paused`), or goes on again: a live
+  // monitor's pause of a --realtime run (docs/monitor.md). No advance() comes
+  // while held. A world that moves only when advanced needs nothing; one on a
+  // clock of its own (a bridge to hardware) halts what it does meanwhile.
+  virtual void pause(bool /*paused*/) {}
 
   // What a simulated world shows of its runs to studies and pictures
   // (runtime/observable.hpp); null for worlds that show nothing more.

@@ -259,6 +259,7 @@ class ExecWorld final : public World {
     initial_.clear();
     failure_.clear();
     interrupted_ = false;
+    pauses_ = false;
     now_ = 0;
     startProcess();
     request(helloMessage(), "hello", Answer::Hello);
@@ -316,8 +317,17 @@ class ExecWorld final : public World {
 
   void halt() override { stopProcess(true); }
 
+  // Only a world that announced `pause` in its hello is told: to the others
+  // a held run is only a longer wait for the next `tick`.
+  void pause(bool paused) override {
+    if (!pauses_) return;
+    const char* type = paused ? "pause" : "resume";
+    request({{"type", type}, {"t", now_ / 1000.0}, {"ms", now_}}, type, Answer::Pause);
+  }
+
  private:
-  enum class Answer { Hello, Events, Halt };
+  // Pause: the answer to `pause` or `resume`, `done` alone.
+  enum class Answer { Hello, Events, Pause, Halt };
 
   Json helloMessage() const {
     Json operations = Json::array();
@@ -414,6 +424,7 @@ class ExecWorld final : public World {
                   fmt::format("speaks protocol version {}, but this runtime speaks version {}",
                               parsed->version, kWorldProtocolVersion));
         }
+        pauses_ = parsed->pauses;
         greeted = true;
         continue;
       }
@@ -421,7 +432,7 @@ class ExecWorld final : public World {
         case WorldLine::Kind::Done:
           return;
         case WorldLine::Kind::Sensor:
-          if (answer == Answer::Halt) break;
+          if (answer == Answer::Halt || answer == Answer::Pause) break;
           sensorMessage(*parsed, line);
           continue;
         case WorldLine::Kind::Finished:
@@ -784,6 +795,7 @@ class ExecWorld final : public World {
   std::size_t answerBytes_ = 0;  // of the answer being read
   std::string failure_;          // set once the world failed: every later call throws it again
   bool interrupted_ = false;     // a stop request cut an answer short
+  bool pauses_ = false;          // its hello announced `pause`
 
   Millis now_ = 0;
   std::unordered_map<std::string, ir::FlagId> sensorsByName_;
@@ -826,6 +838,19 @@ std::optional<WorldLine> parseWorldLine(std::string_view line, std::string& prob
     out.version = version->is_number_unsigned() && version->get<std::uint64_t>() > INT64_MAX
                       ? INT64_MAX
                       : version->get<std::int64_t>();
+    // The optional requests the world understands; names it does not know are
+    // left for later versions of the runtime.
+    auto requests = message.find("requests");
+    if (requests != message.end()) {
+      bool strings =
+          requests->is_array() && std::all_of(requests->begin(), requests->end(),
+                                              [](const Json& name) { return name.is_string(); });
+      if (!strings) {
+        problem = "is a `hello` whose `requests` is not an array of strings";
+        return std::nullopt;
+      }
+      out.pauses = std::find(requests->begin(), requests->end(), "pause") != requests->end();
+    }
   } else if (out.type == "done") {
     out.kind = WorldLine::Kind::Done;
   } else if (out.type == "sensor") {

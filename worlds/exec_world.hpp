@@ -52,6 +52,7 @@ struct WorldLine {
   Kind kind = Kind::Blank;
   std::string type;          // the `type`, for Unknown
   std::int64_t version = 0;  // Hello
+  bool pauses = false;       // Hello: its `requests` name `pause` (pause and resume)
   std::string flag;          // Sensor
   bool value = false;        // Sensor: the value; Finished: `ok`
   std::uint64_t id = 0;      // Finished

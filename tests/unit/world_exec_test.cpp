@@ -357,6 +357,73 @@ TEST_CASE("exec world: an answer has a bound on its events") {
   checkStopped(scratch);
 }
 
+TEST_CASE("exec world: pause and resume go only to a world that announced them") {
+  ExecPlan plan;
+  for (const char* mode : {"pausable", "normal"}) {
+    CAPTURE(mode);
+    const bool announced = std::string(mode) == "pausable";
+    Scratch scratch;
+    auto world = worlds::makeExecWorld(worldCommand(mode, scratch), plan.program());
+    {
+      WorldDriver run(*world, plan.program());
+      run.advance(0);
+      auto drive = run.start(plan.driveCall, 0);
+      run.advance(100);
+      world->pause(true);
+      world->pause(false);
+      run.advance(200);
+      world->pause(true);
+      world->pause(false);
+      for (marie::Millis t = 300; t <= 1000; t += 100) run.advance(t);
+      auto done = run.finished(1000);
+      REQUIRE(done.size() == 1);  // the exchange stays in step after a pause
+      CHECK(done[0].handle == drive);
+      world->halt();
+    }
+    checkStopped(scratch);
+    std::vector<nlohmann::json> pauses;
+    for (const auto& line : loggedLines(scratch)) {
+      if (line["type"] == "pause" || line["type"] == "resume") pauses.push_back(line);
+    }
+    if (announced) {
+      REQUIRE(pauses.size() == 4);
+      CHECK(pauses[0] == nlohmann::json::parse(R"({"type":"pause","t":0.1,"ms":100})"));
+      CHECK(pauses[1] == nlohmann::json::parse(R"({"type":"resume","t":0.1,"ms":100})"));
+      CHECK(pauses[2] == nlohmann::json::parse(R"({"type":"pause","t":0.2,"ms":200})"));
+      CHECK(pauses[3] == nlohmann::json::parse(R"({"type":"resume","t":0.2,"ms":200})"));
+    } else {
+      CHECK(pauses.empty());  // a world that did not announce them is sent neither
+    }
+  }
+}
+
+TEST_CASE("exec world: a world that fails its answer to `pause` is a WorldError") {
+  ExecPlan plan;
+  for (const char* mode : {"pauseerror", "pausehang"}) {
+    CAPTURE(mode);
+    const bool hangs = std::string(mode) == "pausehang";
+    Scratch scratch;
+    worlds::ExecWorldOptions options;
+    options.answerTimeoutMs = 300;
+    options.exitGraceMs = 100;
+    auto world = worlds::makeExecWorld(worldCommand(mode, scratch), plan.program(), options);
+    std::string message;
+    {
+      WorldDriver run(*world, plan.program());
+      run.advance(100);
+      message = worldError([&] { world->pause(true); });
+    }
+    CAPTURE(message);
+    CHECK(contains(message, worldCommand(mode, scratch)));
+    CHECK(contains(message, hangs ? "did not answer `pause` within 0.3 s at t = 0.1 s"
+                                  : "line 5 of its output reports an error: the motors do not "
+                                    "answer"));
+    checkStopped(scratch);
+    CHECK(worldError([&] { world->pause(false); }) == message);
+    world->halt();
+  }
+}
+
 TEST_CASE("exec world: the lines of an answer, parsed on their own") {
   std::string problem;
   auto parse = [&](std::string_view line) {
@@ -371,6 +438,9 @@ TEST_CASE("exec world: the lines of an answer, parsed on their own") {
   auto hello = parse(R"({"type":"hello","version":1,"name":"w"})");
   REQUIRE(hello);
   CHECK(hello->version == 1);
+  CHECK_FALSE(hello->pauses);
+  CHECK(parse(R"({"type":"hello","version":1,"requests":["pause","later"]})")->pauses);
+  CHECK_FALSE(parse(R"({"type":"hello","version":1,"requests":[]})")->pauses);
   auto sensor = parse(R"({"type":"sensor","flag":"obstacle","value":true})");
   REQUIRE(sensor);
   CHECK(sensor->flag == "obstacle");
@@ -389,6 +459,10 @@ TEST_CASE("exec world: the lines of an answer, parsed on their own") {
       {"[1]", "is not a JSON object with a string `type`"},
       {R"({"type":3})", "is not a JSON object with a string `type`"},
       {R"({"type":"hello","version":1.5})", "is a `hello` without an integer `version`"},
+      {R"({"type":"hello","version":1,"requests":"pause"})",
+       "is a `hello` whose `requests` is not an array of strings"},
+      {R"({"type":"hello","version":1,"requests":[true]})",
+       "is a `hello` whose `requests` is not an array of strings"},
       {R"({"type":"sensor","flag":"a","value":1})", "without a string `flag` and a boolean"},
       {R"({"type":"finished","id":-1,"ok":true})", "without an integer `id` and a boolean"},
   };

@@ -16,6 +16,10 @@ The world: `wait` finishes ok at once; `drive` finishes ok 1 s after its start;
   badflag    answers the first tick with a sensor the plan does not have
   badid      answers the first tick with a finished operation never started
   version    greets with protocol version 99
+  pausable   announces `pause` in its hello (`requests`) and answers
+             `pause` and `resume` with `done`
+  pauseerror announces `pause` and answers it with an `error`
+  pausehang  announces `pause` and stops answering on it
 PIDFILE receives this process's id; LOGFILE every line received, as received.
 """
 import json
@@ -56,7 +60,10 @@ for line in sys.stdin:
     message = json.loads(line)
     kind = message["type"]
     if kind == "hello":
-        send({"type": "hello", "version": 99 if mode == "version" else 1, "name": "protocol_world"})
+        hello = {"type": "hello", "version": 99 if mode == "version" else 1, "name": "protocol_world"}
+        if mode in ("pausable", "pauseerror", "pausehang"):
+            hello["requests"] = ["pause"]
+        send(hello)
         send({"type": "sensor", "flag": "obstacle", "value": False})
     elif kind == "tick":
         ticks += 1
@@ -87,6 +94,10 @@ for line in sys.stdin:
         report_due(now)
     elif kind == "abort":
         running.pop(message["id"], None)
+    elif kind == "pause" and mode == "pauseerror":
+        send({"type": "error", "message": "the motors do not answer"})
+    elif kind == "pause" and mode == "pausehang":
+        time.sleep(60)
     elif kind == "halt":
         send({"type": "done"})
         sys.stdout.flush()
