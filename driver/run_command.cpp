@@ -136,6 +136,9 @@ class RunOutputs {
     monitor_->watchWorld(world.observable());
     // The page's stop is Ctrl-C's: the trace stays complete, the exit is 130.
     monitor_->onStop([] { CatchStopSignals::requestStop(SIGINT); });
+    // A --realtime world may run on a clock of its own: it is told to halt
+    // what it does while the page holds the run (docs/world-protocol.md).
+    if (run.realtime) monitor_->onHold([&world](bool held) { world.pause(held); });
     if (!monitor_->listen(error)) {
       std::cerr << "marie run: --monitor: " << error << "\n";
       return ExitStatus::Usage;

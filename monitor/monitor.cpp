@@ -159,6 +159,10 @@ void Monitor::onStop(std::function<void()> stop) {
   stop_ = std::move(stop);
 }
 
+void Monitor::onHold(std::function<void(bool held)> hold) {
+  hold_ = std::move(hold);
+}
+
 void Monitor::replay(std::vector<std::string> events) {
   replayMode_ = true;
   replayEvents_ = std::move(events);
@@ -359,14 +363,24 @@ Clock::duration Monitor::betweenTicks(Millis now) {
   }
   auto began = Clock::now();
   deliver(sseMessage("control", "{\"paused\":true,\"t\":" + std::to_string(now_) + "}"));
+  // The world is told without the lock: its answer may take a while, and the
+  // page's requests must not wait on it.
+  if (hold_) {
+    lock.unlock();
+    hold_(true);
+    lock.lock();
+  }
   auto interrupted = [&] { return options_.interrupt && options_.interrupt->requested(); };
   while (!changed_.wait_for(lock, std::chrono::milliseconds(100), [&] {
     return !paused_ || steps_ > 0 || stopRequested_ || closing_ || interrupted();
   })) {
   }
   if (steps_ > 0) --steps_;
+  const bool goesOn = !stopRequested_ && !closing_ && !interrupted();
   deliver(sseMessage("control", std::string("{\"paused\":") + (paused_ ? "true" : "false") +
                                     ",\"t\":" + std::to_string(now_) + "}"));
+  lock.unlock();
+  if (hold_ && goesOn) hold_(false);
   return Clock::now() - began;
 }
 

@@ -63,6 +63,11 @@ class Monitor : public marie::TraceSink, public runtime::TickHook {
   void watchWorld(runtime::Observable* world);
   // What the page's `stop` does (the driver's clean stop, as for Ctrl-C).
   void onStop(std::function<void()> stop);
+  // Told on the thread that ticks when the page's pause begins to hold the
+  // run (true) and when the run goes on again after it (false: a resume, or
+  // a step, which is held again after its tick). A pause that a stop ends is
+  // not told its end: the world's halt follows.
+  void onHold(std::function<void(bool held)> hold);
   // Replays a finished run: `events` are the trace's lines, as JSON objects.
   void replay(std::vector<std::string> events);
 
@@ -113,6 +118,7 @@ class Monitor : public marie::TraceSink, public runtime::TickHook {
   MonitorOptions options_;
   runtime::Observable* world_ = nullptr;
   std::function<void()> stop_;
+  std::function<void(bool)> hold_;
   bool replayMode_ = false;
   std::vector<std::string> replayEvents_;
 

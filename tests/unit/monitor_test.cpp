@@ -9,8 +9,11 @@
 #include <atomic>
 #include <chrono>
 #include <future>
+#include <mutex>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <doctest/doctest.h>
 
@@ -166,6 +169,63 @@ TEST_CASE("monitor: pause holds the run between ticks, step lets one tick throug
   REQUIRE(run.wait_for(std::chrono::seconds(10)) == std::future_status::ready);
   CHECK(stops == 1);
   monitor.close();
+}
+
+TEST_CASE("monitor: the hold is told when a pause begins and when the run goes on") {
+  auto compiled = testing::compileInline(kPlan);
+  REQUIRE(compiled);
+  MonitorOptions o;
+  o.control = true;
+  o.startPaused = true;
+  Monitor monitor(&*compiled->program, o);
+  std::string error;
+  REQUIRE(monitor.listen(error));
+  std::mutex heldMutex;
+  std::vector<std::pair<bool, int>> held;  // (held, ticks so far)
+  std::atomic<int> ticks{0};
+  monitor.onHold([&](bool paused) {
+    std::lock_guard lock(heldMutex);
+    held.emplace_back(paused, ticks.load());
+  });
+  auto told = [&](std::size_t count) {
+    for (int i = 0; i < 500; ++i) {
+      {
+        std::lock_guard lock(heldMutex);
+        if (held.size() >= count) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  };
+  auto post = [&](const char* action) {
+    return request(monitor.port(), "POST", std::string("/api/control?do=") + action)
+               .find("200 OK") != std::string::npos;
+  };
+  auto run = std::async(std::launch::async, [&] {
+    while (!monitor.stopRequested()) {
+      monitor.betweenTicks(ticks * 100);
+      ++ticks;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  });
+  CHECK(told(1));  // held before the first tick
+  CHECK(post("step"));
+  CHECK(told(3));  // goes on for one tick, then held again
+  CHECK(post("resume"));
+  CHECK(told(4));
+  CHECK(post("pause"));
+  CHECK(told(5));
+  CHECK(post("stop"));
+  REQUIRE(run.wait_for(std::chrono::seconds(10)) == std::future_status::ready);
+  monitor.close();
+  std::lock_guard lock(heldMutex);
+  REQUIRE(held.size() == 5);  // a stop ends the pause without telling the hold
+  CHECK(held[0] == std::pair{true, 0});
+  CHECK(held[1] == std::pair{false, 0});
+  CHECK(held[2] == std::pair{true, 1});
+  CHECK(held[3] == std::pair{false, 1});
+  CHECK(held[4].first);
+  CHECK(held[4].second >= 1);
 }
 
 TEST_CASE("monitor: a client that never reads costs a bounded amount and never holds the run") {
