@@ -142,19 +142,6 @@ const PlanIndex::NodeInfo& TrialObserver::info(const std::string& path) {
   return infoCache_.emplace(path, index_.resolve(path)).first->second;
 }
 
-namespace {
-
-// Whether `node` is the instance `prefix` (`parent/macro`) or `prefix#k`.
-bool isInstance(const std::string& node, const std::string& prefix) {
-  if (!node.starts_with(prefix)) return false;
-  if (node.size() == prefix.size()) return true;
-  if (node[prefix.size()] != '#' || node.size() == prefix.size() + 1) return false;
-  return std::all_of(node.begin() + static_cast<std::ptrdiff_t>(prefix.size()) + 1, node.end(),
-                     [](char c) { return c >= '0' && c <= '9'; });
-}
-
-}  // namespace
-
 void TrialObserver::closeInstance(const std::string& path) {
   for (std::size_t i = open_.size(); i-- > 0;) {
     if (open_[i].path != path) continue;
@@ -173,7 +160,7 @@ void TrialObserver::event(const TraceEvent& e) {
   bool nodeEvent = e.kind == EventKind::Start || e.kind == EventKind::Success ||
                    e.kind == EventKind::Skip || e.kind == EventKind::Failure;
   if (nodeEvent && !open_.empty() && !open_.back().opened &&
-      isInstance(e.node, open_.back().path)) {
+      usefulness::isInstance(e.node, open_.back().path)) {
     open_.back().path = e.node;
     open_.back().opened = true;
     open_.back().started = e.t;

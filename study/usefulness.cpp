@@ -49,9 +49,6 @@ Judge::Judge(const Rules& rules)
   for (ir::FlagId f = 0; f < program.flags.size(); ++f) flags_[f] = program.flags[f].initial;
 }
 
-namespace {
-
-// Whether `node` is the instance `prefix` (`parent/macro`) or `prefix#k`.
 bool isInstance(const std::string& node, const std::string& prefix) {
   if (!node.starts_with(prefix)) return false;
   if (node.size() == prefix.size()) return true;
@@ -59,8 +56,6 @@ bool isInstance(const std::string& node, const std::string& prefix) {
   return std::all_of(node.begin() + static_cast<std::ptrdiff_t>(prefix.size()) + 1, node.end(),
                      [](char c) { return c >= '0' && c <= '9'; });
 }
-
-}  // namespace
 
 void Judge::end(Pick& pick, Millis t, const std::vector<bool>& flags,
                 const std::vector<std::uint64_t>& changes) {

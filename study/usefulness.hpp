@@ -89,4 +89,8 @@ class Judge {
   Millis last_ = 0;
 };
 
+// Whether trace node `node` is the instance `prefix` (`parent/macro`) or
+// `prefix#k`, a later one of the same name.
+bool isInstance(const std::string& node, const std::string& prefix);
+
 }  // namespace marie::study::usefulness
