@@ -214,13 +214,23 @@ void UsableMacros::update(const std::uint64_t* status) {
         ir::FlagId flag = w * 64 + __builtin_ctzll(bits);
         bool now = ((status[w] >> (flag % 64)) & 1u) != 0;
         // The literal `flag = now` came to hold; `flag = !now` no longer does.
-        for (ir::MacroId m : library_.requiring({flag, now})) --unmetPre_[m];
-        for (ir::MacroId m : library_.requiring({flag, !now})) ++unmetPre_[m];
-        for (ir::MacroId m : library_.achievers({flag, now})) --unmetFinal_[m];
-        for (ir::MacroId m : library_.achievers({flag, !now})) ++unmetFinal_[m];
-        for (bool value : {false, true}) {
-          for (ir::MacroId m : library_.requiring({flag, value})) refresh(m);
-          for (ir::MacroId m : library_.achievers({flag, value})) refresh(m);
+        // Each macro's bit is refreshed after each change of its counts, so
+        // it is right once the last one is made.
+        for (ir::MacroId m : library_.requiring({flag, now})) {
+          --unmetPre_[m];
+          refresh(m);
+        }
+        for (ir::MacroId m : library_.requiring({flag, !now})) {
+          ++unmetPre_[m];
+          refresh(m);
+        }
+        for (ir::MacroId m : library_.achievers({flag, now})) {
+          --unmetFinal_[m];
+          refresh(m);
+        }
+        for (ir::MacroId m : library_.achievers({flag, !now})) {
+          ++unmetFinal_[m];
+          refresh(m);
         }
       }
     }
@@ -238,7 +248,7 @@ class PaperPlanner : public Planner {
   std::string name() const override { return random_ ? "marie2001" : "first"; }
 
   std::optional<PlanChoice> choose(const PlanRequest& request, Random& random) override {
-    return choosePaper(library_, request, random, random_, &usable_);
+    return choosePaper(library_, request, random, random_, usable_);
   }
 
  private:
@@ -295,7 +305,7 @@ class RegressPlanner : public Planner {
       }
       frontier = std::move(next);
     }
-    return choosePaper(library_, request, random, true, &usable_);
+    return choosePaper(library_, request, random, true, usable_);
   }
 
  private:
@@ -312,19 +322,11 @@ class OfflinePlanner : public Planner {
 }  // namespace
 
 std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanRequest& request,
-                                      Random& random, bool randomChoice, UsableMacros* usable) {
+                                      Random& random, bool randomChoice, UsableMacros& usable) {
   // Under a context whose during does not hold no macro is allowed.
   if (!MacroLibrary::contextHolds(library.program(), request)) return std::nullopt;
-  if (usable != nullptr) usable->update(request.status);
-  auto isUsable = [&](ir::MacroId m) {
-    if (request.excluded[m]) return false;
-    if (usable != nullptr) return usable->contains(m);
-    return !library.finalHolds(m, request.status) && library.preconditionsHold(m, request.status);
-  };
-  auto preconditionsHold = [&](ir::MacroId m) {
-    return usable != nullptr ? usable->preconditionsHold(m)
-                             : library.preconditionsHold(m, request.status);
-  };
+  usable.update(request.status);
+  auto isUsable = [&](ir::MacroId m) { return !request.excluded[m] && usable.contains(m); };
   auto pick = [&](const std::vector<ir::MacroId>& candidates, PlanStep step) {
     std::size_t index = randomChoice ? drawIndex(random, candidates.size()) : 0;
     return PlanChoice{candidates[index], step, {}, {}};
@@ -332,42 +334,33 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
   // 1. Allowed macros that achieve a goal: each goal's achievers filtered
   //    (without a branch per macro: which pass is random), then merged in
   //    library order.
-  std::vector<ir::MacroId> candidates;
-  if (usable != nullptr) {
-    std::vector<ir::MacroId> merged;
-    for (const Goal& goal : request.goals) {
-      const std::vector<ir::MacroId>& list = library.achievers(goal);
-      std::size_t before = candidates.size(), kept = before;
-      candidates.resize(before + list.size());
-      for (ir::MacroId m : list) {
-        candidates[kept] = m;
-        kept += static_cast<std::size_t>(usable->contains(m) & !request.excluded[m]);
-      }
-      candidates.resize(kept);
-      if (before != 0 && kept != before) {
-        merged.clear();
-        std::set_union(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(before),
-                       candidates.begin() + static_cast<std::ptrdiff_t>(before), candidates.end(),
-                       std::back_inserter(merged));
-        candidates.swap(merged);
-      }
+  std::vector<ir::MacroId> candidates, merged;
+  for (const Goal& goal : request.goals) {
+    const std::vector<ir::MacroId>& list = library.achievers(goal);
+    std::size_t before = candidates.size(), kept = before;
+    candidates.resize(before + list.size());
+    for (ir::MacroId m : list) {
+      candidates[kept] = m;
+      kept += static_cast<std::size_t>(isUsable(m));
     }
-  }
-  std::vector<ir::MacroId> achieving;
-  if (usable == nullptr) {
-    library.achieversOf(request.goals, achieving);
-    for (ir::MacroId m : achieving) {
-      if (isUsable(m)) candidates.push_back(m);
+    candidates.resize(kept);
+    if (before != 0 && kept != before) {
+      merged.clear();
+      auto middle = candidates.begin() + static_cast<std::ptrdiff_t>(before);
+      std::set_union(candidates.begin(), middle, middle, candidates.end(),
+                     std::back_inserter(merged));
+      candidates.swap(merged);
     }
   }
   if (!candidates.empty()) return pick(candidates, PlanStep::Goal);
-  if (usable != nullptr) library.achieversOf(request.goals, achieving);
 
   // 2. One step of regression: the unmet preconditions of the achieving macros
   //    that are not allowed become the goals.
+  std::vector<ir::MacroId> achieving;
+  library.achieversOf(request.goals, achieving);
   std::vector<Goal> newGoals;
   for (ir::MacroId m : achieving) {
-    if (request.excluded[m] || preconditionsHold(m)) continue;
+    if (request.excluded[m] || usable.preconditionsHold(m)) continue;
     for (const Goal& g : library.unmetPreconditions(m, request.status)) {
       if (std::find(newGoals.begin(), newGoals.end(), g) == newGoals.end()) newGoals.push_back(g);
     }
@@ -380,18 +373,11 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
   if (!candidates.empty()) return pick(candidates, PlanStep::Regression);
 
   // 3. Any allowed macro (the only step that can choose one with an empty final).
-  const auto macros = static_cast<ir::MacroId>(library.program().macros.size());
-  if (usable != nullptr) {
-    const std::vector<std::uint64_t>& bits = usable->bits();
-    for (std::size_t w = 0; w < bits.size(); ++w) {
-      for (std::uint64_t word = bits[w]; word != 0; word &= word - 1) {
-        auto m = static_cast<ir::MacroId>(w * 64 + __builtin_ctzll(word));
-        if (!request.excluded[m]) candidates.push_back(m);
-      }
-    }
-  } else {
-    for (ir::MacroId m = 0; m < macros; ++m) {
-      if (isUsable(m)) candidates.push_back(m);
+  const std::vector<std::uint64_t>& bits = usable.bits();
+  for (std::size_t w = 0; w < bits.size(); ++w) {
+    for (std::uint64_t word = bits[w]; word != 0; word &= word - 1) {
+      auto m = static_cast<ir::MacroId>(w * 64 + __builtin_ctzll(word));
+      if (!request.excluded[m]) candidates.push_back(m);
     }
   }
   if (!candidates.empty()) return pick(candidates, PlanStep::Random);

@@ -127,12 +127,10 @@ class UsableMacros {
 };
 
 // The paper's algorithm (figure 5): goal, one step of regression, random.
-// With randomChoice false it takes the first candidate of each step. With
-// `usable` (brought to request.status here) the checks read its bitset; the
-// choice is the same either way.
+// With randomChoice false it takes the first candidate of each step. The
+// checks read `usable`, brought to request.status here.
 std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanRequest& request,
-                                      Random& random, bool randomChoice,
-                                      UsableMacros* usable = nullptr);
+                                      Random& random, bool randomChoice, UsableMacros& usable);
 
 // A family of strategies that a layer above the runtime provides, such as
 // `remote:HOST:PORT` (remote/remote_planner.hpp): a name that starts with
