@@ -135,6 +135,9 @@ class Resolver {
         }
         break;
       }
+      case ast::ClauseKind::Replan:
+      case ast::ClauseKind::Macros:
+        break;  // checkPlannerBounds (compiler/bounds.cpp)
     }
   }
 

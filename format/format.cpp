@@ -288,6 +288,10 @@ std::string_view clauseKeyword(ast::ClauseKind kind) {
       return "max_replans";
     case ast::ClauseKind::Timeout:
       return "timeout";
+    case ast::ClauseKind::Replan:
+      return "replan";
+    case ast::ClauseKind::Macros:
+      return "macros";
   }
   return "initial";
 }
@@ -583,6 +587,7 @@ class Printer {
         break;
       case ast::ClauseKind::TurnOn:
       case ast::ClauseKind::TurnOff:
+      case ast::ClauseKind::Macros:  // its names are kept in `flags`
         for (std::size_t i = 0; i < c.flags.size(); ++i) {
           if (i > 0) {
             em_.punct(",");
@@ -598,6 +603,9 @@ class Printer {
         break;
       case ast::ClauseKind::Concurrency:
         em_.token(c.concurrencyAny ? "any" : "all", c.valueSpan());
+        break;
+      case ast::ClauseKind::Replan:
+        em_.token("off", c.valueSpan());
         break;
     }
     em_.punct(";");

@@ -140,6 +140,8 @@ enum class ClauseKind : std::uint8_t {
   Concurrency,
   MaxReplans,
   Timeout,
+  Replan,  // `replan: off;`, the only value
+  Macros,
 };
 
 struct Clause {
@@ -148,14 +150,16 @@ struct Clause {
   Span span;                    // keyword to `;`
   bool concurrencyAny = false;  // Concurrency: `any` (true) or `all`
   Condition condition;          // Initial, During, Final
-  List<Ident> flags;            // TurnOn, TurnOff
+  List<Ident> flags;            // TurnOn, TurnOff; Macros: the macro names (macroNames())
   // MaxRetries, MaxReplans (Int), Timeout (Quantity), Concurrency (the
   // `all`/`any` word as a Name); kNoValue for the other kinds. In the arena,
   // since most clauses have none.
   const Value* value = &kNoValue;
 
-  // Concurrency: the `all`/`any` word.
+  // Concurrency: the `all`/`any` word; Replan: the `off` word.
   Span valueSpan() const { return value->span; }
+  // Macros: the names listed.
+  List<Ident> macroNames() const { return flags; }
 };
 
 struct Argument {

@@ -176,6 +176,14 @@ MARIE_KEYWORD(any_word, "any");
 struct concurrency_value : peg::sor<all_word, any_word> {};
 // A bare number parses too: the checker reports the missing unit and offers it.
 struct timeout_value : peg::sor<quantity_value, number_value> {};
+// `replan: off;` and `macros: a, b;` bound the planner (docs/reference.md, "Planner bounds");
+// `replan`, `macros` and `off` are keywords only here, not reserved words.
+MARIE_KEYWORD(off_word, "off");
+struct replan_value : peg::seq<off_word> {};
+struct macro_list_name : name {};
+struct macro_list_comma : punct<','> {};
+struct macro_list
+    : peg::seq<macro_list_name, peg::star<peg::if_must<macro_list_comma, macro_list_name>>> {};
 
 MARIE_KEYWORD(initial_keyword, "initial");
 MARIE_KEYWORD(during_keyword, "during");
@@ -186,6 +194,8 @@ MARIE_KEYWORD(max_retries_keyword, "max_retries");
 MARIE_KEYWORD(concurrency_keyword, "concurrency");
 MARIE_KEYWORD(max_replans_keyword, "max_replans");
 MARIE_KEYWORD(timeout_keyword, "timeout");
+MARIE_KEYWORD(replan_keyword, "replan");
+MARIE_KEYWORD(macros_keyword, "macros");
 
 template <typename Keyword, typename Content>
 struct clause_form : peg::if_must<Keyword, clause_colon, Content, clause_end> {};
@@ -198,9 +208,11 @@ struct max_retries_clause : clause_form<max_retries_keyword, count_value> {};
 struct concurrency_clause : clause_form<concurrency_keyword, concurrency_value> {};
 struct max_replans_clause : clause_form<max_replans_keyword, count_value> {};
 struct timeout_clause : clause_form<timeout_keyword, timeout_value> {};
-struct clause
-    : peg::sor<initial_clause, during_clause, final_clause, turn_on_clause, turn_off_clause,
-               max_retries_clause, concurrency_clause, max_replans_clause, timeout_clause> {};
+struct replan_clause : clause_form<replan_keyword, replan_value> {};
+struct macros_clause : clause_form<macros_keyword, macro_list> {};
+struct clause : peg::sor<initial_clause, during_clause, final_clause, turn_on_clause,
+                         turn_off_clause, max_retries_clause, concurrency_clause,
+                         max_replans_clause, timeout_clause, replan_clause, macros_clause> {};
 
 // CALL := IDENT '(' (IDENT ':' VALUE (',' IDENT ':' VALUE)*)? ')'
 struct argument_name : name {};

@@ -482,6 +482,10 @@ template <>
 struct action<max_replans_keyword> : start_clause<ast::ClauseKind::MaxReplans> {};
 template <>
 struct action<timeout_keyword> : start_clause<ast::ClauseKind::Timeout> {};
+template <>
+struct action<replan_keyword> : start_clause<ast::ClauseKind::Replan> {};
+template <>
+struct action<macros_keyword> : start_clause<ast::ClauseKind::Macros> {};
 
 template <>
 struct action<literal_bang> {
@@ -525,6 +529,20 @@ struct action<concurrency_value> {
 template <>
 struct action<timeout_value> {
   static void apply0(ParseState& st) { st.clause.value = st.arena.copy(&st.value, 1).data(); }
+};
+template <>
+struct action<replan_value> {
+  static void apply0(ParseState& st) {
+    ast::Value word;
+    word.kind = ast::Value::Kind::Name;
+    word.text = st.lastText();
+    word.span = st.lastSpan();
+    st.clause.value = st.arena.copy(&word, 1).data();
+  }
+};
+template <>
+struct action<macro_list_name> {
+  static void apply0(ParseState& st) { st.turnFlags.push_back(st.lastIdent()); }
 };
 template <>
 struct action<clause> {
@@ -850,6 +868,11 @@ MARIE_ERROR_POINT(turn_flag, "expected a flag after `,`", S::None, N::Yes);
 MARIE_ERROR_POINT(count_value, "expected an integer after `{}:`", S::Clause);
 MARIE_ERROR_POINT(concurrency_value, "expected `all` or `any` after `concurrency:`");
 MARIE_ERROR_POINT(timeout_value, "expected a duration such as `5 s` after `timeout:`");
+MARIE_ERROR_POINT(replan_value,
+                  "expected `off` after `replan:`: the planner may insert under every node that "
+                  "does not say `replan: off`");
+MARIE_ERROR_POINT(macro_list, "expected a list of macro names after `macros:`", S::None, N::Yes);
+MARIE_ERROR_POINT(macro_list_name, "expected a macro name after `,`", S::None, N::Yes);
 MARIE_ERROR_POINT(clause_end, "expected `;` after the `{}` clause", S::Clause, N::No, {}, ";");
 MARIE_ERROR_POINT(argument_colon, "expected `:` after the argument's name");
 MARIE_ERROR_POINT(argument_value, "expected a value after `:`");

@@ -224,6 +224,18 @@ TEST_CASE("format: clause order is kept as written, and empty blocks stay short"
   CHECK(formatted("") == "");
 }
 
+TEST_CASE("format: planner bounds") {
+  CHECK(formatted("mission m {macros:a ,b,c;  and x {replan :off ; simple go() {}}}") ==
+        R"(mission m {
+  macros: a, b, c;
+  and x {
+    replan: off;
+    simple go();
+  }
+}
+)");
+}
+
 TEST_CASE("format: long lists and leaves wrap at 100 columns") {
   std::string flags =
       "flags { localized = true, path_found, at_hall, at_end, door_open, battery_ok, "
