@@ -37,6 +37,7 @@ void checkProgram(Model& model, Diagnostics& diags) {
   declareSymbols(model, diags);
   resolveTrees(model, diags);
   checkStructure(model, diags);
+  checkPlannerBounds(model, diags);
   checkConditions(model, diags);
   checkReachability(model, diags);
   checkFlow(model, diags);

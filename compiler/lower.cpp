@@ -86,6 +86,12 @@ class Lowering {
         nameChildren(n);
       }
     }
+    for (const PlannerBound& bound : model_.plannerBounds) {
+      program_.nodes[bound.node].replanOff = bound.replanOff;
+      if (!bound.hasMacroList) continue;
+      program_.nodes[bound.node].macroList = static_cast<std::uint32_t>(program_.macroLists.size());
+      program_.macroLists.push_back(bound.macros);
+    }
   }
 
   std::uint32_t lowerCall(const CheckedNode& node) {

@@ -106,6 +106,15 @@ struct CheckedNode {
   const ast::List<ast::Clause>* clauses = nullptr;  // the node's or the tree's
 };
 
+// The planner bounds of one node (docs/reference.md, "Planner bounds"), from
+// its `replan:` and `macros:` clauses; set by checkPlannerBounds.
+struct PlannerBound {
+  ir::NodeId node = ir::kNone;
+  bool replanOff = false;
+  bool hasMacroList = false;
+  std::vector<ir::MacroId> macros;  // hasMacroList: the listed macros, by IR macro id, each once
+};
+
 struct Model {
   std::vector<LoadedFile> files;  // library order: imports first, then the root, then libraries
   const ast::File* root = nullptr;
@@ -126,6 +135,9 @@ struct Model {
   // Whether a pass could not resolve every flag name; later analyses that
   // would only repeat the error (reachability) are skipped then.
   bool unresolvedFlags = false;
+
+  // The nodes that have a `replan:` or `macros:` clause, in node order.
+  std::vector<PlannerBound> plannerBounds;
 
   const Literal* begin(LiteralRange r) const { return literals.data() + r.begin; }
   const Literal* end(LiteralRange r) const { return literals.data() + r.end; }

@@ -28,6 +28,10 @@ void resolveTrees(Model& model, Diagnostics& diags);
 // Which node may stand where, and which clause belongs to which node kind.
 void checkStructure(const Model& model, Diagnostics& diags);
 
+// `replan:` and `macros:`: where they may stand, the macro names, and a list
+// that can achieve nothing of its node's final; fills Model::plannerBounds.
+void checkPlannerBounds(Model& model, Diagnostics& diags);
+
 // Turn lists and conditions: sensor flags, both lists, self-contradiction, an
 // `initial` against an inherited `during`.
 void checkConditions(const Model& model, Diagnostics& diags);

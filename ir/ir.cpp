@@ -129,6 +129,8 @@ std::size_t Program::memoryBytes() const {
   bytes += nodes.capacity() * sizeof(Node);
   bytes += nodeSpans.capacity() * sizeof(Span);
   bytes += macros.capacity() * sizeof(Macro);
+  for (const std::vector<MacroId>& list : macroLists)
+    bytes += sizeof(list) + list.capacity() * sizeof(MacroId);
   return bytes;
 }
 

@@ -103,6 +103,7 @@ struct Call {
 struct Node {
   NodeKind kind = NodeKind::And;
   bool concurrencyAny = false;  // Action: `concurrency: any`
+  bool replanOff = false;       // `replan: off`: no insertion under it or below it
   NodeId parent = kNone;
   NodeId firstChild = kNone;
   NodeId nextSibling = kNone;
@@ -115,6 +116,7 @@ struct Node {
   std::int32_t maxReplans = kDefaultMaxReplans;  // And, Or, mission, macro
   std::uint32_t timeoutMs = kNoTimeout;          // leaves
   std::uint32_t call = kNone;                    // leaves: into Program::calls
+  std::uint32_t macroList = kNone;  // `macros:`: into Program::macroLists; kNone: no list
 };
 
 struct Macro {
@@ -143,6 +145,8 @@ struct Program {
   std::vector<Span> nodeSpans;  // parallel to nodes: each node's keyword, for diagnostics
   NodeId mission = kNone;       // kNone for a macro library
   std::vector<Macro> macros;    // library order: imports first, then the file, then --library files
+  // The `macros:` lists of nodes: the macros each allows, in library order.
+  std::vector<std::vector<MacroId>> macroLists;
 
   // --- access
   std::string_view str(StringId id) const { return strings[id]; }

@@ -74,6 +74,14 @@ Json nodeJson(const Program& p, NodeId id) {
   if (n.kind == NodeKind::Action) out["concurrency"] = n.concurrencyAny ? "any" : "all";
   if (isLeaf(n.kind))
     out["timeout_ms"] = n.timeoutMs == kNoTimeout ? Json(nullptr) : Json(n.timeoutMs);
+  // The planner bounds only when given, so that a program without them prints as before.
+  if (n.replanOff) out["replan"] = "off";
+  if (n.macroList != kNone) {
+    Json names = Json::array();
+    for (MacroId m : p.macroLists[n.macroList])
+      names.push_back(std::string(p.str(p.macros[m].name)));
+    out["macros"] = std::move(names);
+  }
   return out;
 }
 
@@ -130,6 +138,7 @@ class ProgramReader {
     readOperations(array(document, "operations", "the program"));
     readNodes(array(document, "nodes", "the program"));
     readMacros(array(document, "macros", "the program"));
+    readMacroLists();
     readMission(member(document, "mission", "the program"));
     checkRoots();
     program_.conditionWords.shrink_to_fit();
@@ -342,6 +351,7 @@ class ProgramReader {
       node.final = condition(member(json, "final", where), where + ".final");
       node.turns = turns(json, where);
       readLimits(json, node, where);
+      readBounds(json, static_cast<NodeId>(i), where);
       if (isLeaf(node.kind)) {
         readCall(member(json, "call", where), node, where + ".call");
         if (!children[i].empty()) fail(where + " is a leaf with children");
@@ -375,6 +385,49 @@ class ProgramReader {
       node.timeoutMs = timeout.is_null() ? kNoTimeout
                                          : static_cast<std::uint32_t>(integer(
                                                timeout, where + ".timeout_ms", 0, kNoTimeout - 1));
+    }
+  }
+
+  // `replan` and `macros`, present only on nodes that have them; the macro
+  // names are resolved once the macros are read (readMacroLists).
+  void readBounds(const Json& json, NodeId id, const std::string& where) {
+    Node& node = program_.nodes[id];
+    const bool replans = node.kind == NodeKind::And || node.kind == NodeKind::Or;
+    auto replan = json.find("replan");
+    if (replan != json.end()) {
+      if (!replans) fail(where + ".replan: only `and` and `or` nodes have one");
+      if (text(*replan, where + ".replan") != "off")
+        fail(fmt::format("{}.replan is `{}`, not `off`", where, replan->get<std::string>()));
+      node.replanOff = true;
+    }
+    auto macros = json.find("macros");
+    if (macros == json.end()) return;
+    if (!macros->is_array()) fail(where + ".macros is not an array");
+    if (!replans) fail(where + ".macros: only `and` and `or` nodes have one");
+    PendingList pending{id, where, {}};
+    for (std::size_t m = 0; m < macros->size(); ++m)
+      pending.names.push_back(text((*macros)[m], fmt::format("{}.macros[{}]", where, m)));
+    pendingLists_.push_back(std::move(pending));
+  }
+
+  void readMacroLists() {
+    std::unordered_map<std::string_view, MacroId> ids;
+    for (MacroId m = 0; m < program_.macros.size(); ++m)
+      ids.emplace(program_.str(program_.macros[m].name), m);
+    for (const PendingList& pending : pendingLists_) {
+      std::vector<MacroId> list;
+      for (std::size_t i = 0; i < pending.names.size(); ++i) {
+        auto found = ids.find(pending.names[i]);
+        if (found == ids.end())
+          fail(
+              fmt::format("{}.macros[{}]: unknown macro `{}`", pending.where, i, pending.names[i]));
+        list.push_back(found->second);
+      }
+      std::sort(list.begin(), list.end());
+      list.erase(std::unique(list.begin(), list.end()), list.end());
+      program_.nodes[pending.node].macroList =
+          static_cast<std::uint32_t>(program_.macroLists.size());
+      program_.macroLists.push_back(std::move(list));
     }
   }
 
@@ -456,7 +509,14 @@ class ProgramReader {
     }
   }
 
+  struct PendingList {
+    NodeId node;
+    std::string where;
+    std::vector<std::string> names;
+  };
+
   Program program_;
+  std::vector<PendingList> pendingLists_;
   std::unordered_map<std::string, FlagId> flagIds_;
   std::unordered_map<std::string, EnumId> enumIds_;
   std::unordered_map<std::string, OperationId> operationIds_;

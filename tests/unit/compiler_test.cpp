@@ -12,6 +12,7 @@
 #include <doctest/doctest.h>
 
 #include "compiler/compile.hpp"
+#include "ir/ir_json.hpp"
 
 // Diagnostic lists print as `[kind line:col, ...]` when a check fails.
 template <>
@@ -81,6 +82,64 @@ TEST_CASE("a clean plan compiles to a program without diagnostics") {
   REQUIRE(c.program);
   CHECK(c.program->mission == 0);
   CHECK(c.program->nodes.size() == 3);
+}
+
+// --- planner bounds
+
+TEST_CASE("planner bounds are lowered, printed only where given, and read back") {
+  Compilation c = compileSource(R"(flags { a, b }
+operation go();
+macro fix_a { final: a; simple go() { turn_on: a; } }
+macro fix_b { final: b; simple go() { turn_on: b; } }
+mission m {
+  final: a, b;
+  macros: fix_b, fix_a;
+  and x { replan: off; final: a; simple go(); }
+})");
+  CHECK(found(c) == Found{});
+  REQUIRE(c.program);
+  const ir::Program& p = *c.program;
+  const ir::Node& mission = p.nodes[p.mission];
+  REQUIRE(mission.macroList != ir::kNone);
+  CHECK(p.macroLists[mission.macroList] == std::vector<ir::MacroId>{0, 1});  // library order
+  CHECK_FALSE(mission.replanOff);
+  const ir::Node& x = p.nodes[mission.firstChild];
+  CHECK(x.replanOff);
+  CHECK(x.macroList == ir::kNone);
+
+  std::string json = ir::writeProgramJson(p);
+  CHECK(json.find(R"("replan": "off")") != std::string::npos);
+  CHECK(json.find(R"("replan")") == json.rfind(R"("replan")"));  // on `x` only
+  std::string error;
+  std::optional<ir::Program> back = ir::readProgramJson(json, error);
+  INFO(error);
+  REQUIRE(back);
+  CHECK(ir::writeProgramJson(*back) == json);
+  CHECK(back->nodes[back->nodes[back->mission].firstChild].replanOff);
+
+  Compilation plain = compileSource(kClean);
+  REQUIRE(plain.program);
+  CHECK(ir::writeProgramJson(*plain.program).find(R"("replan")") == std::string::npos);
+}
+
+TEST_CASE("planner bounds: unknown macros, places and lists that cannot achieve") {
+  Compilation c = compileSource(R"(flags { a, b }
+operation go();
+macro fix_a { final: a; simple go() { turn_on: a; } }
+macro fix_b { final: b; simple go() { turn_on: b; } }
+mission m {
+  final: a, b;
+  macros: fix_b, fix_a;
+  and x { macros: fix_a, fix_b; final: a; simple go(); }
+  and y { macros: fix_b; final: a; simple go() { macros: fix_a; } }
+  and z { macros: fix_aa, go; simple go(); }
+})");
+  CHECK(found(c) == Found{"macros_cannot_achieve 9:11", "clause_not_allowed 9:51",
+                          "unknown_macro 10:19", "unknown_macro 10:27"});
+  const Diagnostic& misspelt = c.diagnostics.all().at(2);
+  REQUIRE(misspelt.fixes.size() == 1);
+  CHECK(misspelt.fixes[0].replacement == "fix_a");
+  CHECK(c.diagnostics.all().at(3).notes.size() == 1);  // `go` is an operation
 }
 
 // --- names
