@@ -177,7 +177,9 @@ class RemotePlanner : public runtime::Planner {
     const ir::Program& program = library_.program();
     const ir::Node& root = program.nodes[program.macros[m].root];
     if (request.excluded[m]) {
-      return named + ", which is excluded: an instance of it is among the node's ancestors";
+      return named +
+             ", which is excluded: an instance of it is among the node's ancestors, or a "
+             "`macros:` list leaves it out";
     }
     if (library_.finalHolds(m, request.status)) return named + ", whose final already holds";
     if (std::string unmet = unmetLiterals(program, root.initial, request.status); !unmet.empty())

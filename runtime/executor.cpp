@@ -133,6 +133,9 @@ class Executor {
   void finish(std::uint32_t n, State state, const char* reason, EventKind kind);
   void propagate(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
+  // The planner bounds of n and its ancestors (docs/reference.md, "Planner bounds").
+  bool replanOffAt(std::uint32_t n) const;
+  void excludeUnlisted(std::uint32_t n, std::vector<bool>& excluded) const;
 
   // --- status
   void setFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
@@ -717,6 +720,10 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.note = std::move(note);
     trace_->event(event);
   };
+  if (replanOffAt(n)) {
+    replanFailed("off");
+    return kNone;
+  }
   if (nodes_[n].replans >= ir.maxReplans || missionReplans_ >= options_.maxReplans) {
     replanFailed("budget");
     return kNone;
@@ -732,6 +739,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
   }
   request.excluded = macroMarks_;
   for (ir::MacroId m : marked) macroMarks_[m] = false;
+  excludeUnlisted(n, request.excluded);
 
   auto began = std::chrono::steady_clock::now();
   std::optional<PlanChoice> choice = planner_.choose(request, random_);
@@ -758,6 +766,30 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     trace_->event(event);
   }
   return instance;
+}
+
+// `replan: off` holds for the node's whole subtree, macro instances inserted
+// in it included.
+bool Executor::replanOffAt(std::uint32_t n) const {
+  for (std::uint32_t a = n; a != kNone; a = nodes_[a].parent) {
+    if (irNode(a).replanOff) return true;
+  }
+  return false;
+}
+
+// Every `macros:` list on the way to the root bounds the choice: a macro not
+// in one of them is excluded, as an ancestor's instance is, so that every
+// strategy (the remote one and a host's included) honours the lists.
+void Executor::excludeUnlisted(std::uint32_t n, std::vector<bool>& excluded) const {
+  for (std::uint32_t a = n; a != kNone; a = nodes_[a].parent) {
+    std::uint32_t list = irNode(a).macroList;
+    if (list == ir::kNone) continue;
+    std::vector<bool> listed(excluded.size(), false);
+    for (ir::MacroId m : program_.macroLists[list]) listed[m] = true;
+    for (std::size_t m = 0; m < excluded.size(); ++m) {
+      if (!listed[m]) excluded[m] = true;
+    }
+  }
 }
 
 // ---------------------------------------------------------------- the tick

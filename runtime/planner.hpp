@@ -32,7 +32,8 @@ struct PlanRequest {
   const std::uint64_t* duringMustTrue;
   const std::uint64_t* duringMustFalse;
   std::vector<Goal> goals;     // the node's final literals that do not hold
-  std::vector<bool> excluded;  // by MacroId: macros with an instance among the node's ancestors
+  std::vector<bool> excluded;  // by MacroId: macros with an instance among the node's ancestors,
+                               // and those a `macros:` list of the node or an ancestor leaves out
 };
 
 struct PlanChoice {
