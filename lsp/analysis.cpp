@@ -319,6 +319,13 @@ void Analysis::indexClauses(ast::List<ast::Clause> clauses, const std::string& p
           by.push_back(path);
         }
         break;
+      case ast::ClauseKind::Macros:  // the names in `macros:` link to their macros
+        for (const ast::Ident& name : clause.macroNames()) {
+          std::size_t symbol = lookup(name.text);
+          if (symbol != kNoSymbol && symbols_[symbol].kind == SymbolKind::Macro)
+            mention(name.span, symbol);
+        }
+        break;
       default:
         break;
     }

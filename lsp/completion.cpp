@@ -127,6 +127,11 @@ class Completer {
       const std::string& clause = first.text;
       if (clause == "initial" || clause == "during" || clause == "final") return flags(true);
       if (clause == "turn_on" || clause == "turn_off") return flags(false);
+      if (clause == "macros") return macros(statement);
+      if (clause == "replan" && statement.size() == 2) {
+        keyword("off", "the planner inserts nothing under this node or below it");
+        return;
+      }
       if (clause == "concurrency" && statement.size() == 2) {
         keyword("all", "every successor must succeed");
         keyword("any", "one successor must succeed");
@@ -241,6 +246,8 @@ class Completer {
           keyword("elementary", "node kind: a leaf run alongside its siblings");
         } else {
           clauseKeyword("max_replans");
+          clauseKeyword("replan");
+          clauseKeyword("macros");
           keyword("and", "node kind: successors in order");
           keyword("or", "node kind: the first successor that can start");
           keyword("action", "node kind: elementary leaves at once");
@@ -294,6 +301,16 @@ class Completer {
                         {"kind", kItemVariable},
                         {"detail", std::string(sensor ? "sensor" : "plan") + " flag, initially " +
                                        (symbol.flag->initial ? "true" : "false")}});
+    }
+  }
+
+  // After `macros:` and each `,`: the macros of the program not yet listed.
+  void macros(const std::vector<Token>& statement) {
+    std::set<std::string> listed;
+    for (std::size_t i = 2; i < statement.size(); ++i) listed.insert(statement[i].text);
+    for (const Symbol& symbol : analysis_.symbols()) {
+      if (symbol.kind != SymbolKind::Macro || listed.count(symbol.name)) continue;
+      items_.push_back({{"label", symbol.name}, {"kind", kItemFunction}, {"detail", "macro"}});
     }
   }
 

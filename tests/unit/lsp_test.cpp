@@ -431,6 +431,38 @@ TEST_CASE("lsp server: completion by context") {
   CHECK(completeAt("true);\n  }\n  final: !") == std::vector<std::string>{"a", "b", "s"});
 }
 
+TEST_CASE("lsp server: completion of the planner bounds") {
+  Client client;
+  client.initialize();
+  const std::string head =
+      "flags { a }\noperation go();\nmacro fix_a { final: a; simple go(); }\n"
+      "macro fetch { simple go(); }\nmission m {\n  and {\n    ";
+  client.open(kUri, head);
+  int version = 1;
+  auto completeAt = [&](const std::string& suffix) {
+    std::string edited = head + suffix;
+    client.notify("textDocument/didChange",
+                  {{"textDocument", {{"uri", kUri}, {"version", ++version}}},
+                   {"contentChanges", json::array({{{"text", edited}}})}});
+    Position p = LineIndex(edited).position(static_cast<std::uint32_t>(edited.size()));
+    return labels(client.result("textDocument/completion", at(kUri, p.line, p.character)));
+  };
+  std::vector<std::string> body = completeAt("");
+  CHECK(has(body, "replan"));
+  CHECK(has(body, "macros"));
+  std::vector<std::string> listed = completeAt("macros: ");
+  CHECK(listed.size() == 2);
+  CHECK(has(listed, "fix_a"));
+  CHECK(has(listed, "fetch"));
+  CHECK(completeAt("macros: fix_a, ") == std::vector<std::string>{"fetch"});
+  CHECK(completeAt("replan: ") == std::vector<std::string>{"off"});
+  std::vector<std::string> action = completeAt("action {\n      ");
+  CHECK(!has(action, "replan"));
+  CHECK(!has(action, "macros"));
+  std::vector<std::string> leaf = completeAt("simple go() { ");
+  CHECK(!has(leaf, "macros"));
+}
+
 TEST_CASE("lsp server: document symbols are the plan tree with paths") {
   Client client;
   client.initialize();
