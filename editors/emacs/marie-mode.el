@@ -135,6 +135,9 @@ do not count."
      ((string-match-p "\\`\\(?:operation\\|on\\)\\'" head) 'font-lock-function-name-face)
      ((string-match-p "\\`\\(?:initial\\|during\\|final\\|turn_on\\|turn_off\\)\\s-*:" head)
       'font-lock-variable-name-face)
+     ((string-match-p "\\`macros\\s-*:" head) 'font-lock-type-face)
+     ((string-match-p "\\`replan\\s-*:" head)
+      (and (equal name "off") 'font-lock-constant-face))
      ((string-match-p "\\`concurrency\\s-*:" head)
       (and (member name '("all" "any")) 'font-lock-constant-face))
      ((string-match-p "->" head)
@@ -169,6 +172,8 @@ do not count."
     (,(regexp-opt marie--declarations 'symbols) . font-lock-keyword-face)
     (,(regexp-opt (append marie--clauses marie--world-keywords) 'symbols) . font-lock-builtin-face)
     (,(regexp-opt '("true" "false") 'symbols) . font-lock-constant-face)
+    ;; `replan:' and `macros:' are clause keywords only before their `:'.
+    ("\\(?:^\\|[{;]\\)[ \t]*\\_<\\(replan\\|macros\\)\\_>[ \t]*:" 1 font-lock-builtin-face)
     ("\\(?:^\\|[^A-Za-z0-9_.]\\)\\([0-9]+\\(?:\\.[0-9]+\\)?\\)\\(?:[ \t]*\\(m/s\\|min\\|ms\\|mm\\|cm\\|deg\\|rad\\|m\\|s\\)\\_>\\)?"
      (1 'marie-number-face)
      (2 'marie-unit-face nil t))

@@ -72,6 +72,15 @@ syn region marieConcurrency contained matchgroup=marieDelimiter start=":" end=";
       \ contains=marieConcurrencyMode,@marieComments
 syn keyword marieConcurrencyMode contained all any
 syn keyword marieClause max_retries max_replans timeout
+" `replan: off;` and `macros: a, b;`: keywords only before `:`, as in the language.
+syn match marieClause "\<replan\ze\s*:" nextgroup=marieReplanValue skipwhite skipempty
+syn region marieReplanValue contained matchgroup=marieDelimiter start=":" end=";" end="\ze}"
+      \ contains=marieReplanOff,@marieComments
+syn keyword marieReplanOff contained off
+syn match marieClause "\<macros\ze\s*:" nextgroup=marieMacroList skipwhite skipempty
+syn region marieMacroList contained matchgroup=marieDelimiter start=":" end=";" end="\ze}"
+      \ contains=marieMacroName,marieDelimiter,@marieComments
+syn match marieMacroName contained "\<\h\w*\>"
 
 " Calls: `name(arg: value, ...)` in leaves and world rules.
 syn match marieCall "\<\h\w*\ze\s*(" nextgroup=marieArguments skipwhite
@@ -125,6 +134,8 @@ hi def link marieLeafLabel Label
 hi def link marieClause Keyword
 hi def link marieFlag Identifier
 hi def link marieConcurrencyMode Constant
+hi def link marieReplanOff Constant
+hi def link marieMacroName Type
 hi def link marieCall Function
 hi def link marieArgumentName Identifier
 hi def link marieWorldKeyword Keyword
