@@ -11,7 +11,8 @@ plan imports), and expect.txt in the conformance format:
     exit: 0 | 1 | nonzero
     events:                    (run mode: every start/success/skip/failure/
     start m @0                  replan/replan_failed/mission event, in order;
-    failure m/drive during      `@SECONDS` also checks the event's time)
+    failure m/drive during      `@SECONDS` also checks the event's time;
+    replan_failed m off         a third word checks a replan_failed's `why`)
     flags: a=true b=false      (final flag values)
     diag: error 7:12 word|alt  (check mode: severity, line:column, a word of
                                 the message; line or column may be *)
@@ -115,6 +116,9 @@ def check_case(marie, case):
             got = describe(shown[i]) if i < len(shown) else "(end of trace)"
             expected = want["events"][i] if i < len(want["events"]) else "(end of expectation)"
             text, _, at = expected.partition(" @")
+            # `replan_failed NODE WHY` also checks the event's `why`.
+            if i < len(shown) and shown[i]["event"] == "replan_failed" and len(text.split()) == 3:
+                got = f"{got} {shown[i].get('why')}"
             if got != text or (at and abs(shown[i]["t"] - float(at)) > 1e-9):
                 when = f" @{shown[i]['t']}" if i < len(shown) else ""
                 problems.append(f"event {i + 1}: got `{got}{when}`, expected `{expected}`")
