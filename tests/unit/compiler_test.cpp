@@ -134,7 +134,7 @@ mission m {
   and y { macros: fix_b; final: a; simple go() { macros: fix_a; } }
   and z { macros: fix_aa, go; simple go(); }
 })");
-  CHECK(found(c) == Found{"macros_cannot_achieve 9:11", "clause_not_allowed 9:51",
+  CHECK(found(c) == Found{"macros_cannot_achieve 9:11", "clause_not_allowed 9:50",
                           "unknown_macro 10:19", "unknown_macro 10:27"});
   const Diagnostic& misspelt = c.diagnostics.all().at(2);
   REQUIRE(misspelt.fixes.size() == 1);
