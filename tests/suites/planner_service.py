@@ -12,7 +12,8 @@ Client side: `marie run --planner remote:HOST:PORT` against a fake server
 written here, whose answers name an unknown macro, a macro that is not allowed
 now, a name that is not UTF-8, or an error: every run ends with a `mission`
 event and a valid trace, the note says what the server did, and the local
-fallback makes the mission succeed as the local planner does."""
+fallback makes the mission succeed as the local planner does. A plan with a
+`macros:` list run against a real server gets only listed macros from it."""
 import json
 import os
 import random
@@ -43,8 +44,8 @@ def check(name, ok, detail=""):
     print(("ok   " if ok else "FAIL ") + name + ("" if ok else f": {detail}"))
 
 
-def start_server(*extra):
-    proc = subprocess.Popen([marie, "planner", "serve", plan, "--port", "0", *extra],
+def start_server(*extra, served=None):
+    proc = subprocess.Popen([marie, "planner", "serve", served or plan, "--port", "0", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     ready, _, _ = select.select([proc.stdout], [], [], 30)
     banner = proc.stdout.readline() if ready else ""
@@ -444,9 +445,30 @@ def client_checks(tmp):
               f"exit {proc.returncode}: {proc.stderr.strip()}")
 
 
+def bound_checks(tmp):
+    """A `macros:` list reaches the server as excluded macros: the server's `first` would
+    otherwise choose `force_door`, the first achiever of `door_open` in library order."""
+    bounded = os.path.join(root, "tests", "cases", "40_macros_bound_regress", "case.plan")
+    proc, port = start_server("--planner", "first", served=bounded)
+    try:
+        trace = os.path.join(tmp, "bound.jsonl")
+        run = subprocess.run([marie, "run", bounded, "--planner", f"remote:127.0.0.1:{port}",
+                              "--quiet", "--trace", trace], capture_output=True, text=True,
+                             timeout=60)
+        with open(trace, encoding="utf-8") as f:
+            replans = [(e["macro"], e["step"]) for e in map(json.loads, f) if e["event"] == "replan"]
+        check("a macros: list bounds the remote planner's choice",
+              run.returncode == 0 and replans == [("open_door", "remote"),
+                                                  ("drive_through", "remote")],
+              f"exit {run.returncode}, replans {replans}, stderr {run.stderr.strip()}")
+    finally:
+        stop_server(proc)
+
+
 server_checks()
 limit_and_stop_checks()
 with tempfile.TemporaryDirectory() as tmp:
     client_checks(tmp)
+    bound_checks(tmp)
 print(f"{sum(results)} of {len(results)} checks passed")
 sys.exit(0 if all(results) else 1)
