@@ -293,6 +293,13 @@ class GraphBuilder {
       add("max_replans", std::to_string(n.maxReplans));
     }
     if (n.timeoutMs != ir::kNoTimeout) add("timeout", fmt::format("{:g} s", n.timeoutMs / 1000.0));
+    if (n.replanOff) add("replan", "off");
+    if (n.macroList != ir::kNone) {
+      std::string names;
+      for (ir::MacroId m : program_.macroLists[n.macroList])
+        names += (names.empty() ? "" : ", ") + std::string(program_.str(program_.macros[m].name));
+      add("macros", names);
+    }
     double seconds = static_cast<double>(drawn.endedAt) / 1000.0;
     switch (drawn.outcome) {
       case Outcome::NotStarted:

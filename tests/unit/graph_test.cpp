@@ -141,6 +141,17 @@ TEST_CASE("graph: every node is drawn with its kind, call, conditions and turn l
   CHECK(countOf(dot, "fillcolor=palegreen") == 0);
 }
 
+TEST_CASE("graph: the planner bounds are drawn where given") {
+  Fixture f;
+  f.program.nodes[f.pick].replanOff = true;
+  f.program.macroLists.push_back({0});
+  f.program.nodes[f.mission].macroList = 0;
+  std::string dot = study::planGraph(f.program).dot;
+  CHECK(nodeLine(dot, "m/pick").find("max_retries: 2\\nreplan: off") != std::string::npos);
+  CHECK(nodeLine(dot, "m").find("final: b\\nmacros: fix") != std::string::npos);
+  CHECK(nodeLine(dot, "m/drive").find("replan") == std::string::npos);
+}
+
 TEST_CASE("graph: edges run from parent to successor in the successors' order") {
   Fixture f;
   std::string dot = study::planGraph(f.program).dot;
