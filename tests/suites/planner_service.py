@@ -448,7 +448,7 @@ def client_checks(tmp):
 def bound_checks(tmp):
     """A `macros:` list reaches the server as excluded macros: the server's `first` would
     otherwise choose `force_door`, the first achiever of `door_open` in library order."""
-    bounded = os.path.join(root, "tests", "cases", "40_macros_bound_regress", "case.plan")
+    bounded = os.path.join(root, "tests", "cases", "43_macros_bound_regress", "case.plan")
     proc, port = start_server("--planner", "first", served=bounded)
     try:
         trace = os.path.join(tmp, "bound.jsonl")
