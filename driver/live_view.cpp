@@ -64,6 +64,16 @@ void LiveView::event(const marie::TraceEvent& e) {
                          joined(e.goals),
                          paint("33", e.why == "budget" ? "(replan budget used up)" : "(no macro)"));
       break;
+    case EventKind::PlannerWait:
+      line =
+          fmt::format("{} {}  {} waiting {:.2f} s for the planner for {} {}", time, indent,
+                      paint("35", "…"), static_cast<double>(e.waitMs) / 1000.0, joined(e.goals),
+                      paint("2", e.reason == "stale"
+                                     ? fmt::format("({} no longer allowed: asked again)", e.macro)
+                                     : fmt::format("({})", e.reason == "prepared"
+                                                               ? "prepared ahead, still on its way"
+                                                               : "asked")));
+      break;
     case EventKind::Flag:
       line = fmt::format("{}   {}", time,
                          paint("2", fmt::format("{} = {}  (by {})", e.flag, e.value, e.by)));

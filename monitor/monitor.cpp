@@ -248,6 +248,8 @@ void Monitor::event(const marie::TraceEvent& e) {
       break;
     case EventKind::ReplanFailed:
       break;
+    case EventKind::PlannerWait:  // the node stays running; the timeline shows the wait
+      break;
     case EventKind::Flag: {
       auto [it, added] = flags_.try_emplace(e.flag);
       if (added) flagNames_.push_back(e.flag);

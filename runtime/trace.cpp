@@ -25,6 +25,8 @@ std::string_view eventName(EventKind kind) {
       return "flag";
     case EventKind::Mission:
       return "mission";
+    case EventKind::PlannerWait:
+      return "planner_wait";
   }
   return "start";
 }
@@ -187,6 +189,18 @@ void JsonTraceWriter::appendJson(std::string& out, const TraceEvent& e) {
       appendField(out, "step", e.step);
       appendField(out, "strategy", e.strategy);
       if (!e.note.empty()) appendField(out, "note", e.note);
+      if (e.prepared) {
+        appendKey(out, "prepared");
+        out += "true";
+      }
+      break;
+    case EventKind::PlannerWait:
+      appendField(out, "node", e.node);
+      appendField(out, "reason", e.reason);
+      appendStrings(out, "goals", e.goals);
+      if (!e.macro.empty()) appendField(out, "macro", e.macro);
+      appendKey(out, "wait");
+      appendSeconds(out, e.waitMs);
       break;
     case EventKind::ReplanFailed:
       appendField(out, "node", e.node);

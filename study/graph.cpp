@@ -224,6 +224,8 @@ class GraphBuilder {
                         event.replans, event.replans == 1 ? "" : "s");
         if (!event.reason.empty()) missionSummary_ += " (" + event.reason + ")";
         break;
+      case EventKind::PlannerWait:  // the node stays running
+        break;
       case EventKind::Flag:
         break;
     }

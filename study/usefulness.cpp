@@ -120,6 +120,7 @@ void Judge::event(const TraceEvent& e) {
     case EventKind::Start:
     case EventKind::ReplanFailed:
     case EventKind::Mission:
+    case EventKind::PlannerWait:
       break;
   }
 }

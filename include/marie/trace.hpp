@@ -23,7 +23,8 @@ enum class EventKind : std::uint8_t {
   Replan,
   ReplanFailed,
   Flag,
-  Mission
+  Mission,
+  PlannerWait
 };
 
 // The event's name in the JSON-lines trace (`replan_failed`).
@@ -32,10 +33,11 @@ std::string_view eventName(EventKind kind);
 struct TraceEvent {
   EventKind kind = EventKind::Start;
   Millis t = 0;
-  std::string node;                // Start, Success, Skip, Failure, Replan, ReplanFailed
-  std::string reason;              // Failure; Mission when cut short (`interrupted`, `max_time`)
-  std::vector<std::string> goals;  // Replan, ReplanFailed: `flag` or `!flag`
-  std::string macro;               // Replan
+  std::string node;    // Start, Success, Skip, Failure, Replan, ReplanFailed, PlannerWait
+  std::string reason;  // Failure; Mission when cut short (`interrupted`, `max_time`);
+                       // PlannerWait: request, prepared, stale
+  std::vector<std::string> goals;  // Replan, ReplanFailed, PlannerWait: `flag` or `!flag`
+  std::string macro;               // Replan; PlannerWait `stale`: the answer no longer allowed
   std::string step;                // Replan: goal, regression, random, remote
   std::string strategy;            // Replan
   std::string note;      // Replan, ReplanFailed: what a remote planner did, when it failed
@@ -47,6 +49,8 @@ struct TraceEvent {
   std::vector<std::pair<std::string, bool>> flags;  // Mission: every flag's final value
   int replans = 0;                                  // Mission
   int depth = 0;                                    // tree depth of `node` (for the live view)
+  Millis waitMs = 0;      // PlannerWait: how long until the answer arrives
+  bool prepared = false;  // Replan: a choice prepared ahead (+predict) was used
 };
 
 class TraceSink {
