@@ -32,6 +32,7 @@ struct RtNode {
   bool hasDuring = false;
   bool hasTurns = false;
   bool operationLive = false;  // leaf: started in the world and neither finished nor aborted
+  bool waiting = false;        // and/or: waits for a planner answer (Executor::pending_)
   std::uint16_t depth = 0;
   std::uint32_t parent = kNone, firstChild = kNone, nextSibling = kNone, lastChild = kNone;
   std::uint32_t source = kNone;  // the IR node it was made from
@@ -45,6 +46,29 @@ struct RtNode {
   ir::MacroId macro = kNone;  // an instance root: the macro it instantiates
   std::uint32_t serial = 0;   // increments at each start; stale watch entries differ
   OperationHandle handle = 0;
+};
+
+// goNoFurther and replan: the node waits for a planner answer and runs on.
+constexpr std::uint32_t kWaiting = kNone - 1;
+
+// A planner answer on its way to a waiting node.
+struct PendingAnswer {
+  std::uint32_t node;
+  std::uint32_t serial;
+  Millis askedAt;
+  Millis at;  // when it arrives
+  std::optional<PlanChoice> choice;
+  std::string note;                          // of no choice
+  std::shared_ptr<PreparedChoice> prepared;  // a preparation still on its way: its answer
+};
+
+// A choice prepared ahead for a node, assuming the flags `assumed`.
+struct Preparation {
+  std::uint32_t node;
+  std::uint32_t serial;
+  std::vector<std::uint64_t> assumed;
+  Millis readyAt;
+  std::shared_ptr<PreparedChoice> choice;
 };
 
 struct Deadline {
@@ -77,6 +101,12 @@ class Executor {
     emptyCondition_.resize(program.conditionCount());
     for (CondId c = 0; c < emptyCondition_.size(); ++c) emptyCondition_[c] = program.empty(c);
     strategy_ = planner_.name();
+    if (Planner* preparer = planner_.preparer()) {
+      preparer_ = std::make_unique<Preparer>(*preparer);
+      // A stream of its own: what is prepared never shifts the draws of the
+      // world or of the choices made on demand.
+      predictRandom_.seed(options.seed ^ 0x9e3779b97f4a7c15ULL);
+    }
   }
 
   // The mission's life, as MissionRun exposes it (executor.hpp).
@@ -133,6 +163,26 @@ class Executor {
   void finish(std::uint32_t n, State state, const char* reason, EventKind kind);
   void propagate(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
+  PlanRequest requestFor(std::uint32_t n, const std::uint64_t* status);
+  std::optional<PlanChoice> ask(const PlanRequest& request, std::string& note);
+  std::uint32_t await(std::uint32_t n, PendingAnswer answer, const char* reason,
+                      const PlanRequest& request, std::string staleMacro = {});
+  void answerDue(Millis now, bool& happened);
+  bool allowedNow(ir::MacroId macro, const PlanRequest& request);
+
+  // --- working ahead (docs/runtime.md, "Working ahead")
+  struct Hypothesis {
+    double score;
+    std::uint32_t node;  // the node that would replan
+    std::vector<std::uint64_t> assumed;
+  };
+  void refreshPreparations();
+  void hypothesesFor(std::uint32_t failing, std::vector<std::uint64_t> assumed, double score,
+                     std::vector<Hypothesis>& out);
+  std::uint32_t replannerOf(std::uint32_t failing, const std::vector<std::uint64_t>& assumed);
+  std::uint32_t replannerAfterSuccess(std::uint32_t done, std::vector<std::uint64_t>& assumed);
+  void applyTurns(std::uint32_t n, std::vector<std::uint64_t>& status) const;
+  bool holdsIn(CondId c, const std::vector<std::uint64_t>& status) const;
 
   // --- status
   void setFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
@@ -188,6 +238,19 @@ class Executor {
   Millis now_ = 0;
   int missionReplans_ = 0;
   double plannerSeconds_ = 0;
+
+  // Planner latency and working ahead; unused (and the library never built)
+  // at zero latency without +predict.
+  std::optional<MacroLibrary> library_;
+  std::vector<PendingAnswer> pending_;
+  std::optional<PendingAnswer> arrived_;  // the answer replan() takes for its node
+  Millis plannerWaitMs_ = 0;
+  int rechosen_ = 0;
+  std::unique_ptr<Preparer> preparer_;
+  Random predictRandom_;
+  std::vector<Preparation> held_;
+  std::uint64_t changes_ = 0, changesPrepared_ = ~std::uint64_t{0};
+  PredictionCounts prediction_;
 };
 
 // ---------------------------------------------------------------- nodes
@@ -318,6 +381,7 @@ void Executor::setFlag(ir::FlagId flag, bool value, std::uint32_t byNode) {
   if (current == value) return;
   status_[flag / 64] ^= bit;
   changed_[flag / 64] |= bit;
+  ++changes_;
   anyChanged_ = true;
   if (trace_ != nullptr) {
     TraceEvent event;
@@ -413,6 +477,7 @@ bool Executor::start(std::uint32_t n) {
   }
   node.state = State::Running;
   ++node.serial;
+  ++changes_;
   emit(EventKind::Start, n);
   if (node.hasDuring) {
     if (!holds(ir.during)) {
@@ -470,6 +535,7 @@ bool Executor::driveAnd(std::uint32_t n) {
       // The list stopped or ran out.
       next = goNoFurther(n, !nodes_[n].stopped);
       if (next == kNone) return false;
+      if (next == kWaiting) return true;
     }
     nodes_[n].cursor = next;
     bool childRunning = start(next);
@@ -507,6 +573,7 @@ bool Executor::driveOr(std::uint32_t n) {
     if (next == kNone) {
       next = goNoFurther(n, false);
       if (next == kNone) return false;
+      if (next == kWaiting) return true;
     }
     nodes_[next].tried = true;
     bool childRunning = start(next);
@@ -518,7 +585,8 @@ bool Executor::driveOr(std::uint32_t n) {
 
 // n can go no further with its own successors. With an empty final it ends
 // (completing when `successWithoutFinal`); otherwise the planner gives it a
-// macro instance to run next. Returns that instance, or kNone when n ended.
+// macro instance to run next. Returns that instance, kNone when n ended, or
+// kWaiting when n waits for the planner's answer.
 std::uint32_t Executor::goNoFurther(std::uint32_t n, bool successWithoutFinal) {
   if (!nodes_[n].hasFinal || holds(irNode(n).final)) {
     if (nodes_[n].hasFinal || successWithoutFinal) {
@@ -660,6 +728,17 @@ void Executor::haltChildren(std::uint32_t n) {
 }
 
 void Executor::finish(std::uint32_t n, State state, const char* reason, EventKind kind) {
+  if (nodes_[n].waiting) {
+    // Ended while waiting: its answer is dropped when it arrives.
+    nodes_[n].waiting = false;
+    for (const PendingAnswer& p : pending_) {
+      if (p.node != n || p.serial != nodes_[n].serial) continue;
+      plannerWaitMs_ += now_ - p.askedAt;
+      if (p.prepared) ++prediction_.discarded;
+    }
+    std::erase_if(pending_, [&](const PendingAnswer& p) { return p.node == n; });
+  }
+  ++changes_;
   nodes_[n].state = state;
   emit(kind, n, reason);
 }
@@ -683,22 +762,80 @@ void Executor::propagate(std::uint32_t n) {
   }
 }
 
-std::uint32_t Executor::replan(std::uint32_t n) {
+// The request for a macro under n, were the flags `status`.
+PlanRequest Executor::requestFor(std::uint32_t n, const std::uint64_t* status) {
   const ir::Node& ir = irNode(n);
   PlanRequest request;
-  request.status = status_.data();
+  request.status = status;
   request.duringMustTrue = mustTrue(nodes_[n].effectiveDuring);
   request.duringMustFalse = mustFalse(nodes_[n].effectiveDuring);
   const std::uint64_t* t = mustTrue(ir.final);
   const std::uint64_t* f = mustFalse(ir.final);
   for (std::uint32_t w = 0; w < words_; ++w) {
-    for (std::uint64_t bits = t[w] & ~status_[w]; bits != 0; bits &= bits - 1)
+    for (std::uint64_t bits = t[w] & ~status[w]; bits != 0; bits &= bits - 1)
       request.goals.push_back({static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), true});
-    for (std::uint64_t bits = f[w] & status_[w]; bits != 0; bits &= bits - 1)
+    for (std::uint64_t bits = f[w] & status[w]; bits != 0; bits &= bits - 1)
       request.goals.push_back({static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), false});
   }
   std::sort(request.goals.begin(), request.goals.end(),
             [](const Goal& a, const Goal& b) { return a.flag < b.flag; });
+
+  // A macro never goes under an instance of itself, however deep.
+  std::vector<ir::MacroId> marked;
+  for (std::uint32_t a = n; a != kNone; a = nodes_[a].parent) {
+    if (nodes_[a].macro != kNone && !macroMarks_[nodes_[a].macro]) {
+      macroMarks_[nodes_[a].macro] = true;
+      marked.push_back(nodes_[a].macro);
+    }
+  }
+  request.excluded = macroMarks_;
+  for (ir::MacroId m : marked) macroMarks_[m] = false;
+  return request;
+}
+
+// The run's own planner, on the tick's thread, drawing from the run's generator.
+std::optional<PlanChoice> Executor::ask(const PlanRequest& request, std::string& note) {
+  auto began = std::chrono::steady_clock::now();
+  std::optional<PlanChoice> choice = planner_.choose(request, random_);
+  plannerSeconds_ +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+  if (!choice) note = planner_.noteOfNoChoice();
+  return choice;
+}
+
+// n waits for `answer`, which arrives at answer.at: a `planner_wait` event.
+std::uint32_t Executor::await(std::uint32_t n, PendingAnswer answer, const char* reason,
+                              const PlanRequest& request, std::string staleMacro) {
+  if (trace_ != nullptr) {
+    TraceEvent event;
+    event.kind = EventKind::PlannerWait;
+    event.t = now_;
+    event.node = pathOf(n);
+    event.depth = nodes_[n].depth;
+    event.reason = reason;
+    for (const Goal& g : request.goals) event.goals.push_back(literalText(g.flag, g.value));
+    event.macro = std::move(staleMacro);
+    event.waitMs = answer.at - now_;
+    trace_->event(event);
+  }
+  nodes_[n].waiting = true;
+  pending_.push_back(std::move(answer));
+  return kWaiting;
+}
+
+// Still allowed in the flags of now: what an answer that took time must be.
+bool Executor::allowedNow(ir::MacroId macro, const PlanRequest& request) {
+  if (!library_) library_.emplace(program_);
+  return library_->usable(macro, request);
+}
+
+// The planner's answer for n: at once (zero latency, or a choice prepared
+// ahead for exactly the flags of now), or kWaiting while it is on its way
+// (docs/runtime.md, "Planner latency"). An answer that arrived is taken here,
+// when n still goes no further.
+std::uint32_t Executor::replan(std::uint32_t n) {
+  const ir::Node& ir = irNode(n);
+  PlanRequest request = requestFor(n, status_.data());
 
   auto goalTexts = [&] {
     std::vector<std::string> texts;
@@ -717,28 +854,60 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.note = std::move(note);
     trace_->event(event);
   };
+  std::optional<PendingAnswer> arrived;
+  if (arrived_ && arrived_->node == n) arrived.swap(arrived_);
   if (nodes_[n].replans >= ir.maxReplans || missionReplans_ >= options_.maxReplans) {
+    if (arrived && arrived->prepared) ++prediction_.discarded;
     replanFailed("budget");
     return kNone;
   }
 
-  // A macro never goes under an instance of itself, however deep.
-  std::vector<ir::MacroId> marked;
-  for (std::uint32_t a = n; a != kNone; a = nodes_[a].parent) {
-    if (nodes_[a].macro != kNone && !macroMarks_[nodes_[a].macro]) {
-      macroMarks_[nodes_[a].macro] = true;
-      marked.push_back(nodes_[a].macro);
+  std::optional<PlanChoice> choice;
+  std::string note;
+  bool prepared = false;
+  std::string stale;
+  if (arrived) {
+    // An answer that took time: the flags may have changed on its way.
+    prepared = arrived->prepared != nullptr;
+    if (!arrived->choice || allowedNow(arrived->choice->macro, request)) {
+      choice = std::move(arrived->choice);
+      note = std::move(arrived->note);
+      if (prepared) ++prediction_.used;
+    } else {
+      if (prepared) ++prediction_.discarded;
+      prepared = false;
+      ++rechosen_;
+      stale = program_.str(program_.macros[arrived->choice->macro].name);
     }
   }
-  request.excluded = macroMarks_;
-  for (ir::MacroId m : marked) macroMarks_[m] = false;
-
-  auto began = std::chrono::steady_clock::now();
-  std::optional<PlanChoice> choice = planner_.choose(request, random_);
-  plannerSeconds_ +=
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+  if (!arrived || !stale.empty()) {
+    auto found = std::find_if(held_.begin(), held_.end(), [&](const Preparation& p) {
+      return p.node == n && p.serial == nodes_[n].serial && p.assumed == status_;
+    });
+    if (found != held_.end()) {
+      // Prepared for exactly these flags: its draw stands for the one made now.
+      Preparation preparation = std::move(*found);
+      held_.erase(found);
+      if (preparation.readyAt > now_) {
+        return await(n,
+                     {n, nodes_[n].serial, now_, preparation.readyAt, {}, {}, preparation.choice},
+                     "prepared", request);
+      }
+      std::tie(choice, note) = preparer_->answer(*preparation.choice);
+      prepared = true;
+      ++prediction_.used;
+    } else if (options_.plannerLatencyMs > 0) {
+      std::optional<PlanChoice> asked = ask(request, note);
+      return await(n,
+                   {n, nodes_[n].serial, now_, now_ + options_.plannerLatencyMs, std::move(asked),
+                    std::move(note), nullptr},
+                   stale.empty() ? "request" : "stale", request, stale);
+    } else {
+      choice = ask(request, note);
+    }
+  }
   if (!choice) {
-    replanFailed("no_macro", planner_.noteOfNoChoice());
+    replanFailed("no_macro", std::move(note));
     return kNone;
   }
   ++nodes_[n].replans;
@@ -755,9 +924,250 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.step = stepName(choice->step);
     event.strategy = choice->strategy.empty() ? strategy_ : choice->strategy;
     event.note = choice->note;
+    event.prepared = prepared;
     trace_->event(event);
   }
   return instance;
+}
+
+// Hands the answers due by `now` to their nodes, in the order they were
+// asked, each node going on as its drive loop would have with an answer at once.
+void Executor::answerDue(Millis now, bool& happened) {
+  while (!pending_.empty()) {
+    auto due = std::min_element(pending_.begin(), pending_.end(), [](const auto& a, const auto& b) {
+      return a.at != b.at ? a.at < b.at : a.askedAt < b.askedAt;
+    });
+    if (due->at > now) return;
+    PendingAnswer answer = std::move(*due);
+    pending_.erase(due);
+    std::uint32_t n = answer.node;
+    if (!running(n) || nodes_[n].serial != answer.serial) continue;
+    happened = true;
+    nodes_[n].waiting = false;
+    plannerWaitMs_ += now_ - answer.askedAt;
+    if (answer.prepared) std::tie(answer.choice, answer.note) = preparer_->answer(*answer.prepared);
+    arrived_ = std::move(answer);
+    // The drive loop sees n go no further again and replan() takes the
+    // answer; a successor that became startable meanwhile, or a final that
+    // came to hold, goes first.
+    bool stillRunning = drive(n);
+    if (arrived_ && arrived_->prepared) ++prediction_.discarded;  // n went on without it
+    arrived_.reset();
+    if (!stillRunning) propagate(n);
+  }
+}
+
+// ---------------------------------------------------------------- working ahead
+
+bool Executor::holdsIn(CondId c, const std::vector<std::uint64_t>& status) const {
+  const std::uint64_t* t = mustTrue(c);
+  const std::uint64_t* f = mustFalse(c);
+  for (std::uint32_t w = 0; w < words_; ++w) {
+    if ((status[w] & t[w]) != t[w] || (status[w] & f[w]) != 0) return false;
+  }
+  return true;
+}
+
+// The node that would ask the planner were `failing` to fail now with the
+// flags `assumed`, as the drive loops would react; kNone when none would
+// (a successor goes next, a final holds, no budget is left).
+std::uint32_t Executor::replannerOf(std::uint32_t failing,
+                                    const std::vector<std::uint64_t>& assumed) {
+  // The highest running node whose own during breaks in `assumed` fails first.
+  for (std::uint32_t a = failing; a != kNone; a = nodes_[a].parent) {
+    if (nodes_[a].hasDuring && !holdsIn(irNode(a).during, assumed)) failing = a;
+  }
+  for (std::uint32_t x = failing, p = nodes_[x].parent; p != kNone; x = p, p = nodes_[p].parent) {
+    const RtNode& node = nodes_[p];
+    if (!running(p) || node.waiting) return kNone;
+    const ir::Node& ir = irNode(p);
+    if (node.kind == NodeKind::Action) {
+      if (node.concurrencyAny) {
+        for (std::uint32_t c = node.firstChild; c != kNone; c = nodes_[c].nextSibling) {
+          if (c != x && running(c)) return kNone;
+        }
+      }
+      continue;  // it fails with its child
+    }
+    if (node.hasFinal && holdsIn(ir.final, assumed)) return kNone;
+    if (node.kind == NodeKind::Or &&
+        (ir.maxRetries == ir::kNoRetryLimit || node.runs < ir.maxRetries)) {
+      for (std::uint32_t c = node.firstChild; c != kNone; c = nodes_[c].nextSibling) {
+        if (c != x && !nodes_[c].tried && nodes_[c].macro == kNone &&
+            holdsIn(nodes_[c].effectiveInitial, assumed))
+          return kNone;
+      }
+    }
+    if (!node.hasFinal) continue;  // it fails too
+    if (node.replans < ir.maxReplans && missionReplans_ < options_.maxReplans) return p;
+    // No budget left: it fails too.
+  }
+  return kNone;
+}
+
+void Executor::applyTurns(std::uint32_t n, std::vector<std::uint64_t>& status) const {
+  if (!nodes_[n].hasTurns) return;
+  CondId turns = irNode(n).turns;
+  for (std::uint32_t w = 0; w < words_; ++w) {
+    status[w] &= ~mustFalse(turns)[w];
+    status[w] |= mustTrue(turns)[w];
+  }
+}
+
+// The node that would ask the planner were `done` to complete now: its final
+// (which a success needs) and its turn lists, then its parents' reactions as
+// the drive loops make them. `assumed` becomes the flags then.
+std::uint32_t Executor::replannerAfterSuccess(std::uint32_t done,
+                                              std::vector<std::uint64_t>& assumed) {
+  if (nodes_[done].hasFinal) {
+    CondId final = irNode(done).final;
+    for (std::uint32_t w = 0; w < words_; ++w) {
+      assumed[w] &= ~mustFalse(final)[w];
+      assumed[w] |= mustTrue(final)[w];
+    }
+  }
+  applyTurns(done, assumed);
+  for (std::uint32_t x = done, p = nodes_[x].parent; p != kNone; x = p, p = nodes_[p].parent) {
+    const RtNode& node = nodes_[p];
+    const ir::Node& ir = irNode(p);
+    if (node.kind == NodeKind::Action || node.waiting) return kNone;
+    bool finalHolds = node.hasFinal && holdsIn(ir.final, assumed);
+    if (node.kind == NodeKind::And) {
+      if (finalHolds) {
+        applyTurns(p, assumed);
+        continue;  // it completes
+      }
+      if (!node.listDone && nodes_[x].nextSibling != kNone) return kNone;  // the list goes on
+      if (!node.hasFinal && !node.stopped) {
+        applyTurns(p, assumed);
+        continue;
+      }
+    } else {
+      if (finalHolds || !node.hasFinal) {
+        applyTurns(p, assumed);
+        continue;
+      }
+      if (ir.maxRetries == ir::kNoRetryLimit || node.runs < ir.maxRetries) {
+        for (std::uint32_t c = node.firstChild; c != kNone; c = nodes_[c].nextSibling) {
+          if (c != x && !nodes_[c].tried && nodes_[c].macro == kNone &&
+              holdsIn(nodes_[c].effectiveInitial, assumed))
+            return kNone;
+        }
+      }
+    }
+    if (!node.hasFinal) return replannerOf(p, assumed);  // it fails
+    if (node.replans < ir.maxReplans && missionReplans_ < options_.maxReplans) return p;
+    return replannerOf(p, assumed);  // no budget left: it fails
+  }
+  return kNone;
+}
+
+void Executor::hypothesesFor(std::uint32_t failing, std::vector<std::uint64_t> assumed,
+                             double score, std::vector<Hypothesis>& out) {
+  std::uint32_t node = replannerOf(failing, assumed);
+  if (node != kNone) out.push_back({score, node, std::move(assumed)});
+}
+
+// Brings the preparations to the likeliest next replans of the state of now:
+// keeps those still among the first predictBudget, drops the others, asks
+// for the new ones. Ranked by the model when there is one (how often the
+// failing node failed, with the flags it failed with), else by the plan's
+// structure (deepest first; each failing without a change of flags, then
+// completing, then failing with one literal of its own during broken).
+void Executor::refreshPreparations() {
+  if (!preparer_ || changes_ == changesPrepared_) return;
+  changesPrepared_ = changes_;
+  std::vector<Hypothesis> hypotheses;
+  const FailureModel* model = options_.predictModel;
+  std::vector<std::uint32_t> active;  // running nodes, root first
+  if (running(root_)) active.push_back(root_);
+  for (std::size_t i = 0; i < active.size(); ++i) {
+    for (std::uint32_t c = nodes_[active[i]].firstChild; c != kNone; c = nodes_[c].nextSibling) {
+      if (running(c)) active.push_back(c);
+    }
+  }
+  std::stable_sort(active.begin(), active.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return nodes_[a].depth > nodes_[b].depth;
+  });
+  for (std::uint32_t x : active) {
+    double score = 0;
+    if (model != nullptr) {
+      auto learned = model->nodes.find(pathOf(x));
+      if (learned != model->nodes.end() && learned->second.failed > 0) {
+        const NodeFailures& stats = learned->second;
+        score = static_cast<double>(stats.failed);
+        // The flags it failed with: those that held (or not) at nearly every
+        // failure take that value; the others keep theirs of now.
+        std::vector<std::uint64_t> assumed = status_;
+        for (ir::FlagId f = 0; f < program_.flags.size(); ++f) {
+          auto seen = stats.flagsTrue.find(std::string(program_.str(program_.flags[f].name)));
+          double share = seen == stats.flagsTrue.end() ? 0.0
+                                                       : static_cast<double>(seen->second) /
+                                                             static_cast<double>(stats.failed);
+          std::uint64_t bit = std::uint64_t{1} << (f % 64);
+          if (share >= 0.8) assumed[f / 64] |= bit;
+          if (share <= 0.2) assumed[f / 64] &= ~bit;
+        }
+        hypotheses.push_back({score + 0.5, kNone, std::move(assumed)});
+        hypotheses.back().node = replannerOf(x, hypotheses.back().assumed);
+        if (hypotheses.back().node == kNone) hypotheses.pop_back();
+      }
+    }
+    if (ir::isLeaf(nodes_[x].kind)) hypothesesFor(x, status_, score, hypotheses);
+    {
+      std::vector<std::uint64_t> assumed = status_;
+      std::uint32_t node = replannerAfterSuccess(x, assumed);
+      if (node != kNone) hypotheses.push_back({score, node, std::move(assumed)});
+    }
+    if (nodes_[x].hasDuring) {
+      const ir::Node& ir = irNode(x);
+      for (std::uint32_t w = 0; w < words_; ++w) {
+        for (std::uint64_t bits = mustTrue(ir.during)[w] | mustFalse(ir.during)[w]; bits != 0;
+             bits &= bits - 1) {
+          std::vector<std::uint64_t> assumed = status_;
+          assumed[w] ^= bits & -bits;
+          hypothesesFor(x, std::move(assumed), score, hypotheses);
+        }
+      }
+    }
+  }
+  if (model != nullptr) {
+    std::stable_sort(hypotheses.begin(), hypotheses.end(),
+                     [](const Hypothesis& a, const Hypothesis& b) { return a.score > b.score; });
+  }
+  // The first predictBudget distinct (node, flags) pairs.
+  std::vector<const Hypothesis*> wanted;
+  for (const Hypothesis& h : hypotheses) {
+    if (wanted.size() >= static_cast<std::size_t>(options_.predictBudget)) break;
+    bool again = std::any_of(wanted.begin(), wanted.end(), [&](const Hypothesis* w) {
+      return w->node == h.node && w->assumed == h.assumed;
+    });
+    if (!again) wanted.push_back(&h);
+  }
+  auto isWanted = [&](std::uint32_t node, std::uint32_t serial, const auto& assumed) {
+    return std::any_of(wanted.begin(), wanted.end(), [&](const Hypothesis* w) {
+      return w->node == node && nodes_[node].serial == serial && w->assumed == assumed;
+    });
+  };
+  prediction_.discarded += static_cast<int>(std::erase_if(
+      held_, [&](const Preparation& p) { return !isWanted(p.node, p.serial, p.assumed); }));
+  for (const Hypothesis* w : wanted) {
+    bool held = std::any_of(held_.begin(), held_.end(), [&](const Preparation& p) {
+      return p.node == w->node && p.serial == nodes_[w->node].serial && p.assumed == w->assumed;
+    });
+    if (held) continue;
+    PlanRequest request = requestFor(w->node, w->assumed.data());
+    OwnedPlanRequest owned;
+    owned.status = w->assumed;
+    owned.duringMustTrue.assign(request.duringMustTrue, request.duringMustTrue + words_);
+    owned.duringMustFalse.assign(request.duringMustFalse, request.duringMustFalse + words_);
+    owned.goals = std::move(request.goals);
+    owned.excluded = std::move(request.excluded);
+    std::uint64_t seed = predictRandom_();
+    held_.push_back({w->node, nodes_[w->node].serial, w->assumed, now_ + options_.plannerLatencyMs,
+                     preparer_->submit(std::move(owned), seed)});
+    ++prediction_.made;
+  }
 }
 
 // ---------------------------------------------------------------- the tick
@@ -806,6 +1216,7 @@ void Executor::settle(Millis now) {
       fail(due.node, "timeout");
       propagate(due.node);
     }
+    answerDue(now, happened);
     if (!happened) return;
   }
 }
@@ -838,12 +1249,14 @@ void Executor::begin() {
   std::fill(changed_.begin(), changed_.end(), 0);
   start(root_);
   settle(0);
+  refreshPreparations();
 }
 
 void Executor::tick(Millis now) {
   now_ = now;
   world_.advance(now_);
   settle(now_);
+  refreshPreparations();
 }
 
 // The trace is written out at the end of each tick, and before a world error
@@ -862,6 +1275,17 @@ RunResult Executor::end(const char* cutReason) {
   result.replans = missionReplans_;
   result.endTimeMs = now_;
   result.plannerSeconds = plannerSeconds_;
+  for (const PendingAnswer& p : pending_) {
+    if (running(p.node) && nodes_[p.node].serial == p.serial) {
+      result.plannerWaitMs += now_ - p.askedAt;
+      if (p.prepared) ++prediction_.discarded;
+    }
+  }
+  result.plannerWaitMs += plannerWaitMs_;
+  result.rechosen = rechosen_;
+  prediction_.discarded += static_cast<int>(held_.size());
+  held_.clear();
+  result.prediction = prediction_;
   result.finalStatus = status_;
   if (trace_ != nullptr) {
     TraceEvent event;

@@ -11,6 +11,7 @@
 
 #include "ir/ir.hpp"
 #include "runtime/planner.hpp"
+#include "runtime/predict.hpp"
 #include "runtime/trace.hpp"
 #include "runtime/world.hpp"
 
@@ -61,6 +62,21 @@ struct RunOptions {
   bool realtime = false;                 // pace ticks by the wall clock
   const Interrupt* interrupt = nullptr;  // set by a signal handler: stop and report
   TickHook* tickHook = nullptr;          // a live monitor (monitor/monitor.hpp)
+  // Each planner answer arrives this long after the request (docs/runtime.md,
+  // "Planner latency"); 0 answers at once.
+  Millis plannerLatencyMs = 0;
+  // A strategy that works ahead keeps at most this many preparations at once.
+  int predictBudget = 4;
+  // What earlier trials learned about where the plan fails: ranks what a
+  // strategy that works ahead prepares. Null: the plan's own structure does.
+  const FailureModel* predictModel = nullptr;
+};
+
+// What a strategy that works ahead did with its preparations.
+struct PredictionCounts {
+  int made = 0;       // preparations asked for
+  int used = 0;       // answered a replan
+  int discarded = 0;  // dropped: the state they assumed did not come, or the run ended
 };
 
 struct RunResult {
@@ -69,6 +85,9 @@ struct RunResult {
   int replans = 0;
   Millis endTimeMs = 0;
   double plannerSeconds = 0;  // wall time spent choosing macros
+  Millis plannerWaitMs = 0;   // simulated time nodes spent waiting for planner answers
+  int rechosen = 0;           // answers no longer allowed when they arrived, asked again
+  PredictionCounts prediction;
   std::vector<std::uint64_t> finalStatus;
 };
 

@@ -303,6 +303,10 @@ Mission::Mission(Program program, MissionOptions options)
     : state_(std::make_unique<State>(std::move(program), std::move(options))) {
   if (!state_->program.hasMission())
     throw std::invalid_argument("the program has no mission (a macro library cannot be run)");
+  if (state_->options.plannerLatency < 0)
+    throw std::invalid_argument("the planner latency must be 0 or more");
+  if (state_->options.predictBudget < 1)
+    throw std::invalid_argument("the predict budget must be 1 or more");
   if (state_->options.customPlanner) {
     state_->planner = std::make_unique<HostPlanner>(state_->ir, state_->options.customPlanner);
   } else {
@@ -363,6 +367,8 @@ void Mission::start(std::int64_t now) {
   runtime::RunOptions options;
   options.seed = s.options.seed;
   options.maxReplans = s.options.maxReplans;
+  options.plannerLatencyMs = s.options.plannerLatency;
+  options.predictBudget = s.options.predictBudget;
   s.run = std::make_unique<runtime::MissionRun>(s.ir, s.world, *s.planner, options,
                                                 s.sinks.empty() ? nullptr : &s.sinks);
   s.origin = now;

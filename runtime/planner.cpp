@@ -319,6 +319,23 @@ class OfflinePlanner : public Planner {
   std::optional<PlanChoice> choose(const PlanRequest&, Random&) override { return std::nullopt; }
 };
 
+// `NAME+predict`: chooses as NAME does, and has a second NAME prepare choices ahead.
+class PredictingPlanner : public Planner {
+ public:
+  PredictingPlanner(std::unique_ptr<Planner> chooser, std::unique_ptr<Planner> preparer)
+      : chooser_(std::move(chooser)), preparer_(std::move(preparer)) {}
+  std::string name() const override { return chooser_->name() + std::string(kPredictSuffix); }
+  std::optional<PlanChoice> choose(const PlanRequest& request, Random& random) override {
+    return chooser_->choose(request, random);
+  }
+  std::string noteOfNoChoice() const override { return chooser_->noteOfNoChoice(); }
+  Planner* preparer() override { return preparer_.get(); }
+
+ private:
+  static constexpr std::string_view kPredictSuffix = "+predict";
+  std::unique_ptr<Planner> chooser_, preparer_;
+};
+
 }  // namespace
 
 std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanRequest& request,
@@ -386,11 +403,19 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
 
 std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program& program,
                                      std::span<const PlannerMaker> extra) {
+  constexpr std::string_view kPredict = "+predict";
+  if (name.size() > kPredict.size() && name.ends_with(kPredict)) {
+    std::string base = name.substr(0, name.size() - kPredict.size());
+    if (base.ends_with(kPredict))
+      throw std::invalid_argument("planner `" + name + "`: `+predict` may be given once");
+    return std::make_unique<PredictingPlanner>(makePlanner(base, program, extra),
+                                               makePlanner(base, program, extra));
+  }
   if (name == "marie2001") return std::make_unique<PaperPlanner>(program, true);
   if (name == "first") return std::make_unique<PaperPlanner>(program, false);
   if (name == "regress") return std::make_unique<RegressPlanner>(program);
   if (name == "none") return std::make_unique<OfflinePlanner>();
-  std::string expected = "marie2001, first, regress, none";
+  std::string expected = "marie2001, first, regress, none";  // each also with `+predict`
   for (const PlannerMaker& maker : extra) {
     if (name.starts_with(maker.prefix))
       return maker.make(name.substr(maker.prefix.size()), program);

@@ -51,6 +51,10 @@ class Planner {
   // After a choose() that found no macro: why, for the trace, when there is
   // more to say than that none was usable (a remote server's failure).
   virtual std::string noteOfNoChoice() const { return {}; }
+  // A strategy with `+predict` (docs/runtime.md, "Working ahead"): a second
+  // instance of the strategy, which prepares choices on a thread of its own.
+  // Null for a strategy that does not work ahead.
+  virtual Planner* preparer() { return nullptr; }
 };
 
 // The macros of a program with what the strategies ask of them; built once per run.
@@ -141,7 +145,8 @@ struct PlannerMaker {
   std::function<std::unique_ptr<Planner>(const std::string& argument, const ir::Program&)> make;
 };
 
-// `marie2001`, `first`, `regress`, `none`, or a name of one of `extra`.
+// `marie2001`, `first`, `regress`, `none`, or a name of one of `extra`; any
+// of them with `+predict` after it works ahead (Planner::preparer()).
 // Throws std::invalid_argument naming the valid strategies for an unknown name.
 std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program& program,
                                      std::span<const PlannerMaker> extra = {});

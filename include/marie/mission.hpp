@@ -76,7 +76,12 @@ struct OperationHandlers {
 struct MissionOptions {
   std::uint64_t seed = 0;             // the planner's random choices
   int maxReplans = 100;               // mission-wide budget of inserted macros
-  std::string planner = "marie2001";  // `marie2001`, `first`, `regress` or `none`
+  std::string planner = "marie2001";  // `marie2001`, `first`, `regress` or `none`, each
+                                      // also with `+predict` (docs/runtime.md, "Working ahead")
+  // Each planner answer arrives this long after the request, in mission time
+  // (docs/runtime.md, "Planner latency"); 0 answers at once.
+  Millis plannerLatency = 0;
+  int predictBudget = 4;  // +predict: preparations kept at once
   // A planner of the host's own; when set, `planner` is not used.
   std::shared_ptr<Planner> customPlanner;
 };
@@ -91,8 +96,9 @@ struct MissionOutcome {
 
 class Mission {
  public:
-  // Throws std::invalid_argument when the program has no mission or the
-  // planner's name is unknown.
+  // Throws std::invalid_argument when the program has no mission, the
+  // planner's name is unknown, the planner latency is negative or the predict
+  // budget under 1.
   explicit Mission(Program program, MissionOptions options = {});
   ~Mission();
   Mission(Mission&&) noexcept;
