@@ -58,6 +58,10 @@ struct ExperimentOptions {
   int maxReplans = 100;
   std::vector<std::string> settings;  // --set NAME=V1,V2,...
   bool listParameters = false;
+  std::string plannerLatency = "0";
+  int predictBudget = 4;
+  std::string predictModel;
+  std::string learnPath;
   compiler::CompileOptions compile;
 };
 
@@ -361,6 +365,19 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
     return ExitStatus::Usage;
   }
 
+  std::optional<marie::Millis> latency = parsePlannerLatency("experiment", o.plannerLatency);
+  if (!latency) return ExitStatus::Usage;
+  std::optional<runtime::FailureModel> model;
+  if (!o.predictModel.empty()) {
+    model = readFailureModel("experiment", o.predictModel);
+    if (!model) return ExitStatus::Usage;
+  }
+  if (std::string error; !o.learnPath.empty() && !canWriteFile(o.learnPath, error)) {
+    std::cerr << "marie experiment: cannot write --learn `" << o.learnPath << "`: " << error
+              << "\n";
+    return ExitStatus::Usage;
+  }
+
   Made<compiler::Compilation> plan = compileMission("experiment", o.plan, o.compile);
   if (!plan) return plan.status();
   const ir::Program& program = *plan->program;
@@ -445,6 +462,10 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
       spec.tickMs = *tick;
       spec.maxReplans = o.maxReplans;
       spec.planners = planners;
+      spec.plannerLatencyMs = *latency;
+      spec.predictBudget = o.predictBudget;
+      spec.predictModel = model ? &*model : nullptr;
+      spec.learn = !o.learnPath.empty();
       try {
         records[j] = ex::runTrial(program, index, makeWorld, spec);
       } catch (const std::exception& e) {
@@ -486,6 +507,16 @@ ExitStatus runExperiment(const ExperimentOptions& o) {
   }
   if (bar) {
     std::fprintf(stderr, "%zu trials in %.1f s on %u threads\n", jobs.size(), elapsed, threads);
+  }
+  if (!o.learnPath.empty()) {
+    runtime::FailureModel learned;
+    ex::learnFailures(records, learned);
+    if (std::string error;
+        !writeWholeFile(o.learnPath, runtime::failureModelJson(learned), error)) {
+      std::cerr << "marie experiment: cannot write --learn `" << o.learnPath << "`: " << error
+                << "\n";
+      return ExitStatus::OutputError;
+    }
   }
   if (!o.output.empty()) {
     ex::ExperimentHeader header{o.plan,
@@ -596,8 +627,26 @@ CommandRun setupExperiment(CLI::App& command) {
       ->transform(wholeNumberIn(1, kMaxTrials));
   command
       .add_option("--planner", options->planners,
-                  "Strategies, comma-separated: none,marie2001,regress (default marie2001)")
+                  "Strategies, comma-separated: none,marie2001,regress (default marie2001); "
+                  "S+predict works ahead")
       ->type_name("S[,S...]");
+  command
+      .add_option("--planner-latency", options->plannerLatency,
+                  "Each planner answer arrives this much simulated time after the request "
+                  "(default 0; a bare number is s)")
+      ->type_name("DURATION");
+  command
+      .add_option("--predict-budget", options->predictBudget,
+                  "+predict: preparations kept at once, asked or answered (default 4)")
+      ->transform(wholeNumberIn(1, 1000));
+  command
+      .add_option("--predict-model", options->predictModel,
+                  "+predict: rank what to prepare by FILE of --learn (docs/experiment.md)")
+      ->type_name("FILE");
+  command
+      .add_option("--learn", options->learnPath,
+                  "Write per node path how often it failed, why and with which flags (JSON)")
+      ->type_name("FILE");
   command.add_option("-j,--jobs", options->jobs, "Worker threads (default: the cores)")
       ->transform(wholeNumberIn(1, kMaxJobs));
   command.add_option("--seed", options->seed, "Seed of the experiment (default 0)")

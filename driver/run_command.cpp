@@ -38,11 +38,15 @@ struct RunCommandOptions {
   bool realtime = false;
   bool quiet = false;
   double worldTimeoutSeconds = 10;
-  bool worldTimeoutGiven = false;     // then it bounds the wait for `hello` too
-  std::string monitorAddress;         // --monitor [HOST:]PORT
+  bool worldTimeoutGiven = false;  // then it bounds the wait for `hello` too
+  std::string monitorAddress;      // --monitor [HOST:]PORT
   bool monitorControl = false;
   bool monitorPaused = false;
   std::vector<std::string> settings;  // --set NAME=VALUE: the world's parameters
+  std::string plannerLatency = "0";
+  int predictBudget = 4;
+  bool predictBudgetGiven = false;
+  std::string predictModel;
   compiler::CompileOptions compile;
 };
 
@@ -61,6 +65,10 @@ std::optional<runtime::RunOptions> runOptions(const RunCommandOptions& o) {
   run.maxReplans = o.maxReplans;
   run.realtime = o.realtime;
   run.interrupt = &CatchStopSignals::interrupt();
+  std::optional<marie::Millis> latency = parsePlannerLatency("run", o.plannerLatency);
+  if (!latency) return std::nullopt;
+  run.plannerLatencyMs = *latency;
+  run.predictBudget = o.predictBudget;
   if (!o.maxTime.empty()) {
     std::optional<marie::Millis> limit = parseDuration(o.maxTime, "s");
     if (!limit) {
@@ -267,6 +275,18 @@ ExitStatus runPlan(const RunCommandOptions& o) {
   Made<std::unique_ptr<runtime::Planner>> planner =
       makePlannerFor("run", o.planner, *plan->program);
   if (!planner) return planner.status();
+  if ((**planner).preparer() == nullptr && (!o.predictModel.empty() || o.predictBudgetGiven)) {
+    std::cerr << "marie run: --predict-model and --predict-budget need a strategy that works "
+                 "ahead, such as `"
+              << o.planner << "+predict`\n";
+    return ExitStatus::Usage;
+  }
+  std::optional<runtime::FailureModel> model;
+  if (!o.predictModel.empty()) {
+    model = readFailureModel("run", o.predictModel);
+    if (!model) return ExitStatus::Usage;
+    run->predictModel = &*model;
+  }
   worlds::WorldOptions worldOptions;
   worldOptions.exec.answerTimeoutMs = static_cast<marie::Millis>(o.worldTimeoutSeconds * 1000);
   if (o.worldTimeoutGiven) worldOptions.exec.startTimeoutMs = worldOptions.exec.answerTimeoutMs;
@@ -323,8 +343,23 @@ CommandRun setupRun(CLI::App& command) {
       ->type_name("SPEC");
   command
       .add_option("--planner", options->planner,
-                  "marie2001 (default), first, regress, none, or remote:HOST:PORT")
+                  "marie2001 (default), first, regress, none, or remote:HOST:PORT; any of them "
+                  "with +predict works ahead (docs/runtime.md, \"Working ahead\")")
       ->type_name("NAME");
+  command
+      .add_option("--planner-latency", options->plannerLatency,
+                  "Each planner answer arrives this much simulated time after the request "
+                  "(default 0; a bare number is s)")
+      ->type_name("DURATION");
+  CLI::Option* budget =
+      command
+          .add_option("--predict-budget", options->predictBudget,
+                      "+predict: preparations kept at once, asked or answered (default 4)")
+          ->transform(wholeNumberIn(1, 1000));
+  command
+      .add_option("--predict-model", options->predictModel,
+                  "+predict: rank what to prepare by FILE of `marie experiment --learn`")
+      ->type_name("FILE");
   command.add_option("--seed", options->seed, "Seed of the one random generator (default 0)")
       ->transform(wholeNumberIn(0, UINT64_MAX));
   command
@@ -372,8 +407,9 @@ CommandRun setupRun(CLI::App& command) {
                    "Start paused before the first tick, for the page to resume or step "
                    "(with --monitor-control)");
   addCompileOptions(command, options->compile);
-  return [options, worldTimeout] {
+  return [options, worldTimeout, budget] {
     options->worldTimeoutGiven = worldTimeout->count() > 0;
+    options->predictBudgetGiven = budget->count() > 0;
     return runPlan(*options);
   };
 }

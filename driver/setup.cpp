@@ -11,7 +11,9 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include "diagnostics/file_read.hpp"
 #include "driver/command.hpp"
+#include "driver/options.hpp"
 #include "remote/remote_planner.hpp"
 #include "worlds/exec_world.hpp"
 
@@ -101,6 +103,37 @@ Made<compiler::Compilation> compileMission(std::string_view command, const std::
 
 std::vector<runtime::PlannerMaker> plannerMakers() {
   return {remote::remotePlannerMaker()};
+}
+
+std::optional<marie::Millis> parsePlannerLatency(std::string_view command,
+                                                 const std::string& text) {
+  std::optional<marie::Millis> latency = parseDuration(text, "s");
+  if (!latency || *latency < 0) {
+    std::cerr << "marie " << command
+              << ": --planner-latency expects a duration of 0 or more such as `0.5s` or `2s` (a "
+                 "bare number is s), found `"
+              << text << "`\n";
+    return std::nullopt;
+  }
+  return latency;
+}
+
+std::optional<runtime::FailureModel> readFailureModel(std::string_view command,
+                                                      const std::string& path) {
+  constexpr std::size_t kMaxModelBytes = std::size_t{256} << 20;
+  FileRead file = readBoundedFile(path, kMaxModelBytes);
+  if (!file.ok()) {
+    std::cerr << "marie " << command << ": cannot read the --predict-model `" << path
+              << "`: " << file.why(kMaxModelBytes) << "\n";
+    return std::nullopt;
+  }
+  try {
+    return runtime::parseFailureModel(file.text);
+  } catch (const std::exception& e) {
+    std::cerr << "marie " << command << ": --predict-model `" << path
+              << "` is not a failure model of `marie experiment --learn`: " << e.what() << "\n";
+    return std::nullopt;
+  }
 }
 
 Made<std::unique_ptr<runtime::Planner>> makePlannerFor(std::string_view command,

@@ -63,6 +63,15 @@ Made<std::unique_ptr<runtime::Planner>> makePlannerFor(std::string_view command,
                                                        const std::string& name,
                                                        const ir::Program& program);
 
+// --planner-latency: a duration of 0 or more (a bare number is s), in ms;
+// nullopt after saying what is wrong.
+std::optional<marie::Millis> parsePlannerLatency(std::string_view command, const std::string& text);
+
+// Reads the --predict-model file: nullopt after saying why it cannot be read
+// or what is malformed in it.
+std::optional<runtime::FailureModel> readFailureModel(std::string_view command,
+                                                      const std::string& path);
+
 // The world of `spec` for the compiled plan; its diagnostics are reported with
 // the plan's sources, which a `.world` file joins. WorldError when it cannot
 // be made. From then on this process adopts the orphaned descendants of its

@@ -230,6 +230,8 @@ void TrialObserver::event(const TraceEvent& e) {
       lastReplanFailedNode_ = e.node;
       lastReplanFailedWhy_ = e.why;
       break;
+    case EventKind::PlannerWait:
+      break;
     case EventKind::Mission:
       missionSeen_ = true;
       success_ = e.success;
@@ -343,6 +345,48 @@ void keepMemoryBetweenTrials() {
 #endif
 }
 
+namespace {
+
+// Keeps, per node path, the failures of one trial with the flags that held
+// then. A node halted by its ancestor (`aborted`) did not fail of its own.
+class FailureRecorder : public TraceSink {
+ public:
+  FailureRecorder(const ir::Program& program, runtime::FailureModel& into) : into_(into) {
+    into_.trials = 1;
+    for (const ir::Flag& flag : program.flags) flags_[std::string(program.str(flag.name))] = false;
+  }
+  void event(const TraceEvent& e) override {
+    if (e.kind == EventKind::Flag) {
+      flags_[e.flag] = e.value;
+    } else if (e.kind == EventKind::Failure && e.reason != "aborted") {
+      runtime::NodeFailures& node = into_.nodes[e.node];
+      ++node.failed;
+      ++node.reasons[e.reason];
+      for (const auto& [name, value] : flags_) {
+        if (value) ++node.flagsTrue[name];
+      }
+    }
+  }
+
+ private:
+  runtime::FailureModel& into_;
+  std::map<std::string, bool> flags_;
+};
+
+}  // namespace
+
+void learnFailures(const std::vector<TrialRecord>& records, runtime::FailureModel& model) {
+  for (const TrialRecord& r : records) {
+    ++model.trials;
+    for (const auto& [path, failures] : r.failures.nodes) {
+      runtime::NodeFailures& node = model.nodes[path];
+      node.failed += failures.failed;
+      for (const auto& [reason, n] : failures.reasons) node.reasons[reason] += n;
+      for (const auto& [flag, n] : failures.flagsTrue) node.flagsTrue[flag] += n;
+    }
+  }
+}
+
 TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
                      const WorldFactory& makeWorld, const TrialSpec& spec) {
   auto wallStart = std::chrono::steady_clock::now();
@@ -359,14 +403,23 @@ TrialRecord runTrial(const ir::Program& program, const PlanIndex& index,
     throw runtime::WorldError("the world could not be made for trial " +
                               std::to_string(spec.index));
   TrialObserver observer(index);
+  FailureRecorder recorder(program, record.failures);
+  TraceFanout sinks;
+  sinks.add(&observer);
+  if (spec.learn) sinks.add(&recorder);
   runtime::RunOptions options;
+  options.plannerLatencyMs = spec.plannerLatencyMs;
+  options.predictBudget = spec.predictBudget;
+  options.predictModel = spec.predictModel;
   options.seed = record.seed;
   options.tickMs = spec.tickMs;
   options.maxReplans = spec.maxReplans;
   options.maxTimeMs = spec.maxTimeMs;
-  runtime::RunResult result = runtime::runMission(program, *world, *planner, options, &observer);
+  runtime::RunResult result = runtime::runMission(program, *world, *planner, options, &sinks);
   observer.fill(record);
   record.plannerSeconds = result.plannerSeconds;
+  record.plannerWaitMs = result.plannerWaitMs;
+  record.prediction = result.prediction;
 
   if (const runtime::Observable* seen = world->observable()) {
     record.observed = true;
@@ -455,6 +508,10 @@ StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRec
     s.uselessTimeMs += t->uselessTimeMs;
     s.plannerSeconds += t->plannerSeconds;
     s.wallSeconds += t->wallSeconds;
+    s.plannerWaitS += static_cast<double>(t->plannerWaitMs) / 1000;
+    s.prediction.made += t->prediction.made;
+    s.prediction.used += t->prediction.used;
+    s.prediction.discarded += t->prediction.discarded;
     s.maxTimeCuts += t->cut == "max_time";
     s.collisions += t->collided;
     s.observed |= t->observed;
@@ -490,6 +547,8 @@ StrategySummary summarizeOne(const std::string& name, std::vector<const TrialRec
       share(static_cast<double>(s.uselessTimeMs), static_cast<double>(s.missionTimeMs));
   s.medianMissionTimeS = median(std::move(successTimes));
   s.medianMissionTimeAllS = median(std::move(allTimes));
+  if (s.trials > 0) s.plannerWaitS /= static_cast<double>(s.trials);
+  s.predictionHitRate = share(static_cast<double>(s.prediction.used), static_cast<double>(s.picks));
   return s;
 }
 
@@ -577,6 +636,11 @@ nlohmann::ordered_json summaryJson(const std::vector<StrategySummary>& summaries
     j["macros"] = std::move(macros);
     j["planner_time_s"] = s.plannerSeconds;
     j["wall_time_s"] = s.wallSeconds;
+    j["planner_wait_s"] = s.plannerWaitS;
+    j["prediction"] = {{"made", s.prediction.made},
+                       {"used", s.prediction.used},
+                       {"discarded", s.prediction.discarded},
+                       {"hit_rate", s.predictionHitRate}};
     strategies[s.name] = std::move(j);
   }
   nlohmann::ordered_json document;
@@ -634,6 +698,18 @@ std::vector<SummaryRow> summaryRows(const std::vector<StrategySummary>& summarie
   row("planner time",
       [](const StrategySummary& s) { return fmt::format("{:.3f} s", s.plannerSeconds); });
   row("wall time", [](const StrategySummary& s) { return fmt::format("{:.1f} s", s.wallSeconds); });
+  // Only where a planner took time or worked ahead, which keeps the other summaries as they were.
+  bool ahead = std::any_of(summaries.begin(), summaries.end(), [](const StrategySummary& s) {
+    return s.plannerWaitS > 0 || s.prediction.made > 0;
+  });
+  if (ahead) {
+    row("planner wait",
+        [](const StrategySummary& s) { return fmt::format("{:.2f} s per trial", s.plannerWaitS); });
+    row("prepared: used, discarded", [&](const StrategySummary& s) {
+      return fmt::format("{} of {}, {} ({} of picks)", s.prediction.used, s.prediction.made,
+                         s.prediction.discarded, percent(s.predictionHitRate));
+    });
+  }
   return rows;
 }
 

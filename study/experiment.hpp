@@ -81,6 +81,11 @@ struct TrialRecord {
   std::vector<std::pair<std::string, std::string>> choices;
   double plannerSeconds = 0;
   double wallSeconds = 0;
+  Millis plannerWaitMs = 0;  // simulated time nodes waited for planner answers
+  runtime::PredictionCounts prediction;
+  // With TrialSpec::learn: its failures by node path (docs/experiment.md,
+  // "Learning where a plan fails"); trials is 1.
+  runtime::FailureModel failures;
   std::map<std::string, MacroUse> macros;  // by macro name: those inserted at least once
   std::vector<Point> trajectory;  // the true path, simplified; empty when the world has none
 };
@@ -193,7 +198,14 @@ struct TrialSpec {
   int maxReplans = 100;
   // Strategies beyond the runtime's own (`remote:`), as runtime::makePlanner takes them.
   std::vector<runtime::PlannerMaker> planners;
+  Millis plannerLatencyMs = 0;                          // runtime::RunOptions
+  int predictBudget = 4;                                // runtime::RunOptions
+  const runtime::FailureModel* predictModel = nullptr;  // runtime::RunOptions
+  bool learn = false;                                   // fill TrialRecord::failures
 };
+
+// Adds the failures of `records` to `model` (one trial each).
+void learnFailures(const std::vector<TrialRecord>& records, runtime::FailureModel& model);
 
 // Has the allocator keep freed memory for the next trial instead of handing
 // it back to the system: each trial builds and drops a world of a few hundred
@@ -262,6 +274,9 @@ struct StrategySummary {
   std::optional<double> medianMissionTimeAllS;  // every trial
   double plannerSeconds = 0;
   double wallSeconds = 0;
+  double plannerWaitS = 0;               // mean per trial, simulated
+  runtime::PredictionCounts prediction;  // summed over the trials
+  double predictionHitRate = 0;          // prepared choices used per pick
 };
 
 // Summaries in `strategies` order; records may come in any order.
