@@ -10,7 +10,9 @@ plan imports), and expect.txt in the conformance format:
     args: --planner first      (extra arguments)
     exit: 0 | 1 | nonzero
     events:                    (run mode: every start/success/skip/failure/
-    start m @0                  replan/replan_failed/mission event, in order;
+    start m @0                  replan/replan_failed/planner_wait/mission event,
+                                in order; a replan answered by a choice
+                                prepared ahead ends in `prepared`;
     failure m/drive during      `@SECONDS` also checks the event's time)
     flags: a=true b=false      (final flag values)
     diag: error 7:12 word|alt  (check mode: severity, line:column, a word of
@@ -24,7 +26,8 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CASES = os.path.join(os.path.dirname(HERE), "cases")
-TRACED = {"start", "success", "skip", "failure", "replan", "replan_failed", "mission"}
+TRACED = {"start", "success", "skip", "failure", "replan", "replan_failed", "mission",
+          "planner_wait"}
 
 
 def read_expectation(path):
@@ -60,7 +63,10 @@ def describe(event):
     if kind == "failure":
         return f"failure {event['node']} {event['reason']}"
     if kind == "replan":
-        return f"replan {event['node']} {event['macro']} {event['step']}"
+        prepared = " prepared" if event.get("prepared") else ""
+        return f"replan {event['node']} {event['macro']} {event['step']}{prepared}"
+    if kind == "planner_wait":
+        return f"planner_wait {event['node']} {event['reason']}"
     if kind == "replan_failed":
         return f"replan_failed {event['node']}"
     if kind == "mission":

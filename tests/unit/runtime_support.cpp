@@ -44,6 +44,9 @@ std::string describe(const marie::TraceEvent& e, bool withTime) {
     case EventKind::Flag:
       text = fmt::format("flag {} {} {}", e.flag, e.value, e.by);
       break;
+    case EventKind::PlannerWait:
+      text = fmt::format("planner_wait {} {}", e.node, e.reason);
+      break;
     default:
       text = fmt::format("{} {}", marie::eventName(e.kind), e.node);
       break;
