@@ -1073,7 +1073,8 @@ void Executor::hypothesesFor(std::uint32_t failing, std::vector<std::uint64_t> a
 // for the new ones. Ranked by the model when there is one (how often the
 // failing node failed, with the flags it failed with), else by the plan's
 // structure (deepest first; each failing without a change of flags, then
-// completing, then failing with one literal of its own during broken).
+// completing, then failing with one literal of its own during broken, then
+// completing with a sensor literal of an initial used up).
 void Executor::refreshPreparations() {
   if (!preparer_ || changes_ == changesPrepared_) return;
   changesPrepared_ = changes_;
@@ -1127,6 +1128,24 @@ void Executor::refreshPreparations() {
           std::vector<std::uint64_t> assumed = status_;
           assumed[w] ^= bits & -bits;
           hypothesesFor(x, std::move(assumed), score, hypotheses);
+        }
+      }
+    }
+    // Completing, with a sensor literal of its own initial or of a running
+    // ancestor's no longer holding: the world may use up what let it start
+    // (a fresh map, once planned on).
+    for (std::uint32_t a = x; a != kNone; a = nodes_[a].parent) {
+      CondId initial = irNode(a).initial;
+      for (std::uint32_t w = 0; w < words_; ++w) {
+        for (std::uint64_t bits = mustTrue(initial)[w] | mustFalse(initial)[w]; bits != 0;
+             bits &= bits - 1) {
+          std::uint64_t bit = bits & -bits;
+          auto flag = static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits));
+          if (!program_.flags[flag].sensor) continue;
+          std::vector<std::uint64_t> assumed = status_;
+          assumed[w] ^= bit;
+          std::uint32_t node = replannerAfterSuccess(x, assumed);
+          if (node != kNone) hypotheses.push_back({score, node, std::move(assumed)});
         }
       }
     }

@@ -9,6 +9,9 @@ Usage: python3 tests/suites/planner_latency.py PATH/TO/marie   (from the repo ro
 """
 import json
 import os
+import re
+import select
+import signal
 import subprocess
 import sys
 import tempfile
@@ -103,6 +106,37 @@ def case_learn_round_trip(marie):
                      "--predict-model", os.path.join(tmp, "missing.json"))
         check(result.returncode == 2 and "cannot read the --predict-model" in result.stderr,
               f"a missing model: {result.returncode} {result.stderr}")
+
+
+def case_remote_strategy_works_ahead(marie):
+    # A `marie planner serve` on a free loopback port answers the preparations
+    # of `remote:...+predict` on their own connection; the prepared answer is used.
+    server = subprocess.Popen([marie, "planner", "serve", f"{USED}/case.plan", "--port", "0",
+                               "--planner", "first"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        ready, _, _ = select.select([server.stdout], [], [], 30)
+        found = re.search(r"127\.0\.0\.1:(\d+)", server.stdout.readline() if ready else "")
+        check(found is not None, "planner serve did not start")
+        with tempfile.TemporaryDirectory() as tmp:
+            trace = os.path.join(tmp, "trace.jsonl")
+            result = run(marie, "run", f"{USED}/case.plan", "--world", f"{USED}/case.world",
+                         "--quiet", "--trace", trace, "--planner-latency", "2s", "--planner",
+                         f"remote:127.0.0.1:{found.group(1)}+predict")
+            check(result.returncode == 0, f"exit {result.returncode}: {result.stderr}")
+            with open(trace, encoding="utf-8") as f:
+                replans = [json.loads(l) for l in f if '"replan"' in l]
+        check(len(replans) == 1 and replans[0].get("prepared") is True
+              and replans[0]["step"] == "remote" and replans[0]["t"] == 3.0,
+              f"replans {replans}")
+    finally:
+        if server.poll() is None:
+            server.send_signal(signal.SIGTERM)
+            try:
+                server.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
 
 
 def case_usage_errors(marie):
