@@ -64,7 +64,8 @@ TEST_CASE("a node waits for a slow answer and takes it when it arrives") {
 TEST_CASE("an answer that is no longer allowed when it arrives is chosen again and counted") {
   auto run = runInline(
       R"(
-    flags { blocked, done }
+    flags { done }
+    sensors { blocked }
     operation drive(); operation fix();
     macro fix_free { initial: !blocked; final: done; simple fix() { turn_on: done; } }
     macro fix_blocked { initial: blocked; final: done; simple fix() { turn_on: done; } }
@@ -125,7 +126,8 @@ TEST_CASE("with a budget of one, a learned model prepares the failure that comes
   // The drive fails when `blocked` rises: by the plan's structure alone the
   // first hypothesis is a failure with the flags of now, which never comes.
   const char* plan = R"(
-    flags { blocked, done }
+    flags { done }
+    sensors { blocked }
     operation drive(); operation fix();
     macro fix_it { final: done; simple fix() { turn_on: done; } }
     mission m { final: done; and go { final: done; simple drive() { during: !blocked; } } }
