@@ -927,6 +927,11 @@ nlohmann::ordered_json recordJson(const TrialRecord& r) {
   j["choices"] = std::move(choices);
   j["planner_s"] = r.plannerSeconds;
   j["wall_s"] = r.wallSeconds;
+  // Only where the planner took time or worked ahead: other files stay as they were.
+  if (r.plannerWaitMs > 0 || r.prediction.made > 0) {
+    j["planner_wait_ms"] = r.plannerWaitMs;
+    j["prediction"] = {r.prediction.made, r.prediction.used, r.prediction.discarded};
+  }
   nlohmann::ordered_json macros = nlohmann::ordered_json::object();
   for (const auto& [name, use] : r.macros) macros[name] = {use.inserted, use.useless};
   j["macros"] = std::move(macros);
@@ -1071,6 +1076,19 @@ TrialRecord parseRecord(const nlohmann::json& j, const ExperimentHeader& h, int 
   }
   r.plannerSeconds = secondsField(j, "planner_s", where);
   r.wallSeconds = secondsField(j, "wall_s", where);
+  if (j.contains("planner_wait_ms"))
+    r.plannerWaitMs =
+        integerField(j, "planner_wait_ms", where, 0, r.missionTimeMs, "`mission_time_ms`");
+  if (j.contains("prediction")) {
+    const nlohmann::json& p = j["prediction"];
+    if (!p.is_array() || p.size() != 3)
+      throw wrongType("prediction", where, "an array [made, used, discarded]");
+    r.prediction.made = static_cast<int>(integerIn(p[0], "prediction", where, 0, kMaxInt));
+    r.prediction.used =
+        static_cast<int>(integerIn(p[1], "prediction", where, 0, r.prediction.made));
+    r.prediction.discarded = static_cast<int>(
+        integerIn(p[2], "prediction", where, 0, r.prediction.made - r.prediction.used));
+  }
   if (version >= 2) {
     const nlohmann::json& macros = field(j, "macros", where);
     const char* shape = "an object of macro names and [inserted, useless] pairs";

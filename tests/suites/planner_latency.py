@@ -65,6 +65,23 @@ def case_summary_keys(marie):
     check("planner wait" not in plain, f"a planner wait row without latency:\n{plain}")
 
 
+def case_shards_keep_the_wait(marie):
+    args = ("--trials", "4", "--planner", "first,first+predict", "--planner-latency", "2s")
+    single = summary(marie, USED, *args)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = []
+        for k in (1, 2):
+            files.append(os.path.join(tmp, f"shard{k}.json"))
+            experiment(marie, USED, *args, "--shard", f"{k}/2", "--output", files[-1])
+        result = run(marie, "experiment", "merge", *files, "--format", "json")
+        check(result.returncode == 0, f"merge: {result.stderr}")
+        merged = json.loads(result.stdout)["strategies"]
+    for name in single:
+        for key in ("planner_wait_s", "prediction"):
+            check(merged[name][key] == single[name][key],
+                  f"{name} {key}: merged {merged[name][key]}, single {single[name][key]}")
+
+
 def case_zero_latency_changes_nothing(marie):
     args = ("--trials", "4", "--planner", "marie2001,first", "--seed", "3")
     before = summary(marie, WAIT, *args)
