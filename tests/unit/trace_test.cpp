@@ -40,6 +40,14 @@ std::string libraryJson(const TraceEvent& e) {
       j["step"] = e.step;
       j["strategy"] = e.strategy;
       if (!e.note.empty()) j["note"] = e.note;
+      if (e.prepared) j["prepared"] = true;
+      break;
+    case EventKind::PlannerWait:
+      j["node"] = e.node;
+      j["reason"] = e.reason;
+      j["goals"] = e.goals;
+      if (!e.macro.empty()) j["macro"] = e.macro;
+      j["wait"] = static_cast<double>(e.waitMs) / 1000.0;
       break;
     case EventKind::ReplanFailed:
       j["node"] = e.node;
@@ -82,7 +90,7 @@ TEST_CASE("trace writer: every event kind is written as the JSON library writes 
   std::mt19937 random(7);
   for (int i = 0; i < 20000; ++i) {
     TraceEvent e;
-    e.kind = static_cast<EventKind>(i % 8);
+    e.kind = static_cast<EventKind>(i % 9);
     e.t = i < 12000 ? i * 7 : static_cast<marie::Millis>(random() % 4000000000u) * 1000 + i % 1000;
     e.node = randomText(random);
     e.reason = i % 3 == 0 ? "" : randomText(random);
@@ -98,6 +106,9 @@ TEST_CASE("trace writer: every event kind is written as the JSON library writes 
     e.success = i % 7 == 0;
     for (int f = 0; f < i % 5; ++f) e.flags.emplace_back("f" + std::to_string(f), f % 2 == 0);
     e.replans = i % 11;
+    e.waitMs = i % 3 == 0 ? 0 : static_cast<marie::Millis>(random() % 100000);
+    e.prepared = i % 4 == 1;
+    if (i % 6 == 0) e.macro.clear();
     INFO("event " << i);
     REQUIRE(marie::JsonTraceWriter::toJson(e) == libraryJson(e));
   }
