@@ -133,6 +133,9 @@ class Executor {
   void finish(std::uint32_t n, State state, const char* reason, EventKind kind);
   void propagate(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
+  // The planner's explanation as the names of a replan or replan_failed event.
+  void explainChoice(TraceEvent& event, const PlanExplanation& explanation) const;
+  void explainNoChoice(TraceEvent& event, const NoChoiceExplanation& explanation) const;
 
   // --- status
   void setFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
@@ -705,7 +708,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     for (const Goal& g : request.goals) texts.push_back(literalText(g.flag, g.value));
     return texts;
   };
-  auto replanFailed = [&](const char* why, std::string note = {}) {
+  auto replanFailed = [&](const char* why, std::string note, const auto& explain) {
     if (trace_ == nullptr) return;
     TraceEvent event;
     event.kind = EventKind::ReplanFailed;
@@ -715,10 +718,15 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.goals = goalTexts();
     event.why = why;
     event.note = std::move(note);
+    explain(event);
     trace_->event(event);
   };
   if (nodes_[n].replans >= ir.maxReplans || missionReplans_ >= options_.maxReplans) {
-    replanFailed("budget");
+    bool ofNode = nodes_[n].replans >= ir.maxReplans;
+    replanFailed("budget", {}, [&](TraceEvent& event) {
+      event.budget = ofNode ? "node" : "mission";
+      event.limit = ofNode ? ir.maxReplans : options_.maxReplans;
+    });
     return kNone;
   }
 
@@ -738,7 +746,9 @@ std::uint32_t Executor::replan(std::uint32_t n) {
   plannerSeconds_ +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
   if (!choice) {
-    replanFailed("no_macro", planner_.noteOfNoChoice());
+    replanFailed("no_macro", planner_.noteOfNoChoice(), [&](TraceEvent& event) {
+      if (auto missing = planner_.explainNoChoice(request)) explainNoChoice(event, *missing);
+    });
     return kNone;
   }
   ++nodes_[n].replans;
@@ -755,9 +765,39 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.step = stepName(choice->step);
     event.strategy = choice->strategy.empty() ? strategy_ : choice->strategy;
     event.note = choice->note;
+    explainChoice(event, choice->explanation);
     trace_->event(event);
   }
   return instance;
+}
+
+void Executor::explainChoice(TraceEvent& event, const PlanExplanation& explanation) const {
+  auto macroName = [&](ir::MacroId m) {
+    return std::string(program_.str(program_.macros[m].name));
+  };
+  std::size_t listed = std::min(explanation.candidates.size(), kMostCandidatesListed);
+  for (std::size_t i = 0; i < listed; ++i)
+    event.candidates.push_back(macroName(explanation.candidates[i]));
+  event.moreCandidates = static_cast<int>(explanation.candidates.size() - listed);
+  if (explanation.forLiteral)
+    event.forLiteral = literalText(explanation.forLiteral->flag, explanation.forLiteral->value);
+  if (explanation.from != kNoMacro) event.from = macroName(explanation.from);
+  if (explanation.remoteStep) event.remoteStep = stepName(*explanation.remoteStep);
+}
+
+void Executor::explainNoChoice(TraceEvent& event, const NoChoiceExplanation& explanation) const {
+  auto macroName = [&](ir::MacroId m) {
+    return std::string(program_.str(program_.macros[m].name));
+  };
+  for (const Goal& g : explanation.unachievable)
+    event.unachievable.push_back(literalText(g.flag, g.value));
+  for (const BlockedMacro& blocked : explanation.blocked) {
+    BlockedMacroText text{macroName(blocked.macro), {}};
+    for (const Goal& g : blocked.unmet) text.unmet.push_back(literalText(g.flag, g.value));
+    event.blocked.push_back(std::move(text));
+  }
+  for (ir::MacroId m : explanation.excluded) event.excluded.push_back(macroName(m));
+  for (const Goal& g : explanation.context) event.context.push_back(literalText(g.flag, g.value));
 }
 
 // ---------------------------------------------------------------- the tick

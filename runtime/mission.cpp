@@ -208,9 +208,38 @@ class HostProblem final : public PlanningProblem {
   std::size_t randomIndex(std::size_t n) override {
     return static_cast<std::size_t>(runtime::drawIndex(random_, n));
   }
+  void explain(const std::vector<std::string>& candidates, std::string_view forLiteral) override {
+    explanation_ = {};
+    for (const std::string& name : candidates) {
+      std::optional<ir::MacroId> macro = macroNamed(name);
+      if (!macro)
+        throw std::logic_error("a planner explained its choice with `" + name +
+                               "`, which is not a macro of the program");
+      explanation_.candidates.push_back(*macro);
+    }
+    if (forLiteral.empty()) return;
+    bool negated = forLiteral.starts_with('!');
+    std::string_view flagName = forLiteral.substr(negated ? 1 : 0);
+    for (ir::FlagId f = 0; f < program_.flags.size(); ++f) {
+      if (program_.str(program_.flags[f].name) == flagName) {
+        explanation_.forLiteral = runtime::Goal{f, !negated};
+        return;
+      }
+    }
+    throw std::logic_error("a planner explained its choice with `" + std::string(forLiteral) +
+                           "`, which is not a flag literal of the program");
+  }
+  // What the host said of its choice, if anything.
+  runtime::PlanExplanation& explanation() { return explanation_; }
 
  private:
   std::string_view macroName(ir::MacroId m) const { return program_.str(program_.macros[m].name); }
+  std::optional<ir::MacroId> macroNamed(std::string_view name) const {
+    for (ir::MacroId m = 0; m < program_.macros.size(); ++m) {
+      if (macroName(m) == name) return m;
+    }
+    return std::nullopt;
+  }
 
   const ir::Program& program_;
   const runtime::PlanRequest& request_;
@@ -219,6 +248,7 @@ class HostProblem final : public PlanningProblem {
   std::vector<std::string> usable_;
   std::vector<ir::MacroId> usableIds_;  // parallel to usable_
   std::vector<std::string> achieving_;
+  runtime::PlanExplanation explanation_;
 };
 
 class HostPlanner final : public runtime::Planner {
@@ -238,7 +268,8 @@ class HostPlanner final : public runtime::Planner {
       throw std::logic_error("planner `" + host_->name() + "` chose `" + *chosen +
                              "`, which is not among the macros usable now");
     }
-    return runtime::PlanChoice{*macro, runtime::PlanStep::Host, {}, {}};
+    return runtime::PlanChoice{
+        *macro, runtime::PlanStep::Host, {}, {}, std::move(problem.explanation())};
   }
 
  private:

@@ -251,6 +251,10 @@ class PaperPlanner : public Planner {
     return choosePaper(library_, request, random, random_, usable_);
   }
 
+  std::optional<NoChoiceExplanation> explainNoChoice(const PlanRequest& request) const override {
+    return marie::runtime::explainNoChoice(library_, request);
+  }
+
  private:
   MacroLibrary library_;
   UsableMacros usable_;
@@ -269,12 +273,15 @@ class RegressPlanner : public Planner {
     if (!MacroLibrary::contextHolds(library_.program(), request)) return std::nullopt;
     usable_.update(request.status);
     constexpr int kMaxDepth = 16;
-    std::vector<std::uint8_t> visitedLiteral(library_.program().flags.size() * 2, 0);
+    // By literal: 0 not reached, kGoal a goal, else 1 + the macro whose
+    // unmet precondition it was first found as.
+    constexpr std::uint32_t kGoal = ~std::uint32_t{0};
+    std::vector<std::uint32_t> reachedFrom(library_.program().flags.size() * 2, 0);
     std::vector<bool> visitedMacro(library_.program().macros.size(), false);
     std::vector<Goal> frontier;
     for (const Goal& g : request.goals) {
-      if (!visitedLiteral[literalIndex(g.flag, g.value)]) {
-        visitedLiteral[literalIndex(g.flag, g.value)] = 1;
+      if (reachedFrom[literalIndex(g.flag, g.value)] == 0) {
+        reachedFrom[literalIndex(g.flag, g.value)] = kGoal;
         frontier.push_back(g);
       }
     }
@@ -290,22 +297,33 @@ class RegressPlanner : public Planner {
           candidates.push_back(m);
         } else if (!usable_.preconditionsHold(m)) {
           for (const Goal& g : library_.unmetPreconditions(m, request.status)) {
-            if (!visitedLiteral[literalIndex(g.flag, g.value)]) {
-              visitedLiteral[literalIndex(g.flag, g.value)] = 1;
+            if (reachedFrom[literalIndex(g.flag, g.value)] == 0) {
+              reachedFrom[literalIndex(g.flag, g.value)] = m + 1;
               next.push_back(g);
             }
           }
         }
       }
       if (!candidates.empty()) {
-        return PlanChoice{candidates[drawIndex(random, candidates.size())],
-                          depth == 0 ? PlanStep::Goal : PlanStep::Regression,
-                          {},
-                          {}};
+        ir::MacroId chosen = candidates[drawIndex(random, candidates.size())];
+        PlanChoice choice{chosen, depth == 0 ? PlanStep::Goal : PlanStep::Regression, {}, {}, {}};
+        for (const Goal& g : frontier) {
+          if (!library_.achieves(chosen, g)) continue;
+          choice.explanation.forLiteral = g;
+          std::uint32_t origin = reachedFrom[literalIndex(g.flag, g.value)];
+          if (origin != kGoal) choice.explanation.from = origin - 1;
+          break;
+        }
+        choice.explanation.candidates = std::move(candidates);
+        return choice;
       }
       frontier = std::move(next);
     }
     return choosePaper(library_, request, random, true, usable_);
+  }
+
+  std::optional<NoChoiceExplanation> explainNoChoice(const PlanRequest& request) const override {
+    return marie::runtime::explainNoChoice(library_, request);
   }
 
  private:
@@ -327,9 +345,12 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
   if (!MacroLibrary::contextHolds(library.program(), request)) return std::nullopt;
   usable.update(request.status);
   auto isUsable = [&](ir::MacroId m) { return !request.excluded[m] && usable.contains(m); };
-  auto pick = [&](const std::vector<ir::MacroId>& candidates, PlanStep step) {
+  // The candidates move into the explanation: keeping them costs no copy.
+  auto pick = [&](std::vector<ir::MacroId>& candidates, PlanStep step) {
     std::size_t index = randomChoice ? drawIndex(random, candidates.size()) : 0;
-    return PlanChoice{candidates[index], step, {}, {}};
+    PlanChoice choice{candidates[index], step, {}, {}, {}};
+    choice.explanation.candidates = std::move(candidates);
+    return choice;
   };
   // 1. Allowed macros that achieve a goal: each goal's achievers filtered
   //    (without a branch per macro: which pass is random), then merged in
@@ -352,17 +373,30 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
       candidates.swap(merged);
     }
   }
-  if (!candidates.empty()) return pick(candidates, PlanStep::Goal);
+  if (!candidates.empty()) {
+    PlanChoice choice = pick(candidates, PlanStep::Goal);
+    for (const Goal& goal : request.goals) {
+      if (library.achieves(choice.macro, goal)) {
+        choice.explanation.forLiteral = goal;
+        break;
+      }
+    }
+    return choice;
+  }
 
   // 2. One step of regression: the unmet preconditions of the achieving macros
   //    that are not allowed become the goals.
   std::vector<ir::MacroId> achieving;
   library.achieversOf(request.goals, achieving);
   std::vector<Goal> newGoals;
+  std::vector<ir::MacroId> newGoalFrom;  // parallel: the macro each was first unmet for
   for (ir::MacroId m : achieving) {
     if (request.excluded[m] || usable.preconditionsHold(m)) continue;
     for (const Goal& g : library.unmetPreconditions(m, request.status)) {
-      if (std::find(newGoals.begin(), newGoals.end(), g) == newGoals.end()) newGoals.push_back(g);
+      if (std::find(newGoals.begin(), newGoals.end(), g) == newGoals.end()) {
+        newGoals.push_back(g);
+        newGoalFrom.push_back(m);
+      }
     }
   }
   std::vector<ir::MacroId> regressing;
@@ -370,7 +404,17 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
   for (ir::MacroId m : regressing) {
     if (isUsable(m)) candidates.push_back(m);
   }
-  if (!candidates.empty()) return pick(candidates, PlanStep::Regression);
+  if (!candidates.empty()) {
+    PlanChoice choice = pick(candidates, PlanStep::Regression);
+    for (std::size_t i = 0; i < newGoals.size(); ++i) {
+      if (library.achieves(choice.macro, newGoals[i])) {
+        choice.explanation.forLiteral = newGoals[i];
+        choice.explanation.from = newGoalFrom[i];
+        break;
+      }
+    }
+    return choice;
+  }
 
   // 3. Any allowed macro (the only step that can choose one with an empty final).
   const std::vector<std::uint64_t>& bits = usable.bits();
@@ -382,6 +426,37 @@ std::optional<PlanChoice> choosePaper(const MacroLibrary& library, const PlanReq
   }
   if (!candidates.empty()) return pick(candidates, PlanStep::Random);
   return std::nullopt;
+}
+
+NoChoiceExplanation explainNoChoice(const MacroLibrary& library, const PlanRequest& request,
+                                    std::size_t closest) {
+  const ir::Program& program = library.program();
+  NoChoiceExplanation out;
+  for (ir::FlagId flag = 0; flag < program.flags.size(); ++flag) {
+    for (bool value : {false, true}) {
+      const std::uint64_t* words = value ? request.duringMustTrue : request.duringMustFalse;
+      bool required = ((words[flag / 64] >> (flag % 64)) & 1u) != 0;
+      bool holds = (((request.status[flag / 64] >> (flag % 64)) & 1u) != 0) == value;
+      if (required && !holds) out.context.push_back({flag, value});
+    }
+  }
+  for (const Goal& goal : request.goals) {
+    if (library.achievers(goal).empty()) out.unachievable.push_back(goal);
+  }
+  for (ir::MacroId m : library.achieversOf(request.goals)) {
+    if (request.excluded[m]) {
+      out.excluded.push_back(m);
+    } else if (std::vector<Goal> unmet = library.unmetPreconditions(m, request.status);
+               !unmet.empty()) {
+      out.blocked.push_back({m, std::move(unmet)});
+    }
+  }
+  // Stable: among as many unmet preconditions, library order.
+  std::stable_sort(
+      out.blocked.begin(), out.blocked.end(),
+      [](const BlockedMacro& a, const BlockedMacro& b) { return a.unmet.size() < b.unmet.size(); });
+  if (out.blocked.size() > closest) out.blocked.resize(closest);
+  return out;
 }
 
 std::unique_ptr<Planner> makePlanner(const std::string& name, const ir::Program& program,

@@ -35,11 +35,43 @@ struct PlanRequest {
   std::vector<bool> excluded;  // by MacroId: macros with an instance among the node's ancestors
 };
 
+inline constexpr ir::MacroId kNoMacro = ~ir::MacroId{0};
+
+// Why a macro was chosen, for the trace (docs/runtime.md, "The trace"):
+// ids only, turned into names when a trace is written.
+struct PlanExplanation {
+  // The macros the step chose among, in library order; empty when the
+  // planner said nothing (a host planner, an older planner service).
+  std::vector<ir::MacroId> candidates;
+  // Goal and regression steps: the literal the chosen macro achieves (a
+  // goal, or the unmet precondition a regression pick is for).
+  std::optional<Goal> forLiteral;
+  // Regression: the macro whose unmet precondition `forLiteral` is.
+  ir::MacroId from = kNoMacro;
+  // Remote: the step the server's planner took.
+  std::optional<PlanStep> remoteStep;
+};
+
 struct PlanChoice {
   ir::MacroId macro;
   PlanStep step;
   std::string strategy;  // who chose, when not the planner itself (a remote fallback)
   std::string note;      // why, for the trace
+  PlanExplanation explanation;
+};
+
+// An achiever of a goal that could not be chosen, with what blocked it.
+struct BlockedMacro {
+  ir::MacroId macro;
+  std::vector<Goal> unmet;  // its initial and during literals that do not hold
+};
+
+// What was missing when no macro was found (docs/runtime.md, "The trace").
+struct NoChoiceExplanation {
+  std::vector<Goal> unachievable;     // goals that no macro's final has
+  std::vector<BlockedMacro> blocked;  // the closest achievers: fewest unmet preconditions first
+  std::vector<ir::MacroId> excluded;  // achievers with an instance among the node's ancestors
+  std::vector<Goal> context;          // literals of the node's during that do not hold
 };
 
 class Planner {
@@ -51,6 +83,12 @@ class Planner {
   // After a choose() that found no macro: why, for the trace, when there is
   // more to say than that none was usable (a remote server's failure).
   virtual std::string noteOfNoChoice() const { return {}; }
+  // After a choose() that found no macro, for the trace: what was missing;
+  // nothing when the strategy never chooses (`none`). Asked only when a
+  // trace is written.
+  virtual std::optional<NoChoiceExplanation> explainNoChoice(const PlanRequest&) const {
+    return std::nullopt;
+  }
 };
 
 // The macros of a program with what the strategies ask of them; built once per run.
@@ -85,6 +123,11 @@ class MacroLibrary {
   // not hold.
   std::uint32_t unmetPreconditionCount(ir::MacroId macro, const std::uint64_t* status) const;
   std::uint32_t unmetFinalCount(ir::MacroId macro, const std::uint64_t* status) const;
+  // Its final has the literal.
+  bool achieves(ir::MacroId macro, const Goal& literal) const {
+    const std::uint64_t* words = row(literal.value ? finalTrue_ : finalFalse_, macro);
+    return ((words[literal.flag / 64] >> (literal.flag % 64)) & 1u) != 0;
+  }
 
  private:
   const std::uint64_t* row(const std::vector<std::uint64_t>& rows, ir::MacroId macro) const {
@@ -140,6 +183,13 @@ struct PlannerMaker {
   std::string usage;   // `remote:HOST:PORT`, for the error of an unknown name
   std::function<std::unique_ptr<Planner>(const std::string& argument, const ir::Program&)> make;
 };
+
+// What kept every macro from `request`: the goals no macro achieves, the
+// achievers closest to usable (at most `closest`, fewest unmet
+// preconditions first, then library order), the excluded ones, the unmet
+// literals of the context's during.
+NoChoiceExplanation explainNoChoice(const MacroLibrary& library, const PlanRequest& request,
+                                    std::size_t closest = 3);
 
 // `marie2001`, `first`, `regress`, `none`, or a name of one of `extra`.
 // Throws std::invalid_argument naming the valid strategies for an unknown name.

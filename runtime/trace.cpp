@@ -187,12 +187,42 @@ void JsonTraceWriter::appendJson(std::string& out, const TraceEvent& e) {
       appendField(out, "step", e.step);
       appendField(out, "strategy", e.strategy);
       if (!e.note.empty()) appendField(out, "note", e.note);
+      // The explanation, after the fields of before: without it a line is
+      // what it was.
+      if (!e.candidates.empty()) appendStrings(out, "candidates", e.candidates);
+      if (e.moreCandidates > 0) {
+        appendKey(out, "more");
+        appendInteger(out, e.moreCandidates);
+      }
+      if (!e.forLiteral.empty()) appendField(out, "for", e.forLiteral);
+      if (!e.from.empty()) appendField(out, "from", e.from);
+      if (!e.remoteStep.empty()) appendField(out, "remote_step", e.remoteStep);
       break;
     case EventKind::ReplanFailed:
       appendField(out, "node", e.node);
       appendStrings(out, "goals", e.goals);
       appendField(out, "why", e.why);
       if (!e.note.empty()) appendField(out, "note", e.note);
+      if (!e.budget.empty()) {
+        appendField(out, "budget", e.budget);
+        appendKey(out, "limit");
+        appendInteger(out, e.limit);
+      }
+      if (!e.unachievable.empty()) appendStrings(out, "unachievable", e.unachievable);
+      if (!e.blocked.empty()) {
+        appendKey(out, "blocked");
+        out += '[';
+        for (std::size_t i = 0; i < e.blocked.size(); ++i) {
+          if (i > 0) out += ',';
+          out += "{\"macro\":";
+          appendString(out, e.blocked[i].macro);
+          appendStrings(out, "unmet", e.blocked[i].unmet);
+          out += '}';
+        }
+        out += ']';
+      }
+      if (!e.excluded.empty()) appendStrings(out, "excluded", e.excluded);
+      if (!e.context.empty()) appendStrings(out, "context", e.context);
       break;
     case EventKind::Flag:
       appendField(out, "flag", e.flag);

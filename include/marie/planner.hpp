@@ -37,6 +37,14 @@ class PlanningProblem {
   // A uniform index in [0, n) from the mission's seeded generator, so that a
   // random planner repeats its choices under the same seed.
   virtual std::size_t randomIndex(std::size_t n) = 0;
+  // Optional, before choose() returns: the macros the choice was made
+  // among and the goal literal (`flag` or `!flag`, or empty) it is for, for
+  // the trace's replan event (docs/runtime.md, "The trace"). Names that are
+  // not macros of the program are a programming error, as for choose().
+  virtual void explain(const std::vector<std::string>& candidates, std::string_view forLiteral) {
+    (void)candidates;
+    (void)forLiteral;
+  }
 };
 
 class Planner {

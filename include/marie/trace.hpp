@@ -3,6 +3,7 @@
 // on the thread that ticks the mission.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -26,8 +27,19 @@ enum class EventKind : std::uint8_t {
   Mission
 };
 
+// A replan event lists at most this many candidates (a random step may draw
+// from the whole library).
+inline constexpr std::size_t kMostCandidatesListed = 16;
+
 // The event's name in the JSON-lines trace (`replan_failed`).
 std::string_view eventName(EventKind kind);
+
+// An achiever that could not be inserted, and the literals of its initial
+// and during that did not hold (a replan_failed event's `blocked`).
+struct BlockedMacroText {
+  std::string macro;
+  std::vector<std::string> unmet;
+};
 
 struct TraceEvent {
   EventKind kind = EventKind::Start;
@@ -47,6 +59,27 @@ struct TraceEvent {
   std::vector<std::pair<std::string, bool>> flags;  // Mission: every flag's final value
   int replans = 0;                                  // Mission
   int depth = 0;                                    // tree depth of `node` (for the live view)
+  // Replan, when the planner explains its choice (docs/runtime.md, "The
+  // trace"): the macros it chose among, in library order, at most
+  // kMostCandidatesListed of them, and how many more there were; the goal or
+  // precondition literal the chosen macro is for; for a regression step, the
+  // macro whose precondition that is; for a remote choice, the server's step.
+  std::vector<std::string> candidates;
+  int moreCandidates = 0;
+  std::string forLiteral;
+  std::string from;
+  std::string remoteStep;
+  // ReplanFailed, no_macro: goals no macro achieves, the achievers closest to
+  // usable with what blocked them, the achievers excluded as an ancestor's
+  // instance, the literals of the node's during that do not hold.
+  std::vector<std::string> unachievable;
+  std::vector<BlockedMacroText> blocked;
+  std::vector<std::string> excluded;
+  std::vector<std::string> context;
+  // ReplanFailed, budget: `node` (the node's max_replans) or `mission`
+  // (--max-replans), and its limit.
+  std::string budget;
+  int limit = 0;
 };
 
 class TraceSink {

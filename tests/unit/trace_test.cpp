@@ -40,12 +40,30 @@ std::string libraryJson(const TraceEvent& e) {
       j["step"] = e.step;
       j["strategy"] = e.strategy;
       if (!e.note.empty()) j["note"] = e.note;
+      if (!e.candidates.empty()) j["candidates"] = e.candidates;
+      if (e.moreCandidates > 0) j["more"] = e.moreCandidates;
+      if (!e.forLiteral.empty()) j["for"] = e.forLiteral;
+      if (!e.from.empty()) j["from"] = e.from;
+      if (!e.remoteStep.empty()) j["remote_step"] = e.remoteStep;
       break;
     case EventKind::ReplanFailed:
       j["node"] = e.node;
       j["goals"] = e.goals;
       j["why"] = e.why;
       if (!e.note.empty()) j["note"] = e.note;
+      if (!e.budget.empty()) {
+        j["budget"] = e.budget;
+        j["limit"] = e.limit;
+      }
+      if (!e.unachievable.empty()) j["unachievable"] = e.unachievable;
+      if (!e.blocked.empty()) {
+        nlohmann::ordered_json blocked = nlohmann::ordered_json::array();
+        for (const marie::BlockedMacroText& b : e.blocked)
+          blocked.push_back({{"macro", b.macro}, {"unmet", b.unmet}});
+        j["blocked"] = std::move(blocked);
+      }
+      if (!e.excluded.empty()) j["excluded"] = e.excluded;
+      if (!e.context.empty()) j["context"] = e.context;
       break;
     case EventKind::Flag:
       j["flag"] = e.flag;
@@ -98,6 +116,25 @@ TEST_CASE("trace writer: every event kind is written as the JSON library writes 
     e.success = i % 7 == 0;
     for (int f = 0; f < i % 5; ++f) e.flags.emplace_back("f" + std::to_string(f), f % 2 == 0);
     e.replans = i % 11;
+    // The planner's explanation, each field present or not.
+    auto someTexts = [&](int most) {
+      std::vector<std::string> texts;
+      for (int k = static_cast<int>(random() % static_cast<unsigned>(most + 1)); k > 0; --k)
+        texts.push_back(randomText(random));
+      return texts;
+    };
+    e.candidates = someTexts(3);
+    e.moreCandidates = i % 3 == 0 ? static_cast<int>(random() % 100000) : 0;
+    e.forLiteral = i % 4 == 0 ? "" : randomText(random);
+    e.from = i % 3 == 1 ? "" : randomText(random);
+    e.remoteStep = i % 5 < 3 ? "" : randomText(random);
+    e.unachievable = someTexts(2);
+    for (int b = static_cast<int>(random() % 3); b > 0; --b)
+      e.blocked.push_back({randomText(random), someTexts(3)});
+    e.excluded = someTexts(2);
+    e.context = someTexts(2);
+    e.budget = i % 2 == 0 ? "" : randomText(random);
+    e.limit = static_cast<int>(random() % 1000);
     INFO("event " << i);
     REQUIRE(marie::JsonTraceWriter::toJson(e) == libraryJson(e));
   }
