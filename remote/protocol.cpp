@@ -272,9 +272,40 @@ std::string RequestAnswerer::answer(std::string_view line, runtime::Random& rand
     return errorAnswer("the planner `" + planner_.name() + "` failed: " + escapeText(e.what()));
   }
   Json answer = {{"version", kProtocolVersion}, {"macro", nullptr}};
+  auto macroName = [&](ir::MacroId m) { return program_.str(program_.macros[m].name); };
+  auto literals = [&](const std::vector<runtime::Goal>& goals) {
+    Json list = Json::array();
+    for (const runtime::Goal& g : goals) list.push_back(literal(program_, g.flag, g.value));
+    return list;
+  };
   if (choice) {
-    answer["macro"] = program_.str(program_.macros[choice->macro].name);
+    answer["macro"] = macroName(choice->macro);
     answer["step"] = runtime::stepName(choice->step);
+    // The explanation (docs/runtime.md, "The planner service"): fields an
+    // older client does not read.
+    const runtime::PlanExplanation& why = choice->explanation;
+    if (!why.candidates.empty()) {
+      Json candidates = Json::array();
+      for (ir::MacroId m : why.candidates) candidates.push_back(macroName(m));
+      answer["candidates"] = std::move(candidates);
+    }
+    if (why.forLiteral)
+      answer["for"] = literal(program_, why.forLiteral->flag, why.forLiteral->value);
+    if (why.from != runtime::kNoMacro) answer["from"] = macroName(why.from);
+  } else if (std::optional<runtime::NoChoiceExplanation> missing = planner_.explainNoChoice(plan)) {
+    if (!missing->unachievable.empty()) answer["unachievable"] = literals(missing->unachievable);
+    if (!missing->blocked.empty()) {
+      Json blocked = Json::array();
+      for (const runtime::BlockedMacro& b : missing->blocked)
+        blocked.push_back({{"macro", macroName(b.macro)}, {"unmet", literals(b.unmet)}});
+      answer["blocked"] = std::move(blocked);
+    }
+    if (!missing->excluded.empty()) {
+      Json excluded = Json::array();
+      for (ir::MacroId m : missing->excluded) excluded.push_back(macroName(m));
+      answer["excluded"] = std::move(excluded);
+    }
+    if (!missing->context.empty()) answer["context"] = literals(missing->context);
   }
   return answer.dump();
 }

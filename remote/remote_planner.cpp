@@ -135,7 +135,16 @@ class RemotePlanner : public runtime::Planner {
     }
     if (std::string why = whyNotUsable(*answer.macro, request); !why.empty())
       return fallBack(request, random, why);
-    return runtime::PlanChoice{macros_.at(*answer.macro), runtime::PlanStep::Remote, {}, {}};
+    runtime::PlanChoice choice{macros_.at(*answer.macro), runtime::PlanStep::Remote, {}, {}, {}};
+    choice.explanation = explanationOf(answer.fields);
+    return choice;
+  }
+
+  // What the server chose and it found missing are facts of the plan and
+  // the state: the local library says the same.
+  std::optional<runtime::NoChoiceExplanation> explainNoChoice(
+      const runtime::PlanRequest& request) const override {
+    return runtime::explainNoChoice(library_, request);
   }
 
  private:
@@ -144,11 +153,50 @@ class RemotePlanner : public runtime::Planner {
   struct Answer {
     std::optional<std::string> macro;
     std::string why;
+    wire::Json fields;  // the whole answer, for its explanation
   };
+
+  // The explanation an answer carries, as far as it names macros and flags
+  // of the plan: an older server sends none, and what this plan does not
+  // have is left out rather than trusted.
+  runtime::PlanExplanation explanationOf(const wire::Json& answer) const {
+    runtime::PlanExplanation out;
+    const ir::Program& program = library_.program();
+    auto macroOf = [&](const wire::Json& name) -> std::optional<ir::MacroId> {
+      if (!name.is_string()) return std::nullopt;
+      auto found = macros_.find(name.get_ref<const std::string&>());
+      if (found == macros_.end()) return std::nullopt;
+      return found->second;
+    };
+    if (auto list = answer.find("candidates"); list != answer.end() && list->is_array()) {
+      for (const wire::Json& name : *list) {
+        if (auto m = macroOf(name)) out.candidates.push_back(*m);
+      }
+    }
+    if (auto text = answer.find("for"); text != answer.end() && text->is_string()) {
+      std::string_view literal = text->get_ref<const std::string&>();
+      bool negated = literal.starts_with('!');
+      if (negated) literal.remove_prefix(1);
+      for (ir::FlagId f = 0; f < program.flags.size(); ++f) {
+        if (program.str(program.flags[f].name) == literal)
+          out.forLiteral = runtime::Goal{f, !negated};
+      }
+    }
+    if (auto name = answer.find("from"); name != answer.end()) {
+      if (auto m = macroOf(*name)) out.from = *m;
+    }
+    if (auto step = answer.find("step"); step != answer.end() && step->is_string()) {
+      for (runtime::PlanStep known :
+           {runtime::PlanStep::Goal, runtime::PlanStep::Regression, runtime::PlanStep::Random}) {
+        if (step->get_ref<const std::string&>() == runtime::stepName(known)) out.remoteStep = known;
+      }
+    }
+    return out;
+  }
 
   static Answer read(const std::string& line) {
     auto outOfProtocol = [&](const std::string& what) {
-      return Answer{std::nullopt, "answered with " + what + ": `" + escapeText(line, 80) + "`"};
+      return Answer{std::nullopt, "answered with " + what + ": `" + escapeText(line, 80) + "`", {}};
     };
     std::string why;
     std::optional<wire::Json> answer = wire::parseLine(line, why);
@@ -156,14 +204,14 @@ class RemotePlanner : public runtime::Planner {
     if (!answer->is_object()) return outOfProtocol("a line that is not a JSON object");
     if (auto error = answer->find("error"); error != answer->end()) {
       std::string text = error->is_string() ? error->get<std::string>() : error->dump();
-      return {std::nullopt, "answered with an error: " + escapeText(text)};
+      return {std::nullopt, "answered with an error: " + escapeText(text), {}};
     }
     auto macro = answer->find("macro");
     if (macro != answer->end() && macro->is_null()) return {};
     if (macro == answer->end() || !macro->is_string()) {
       return outOfProtocol("no macro name");
     }
-    return {macro->get<std::string>(), {}};
+    return {macro->get<std::string>(), {}, std::move(*answer)};
   }
 
   // Empty when the server's macro is one a local strategy could choose: it

@@ -12,7 +12,9 @@ Client side: `marie run --planner remote:HOST:PORT` against a fake server
 written here, whose answers name an unknown macro, a macro that is not allowed
 now, a name that is not UTF-8, or an error: every run ends with a `mission`
 event and a valid trace, the note says what the server did, and the local
-fallback makes the mission succeed as the local planner does."""
+fallback makes the mission succeed as the local planner does. The answers
+carry the planner's explanation to the client's trace; an answer without one
+(an older server) still works."""
 import json
 import os
 import random
@@ -198,6 +200,24 @@ def version_checks(port, proc):
     check("a request of version 1, as clients send it, is answered", answered(ask(port)))
 
 
+def explanation_checks(port, proc):
+    reply = ask(port)
+    check("an answer names the candidates and the goal the macro is for",
+          answered(reply) and reply.get("candidates") == ["replan_route"]
+          and reply.get("for") == "route_planned" and "from" not in reply, repr(reply))
+    reply = ask(port, b'{"version":1,"status":["localized","route_planned"],"goals":["delivered"]}\n')
+    check("a regression answer names the precondition and whose it is",
+          isinstance(reply, dict) and reply.get("macro") == "drive_rest"
+          and reply.get("step") == "regression" and reply.get("candidates") == ["drive_rest"]
+          and reply.get("for") == "at_room" and reply.get("from") == "hand_over_parcel",
+          repr(reply))
+    reply = ask(port, b'{"version":1,"status":[],"goals":["delivered"]}\n')
+    check("an answer without a macro says what blocked the achievers",
+          reply == {"version": 1, "macro": None,
+                    "blocked": [{"macro": "hand_over_parcel", "unmet": ["at_room"]}]},
+          repr(reply))
+
+
 def open_mute_client(port, requests):
     """A client that sends many requests and never reads an answer."""
     sock = socket.create_connection(("127.0.0.1", port), timeout=5)
@@ -282,6 +302,7 @@ def server_checks():
     with_server("garbage", garbage_checks)
     with_server("an over-long line", long_line_checks)
     with_server("protocol versions", version_checks)
+    with_server("explanations", explanation_checks)
     with_server("slow clients", slow_client_checks)
     with_server("500 clients", many_client_checks)
 
@@ -434,6 +455,38 @@ def client_checks(tmp):
           proc.returncode == 1 and failed != [] and failed[0].get("note") ==
           f"{strategy} answered with an error: out of service; marie2001 found no macro either",
           repr(failed[:1]))
+
+    # The explanation reaches the trace through the client; an answer of an
+    # older server, without one, still works and gives a replan without it.
+    def remote_replans(strategy, name):
+        trace = os.path.join(tmp, name)
+        proc = subprocess.run([marie, "run", plan, "--world", world, "--planner", strategy,
+                               "--trace", trace, "--quiet"], capture_output=True, timeout=60)
+        events = [json.loads(line) for line in open(trace, encoding="utf-8")]
+        return proc, [e for e in events if e["event"] == "replan"]
+
+    def explained_run(port, proc):
+        run, replans = remote_replans(f"remote:127.0.0.1:{port}", "explained.jsonl")
+        check("a remote run's replan events carry the server's explanation",
+              run.returncode == 0 and replans != []
+              and all(e["step"] == "remote" and e.get("candidates") and e.get("remote_step")
+                      for e in replans)
+              and replans[0].get("candidates") == ["replan_route"]
+              and replans[0].get("remote_step") == "random"
+              and replans[1].get("for") == "at_room"
+              and replans[1].get("from") == "hand_over_parcel"
+              and replans[1].get("remote_step") == "regression", repr(replans[:2]))
+    with_server("a client run with explanations", explained_run)
+
+    server = FakeServer(b'{"version":1,"macro":"replan_route","step":"goal"}')
+    try:
+        run, replans = remote_replans(f"remote:127.0.0.1:{server.port}", "older.jsonl")
+    finally:
+        server.close()
+    check("an older server's answer, without an explanation, still gives a replan",
+          run.returncode == 0 and replans != [] and replans[0]["step"] == "remote"
+          and "candidates" not in replans[0] and replans[0].get("remote_step") == "goal",
+          repr(replans[:1]))
 
     for port in ["99999", "0", "http", "-1", ""]:
         proc = subprocess.run([marie, "run", plan, "--world", world,

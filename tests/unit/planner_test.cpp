@@ -236,7 +236,7 @@ class FixedPlanner : public runtime::Planner {
   std::string name() const override { return "fixed"; }
   std::optional<runtime::PlanChoice> choose(const PlanRequest&, runtime::Random&) override {
     if (!macro_) throw std::runtime_error("out of \x1b[31mideas\xff");
-    return runtime::PlanChoice{*macro_, PlanStep::Goal, {}, {}};
+    return runtime::PlanChoice{*macro_, PlanStep::Goal, {}, {}, {}};
   }
 
  private:
@@ -284,8 +284,9 @@ TEST_CASE("the server answers a malformed request with an error in its own words
   auto answer = [&](const std::string& line) {
     return remote::answerRequest(f.program, *first, random, line);
   };
-  CHECK(answer(R"({"version":1,"status":["have_map"],"goals":["path_found"]})") ==
-        R"({"macro":"find_path","step":"goal","version":1})");
+  CHECK(
+      answer(R"({"version":1,"status":["have_map"],"goals":["path_found"]})") ==
+      R"({"candidates":["find_path"],"for":"path_found","macro":"find_path","step":"goal","version":1})");
   for (const auto& [line, expected] : std::vector<std::pair<std::string, std::string>>{
            {"{\"version\":1,\"status\":[\"\xff\"],\"goals\":[]}", "not valid UTF-8"},
            {"{\"version\":1", "is not JSON (at byte"},
@@ -452,7 +453,9 @@ struct ReferencePlanner {
                                             bool randomChoice) const {
     auto pick = [&](const std::vector<ir::MacroId>& c, PlanStep step) {
       std::size_t i = randomChoice ? runtime::drawIndex(random, c.size()) : 0;
-      return runtime::PlanChoice{c[i], step, {}, {}};
+      runtime::PlanChoice choice{c[i], step, {}, {}, {}};
+      choice.explanation.candidates = c;
+      return choice;
     };
     const auto macros = static_cast<ir::MacroId>(program.macros.size());
     std::vector<ir::MacroId> candidates;
@@ -538,6 +541,7 @@ TEST_CASE("planner: one planner over a run of statuses chooses as the plain algo
       if (got) {
         CHECK(got->macro == want->macro);
         CHECK(got->step == want->step);
+        CHECK(got->explanation.candidates == want->explanation.candidates);
       }
     }
   }
