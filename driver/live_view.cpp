@@ -20,7 +20,70 @@ std::string joined(const std::vector<std::string>& items) {
   return out;
 }
 
+// `a, b, c`, at most five names, then how many more.
+std::string someNames(const std::vector<std::string>& names, int more) {
+  constexpr std::size_t kShown = 5;
+  std::string out;
+  for (std::size_t i = 0; i < names.size() && i < kShown; ++i)
+    out += (out.empty() ? "" : ", ") + names[i];
+  auto hidden = static_cast<int>(names.size() > kShown ? names.size() - kShown : 0) + more;
+  if (hidden > 0) out += fmt::format(" and {} more", hidden);
+  return out;
+}
+
+// The random step chose among every usable macro, the others among candidates.
+std::string choiceAmong(const marie::TraceEvent& e, bool random) {
+  auto count = static_cast<int>(e.candidates.size()) + e.moreCandidates;
+  std::string_view what = random ? "usable macro" : "candidate";
+  if (count == 1) return fmt::format("the only {}", what);
+  std::string_view how = e.strategy == "first" ? "the first of" : "drawn from";
+  return fmt::format("{} {} {}s: {}", how, count, what, someNames(e.candidates, e.moreCandidates));
+}
+
 }  // namespace
+
+std::string LiveView::reason(const marie::TraceEvent& e) {
+  using marie::EventKind;
+  if (e.kind == EventKind::ReplanFailed) {
+    if (e.why == "budget") {
+      return e.budget == "mission"
+                 ? fmt::format("{}: the mission's replan budget ({}) is used up", e.node, e.limit)
+                 : fmt::format("{}: the node's replan budget ({}) is used up", e.node, e.limit);
+    }
+    std::vector<std::string> parts;
+    if (!e.context.empty())
+      parts.push_back(fmt::format("the node's during needs {}", joined(e.context)));
+    if (!e.unachievable.empty())
+      parts.push_back(fmt::format("no macro achieves {}", joined(e.unachievable)));
+    for (const marie::BlockedMacroText& blocked : e.blocked)
+      parts.push_back(fmt::format("{} needs {}", blocked.macro, joined(blocked.unmet)));
+    if (!e.excluded.empty())
+      parts.push_back(fmt::format("{} already run{} above", joined(e.excluded),
+                                  e.excluded.size() == 1 ? "s" : ""));
+    if (parts.empty()) return fmt::format("{}: no macro (the planner said no more)", e.node);
+    std::string out = e.node + ": no macro: ";
+    for (std::size_t i = 0; i < parts.size(); ++i) out += (i > 0 ? "; " : "") + parts[i];
+    return out;
+  }
+  if (e.candidates.empty()) {
+    return fmt::format("{}: inserted {} ({} step; the planner gave no reason)", e.node, e.macro,
+                       e.step);
+  }
+  std::string step = e.remoteStep.empty() ? e.step : e.remoteStep;
+  std::string why;
+  if (step == "goal") {
+    why = "goal " + e.forLiteral;
+  } else if (step == "regression") {
+    why = "precondition " + e.forLiteral + (e.from.empty() ? "" : " of " + e.from);
+  } else if (step == "random") {
+    why = "random: no usable macro achieves a goal or an unmet precondition";
+  } else {
+    why = step + " step";
+  }
+  if (!e.remoteStep.empty()) why = "remote: " + why;
+  return fmt::format("{}: inserted {} ({}; {})", e.node, e.macro, why,
+                     choiceAmong(e, step == "random"));
+}
 
 void LiveView::event(const marie::TraceEvent& e) {
   if (error_ != 0) return;
@@ -76,6 +139,13 @@ void LiveView::event(const marie::TraceEvent& e) {
                          e.reason.empty() ? "" : fmt::format(" ({})", e.reason));
       break;
     }
+  }
+  if (explain_ && (e.kind == EventKind::Replan || e.kind == EventKind::ReplanFailed)) {
+    line += '\n';
+    line.append(10, ' ');
+    line += indent;
+    line += "  ";
+    line += paint("2", "why: " + reason(e));
   }
   line += '\n';
   errno = 0;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdio>
+#include <string>
 
 #include "runtime/trace.hpp"
 
@@ -12,8 +13,15 @@ namespace marie::driver {
 // through failed(), for the run to end (docs/runtime.md, "Outputs").
 class LiveView : public marie::TraceSink {
  public:
-  LiveView(std::FILE* out, bool colour) : out_(out), colour_(colour) {}
+  // With `explain`, each replan and replan_failed line is followed by the
+  // planner's reason (`marie run --explain`).
+  LiveView(std::FILE* out, bool colour, bool explain = false)
+      : out_(out), colour_(colour), explain_(explain) {}
   void event(const marie::TraceEvent& event) override;
+
+  // One line saying why the planner chose what a replan event shows, or
+  // what a replan_failed event found missing.
+  static std::string reason(const marie::TraceEvent& event);
 
   // Whether a write failed; error() is its errno value.
   bool failed() const { return error_ != 0; }
@@ -22,6 +30,7 @@ class LiveView : public marie::TraceSink {
  private:
   std::FILE* out_;
   bool colour_;
+  bool explain_;
   int error_ = 0;
 };
 

@@ -37,6 +37,7 @@ struct RunCommandOptions {
   std::string svgPath;
   bool realtime = false;
   bool quiet = false;
+  bool explain = false;
   double worldTimeoutSeconds = 10;
   bool worldTimeoutGiven = false;     // then it bounds the wait for `hello` too
   std::string monitorAddress;         // --monitor [HOST:]PORT
@@ -109,7 +110,7 @@ class RunOutputs {
     }
     if (!o_.svgPath.empty()) sinks_.add(drawing_.sink());
     if (!o_.quiet && o_.tracePath != "-") {
-      live_ = std::make_unique<LiveView>(stdout, colourStdout());
+      live_ = std::make_unique<LiveView>(stdout, colourStdout(), o_.explain);
       sinks_.add(live_.get());
     }
     if (traceWriter_ || live_) sinks_.add(&stopWhenBlind_);
@@ -361,6 +362,10 @@ CommandRun setupRun(CLI::App& command) {
                                   ->check(secondsValue(kMaxWorldTimeoutSeconds));
   command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
   command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
+  command.add_flag("--explain", options->explain,
+                   "Under each planner line of the live view, one line of why: the candidates "
+                   "it chose among and the goal or precondition the macro is for, or what was "
+                   "missing (the trace's replan fields, docs/runtime.md)");
   command
       .add_option("--monitor", options->monitorAddress,
                   "Serve a live page of the run on [HOST:]PORT (loopback unless HOST is given; "

@@ -3,6 +3,8 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(marie_tests ${unit_sources})
+# The live view's reason lines (`marie run --explain`) are checked line by line.
+target_sources(marie_tests PRIVATE ${CMAKE_SOURCE_DIR}/driver/live_view.cpp)
 target_link_libraries(marie_tests PRIVATE marie_study marie_worlds marie_remote marie_lsp marie_monitor doctest::doctest
                                           nlohmann_json::nlohmann_json)
 target_compile_definitions(marie_tests PRIVATE

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """End-to-end checks of `marie run`: Ctrl-C leaves a complete trace and exits
 130; the same inputs give the same trace byte for byte; exit statuses; the
-`remote:HOST:PORT` strategy against a `marie planner serve` on loopback."""
+live view's reasons with --explain; the `remote:HOST:PORT` strategy against a `marie planner serve` on loopback."""
 import json
 import os
 import re
@@ -90,6 +90,26 @@ with tempfile.TemporaryDirectory() as tmp:
     check("the live view shows the planner stepping in",
           proc.returncode == 0 and "planner inserts" in proc.stdout and "\x1b[" not in proc.stdout,
           proc.stdout[-300:])
+
+    # --explain: under each planner line, the reason the trace's explanation gives.
+    path = os.path.join(tmp, "explained.jsonl")
+    proc = subprocess.run([marie, "run", plan, "--world", world, "--explain", "--trace", path],
+                          capture_output=True, text=True, timeout=60)
+    lines = proc.stdout.splitlines()
+    reasons = [lines[i + 1].strip() for i, line in enumerate(lines[:-1]) if "planner inserts" in line]
+    replans = [e for e in read_trace(path) if e["event"] == "replan"] if os.path.exists(path) else []
+    check("--explain puts one reason under each planner line, as the trace explains it",
+          proc.returncode == 0 and replans != [] and len(reasons) == len(replans)
+          and all(r.startswith(f"why: {e['node']}: inserted {e['macro']} (") for r, e in zip(reasons, replans))
+          and reasons[0] == "why: deliver: inserted replan_route (random: no usable macro achieves a "
+                            "goal or an unmet precondition; the only usable macro)"
+          and "why: deliver: inserted drive_rest (precondition at_room of hand_over_parcel; "
+              "the only candidate)" in reasons,
+          "\n".join(lines[-30:]))
+    proc = subprocess.run([marie, "run", plan, "--world", world], capture_output=True, text=True, timeout=60)
+    check("without --explain the live view has no reasons", "why:" not in proc.stdout, proc.stdout[-300:])
+    proc = subprocess.run([marie, "run", "--help"], capture_output=True, text=True, timeout=60)
+    check("run --help documents --explain", "--explain" in proc.stdout, proc.stdout[-300:])
 
     # The remote planner: a server on a free loopback port answers every replan
     # of a run and of an experiment's trials (docs/runtime.md, "remote").
