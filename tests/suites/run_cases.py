@@ -12,6 +12,9 @@ plan imports), and expect.txt in the conformance format:
     events:                    (run mode: every start/success/skip/failure/
     start m @0                  replan/replan_failed/mission event, in order;
     failure m/drive during      `@SECONDS` also checks the event's time)
+                               a replan or replan_failed line may end with
+                               KEY=VALUE words, each checked against the event:
+                               a list as a,b (blocked: macro:lit+lit), - absent
     flags: a=true b=false      (final flag values)
     diag: error 7:12 word|alt  (check mode: severity, line:column, a word of
                                 the message; line or column may be *)
@@ -68,6 +71,28 @@ def describe(event):
     return f"{kind} {event['node']}"
 
 
+def field_text(value):
+    """An event's key as a case writes it: lists joined by commas, a blocked
+    macro as macro:lit+lit, - when absent."""
+    if value is None:
+        return "-"
+    if isinstance(value, list):
+        return ",".join(f"{v['macro']}:{'+'.join(v['unmet'])}" if isinstance(v, dict) else str(v)
+                        for v in value)
+    return str(value)
+
+
+def fields_match(event, words):
+    """The KEY=VALUE words of an expected line that the event does not match."""
+    wrong = []
+    for word in words:
+        key, _, value = word.partition("=")
+        got = field_text(event.get(key))
+        if got != value:
+            wrong.append(f"{key}={got}")
+    return wrong
+
+
 def exit_matches(want, got):
     return got != 0 if want == "nonzero" else got == int(want)
 
@@ -115,6 +140,13 @@ def check_case(marie, case):
             got = describe(shown[i]) if i < len(shown) else "(end of trace)"
             expected = want["events"][i] if i < len(want["events"]) else "(end of expectation)"
             text, _, at = expected.partition(" @")
+            words = text.split()
+            fields = [w for w in words if "=" in w]
+            text = " ".join(w for w in words if "=" not in w)
+            wrong = fields_match(shown[i], fields) if i < len(shown) else []
+            if wrong:
+                problems.append(f"event {i + 1}: got {' '.join(wrong)}, expected `{expected}`")
+                break
             if got != text or (at and abs(shown[i]["t"] - float(at)) > 1e-9):
                 when = f" @{shown[i]['t']}" if i < len(shown) else ""
                 problems.append(f"event {i + 1}: got `{got}{when}`, expected `{expected}`")
