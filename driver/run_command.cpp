@@ -363,9 +363,9 @@ CommandRun setupRun(CLI::App& command) {
   command.add_flag("--realtime", options->realtime, "Pace the ticks by the wall clock");
   command.add_flag("-q,--quiet", options->quiet, "No live view of the tree");
   command.add_flag("--explain", options->explain,
-                   "Under each planner line of the live view, one line of why: the candidates "
-                   "it chose among and the goal or precondition the macro is for, or what was "
-                   "missing (the trace's replan fields, docs/runtime.md)");
+                   "Under each planner line of the live view, a line of why: the candidates, "
+                   "the goal or precondition the macro is for, or what was missing "
+                   "(docs/runtime.md, \"The trace\")");
   command
       .add_option("--monitor", options->monitorAddress,
                   "Serve a live page of the run on [HOST:]PORT (loopback unless HOST is given; "
