@@ -106,8 +106,12 @@ with tempfile.TemporaryDirectory() as tmp:
           and "why: deliver: inserted drive_rest (precondition at_room of hand_over_parcel; "
               "the only candidate)" in reasons,
           "\n".join(lines[-30:]))
-    proc = subprocess.run([marie, "run", plan, "--world", world], capture_output=True, text=True, timeout=60)
-    check("without --explain the live view has no reasons", "why:" not in proc.stdout, proc.stdout[-300:])
+    plain = subprocess.run([marie, "run", plan, "--world", world], capture_output=True, text=True,
+                           timeout=60)
+    check("without --explain the same live view has no reasons",
+          "why:" not in plain.stdout and reasons != []
+          and [l for l in lines if not l.lstrip().startswith("why: ")] == plain.stdout.splitlines(),
+          plain.stdout[-300:])
     proc = subprocess.run([marie, "run", "--help"], capture_output=True, text=True, timeout=60)
     check("run --help documents --explain", "--explain" in proc.stdout, proc.stdout[-300:])
 
