@@ -186,6 +186,9 @@ class Executor {
   std::uint32_t replannerAfterSuccess(std::uint32_t done, std::vector<std::uint64_t>& assumed);
   void applyTurns(std::uint32_t n, std::vector<std::uint64_t>& status) const;
   bool holdsIn(CondId c, const std::vector<std::uint64_t>& status) const;
+  // The planner's explanation as the names of a replan or replan_failed event.
+  void explainChoice(TraceEvent& event, const PlanExplanation& explanation) const;
+  void explainNoChoice(TraceEvent& event, const NoChoiceExplanation& explanation) const;
 
   // --- status
   void setFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
@@ -846,7 +849,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     for (const Goal& g : request.goals) texts.push_back(literalText(g.flag, g.value));
     return texts;
   };
-  auto replanFailed = [&](const char* why, std::string note = {}) {
+  auto replanFailed = [&](const char* why, std::string note, const auto& explain) {
     if (trace_ == nullptr) return;
     TraceEvent event;
     event.kind = EventKind::ReplanFailed;
@@ -856,6 +859,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.goals = goalTexts();
     event.why = why;
     event.note = std::move(note);
+    explain(event);
     trace_->event(event);
   };
   if (replanOffAt(n)) {
@@ -866,7 +870,11 @@ std::uint32_t Executor::replan(std::uint32_t n) {
   if (arrived_ && arrived_->node == n) arrived.swap(arrived_);
   if (nodes_[n].replans >= ir.maxReplans || missionReplans_ >= options_.maxReplans) {
     if (arrived && arrived->prepared) ++prediction_.discarded;
-    replanFailed("budget");
+    bool ofNode = nodes_[n].replans >= ir.maxReplans;
+    replanFailed("budget", {}, [&](TraceEvent& event) {
+      event.budget = ofNode ? "node" : "mission";
+      event.limit = ofNode ? ir.maxReplans : options_.maxReplans;
+    });
     return kNone;
   }
 
@@ -915,7 +923,9 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     }
   }
   if (!choice) {
-    replanFailed("no_macro", std::move(note));
+    replanFailed("no_macro", std::move(note), [&](TraceEvent& event) {
+      if (auto missing = planner_.explainNoChoice(request)) explainNoChoice(event, *missing);
+    });
     return kNone;
   }
   ++nodes_[n].replans;
@@ -933,6 +943,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     event.strategy = choice->strategy.empty() ? strategy_ : choice->strategy;
     event.note = choice->note;
     event.prepared = prepared;
+    explainChoice(event, choice->explanation);
     trace_->event(event);
   }
   return instance;
@@ -1221,6 +1232,35 @@ void Executor::refreshPreparations() {
                      preparer_->submit(std::move(owned), seed)});
     ++prediction_.made;
   }
+}
+
+void Executor::explainChoice(TraceEvent& event, const PlanExplanation& explanation) const {
+  auto macroName = [&](ir::MacroId m) {
+    return std::string(program_.str(program_.macros[m].name));
+  };
+  std::size_t listed = std::min(explanation.candidates.size(), kMostCandidatesListed);
+  for (std::size_t i = 0; i < listed; ++i)
+    event.candidates.push_back(macroName(explanation.candidates[i]));
+  event.moreCandidates = static_cast<int>(explanation.candidates.size() - listed);
+  if (explanation.forLiteral)
+    event.forLiteral = literalText(explanation.forLiteral->flag, explanation.forLiteral->value);
+  if (explanation.from != kNoMacro) event.from = macroName(explanation.from);
+  if (explanation.remoteStep) event.remoteStep = stepName(*explanation.remoteStep);
+}
+
+void Executor::explainNoChoice(TraceEvent& event, const NoChoiceExplanation& explanation) const {
+  auto macroName = [&](ir::MacroId m) {
+    return std::string(program_.str(program_.macros[m].name));
+  };
+  for (const Goal& g : explanation.unachievable)
+    event.unachievable.push_back(literalText(g.flag, g.value));
+  for (const BlockedMacro& blocked : explanation.blocked) {
+    BlockedMacroText text{macroName(blocked.macro), {}};
+    for (const Goal& g : blocked.unmet) text.unmet.push_back(literalText(g.flag, g.value));
+    event.blocked.push_back(std::move(text));
+  }
+  for (ir::MacroId m : explanation.excluded) event.excluded.push_back(macroName(m));
+  for (const Goal& g : explanation.context) event.context.push_back(literalText(g.flag, g.value));
 }
 
 // ---------------------------------------------------------------- the tick

@@ -41,6 +41,11 @@ std::string libraryJson(const TraceEvent& e) {
       j["strategy"] = e.strategy;
       if (!e.note.empty()) j["note"] = e.note;
       if (e.prepared) j["prepared"] = true;
+      if (!e.candidates.empty()) j["candidates"] = e.candidates;
+      if (e.moreCandidates > 0) j["more"] = e.moreCandidates;
+      if (!e.forLiteral.empty()) j["for"] = e.forLiteral;
+      if (!e.from.empty()) j["from"] = e.from;
+      if (!e.remoteStep.empty()) j["remote_step"] = e.remoteStep;
       break;
     case EventKind::PlannerWait:
       j["node"] = e.node;
@@ -54,6 +59,19 @@ std::string libraryJson(const TraceEvent& e) {
       j["goals"] = e.goals;
       j["why"] = e.why;
       if (!e.note.empty()) j["note"] = e.note;
+      if (!e.budget.empty()) {
+        j["budget"] = e.budget;
+        j["limit"] = e.limit;
+      }
+      if (!e.unachievable.empty()) j["unachievable"] = e.unachievable;
+      if (!e.blocked.empty()) {
+        nlohmann::ordered_json blocked = nlohmann::ordered_json::array();
+        for (const marie::BlockedMacroText& b : e.blocked)
+          blocked.push_back({{"macro", b.macro}, {"unmet", b.unmet}});
+        j["blocked"] = std::move(blocked);
+      }
+      if (!e.excluded.empty()) j["excluded"] = e.excluded;
+      if (!e.context.empty()) j["context"] = e.context;
       break;
     case EventKind::Flag:
       j["flag"] = e.flag;
@@ -109,6 +127,25 @@ TEST_CASE("trace writer: every event kind is written as the JSON library writes 
     e.waitMs = i % 3 == 0 ? 0 : static_cast<marie::Millis>(random() % 100000);
     e.prepared = i % 4 == 1;
     if (i % 6 == 0) e.macro.clear();
+    // The planner's explanation, each field present or not.
+    auto someTexts = [&](int most) {
+      std::vector<std::string> texts;
+      for (int k = static_cast<int>(random() % static_cast<unsigned>(most + 1)); k > 0; --k)
+        texts.push_back(randomText(random));
+      return texts;
+    };
+    e.candidates = someTexts(3);
+    e.moreCandidates = i % 3 == 0 ? static_cast<int>(random() % 100000) : 0;
+    e.forLiteral = i % 4 == 0 ? "" : randomText(random);
+    e.from = i % 3 == 1 ? "" : randomText(random);
+    e.remoteStep = i % 5 < 3 ? "" : randomText(random);
+    e.unachievable = someTexts(2);
+    for (int b = static_cast<int>(random() % 3); b > 0; --b)
+      e.blocked.push_back({randomText(random), someTexts(3)});
+    e.excluded = someTexts(2);
+    e.context = someTexts(2);
+    e.budget = i % 2 == 0 ? "" : randomText(random);
+    e.limit = static_cast<int>(random() % 1000);
     INFO("event " << i);
     REQUIRE(marie::JsonTraceWriter::toJson(e) == libraryJson(e));
   }
