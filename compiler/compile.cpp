@@ -1,6 +1,7 @@
 // The compiler pipeline: every pass, in order. Each pass is a named function
 // in its own file (see passes.hpp); they share the checked model.
 #include "compiler/compile.hpp"
+#include "compiler/check.hpp"
 
 #include <algorithm>
 
@@ -44,7 +45,9 @@ void checkProgram(Model& model, Diagnostics& diags) {
   dropWarningsAtErrors(diags);
 }
 
-Compilation compileFile(const std::string& path, const CompileOptions& options) {
+namespace {
+
+Compilation compile(const std::string& path, const CompileOptions& options, bool lower) {
   Compilation compilation;
   Diagnostics& diags = compilation.diagnostics;
   Model model;
@@ -52,10 +55,20 @@ Compilation compileFile(const std::string& path, const CompileOptions& options) 
   // on a partial one they would mostly report the consequences.
   if (loadProgram(path, options, compilation, model)) {
     checkProgram(model, diags);
-    if (!diags.hasErrors()) compilation.program = lowerProgram(model);
+    if (!diags.hasErrors() && lower) compilation.program = lowerProgram(model);
   }
   diags.sort();
   return compilation;
+}
+
+}  // namespace
+
+Compilation compileFile(const std::string& path, const CompileOptions& options) {
+  return compile(path, options, true);
+}
+
+Compilation checkFile(const std::string& path, const CompileOptions& options) {
+  return compile(path, options, false);
 }
 
 WorldCompilation compileWorld(const std::string& path, const ir::Program* program,

@@ -1,12 +1,14 @@
 // `marie check FILE...`: every static check of the language reference on each
 // file, diagnostics as text on stderr or as one JSON object on stdout. A world
 // is checked against a plan: `--plan PLAN`, or the plan named before it.
+#include <algorithm>
 #include <iostream>
 #include <memory>
 #include <optional>
 
 #include <nlohmann/json.hpp>
 
+#include "compiler/check.hpp"
 #include "compiler/compile.hpp"
 #include "diagnostics/output_file.hpp"
 #include "driver/command.hpp"
@@ -76,13 +78,16 @@ class Report {
 
 ExitStatus runCheck(const CheckOptions& options) {
   Report report(options);
+  // A plan's IR is only needed to check the worlds against it.
+  bool lower = std::any_of(options.files.begin(), options.files.end(), isWorld);
   // The plan of the worlds that follow. A world's diagnostics are rendered
   // with its plan's sources, since some of their notes point into the plan.
   std::optional<compiler::Compilation> plan;
   bool worldWithoutPlan = false;
   for (const std::string& file : options.files) {
     if (!isWorld(file)) {
-      compiler::Compilation compilation = compiler::compileFile(file, options.compile);
+      compiler::Compilation compilation = lower ? compiler::compileFile(file, options.compile)
+                                                : compiler::checkFile(file, options.compile);
       report.add(compilation.sources, compilation.diagnostics);
       if (options.plan.empty() && file.ends_with(".plan")) plan = std::move(compilation);
       continue;

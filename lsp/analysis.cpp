@@ -6,6 +6,8 @@
 #include <map>
 #include <set>
 
+#include "compiler/check.hpp"
+
 namespace marie::lsp {
 namespace fs = std::filesystem;
 
@@ -79,7 +81,8 @@ Analysis::Analysis(std::string uri, std::string path, const AnalysisOptions& opt
   if (isWorld_) {
     compileWorld(options);
   } else {
-    compilation_ = compiler::compileFile(path_, compileOptionsOf(options));
+    // Only a world's plan needs its IR.
+    compilation_ = compiler::checkFile(path_, compileOptionsOf(options));
     // The root is read and parsed first, so it is the first file when it was read at all.
     if (!compilation_.files.empty() && compilation_.files.front().file != kNoFile &&
         compilation_.sources.file(compilation_.files.front().file).path == path_) {
