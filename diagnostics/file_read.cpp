@@ -83,9 +83,11 @@ FileRead readBoundedFile(const std::string& path, std::size_t limit) {
   }
   // Up to one byte past the limit, so that a file that grew is seen as such
   // without reading all of it.
-  std::string text;
-  text.reserve(static_cast<std::size_t>(info.st_size));
   constexpr std::size_t kBlock = 64 * 1024;
+  std::string text;
+  // Room for the last read too, which finds the end: without it the string
+  // would double its capacity for those few bytes.
+  text.reserve(static_cast<std::size_t>(info.st_size) + kBlock);
   for (;;) {
     std::size_t had = text.size();
     std::size_t want = std::min(kBlock, limit + 1 - had);
