@@ -49,6 +49,7 @@ void checkBothLists(const Model& model, const CheckedNode& node, Diagnostics& di
 
 // `a, !a`: reported at the later literal, once per flag.
 void checkSelfContradiction(const Model& model, LiteralRange condition, Diagnostics& diags) {
+  if (condition.size() < 2) return;  // the common case: nothing to contradict
   for (std::uint32_t i = condition.begin; i < condition.end; ++i) {
     const Literal& literal = model.literals[i];
     if (literal.flag == ir::kNone) continue;
@@ -67,11 +68,13 @@ void checkSelfContradiction(const Model& model, LiteralRange condition, Diagnost
 // An `initial` literal against the `during` of an ancestor within the same
 // mission or macro tree: the nearest such ancestor is named.
 void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnostics& diags) {
+  if (node.enclosingDuring == ir::kNone) return;
   for (std::uint32_t i = node.initial.begin; i < node.initial.end; ++i) {
     const Literal& literal = model.literals[i];
     if (literal.flag == ir::kNone) continue;
     const Literal* clash = nullptr;
-    for (ir::NodeId a = node.parent; a != ir::kNone && !clash; a = model.nodes[a].parent) {
+    for (ir::NodeId a = node.enclosingDuring; a != ir::kNone && !clash;
+         a = model.nodes[a].enclosingDuring) {
       for (const Literal* d = model.begin(model.nodes[a].during);
            d != model.end(model.nodes[a].during); ++d) {
         if (d->flag == literal.flag && d->negated != literal.negated) {

@@ -26,7 +26,8 @@ class Declarer {
     model_.trees.insert(model_.trees.end(), macros.begin(), macros.end());
     if (model_
             .hasMission) {  // a macro's symbol indexes Model::trees, which starts with the mission
-      for (auto& [name, symbol] : model_.names) symbol.index += symbol.kind == SymbolKind::Macro;
+      model_.names.forEach(
+          [](Symbol& symbol) { symbol.index += symbol.kind == SymbolKind::Macro; });
     }
     for (std::size_t i = 0; i < operationAsts_.size(); ++i) resolveParameters(i);
   }
@@ -35,15 +36,15 @@ class Declarer {
   // `enum side { left, right }` is built in: it is what wall following needs.
   void declareBuiltins() {
     model_.enums.push_back(EnumSymbol{"side", {"left", "right"}, false, true, Span{}});
-    model_.names.emplace("side", Symbol{SymbolKind::Enum, 0, Span{}});
+    model_.names.tryEmplace("side", Symbol{SymbolKind::Enum, 0, Span{}});
   }
 
   bool enter(const ast::Ident& name, SymbolKind kind, std::uint32_t index) {
-    auto [it, inserted] = model_.names.try_emplace(name.text, Symbol{kind, index, name.span});
+    auto [first, inserted] = model_.names.tryEmplace(name.text, Symbol{kind, index, name.span});
     if (inserted) return true;
     Diagnostic& d = diags_.duplicate_declaration(name.span, name.text);
-    if (it->second.name.valid()) {
-      d.note(it->second.name, fmt::format("`{}` is first declared here", name.text));
+    if (first->name.valid()) {
+      d.note(first->name, fmt::format("`{}` is first declared here", name.text));
     } else {
       d.note(Span{}, fmt::format("`{}` is built in", name.text));
     }
@@ -131,10 +132,10 @@ class Declarer {
 
   bool resolveType(const ast::Ident& name, ir::Type& type) {
     if (builtinType(name.text, type.kind)) return true;
-    auto it = model_.names.find(name.text);
-    if (it != model_.names.end() && it->second.kind == SymbolKind::Enum) {
+    const Symbol* symbol = model_.names.find(name.text);
+    if (symbol && symbol->kind == SymbolKind::Enum) {
       type.kind = ir::TypeKind::Enum;
-      type.enumId = it->second.index;
+      type.enumId = symbol->index;
       return true;
     }
     std::vector<std::string_view> candidates = {"bool",   "int",      "number", "string",

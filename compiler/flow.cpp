@@ -186,9 +186,9 @@ class FlowAnalysis {
       for (const auto& [before, beforeSet] : earlier) {
         if (beforeSet.size() < set.size() &&
             std::includes(set.begin(), set.end(), beforeSet.begin(), beforeSet.end())) {
-          diags_.shadowed_or_successor(model_.nodes[c].keyword)
+          diags_.shadowed_or_successor(model_.keywordOf(model_.nodes[c]))
               .note(
-                  model_.nodes[before].keyword,
+                  model_.keywordOf(model_.nodes[before]),
                   beforeSet.empty()
                       ? std::string("this earlier successor has no `initial`, so it is tried first")
                       : std::string("this earlier successor needs only part of that `initial`"));

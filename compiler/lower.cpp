@@ -2,6 +2,7 @@
 // model's preorder: the mission tree, then each macro tree in library order),
 // siblings get unique names (`name#2`), conditions become bitset pairs.
 #include <algorithm>
+#include <charconv>
 #include <unordered_map>
 
 #include <fmt/format.h>
@@ -26,8 +27,7 @@ class Lowering {
       if (tree.ast->isMission)
         program_.mission = tree.root;
       else
-        program_.macros.push_back(
-            {program_.intern(tree.ast->name.text), tree.root, tree.ast->name.span});
+        program_.macros.push_back({intern(tree.ast->name.text), tree.root, tree.ast->name.span});
     }
     shrink();
     return std::move(program_);
@@ -37,55 +37,110 @@ class Lowering {
   void lowerDeclarations() {
     program_.flags.reserve(model_.flags.size());
     for (const FlagSymbol& flag : model_.flags) {
-      program_.flags.push_back({program_.intern(flag.name), flag.sensor, flag.initial, flag.span});
+      program_.flags.push_back({intern(flag.name), flag.sensor, flag.initial, flag.span});
     }
     for (const EnumSymbol& e : model_.enums) {
-      ir::Enum lowered{program_.intern(e.name), {}, e.span};
-      for (std::string_view value : e.values) lowered.values.push_back(program_.intern(value));
+      ir::Enum lowered{intern(e.name), {}, e.span};
+      for (std::string_view value : e.values) lowered.values.push_back(intern(value));
       program_.enums.push_back(std::move(lowered));
     }
     for (const ParameterSymbol& p : model_.parameters) {
       program_.parameters.push_back(
-          {program_.intern(p.name), p.type, p.hasDefault, lowerValue(p.defaultValue)});
+          {intern(p.name), p.type, p.hasDefault, lowerValue(p.defaultValue)});
     }
     for (const OperationSymbol& op : model_.operations) {
       program_.operations.push_back(
-          {program_.intern(op.name), op.firstParameter, op.parameterCount, op.span});
+          {intern(op.name), op.firstParameter, op.parameterCount, op.span});
+    }
+  }
+
+  // Program::intern with an index of the program's strings by hash (an
+  // open-addressing table of ids), so that a name is never copied to be looked
+  // up and a new one costs no allocation beyond its own string.
+  ir::StringId intern(std::string_view text) {
+    if (2 * (program_.strings.size() + 1) > stringSlots_.size()) growStrings();
+    std::size_t mask = stringSlots_.size() - 1;
+    std::size_t i = stringHash(text) & mask;
+    for (; stringSlots_[i] != ir::kNone; i = (i + 1) & mask) {
+      if (program_.strings[stringSlots_[i]] == text) return stringSlots_[i];
+    }
+    auto id = static_cast<ir::StringId>(program_.strings.size());
+    program_.strings.emplace_back(text);
+    stringSlots_[i] = id;
+    return id;
+  }
+
+  static std::size_t stringHash(std::string_view text) {
+    std::uint64_t h = 14695981039346656037ull;  // FNV-1a
+    for (char c : text) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+    return static_cast<std::size_t>(h ^ (h >> 29));
+  }
+
+  void growStrings() {
+    stringSlots_.assign(stringSlots_.empty() ? 256 : 2 * stringSlots_.size(), ir::kNone);
+    std::size_t mask = stringSlots_.size() - 1;
+    for (std::size_t id = 0; id < program_.strings.size(); ++id) {
+      std::size_t i = stringHash(program_.strings[id]) & mask;
+      while (stringSlots_[i] != ir::kNone) i = (i + 1) & mask;
+      stringSlots_[i] = static_cast<ir::StringId>(id);
     }
   }
 
   ir::Value lowerValue(ir::Value value) {
     if (value.kind == ir::TypeKind::String && value.text != ir::kNone) {
-      value.text = program_.intern(model_.strings[value.text]);
+      value.text = intern(model_.strings[value.text]);
     }
     return value;
   }
 
+  // Walks each tree's syntax in preorder, the order in which name resolution
+  // numbered the nodes: the links and names come from the syntax, and from
+  // the model only what resolution found (literals, counts, the call).
   void lowerNodes() {
     program_.nodes.resize(model_.nodes.size());
     program_.nodeSpans.resize(model_.nodes.size());
-    for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
-      const CheckedNode& from = model_.nodes[n];
-      ir::Node& to = program_.nodes[n];
-      to.kind = from.kind;
-      to.concurrencyAny = from.concurrencyAny;
-      to.parent = from.parent;
-      to.firstChild = from.firstChild;
-      to.nextSibling = from.nextSibling;
-      to.initial = condition(from.initial);
-      to.during = condition(from.during);
-      to.final = condition(from.final);
-      to.turns = turns(from);
-      to.maxRetries = from.maxRetries;
-      to.maxReplans = from.maxReplans;
-      to.timeoutMs = from.timeoutMs;
-      if (from.operation != ir::kNone) to.call = lowerCall(from);
-      program_.nodeSpans[n] = from.keyword;
-      if (from.parent == ir::kNone) {
-        to.name = program_.intern(model_.trees[from.tree].ast->name.text);
-        nameChildren(n);
-      }
+    for (const TreeSymbol& tree : model_.trees) {
+      lowerNode(tree.root, ir::NodeKind::And, ir::kNone, tree.ast->keyword);
+      program_.nodes[tree.root].name = intern(tree.ast->name.text);
+      next_ = tree.root + 1;
+      lowerSuccessors(tree.root, tree.ast->successors);
     }
+  }
+
+  void lowerSuccessors(ir::NodeId parent, ast::List<ast::Node> successors) {
+    std::size_t names = siblingNames_.size();
+    nameSiblings(successors);
+    ir::NodeId previous = ir::kNone;
+    for (std::size_t i = 0; i < successors.size(); ++i) {
+      const ast::Node& successor = successors[i];
+      ir::NodeId id = next_++;
+      lowerNode(id, irKind(successor.kind), parent, successor.keyword);
+      program_.nodes[id].name = siblingNames_[names + i];
+      if (previous == ir::kNone)
+        program_.nodes[parent].firstChild = id;
+      else
+        program_.nodes[previous].nextSibling = id;
+      previous = id;
+      lowerSuccessors(id, successor.successors);
+    }
+    siblingNames_.resize(names);
+  }
+
+  void lowerNode(ir::NodeId n, ir::NodeKind kind, ir::NodeId parent, Span keyword) {
+    const CheckedNode& from = model_.nodes[n];
+    ir::Node& to = program_.nodes[n];
+    to.kind = kind;
+    to.concurrencyAny = from.concurrencyAny;
+    to.parent = parent;
+    to.initial = condition(from.initial);
+    to.during = condition(from.during);
+    to.final = condition(from.final);
+    to.turns = turns(from);
+    to.maxRetries = from.maxRetries;
+    to.maxReplans = from.maxReplans;
+    to.timeoutMs = from.timeoutMs;
+    if (from.operation != ir::kNone) to.call = lowerCall(from);
+    program_.nodeSpans[n] = keyword;
   }
 
   std::uint32_t lowerCall(const CheckedNode& node) {
@@ -98,32 +153,32 @@ class Lowering {
     return static_cast<std::uint32_t>(program_.calls.size() - 1);
   }
 
-  // Names every node below `root`, siblings numbered from their second use of
-  // a name: `go`, `go#2`, `go#3`. Most nodes have a few successors, so the
-  // names taken are kept in a short list, scanned linearly.
-  void nameChildren(ir::NodeId root) {
-    std::vector<ir::NodeId> stack{root};
-    std::vector<std::pair<std::string_view, std::uint32_t>> taken;
-    std::unordered_map<std::string_view, std::uint32_t> takenMany;
-    while (!stack.empty()) {
-      ir::NodeId parent = stack.back();
-      stack.pop_back();
-      taken.clear();
-      // clear() costs the map's bucket count, so only a map that was used is cleared.
-      if (!takenMany.empty()) takenMany.clear();
-      std::uint32_t count = 0;
-      for (ir::NodeId c = model_.nodes[parent].firstChild; c != ir::kNone;
-           c = model_.nodes[c].nextSibling) {
-        std::string_view base = baseName(model_.nodes[c]);
-        std::uint32_t uses = ++count <= kShortList ? useShort(taken, base) : ++takenMany[base];
-        if (count == kShortList) {  // from now on, look names up in the map
-          for (const auto& [name, n] : taken) takenMany[name] = n;
-        }
-        program_.nodes[c].name =
-            uses == 1 ? program_.intern(base) : program_.intern(fmt::format("{}#{}", base, uses));
-        if (model_.nodes[c].firstChild != ir::kNone) stack.push_back(c);
+  // Appends the names of `successors` to siblingNames_, numbered from their
+  // second use of a name: `go`, `go#2`, `go#3`. Most nodes have a few
+  // successors, so the names taken are kept in a short list, scanned linearly.
+  void nameSiblings(ast::List<ast::Node> successors) {
+    taken_.clear();
+    // clear() costs the map's bucket count, so only a map that was used is cleared.
+    if (!takenMany_.empty()) takenMany_.clear();
+    std::uint32_t count = 0;
+    for (const ast::Node& successor : successors) {
+      std::string_view base = baseName(successor);
+      std::uint32_t uses = ++count <= kShortList ? useShort(taken_, base) : ++takenMany_[base];
+      if (count == kShortList) {  // from now on, look names up in the map
+        for (const auto& [name, n] : taken_) takenMany_[name] = n;
       }
+      siblingNames_.push_back(uses == 1 ? intern(base) : intern(numbered(base, uses)));
     }
+  }
+
+  // `base#uses`, in a buffer kept from one call to the next.
+  std::string_view numbered(std::string_view base, std::uint32_t uses) {
+    numbered_.assign(base);
+    numbered_ += '#';
+    char digits[16];
+    auto [end, error] = std::to_chars(digits, digits + sizeof digits, uses);
+    numbered_.append(digits, end);
+    return numbered_;
   }
 
   static constexpr std::uint32_t kShortList = 16;
@@ -137,10 +192,10 @@ class Lowering {
     return 1;
   }
 
-  static std::string_view baseName(const CheckedNode& node) {
-    if (node.ast->label) return node.ast->label->text;
-    if (ir::isLeaf(node.kind)) return node.ast->call.operation.text;
-    return ir::kindName(node.kind);
+  static std::string_view baseName(const ast::Node& node) {
+    if (node.label) return node.label->text;
+    if (ast::isLeaf(node.kind)) return node.call.operation.text;
+    return ast::keyword(node.kind);
   }
 
   ir::CondId condition(LiteralRange literals) {
@@ -178,6 +233,12 @@ class Lowering {
   const Model& model_;
   ir::Program program_;
   std::vector<std::uint64_t> words_;
+  std::vector<ir::StringId> stringSlots_;  // see intern()
+  std::string numbered_;
+  ir::NodeId next_ = 0;                     // the id of the next node in preorder
+  std::vector<ir::StringId> siblingNames_;  // a stack of sibling lists being lowered
+  std::vector<std::pair<std::string_view, std::uint32_t>> taken_;
+  std::unordered_map<std::string_view, std::uint32_t> takenMany_;
 };
 
 }  // namespace

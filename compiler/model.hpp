@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
-#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "diagnostics/diagnostic.hpp"
@@ -31,6 +31,66 @@ struct Symbol {
   SymbolKind kind;
   std::uint32_t index;  // into the vector of its kind
   Span name;            // where it is declared
+};
+
+// The one namespace of a program: each name (a view of the sources, never
+// copied) to its symbol, in one open-addressing table of power-of-two size,
+// so that a lookup hashes the name once and probes adjacent slots.
+class NameTable {
+ public:
+  // The symbol declared as `name`, or null.
+  const Symbol* find(std::string_view name) const {
+    if (slots_.empty()) return nullptr;
+    for (std::size_t i = hash(name) & mask();; i = (i + 1) & mask()) {
+      const Slot& slot = slots_[i];
+      if (!slot.used) return nullptr;
+      if (slot.name == name) return &slot.symbol;
+    }
+  }
+  // Enters `name` as `symbol`, unless it is there already: then the first
+  // declaration is returned, with false.
+  std::pair<Symbol*, bool> tryEmplace(std::string_view name, const Symbol& symbol) {
+    if (2 * (count_ + 1) > slots_.size()) grow();
+    std::size_t i = hash(name) & mask();
+    for (; slots_[i].used; i = (i + 1) & mask()) {
+      if (slots_[i].name == name) return {&slots_[i].symbol, false};
+    }
+    slots_[i] = Slot{name, symbol, true};
+    ++count_;
+    return {&slots_[i].symbol, true};
+  }
+  // Calls `f(symbol)` for every symbol, in no particular order.
+  template <typename F>
+  void forEach(F f) {
+    for (Slot& slot : slots_) {
+      if (slot.used) f(slot.symbol);
+    }
+  }
+
+ private:
+  struct Slot {
+    std::string_view name;
+    Symbol symbol{};
+    bool used = false;
+  };
+
+  std::size_t mask() const { return slots_.size() - 1; }
+  static std::size_t hash(std::string_view name) {
+    std::uint64_t h = 14695981039346656037ull;  // FNV-1a, then a final mix of the high bits
+    for (char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+    return static_cast<std::size_t>(h ^ (h >> 29));
+  }
+  void grow() {
+    std::vector<Slot> old = std::move(slots_);
+    slots_.assign(old.empty() ? 64 : 2 * old.size(), Slot{});
+    count_ = 0;
+    for (const Slot& slot : old) {
+      if (slot.used) tryEmplace(slot.name, slot.symbol);
+    }
+  }
+
+  std::vector<Slot> slots_;
+  std::size_t count_ = 0;
 };
 
 struct FlagSymbol {
@@ -86,7 +146,9 @@ struct LiteralRange {
   bool empty() const { return begin == end; }
 };
 
-// One node of a plan tree, in preorder: a node's subtree is [id, subtreeEnd).
+// One node of a plan tree, in preorder, with what name resolution found: its
+// links, its resolved literals, counts and call. The rest (its clauses, its
+// keyword, its names) is read from the syntax tree.
 struct CheckedNode {
   ir::NodeKind kind = ir::NodeKind::And;
   bool concurrencyAny = false;
@@ -95,22 +157,22 @@ struct CheckedNode {
   ir::NodeId parent = ir::kNone;
   ir::NodeId firstChild = ir::kNone;
   ir::NodeId nextSibling = ir::kNone;
-  ir::NodeId subtreeEnd = 0;
+  // The nearest ancestor in the same tree whose `during` is not empty: the
+  // walk up to every `during` that holds while this node runs.
+  ir::NodeId enclosingDuring = ir::kNone;
   LiteralRange initial, during, final, turnOn, turnOff;  // into Model::literals
   std::int32_t maxRetries = ir::kNoRetryLimit;
   std::int32_t maxReplans = ir::kDefaultMaxReplans;
   std::uint32_t timeoutMs = ir::kNoTimeout;
   ir::OperationId operation = ir::kNone;  // leaves whose call resolved
   std::uint32_t firstArgument = 0;        // into Model::arguments, one per parameter
-  Span keyword;
-  const ast::List<ast::Clause>* clauses = nullptr;  // the node's or the tree's
 };
 
 struct Model {
   std::vector<LoadedFile> files;  // library order: imports first, then the root, then libraries
   const ast::File* root = nullptr;
 
-  std::unordered_map<std::string_view, Symbol> names;  // the one namespace of the program
+  NameTable names;  // the one namespace of the program
   std::vector<FlagSymbol> flags;
   std::vector<EnumSymbol> enums;  // the built-in `side` first
   std::vector<OperationSymbol> operations;
@@ -130,7 +192,32 @@ struct Model {
   const Literal* begin(LiteralRange r) const { return literals.data() + r.begin; }
   const Literal* end(LiteralRange r) const { return literals.data() + r.end; }
   bool isMacroTree(std::uint32_t tree) const { return !trees[tree].ast->isMission; }
+  // The clauses of a node, or of the mission or macro at a root.
+  ast::List<ast::Clause> clausesOf(const CheckedNode& node) const {
+    return node.ast ? node.ast->clauses : trees[node.tree].ast->clauses;
+  }
+  // `and`, `simple`, ...; `mission` or `macro` at a root.
+  Span keywordOf(const CheckedNode& node) const {
+    return node.ast ? node.ast->keyword : trees[node.tree].ast->keyword;
+  }
 };
+
+// The IR's kind of a node written with `kind`.
+inline ir::NodeKind irKind(ast::NodeKind kind) {
+  switch (kind) {
+    case ast::NodeKind::And:
+      return ir::NodeKind::And;
+    case ast::NodeKind::Or:
+      return ir::NodeKind::Or;
+    case ast::NodeKind::Action:
+      return ir::NodeKind::Action;
+    case ast::NodeKind::Simple:
+      return ir::NodeKind::Simple;
+    case ast::NodeKind::Elementary:
+      return ir::NodeKind::Elementary;
+  }
+  return ir::NodeKind::And;
+}
 
 // `!name` or `name`, for messages.
 std::string literalText(const Model& model, const Literal& literal);

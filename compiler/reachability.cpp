@@ -31,7 +31,8 @@ class Reachability {
     // Each node waits on the facts of its effective initial not yet reached.
     for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
       wait(n, model_.nodes[n].initial);
-      for (ir::NodeId a = model_.nodes[n].parent; a != ir::kNone; a = model_.nodes[a].parent) {
+      for (ir::NodeId a = model_.nodes[n].enclosingDuring; a != ir::kNone;
+           a = model_.nodes[a].enclosingDuring) {
         wait(n, model_.nodes[a].during);
       }
       if (missing_[n] == 0) ready_.push_back(n);

@@ -9,22 +9,6 @@
 namespace marie::compiler {
 namespace {
 
-ir::NodeKind irKind(ast::NodeKind kind) {
-  switch (kind) {
-    case ast::NodeKind::And:
-      return ir::NodeKind::And;
-    case ast::NodeKind::Or:
-      return ir::NodeKind::Or;
-    case ast::NodeKind::Action:
-      return ir::NodeKind::Action;
-    case ast::NodeKind::Simple:
-      return ir::NodeKind::Simple;
-    case ast::NodeKind::Elementary:
-      return ir::NodeKind::Elementary;
-  }
-  return ir::NodeKind::And;
-}
-
 class Resolver {
  public:
   Resolver(Model& model, Diagnostics& diags) : model_(model), diags_(diags) {}
@@ -41,10 +25,10 @@ class Resolver {
     }
     model_.nodes.reserve(sizes.nodes);
     model_.literals.reserve(sizes.literals);
+    model_.arguments.reserve(sizes.arguments);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       const ast::Tree& tree = *model_.trees[t].ast;
-      ir::NodeId root =
-          addNode(ir::NodeKind::And, nullptr, &tree.clauses, tree.keyword, t, ir::kNone);
+      ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, t, ir::kNone);
       model_.trees[t].root = root;
       addSuccessors(root, tree.successors, t);
     }
@@ -54,6 +38,7 @@ class Resolver {
   struct Sizes {
     std::size_t nodes = 0;
     std::size_t literals = 0;
+    std::size_t arguments = 0;  // as written: defaults add to it
   };
 
   static void count(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Sizes& sizes) {
@@ -62,22 +47,24 @@ class Resolver {
     }
     for (const ast::Node& node : successors) {
       ++sizes.nodes;
+      sizes.arguments += node.call.arguments.size();
       count(node.clauses, node.successors, sizes);
     }
   }
 
-  ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, const ast::List<ast::Clause>* clauses,
-                     Span keyword, std::uint32_t tree, ir::NodeId parent) {
+  ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, ast::List<ast::Clause> clauses,
+                     std::uint32_t tree, ir::NodeId parent) {
     auto id = static_cast<ir::NodeId>(model_.nodes.size());
-    CheckedNode node;
+    CheckedNode& node = model_.nodes.emplace_back();
     node.kind = kind;
     node.ast = ast;
     node.tree = tree;
     node.parent = parent;
-    node.keyword = keyword;
-    node.clauses = clauses;
-    model_.nodes.push_back(node);
-    for (const ast::Clause& clause : *clauses) applyClause(id, clause);
+    if (parent != ir::kNone) {
+      const CheckedNode& up = model_.nodes[parent];
+      node.enclosingDuring = up.during.empty() ? up.enclosingDuring : parent;
+    }
+    for (const ast::Clause& clause : clauses) applyClause(id, clause);
     if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call);
     return id;
   }
@@ -85,8 +72,7 @@ class Resolver {
   void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t tree) {
     ir::NodeId previous = ir::kNone;
     for (const ast::Node& successor : successors) {
-      ir::NodeId id = addNode(irKind(successor.kind), &successor, &successor.clauses,
-                              successor.keyword, tree, parent);
+      ir::NodeId id = addNode(irKind(successor.kind), &successor, successor.clauses, tree, parent);
       if (previous == ir::kNone)
         model_.nodes[parent].firstChild = id;
       else
@@ -94,7 +80,6 @@ class Resolver {
       previous = id;
       addSuccessors(id, successor.successors, tree);
     }
-    model_.nodes[parent].subtreeEnd = static_cast<ir::NodeId>(model_.nodes.size());
   }
 
   void applyClause(ir::NodeId id, const ast::Clause& clause) {
@@ -166,8 +151,8 @@ class Resolver {
   }
 
   ir::FlagId resolveFlag(const ast::Ident& name) {
-    auto it = model_.names.find(name.text);
-    if (it != model_.names.end() && it->second.kind == SymbolKind::Flag) return it->second.index;
+    const Symbol* symbol = model_.names.find(name.text);
+    if (symbol && symbol->kind == SymbolKind::Flag) return symbol->index;
     model_.unresolvedFlags = true;
     Diagnostic& d = diags_.undeclared_flag(name.span, name.text);
     std::string close = closestName(name.text, flagNames_);
@@ -176,9 +161,9 @@ class Resolver {
   }
 
   void resolveCall(ir::NodeId id, const ast::Call& call) {
-    auto it = model_.names.find(call.operation.text);
-    if (it == model_.names.end() || it->second.kind != SymbolKind::Operation) {
-      if (it != model_.names.end() && it->second.kind == SymbolKind::Macro) {
+    const Symbol* symbol = model_.names.find(call.operation.text);
+    if (!symbol || symbol->kind != SymbolKind::Operation) {
+      if (symbol && symbol->kind == SymbolKind::Macro) {
         diags_.macro_called_as_operation(call.operation.span, call.operation.text);
         return;
       }
@@ -188,7 +173,7 @@ class Resolver {
         d.fix(call.operation.span, close, fmt::format("did you mean `{}`?", close));
       return;
     }
-    const OperationSymbol& op = model_.operations[it->second.index];
+    const OperationSymbol& op = model_.operations[symbol->index];
     auto first = static_cast<std::uint32_t>(model_.arguments.size());
     model_.arguments.resize(first + op.parameterCount);
     given_.assign(op.parameterCount, false);
@@ -217,7 +202,7 @@ class Resolver {
       else
         diags_.missing_argument(call.operation.span, parameter.name, op.name);
     }
-    model_.nodes[id].operation = it->second.index;
+    model_.nodes[id].operation = symbol->index;
     model_.nodes[id].firstArgument = first;
   }
 

@@ -31,11 +31,11 @@ void checkPlacement(const Model& model, const CheckedNode& node, Diagnostics& di
   if (!node.ast) return;
   bool inAction = model.nodes[node.parent].kind == ir::NodeKind::Action;
   if (node.kind == ir::NodeKind::Elementary && !inAction) {
-    diags.elementary_outside_action(node.keyword);
+    diags.elementary_outside_action(model.keywordOf(node));
   } else if (node.kind == ir::NodeKind::Simple && inAction) {
-    diags.simple_inside_action(node.keyword);
+    diags.simple_inside_action(model.keywordOf(node));
   } else if (!ir::isLeaf(node.kind) && inAction) {
-    diags.composite_inside_action(node.keyword, ir::kindName(node.kind));
+    diags.composite_inside_action(model.keywordOf(node), ir::kindName(node.kind));
   }
 }
 
@@ -50,7 +50,7 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
   bool isAction = node.kind == ir::NodeKind::Action;
   bool isLeaf = ir::isLeaf(node.kind);
   bool replans = node.kind == ir::NodeKind::And || isOr;  // roots are `and` nodes
-  for (const ast::Clause& clause : *node.clauses) {
+  for (const ast::Clause& clause : model.clausesOf(node)) {
     switch (clause.kind) {
       case ast::ClauseKind::MaxRetries:
         if (!isOr) {

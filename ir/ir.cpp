@@ -68,6 +68,13 @@ std::vector<std::uint64_t> Program::initialStatus() const {
 }
 
 StringId Program::intern(std::string_view text) {
+  // A producer that interned with its own index (the compiler's lowering)
+  // leaves this one behind; it is rebuilt on first use.
+  if (stringIndex.size() != strings.size()) {
+    stringIndex.clear();
+    for (std::size_t i = 0; i < strings.size(); ++i)
+      stringIndex.try_emplace(strings[i], static_cast<StringId>(i));
+  }
   auto [it, inserted] =
       stringIndex.try_emplace(std::string(text), static_cast<StringId>(strings.size()));
   if (inserted) strings.emplace_back(text);
