@@ -19,6 +19,7 @@ class Lowering {
   ir::Program run() {
     program_.flagWords = std::max<std::uint32_t>(1, (model_.flags.size() + 63) / 64);
     words_.assign(2 * program_.flagWords, 0);
+    singles_.assign(2 * model_.flags.size(), ir::kNone);
     program_.addCondition(words_.data(), words_.data() + program_.flagWords);  // condition 0
     lowerDeclarations();
     lowerNodes();
@@ -200,6 +201,8 @@ class Lowering {
 
   ir::CondId condition(LiteralRange literals) {
     if (literals.empty()) return ir::kEmpty;
+    if (literals.size() == 1)
+      return single(model_.begin(literals)->flag, model_.begin(literals)->negated);
     std::fill(words_.begin(), words_.end(), 0);
     for (const Literal* l = model_.begin(literals); l != model_.end(literals); ++l) {
       setBit(l->flag, l->negated);
@@ -209,12 +212,28 @@ class Lowering {
 
   ir::CondId turns(const CheckedNode& node) {
     if (node.turnOn.empty() && node.turnOff.empty()) return ir::kEmpty;
+    if (node.turnOn.size() + node.turnOff.size() == 1) {
+      bool on = node.turnOn.size() == 1;
+      return single(model_.begin(on ? node.turnOn : node.turnOff)->flag, !on);
+    }
     std::fill(words_.begin(), words_.end(), 0);
     for (const Literal* l = model_.begin(node.turnOn); l != model_.end(node.turnOn); ++l)
       setBit(l->flag, false);
     for (const Literal* l = model_.begin(node.turnOff); l != model_.end(node.turnOff); ++l)
       setBit(l->flag, true);
     return program_.addCondition(words_.data(), words_.data() + program_.flagWords);
+  }
+
+  // The condition of one literal, the most common kind, kept by flag and half
+  // once added: addCondition would find the same one, after a hash and a compare.
+  ir::CondId single(ir::FlagId flag, bool falseHalf) {
+    ir::CondId& known = singles_[2 * flag + (falseHalf ? 1 : 0)];
+    if (known == ir::kNone) {
+      std::fill(words_.begin(), words_.end(), 0);
+      setBit(flag, falseHalf);
+      known = program_.addCondition(words_.data(), words_.data() + program_.flagWords);
+    }
+    return known;
   }
 
   void setBit(ir::FlagId flag, bool falseHalf) {
@@ -233,6 +252,7 @@ class Lowering {
   const Model& model_;
   ir::Program program_;
   std::vector<std::uint64_t> words_;
+  std::vector<ir::CondId> singles_;        // see single()
   std::vector<ir::StringId> stringSlots_;  // see intern()
   std::string numbered_;
   ir::NodeId next_ = 0;                     // the id of the next node in preorder

@@ -177,8 +177,9 @@ class Resolver {
     auto first = static_cast<std::uint32_t>(model_.arguments.size());
     model_.arguments.resize(first + op.parameterCount);
     given_.assign(op.parameterCount, false);
+    std::uint32_t position = 0;
     for (const ast::Argument& argument : call.arguments) {
-      std::uint32_t slot = findParameter(op, argument.name.text);
+      std::uint32_t slot = findParameter(op, argument.name.text, position++);
       if (slot == ir::kNone) {
         reportUnknownArgument(op, argument.name);
         continue;
@@ -206,7 +207,13 @@ class Resolver {
     model_.nodes[id].firstArgument = first;
   }
 
-  std::uint32_t findParameter(const OperationSymbol& op, std::string_view name) const {
+  // Arguments are mostly written in the parameters' order: the parameter at
+  // the argument's position is tried first.
+  std::uint32_t findParameter(const OperationSymbol& op, std::string_view name,
+                              std::uint32_t position) const {
+    if (position < op.parameterCount &&
+        model_.parameters[op.firstParameter + position].name == name)
+      return position;
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
       if (model_.parameters[op.firstParameter + i].name == name) return i;
     }

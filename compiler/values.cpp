@@ -114,7 +114,8 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
         parameter, foundValue(value));
     return false;
   };
-  if (value.kind == Kind::Quantity && !findUnit(value.text)) {
+  const Unit* unit = value.kind == Kind::Quantity ? findUnit(value.text) : nullptr;
+  if (value.kind == Kind::Quantity && !unit) {
     diags.unknown_unit(value.unitSpan(), value.text);
     return false;
   }
@@ -161,18 +162,17 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
   // `timeout: 5` becomes `timeout: 5 s`.
   if (value.kind == Kind::Int || value.kind == Kind::Number) {
     mismatch();
-    for (const Unit& unit : kUnits) {
-      if (unit.dimension != type.kind) continue;
+    for (const Unit& offered : kUnits) {
+      if (offered.dimension != type.kind) continue;
       std::string number = value.kind == Kind::Int ? fmt::format("{}", value.integer)
                                                    : fmt::format("{}", value.number);
-      std::string written = fmt::format("{} {}", number, unit.name);
+      std::string written = fmt::format("{} {}", number, offered.name);
       diags.all().back().fix(value.span, written, fmt::format("write `{}`", written));
       break;
     }
     return false;
   }
   if (value.kind != Kind::Quantity) return mismatch();
-  const Unit* unit = findUnit(value.text);
   if (unit->dimension != type.kind) {
     diags.wrong_dimension(value.span, fmt::format("{} {}", value.number, value.text),
                           withArticle(typeName(unit->dimension)), parameter,
