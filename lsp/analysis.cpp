@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <unordered_map>
 
 #include "compiler/check.hpp"
 
@@ -23,18 +24,31 @@ std::string conditionText(const ast::Condition& condition) {
 
 std::vector<std::string> Analysis::siblingNames(ast::List<ast::Node> nodes) {
   std::vector<std::string> names;
-  std::map<std::string, int> seen;
+  names.reserve(nodes.size());
+  // Uses so far of each name; most nodes have a few successors, so a short
+  // list scanned linearly, and a map only for a long one.
+  std::vector<std::pair<std::string_view, int>> seen;
+  std::unordered_map<std::string_view, int> seenMany;
   for (const ast::Node& node : nodes) {
-    std::string name;
+    std::string_view name;
     if (node.label) {
       name = node.label->text;
     } else if (ast::isLeaf(node.kind)) {
       name = node.call.operation.text;
     } else {
-      name = std::string(ast::keyword(node.kind));
+      name = ast::keyword(node.kind);
     }
-    int count = ++seen[name];
-    names.push_back(count == 1 ? name : name + "#" + std::to_string(count));
+    int count = 0;
+    if (seenMany.empty()) {
+      auto it =
+          std::find_if(seen.begin(), seen.end(), [&](const auto& s) { return s.first == name; });
+      count = it == seen.end() ? seen.emplace_back(name, 1).second : ++it->second;
+      if (seen.size() > 16) seenMany.insert(seen.begin(), seen.end());
+    } else {
+      count = ++seenMany[name];
+    }
+    names.push_back(count == 1 ? std::string(name)
+                               : std::string(name) + "#" + std::to_string(count));
   }
   return names;
 }
@@ -243,11 +257,13 @@ void Analysis::index() {
       }
     }
   }
-  std::stable_sort(occurrences_.begin(), occurrences_.end(),
-                   [](const Occurrence& a, const Occurrence& b) {
-                     if (a.span.file != b.span.file) return a.span.file < b.span.file;
-                     return a.span.begin < b.span.begin;
-                   });
+  auto before = [](const Occurrence& a, const Occurrence& b) {
+    if (a.span.file != b.span.file) return a.span.file < b.span.file;
+    return a.span.begin < b.span.begin;
+  };
+  // Usually in order already: a file that declares before it uses is walked in source order.
+  if (!std::is_sorted(occurrences_.begin(), occurrences_.end(), before))
+    std::stable_sort(occurrences_.begin(), occurrences_.end(), before);
 }
 
 void Analysis::indexTree(const ast::Tree& tree) {
@@ -266,10 +282,12 @@ void Analysis::indexNode(const ast::Node& node, const std::string& path) {
   symbol.declaration = node.label ? node.label->span : node.keyword;
   symbol.node = &node;
   symbol.path = path;
-  std::size_t index = add(std::move(symbol));
-  if (node.label) mention(node.keyword, index);
-  indexClauses(node.clauses, path);
+  // Mentions in source order (keyword, label, call, clauses), so that the
+  // sort at the end of index() finds them in place.
+  if (node.label) mention(node.keyword, symbols_.size());
+  add(std::move(symbol));
   if (ast::isLeaf(node.kind)) indexCall(node.call.operation, node.call.arguments);
+  indexClauses(node.clauses, path);
   std::vector<std::string> names = siblingNames(node.successors);
   for (std::size_t i = 0; i < node.successors.size(); ++i) {
     indexNode(node.successors[i], path + "/" + names[i]);
