@@ -67,6 +67,18 @@ TEST_CASE("bounded read: a regular file within the limit is read whole") {
   CHECK(over.why(999) == "it is larger than the limit of 999 bytes");
 }
 
+TEST_CASE("bounded read: a file of many blocks is held once, not in a doubled buffer") {
+  TempFolder folder;
+  std::string path = (folder / "large.txt").string();
+  const std::size_t size = 3 * 1024 * 1024 + 17;
+  std::ofstream(path, std::ios::binary) << std::string(size, 'x');
+  FileRead read = readBoundedFile(path, 8 * 1024 * 1024);
+  REQUIRE(read.ok());
+  CHECK(read.text.size() == size);
+  // The last read, which finds the end, needs room of one block at most.
+  CHECK(read.text.capacity() <= size + 64 * 1024);
+}
+
 TEST_CASE("bounded read: a FIFO, a device and a directory are refused without reading") {
   TempFolder folder;
   // Without O_NONBLOCK, opening a FIFO that nobody writes to would block here.

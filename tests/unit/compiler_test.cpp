@@ -11,6 +11,7 @@
 
 #include <doctest/doctest.h>
 
+#include "compiler/check.hpp"
 #include "compiler/compile.hpp"
 
 // Diagnostic lists print as `[kind line:col, ...]` when a check fails.
@@ -619,6 +620,40 @@ TEST_CASE("a file longer than a read block is read whole") {
   Compilation c = compileWith(path, Files{});
   std::filesystem::remove(path);
   CHECK(found(c) == Found{"undeclared_flag " + std::to_string(lines + 1) + ":20"});
+}
+
+TEST_CASE("checkFile reports what compileFile reports, and builds no program") {
+  const std::string source =
+      "flags { a, b, unused }\n"
+      "operation go(d: length = 2 m);\n"
+      "mission m {\n"
+      "  final: b;\n"
+      "  simple go() { turn_on: a; }\n"
+      "  simple go(d: 5 m) { initial: !a; turn_on: b; }\n"
+      "}\n";
+  Files files{{{"main.plan", source}}, {}};
+  files.options.stdlibDir = "no-stdlib";
+  files.options.overlays = files.overlays;
+  Compilation compiled = compileFile("main.plan", files.options);
+  Compilation checked = checkFile("main.plan", files.options);
+  CHECK(found(checked) == found(compiled));
+  CHECK(found(checked) == Found{"unused_flag 1:15", "successor_never_starts 6:32"});
+  CHECK(compiled.program.has_value());
+  CHECK_FALSE(checked.program.has_value());
+}
+
+TEST_CASE("interning after lowering finds the names the program already holds") {
+  Compilation c = compileSource(
+      "flags { ready }\noperation go();\nmission m { simple go() { turn_on: ready; } }\n");
+  REQUIRE(c.program);
+  ir::Program& program = *c.program;
+  const std::size_t strings = program.strings.size();
+  CHECK(program.intern("ready") == program.flags[0].name);
+  CHECK(program.intern("go") == program.operations[0].name);
+  CHECK(program.strings.size() == strings);
+  ir::StringId added = program.intern("a new name");
+  CHECK(added == strings);
+  CHECK(program.intern("a new name") == added);
 }
 
 }  // namespace
