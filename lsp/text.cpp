@@ -2,18 +2,28 @@
 #include "lsp/text.hpp"
 
 #include <algorithm>
+#include <cstring>
 
 namespace marie::lsp {
 
 LineIndex::LineIndex(std::string_view text) : text_(text) {
   starts_.push_back(0);
-  for (std::uint32_t i = 0; i < text.size(); ++i) {
-    if (text[i] == '\n') {
-      starts_.push_back(i + 1);
-    } else if (text[i] == '\r') {
-      if (i + 1 < text.size() && text[i + 1] == '\n') ++i;
-      starts_.push_back(i + 1);
-    }
+  // Breaks are found with memchr, many bytes a step; the next `\r` (alone,
+  // or before a `\n`) is looked up again only once it is passed.
+  const char* data = text.data();
+  const std::size_t size = text.size();
+  auto next = [&](char c, std::size_t from) {
+    const void* at = from < size ? std::memchr(data + from, c, size - from) : nullptr;
+    return at ? static_cast<std::size_t>(static_cast<const char*>(at) - data) : size;
+  };
+  std::size_t lf = next('\n', 0), cr = next('\r', 0);
+  for (;;) {
+    std::size_t i = std::min(lf, cr);
+    if (i >= size) break;
+    if (i == cr && i + 1 < size && data[i + 1] == '\n') ++i;
+    starts_.push_back(static_cast<std::uint32_t>(i + 1));
+    if (lf <= i) lf = next('\n', i + 1);
+    if (cr <= i) cr = next('\r', i + 1);
   }
 }
 
