@@ -31,16 +31,25 @@ void dropWarningsAtErrors(Diagnostics& diags) {
   all.erase(std::remove_if(all.begin(), all.end(), atError), all.end());
 }
 
+bool hasSyntaxErrors(const Model& model) {
+  return std::any_of(model.files.begin(), model.files.end(),
+                     [](const LoadedFile& f) { return f.ast->syntaxErrors > 0; });
+}
+
 }  // namespace
 
 void checkProgram(Model& model, Diagnostics& diags) {
+  // After a syntax error the declarations that parsed are checked, but not
+  // what depends on the whole program (docs/reference.md, "Syntax errors"):
+  // the part that did not parse may reach a goal or use a declaration.
+  bool whole = !hasSyntaxErrors(model);
   declareSymbols(model, diags);
   resolveTrees(model, diags);
   checkStructure(model, diags);
   checkConditions(model, diags);
-  checkReachability(model, diags);
+  if (whole) checkReachability(model, diags);
   checkFlow(model, diags);
-  checkUsage(model, diags);
+  if (whole) checkUsage(model, diags);
   dropWarningsAtErrors(diags);
 }
 
@@ -48,8 +57,8 @@ Compilation compileFile(const std::string& path, const CompileOptions& options) 
   Compilation compilation;
   Diagnostics& diags = compilation.diagnostics;
   Model model;
-  // Semantic checks run only on a program that loaded and parsed completely:
-  // on a partial one they would mostly report the consequences.
+  // Semantic checks run on a program whose files all loaded, syntax errors
+  // aside: the parser recovers from those (docs/reference.md, "Syntax errors").
   if (loadProgram(path, options, compilation, model)) {
     checkProgram(model, diags);
     if (!diags.hasErrors()) compilation.program = lowerProgram(model);
@@ -68,11 +77,16 @@ WorldCompilation compileWorld(const std::string& path, const ir::Program* progra
   std::size_t errorsBefore = diags.errorCount();
   world.syntax = grammar::parse(sources, *file, diags);
   world.syntax.file = *file;
-  bool parsed = diags.errorCount() == errorsBefore;
+  std::size_t parseErrors = diags.errorCount() - errorsBefore;
+  bool parsed = parseErrors == 0;
   const ast::World* block = worldOfFile(world.syntax, parsed, diags);
-  // As for plans: rules checked in a partial file would mostly report the consequences.
-  if (program != nullptr && block != nullptr && diags.errorCount() == errorsBefore)
+  // As for plans: the rules that parsed are checked after a syntax error the
+  // parser recovered from.
+  if (program != nullptr && block != nullptr && world.syntax.complete &&
+      diags.errorCount() == errorsBefore + parseErrors) {
     world.script = checkWorld(*block, *program, diags);
+    if (parseErrors > 0) world.script.reset();  // checked, but not a world to run
+  }
   return world;
 }
 

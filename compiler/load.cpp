@@ -54,6 +54,8 @@ class Loader {
   }
 
   bool ok() const { return ok_; }
+  // The errors the parser reported and recovered from, which do not stop the checks.
+  std::size_t recoveredErrors() const { return recoveredErrors_; }
   const std::vector<LoadedFile>& order() const { return order_; }
   const std::vector<std::size_t>& orderIndexes() const { return orderIndexes_; }
 
@@ -131,7 +133,13 @@ class Loader {
     compilation_.files.push_back(grammar::parse(compilation_.sources, id, diags));
     compilation_.files.back().file = id;
     bool parsed = diags.errorCount() == errorsBefore;
-    ok_ = ok_ && parsed;
+    // The parser recovers from its errors, so the declarations that parsed are
+    // still checked; not those of a file it refused or stopped reading.
+    if (compilation_.files.back().complete) {
+      recoveredErrors_ += diags.errorCount() - errorsBefore;
+    } else {
+      ok_ = false;
+    }
 
     LoadedFile loaded;
     loaded.isRoot = isRoot;
@@ -235,6 +243,7 @@ class Loader {
   const CompileOptions& options_;
   Compilation& compilation_;
   bool ok_ = true;
+  std::size_t recoveredErrors_ = 0;
   std::unordered_map<std::string, Visit> visits_;
   std::vector<std::pair<std::string, std::string>> stack_;  // canonical key, shown path
   std::vector<LoadedFile> order_;                           // post-order: library order
@@ -278,7 +287,7 @@ bool loadProgram(const std::string& rootPath, const CompileOptions& options,
     model.files[i].ast = &compilation.files[loader.orderIndexes()[i]];
     if (model.files[i].isRoot) model.root = model.files[i].ast;
   }
-  return loader.ok() && !compilation.diagnostics.hasErrors();
+  return loader.ok() && compilation.diagnostics.errorCount() == loader.recoveredErrors();
 }
 
 }  // namespace marie::compiler

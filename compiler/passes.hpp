@@ -12,8 +12,9 @@ namespace marie::compiler {
 
 // Reads and parses the root file, its imports (depth first, each file once)
 // and the --library files; checks what kind of file holds what. Returns false
-// when a file could not be loaded or parsed: the later passes would only
-// report the consequences.
+// when a file could not be loaded, or the parser refused it or stopped early:
+// the later passes would only report the consequences. Syntax errors the
+// parser recovered from do not stop the checks.
 bool loadProgram(const std::string& rootPath, const CompileOptions& options,
                  Compilation& compilation, Model& model);
 
@@ -43,7 +44,8 @@ void checkFlow(const Model& model, Diagnostics& diags);
 void checkUsage(const Model& model, Diagnostics& diags);
 
 // Every pass after loading, declareSymbols to checkUsage, in order, on a
-// program loadProgram read completely.
+// program loadProgram read; after a syntax error, without the passes that
+// judge the whole program (reachability, usage).
 void checkProgram(Model& model, Diagnostics& diags);
 
 // The checked model as an IR program; only called when there is no error.

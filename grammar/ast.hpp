@@ -329,6 +329,13 @@ struct File {
   std::vector<Declaration> declarations;
   std::vector<Comment> comments;  // in source order
   Arena arena;                    // every list of the declarations
+  // The errors the parser reported: syntax errors, which it recovers from
+  // (`declarations` holds what parsed), and those it reports as it goes
+  // (clause order, duplicate clauses, integers out of range). And whether it
+  // read the file to its end: not when the text is refused before parsing
+  // (not UTF-8, a NUL byte, too large) or after too many errors.
+  std::uint32_t syntaxErrors = 0;
+  bool complete = true;
 };
 
 }  // namespace marie::ast

@@ -24,6 +24,22 @@ struct token_tag {};
 template <typename Rule>
 struct token : Rule, token_tag {};
 
+// Error recovery (docs/reference.md, "Syntax errors"). Inside `resync<Item,
+// Closer>`, a syntax error in Item is reported and the parser skips to the
+// next `;`, `}` or keyword that starts a clause, a node or a declaration,
+// then goes on; text that is no Item at all is reported with Closer's
+// message and skipped the same way. A `block_close` that meets the end of
+// the file or a declaration keyword closes its block after one error, with a
+// note at the `{` it closes. The parser's control gives both their behaviour.
+struct resync_tag {};
+template <typename Item, typename Closer>
+struct resync : Item, resync_tag {
+  using closer = Closer;  // whose message a stray text gets
+};
+struct block_close_tag {};
+template <typename Rule>
+struct block_close : Rule, block_close_tag {};
+
 struct line_comment : peg::seq<peg::two<'/'>, peg::star<peg::not_one<'\n'>>> {};
 struct block_comment_end : peg::until<peg::string<'*', '/'>> {};
 struct block_comment : peg::if_must<peg::string<'/', '*'>, block_comment_end> {};
@@ -121,7 +137,7 @@ struct flag_comma : punct<','> {};
 struct flag_list
     : peg::seq<flag_declaration, peg::star<peg::if_must<flag_comma, flag_declaration>>> {};
 struct flag_block_open : punct<'{'> {};
-struct flag_block_close : punct<'}'> {};
+struct flag_block_close : block_close<punct<'}'>> {};
 struct flag_block : peg::if_must<peg::sor<flags_keyword, sensors_keyword>, flag_block_open,
                                  peg::opt<flag_list>, flag_block_close> {};
 
@@ -131,7 +147,7 @@ struct enum_open : punct<'{'> {};
 struct enum_value : name {};
 struct enum_comma : punct<','> {};
 struct enum_values : peg::seq<enum_value, peg::star<peg::if_must<enum_comma, enum_value>>> {};
-struct enum_close : punct<'}'> {};
+struct enum_close : block_close<punct<'}'>> {};
 struct enum_declaration
     : peg::if_must<enum_keyword, enum_name, enum_open, peg::opt<enum_values>, enum_close> {};
 
@@ -225,8 +241,8 @@ struct composite_label : name {};
 struct node_open : punct<'{'> {};
 // Clauses and successors interleave here so that a clause after a successor
 // is reported as `clause_after_successor` rather than as a syntax error.
-struct node_items : peg::star<peg::sor<clause, node>> {};
-struct node_close : punct<'}'> {};
+struct node_close : block_close<punct<'}'>> {};
+struct node_items : peg::star<resync<peg::sor<clause, node>, node_close>> {};
 struct composite : peg::if_must<composite_keyword, peg::opt<composite_label>, node_open, node_items,
                                 node_close> {};
 
@@ -239,8 +255,11 @@ struct leaf_label_colon : punct<':'> {};
 struct leaf_label : peg::seq<leaf_label_name, leaf_label_colon> {};
 struct leaf_end : punct<';'> {};
 struct leaf_open : punct<'{'> {};
-struct leaf_close : punct<'}'> {};
-struct leaf_body : peg::seq<leaf_open, peg::star<clause>, peg::must<leaf_close>> {};
+struct leaf_close : block_close<punct<'}'>> {};
+// (`seq<clause>`: a `resync` matches as its item, without the item's action.)
+struct leaf_body
+    : peg::seq<leaf_open, peg::star<resync<peg::seq<clause>, leaf_close>>, peg::must<leaf_close>> {
+};
 struct leaf_tail : peg::sor<leaf_end, leaf_body> {};
 struct leaf : peg::if_must<leaf_keyword, peg::opt<leaf_label>, call, leaf_tail> {};
 
@@ -251,7 +270,7 @@ MARIE_KEYWORD(mission_keyword, "mission");
 MARIE_KEYWORD(macro_keyword, "macro");
 struct tree_name : name {};
 struct tree_open : punct<'{'> {};
-struct tree_close : punct<'}'> {};
+struct tree_close : block_close<punct<'}'>> {};
 struct mission : peg::if_must<mission_keyword, tree_name, tree_open, node_items, tree_close> {};
 struct macro : peg::if_must<macro_keyword, tree_name, tree_open, node_items, tree_close> {};
 
@@ -314,9 +333,9 @@ struct world_item : peg::sor<init_rule, at_rule, on_rule, operation_rule> {};
 MARIE_KEYWORD(world_keyword, "world");
 struct world_name : name {};
 struct world_open : punct<'{'> {};
-struct world_close : punct<'}'> {};
-struct world
-    : peg::if_must<world_keyword, world_name, world_open, peg::star<world_item>, world_close> {};
+struct world_close : block_close<punct<'}'>> {};
+struct world : peg::if_must<world_keyword, world_name, world_open,
+                            peg::star<resync<world_item, world_close>>, world_close> {};
 
 // ---------------------------------------------------------------------------
 // The file: any declarations in any order (the compiler checks which kinds
@@ -325,7 +344,7 @@ struct world
 struct declaration : peg::sor<import_declaration, flag_block, enum_declaration,
                               operation_declaration, mission, macro, world> {};
 struct file_end : peg::eof {};
-struct file : peg::seq<ws, peg::star<declaration>, peg::must<file_end>> {};
+struct file : peg::seq<ws, peg::star<resync<declaration, file_end>>, peg::must<file_end>> {};
 
 #undef MARIE_KEYWORD
 

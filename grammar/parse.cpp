@@ -59,7 +59,15 @@ struct ParseStop {
   std::string fix = {};
   Span fixAt = {};
   std::string fixMessage = {};
+  // An unclosed block: a note at the `{` that opened it.
+  Span noteAt = {};
 };
+
+// Thrown once the parser has reported kMaxSyntaxErrors errors: it stops there.
+struct TooManyErrors {};
+
+// The declaration being parsed, for keeping what parsed of it after an error.
+enum class DeclarationKind : std::uint8_t { None, Import, Flags, Enum, Operation, Tree, World };
 
 // ---------------------------------------------------------------------------
 // The parse state: the file being built, the last token, and scratch values
@@ -91,6 +99,15 @@ struct ParseState {
   std::uint32_t lastEnd = 0;
   std::uint32_t commentBegin = 0;
 
+  // Recovery: the `{` of every block being parsed, innermost last; whether a
+  // block left open at a declaration keyword or the end of the file has been
+  // reported (the blocks around it then close without another error); the
+  // errors reported so far.
+  std::vector<std::uint32_t> braces;
+  bool unclosedReported = false;
+  std::uint32_t syntaxErrors = 0;
+  DeclarationKind declaration = DeclarationKind::None;
+
   ast::Import import;
   ast::FlagBlock flagBlock;
   std::vector<ast::FlagDeclaration> flagDeclarations;
@@ -106,6 +123,7 @@ struct ParseState {
   std::vector<ast::Literal> literals;  // of the clause being parsed
   std::vector<ast::Ident> turnFlags;   // of the clause being parsed
   bool negated = false;
+  bool dropClause = false;
   std::uint32_t bangBegin = 0;
   ast::Ident ident;
   ast::Ident argumentName;
@@ -226,6 +244,10 @@ void finishClause(ParseState& st) {
   bool hasSuccessors = false;
   std::size_t begin = clauseOwner(st, hasSuccessors);
   std::string_view keyword = st.text(c.keyword);
+  if (st.dropClause) {
+    st.dropClause = false;
+    return;
+  }
   if (hasSuccessors) st.diags.clause_after_successor(c.keyword, keyword);
   for (std::size_t i = begin; i < st.clauses.size(); ++i) {
     const ast::Clause& earlier = st.clauses[i];
@@ -338,6 +360,7 @@ struct action<import_keyword> {
   static void apply0(ParseState& st) {
     st.import = ast::Import{};
     st.import.keyword = st.lastSpan();
+    st.declaration = DeclarationKind::Import;
   }
 };
 template <>
@@ -363,6 +386,7 @@ struct start_flag_block {
     st.flagBlock.sensors = Sensors;
     st.flagBlock.keyword = st.lastSpan();
     st.flagDeclarations.clear();
+    st.declaration = DeclarationKind::Flags;
   }
 };
 template <>
@@ -398,6 +422,7 @@ struct action<enum_keyword> {
     st.enumeration = ast::EnumDeclaration{};
     st.enumeration.keyword = st.lastSpan();
     st.enumValues.clear();
+    st.declaration = DeclarationKind::Enum;
   }
 };
 template <>
@@ -424,6 +449,7 @@ struct action<operation_keyword> {
     st.operation = ast::OperationDeclaration{};
     st.operation.keyword = st.lastSpan();
     st.parameters.clear();
+    st.declaration = DeclarationKind::Operation;
   }
 };
 template <>
@@ -507,7 +533,11 @@ struct action<count_value> {
   static void apply0(ParseState& st) {
     st.numberBegin = st.lastBegin;
     st.numberEnd = st.lastEnd;
+    std::size_t errors = st.diags.errorCount();
     ast::Value count = numberValue(st);
+    // A count out of range is reported; the clause is left out rather than
+    // checked with a count the file does not say.
+    st.dropClause = st.diags.errorCount() != errors;
     st.clause.value = st.arena.copy(&count, 1).data();
   }
 };
@@ -587,8 +617,25 @@ struct action<leaf_label> {
 };
 template <>
 struct action<leaf_open> {
-  static void apply0(ParseState& st) { st.open.back().node.hasBody = true; }
+  static void apply0(ParseState& st) {
+    st.open.back().node.hasBody = true;
+    st.braces.push_back(st.lastBegin);
+  }
 };
+// The `{` of every other block, for the note when it is left open.
+struct open_brace {
+  static void apply0(ParseState& st) { st.braces.push_back(st.lastBegin); }
+};
+template <>
+struct action<node_open> : open_brace {};
+template <>
+struct action<tree_open> : open_brace {};
+template <>
+struct action<flag_block_open> : open_brace {};
+template <>
+struct action<enum_open> : open_brace {};
+template <>
+struct action<world_open> : open_brace {};
 template <>
 struct action<composite> {
   static void apply0(ParseState& st) { finishNode(st); }
@@ -605,6 +652,7 @@ struct start_tree {
     st.tree = ast::Tree{};
     st.tree.isMission = IsMission;
     st.tree.keyword = st.lastSpan();
+    st.declaration = DeclarationKind::Tree;
     st.open.clear();
     st.clauses.clear();
     st.successors.clear();
@@ -638,6 +686,7 @@ struct action<world_keyword> {
     st.world = ast::World{};
     st.world.keyword = st.lastSpan();
     st.worldItems.clear();
+    st.declaration = DeclarationKind::World;
   }
 };
 template <>
@@ -914,8 +963,11 @@ const char* skipBlanks(const char* p, const char* end) {
   return p;
 }
 
+// The syntax error of error point `Rule` at the input's position. At the end
+// of a block (`blockEnd`) the next word is the declaration that follows, so it
+// is not taken for a misplaced name.
 template <typename Rule, typename ParseInput>
-[[noreturn]] void raiseSyntaxError(const ParseInput& in, ParseState& st) {
+ParseStop syntaxError(const ParseInput& in, ParseState& st, bool blockEnd = false) {
   constexpr ErrorPoint point = kErrorPoint<Rule>;
   static_assert(!point.message.empty(), "every error point needs a message");
   std::string_view last = st.lastText();
@@ -924,13 +976,13 @@ template <typename Rule, typename ParseInput>
   // A reserved word where a name belongs gets its own diagnostic, at the word.
   bool nameHere = point.name == NameHere::Yes || (point.name == NameHere::AfterOpen && afterOpen) ||
                   (point.name == NameHere::AfterKeyword && isReservedWord(last));
-  if (nameHere) {
+  if (nameHere && !blockEnd) {
     const char* next = skipBlanks(st.base + st.lastEnd, in.end());
     const char* p = next;
     while (p != in.end() && name_core::isIdentifierChar(*p)) ++p;
     std::string_view word(next, static_cast<std::size_t>(p - next));
     if (!word.empty() && name_core::isIdentifierStart(word[0]) && isReservedWord(word)) {
-      throw ParseStop{
+      return ParseStop{
           DiagKind::reserved_word, st.span(st.offset(next), st.offset(p)), {}, std::string(word)};
     }
   }
@@ -975,12 +1027,284 @@ template <typename Rule, typename ParseInput>
       }
     }
   }
-  throw stop;
+  return stop;
 }
 
-// The control: records token positions and turns each error point into a ParseStop.
+template <typename Rule, typename ParseInput>
+[[noreturn]] void raiseSyntaxError(const ParseInput& in, ParseState& st) {
+  throw syntaxError<Rule>(in, st);
+}
+
+// ---------------------------------------------------------------------------
+// Recovery (docs/reference.md, "Syntax errors"): each error is reported where
+// it is found, the parser skips to a point where the text can make sense
+// again and goes on, so that one run shows every syntax error and the
+// declarations that parsed are still checked.
+
+// Turns a stop into its diagnostic; stops the parse at the limit of errors.
+void report(ParseState& st, const ParseStop& stop) {
+  Diagnostic* d = nullptr;
+  switch (stop.kind) {
+    case DiagKind::reserved_word:
+      d = &st.diags.reserved_word(stop.span, stop.argument);
+      break;
+    case DiagKind::nesting_too_deep:
+      d = &st.diags.nesting_too_deep(stop.span, kMaxNesting);
+      break;
+    case DiagKind::unterminated_comment:
+      d = &st.diags.unterminated_comment(stop.span);
+      st.unclosedReported = true;  // the comment runs to the end: the blocks it hides close quietly
+      break;
+    case DiagKind::unterminated_string:
+      d = &st.diags.unterminated_string(stop.span);
+      break;
+    default:
+      d = &st.diags.syntax_error(stop.span, stop.message);
+      break;
+  }
+  if (!stop.fixMessage.empty()) d->fix(stop.fixAt, stop.fix, stop.fixMessage);
+  if (stop.noteAt.valid()) d->note(stop.noteAt, "this `{` is never closed");
+  if (++st.syntaxErrors == kMaxSyntaxErrors) {
+    d->note(Span{}, fmt::format("too many syntax errors: the parser stops after {}, so the rest "
+                                "of the file is not checked",
+                                kMaxSyntaxErrors));
+    throw TooManyErrors{};
+  }
+}
+
+// The word at `p`, or an empty view.
+std::string_view wordAt(const char* p, const char* end) {
+  if (p == end || !name_core::isIdentifierStart(*p)) return {};
+  const char* q = p + 1;
+  while (q != end && name_core::isIdentifierChar(*q)) ++q;
+  return std::string_view(p, static_cast<std::size_t>(q - p));
+}
+
+bool isDeclarationKeyword(std::string_view w) {
+  return w == "import" || w == "flags" || w == "sensors" || w == "enum" || w == "operation" ||
+         w == "mission" || w == "macro" || w == "world";
+}
+
+// A reserved word that begins a clause, a node or a world rule.
+bool isItemKeyword(std::string_view w) {
+  return isReservedWord(w) && !isDeclarationKeyword(w) && w != "true" && w != "false" &&
+         w != "after";
+}
+
+bool startsDeclaration(const char* p, const char* end) {
+  return isDeclarationKeyword(wordAt(p, end));
+}
+
+// The end of the file, a `}`, or a keyword that begins a clause, a node, a
+// world rule or a declaration.
+bool startsSomethingNew(const char* p, const char* end) {
+  if (p == end || *p == '}') return true;
+  std::string_view w = wordAt(p, end);
+  return isDeclarationKeyword(w) || isItemKeyword(w);
+}
+
+enum class SkipMode : std::uint8_t {
+  Item,         // inside a block: stop before its `}` or before a clause or node keyword
+  Declaration,  // a declaration that failed: its own `}` is skipped too
+  File,         // text between declarations: stop only at a declaration keyword
+};
+
+// Skips from `p` to the next synchronisation point: just after a `;` or
+// after a `{ ... }` that began in the skipped text, or before a `}` that
+// closes the enclosing block, before a keyword that starts an item (Item) or
+// before a declaration keyword, whatever the depth. Strings and comments are
+// skipped whole. `consumeFirst`: the first token is skipped even when it is a
+// sync point, so that stray text always moves the parse on. Updates the last
+// token to the last one skipped.
+const char* skipToSync(ParseState& st, const char* p, const char* end, SkipMode mode,
+                       bool consumeFirst) {
+  int depth = 0;
+  bool first = true;
+  auto token = [&](const char* begin, const char* after) {
+    st.lastBegin = st.offset(begin);
+    st.lastEnd = st.offset(after);
+    first = false;
+    return after;
+  };
+  while (true) {
+    p = skipBlanks(p, end);
+    if (p == end) return p;
+    std::string_view word = wordAt(p, end);
+    if (!word.empty()) {
+      // `import nav.macro;`: a keyword inside a file name written without quotes starts nothing.
+      bool inPath = p != st.base && (p[-1] == '.' || p[-1] == '/');
+      if (isDeclarationKeyword(word) && !inPath && !(first && consumeFirst)) return p;
+      if (mode == SkipMode::Item && depth == 0 && isItemKeyword(word) && !(first && consumeFirst))
+        return p;
+      p = token(p, p + word.size());
+      continue;
+    }
+    const char* at = p;
+    char c = *p;
+    if (c == '"') {
+      ++p;
+      while (p != end && *p != '"' && *p != '\n') p += (*p == '\\' && p + 1 != end) ? 2 : 1;
+      if (p != end && *p == '"') ++p;
+      token(at, p);
+      continue;
+    }
+    if (c >= '0' && c <= '9') {
+      while (p != end && (name_core::isIdentifierChar(*p) || *p == '.')) ++p;
+      token(at, p);
+      continue;
+    }
+    if (mode == SkipMode::File) {
+      token(at, p + 1);
+      ++p;
+      continue;
+    }
+    if (c == '{') {
+      ++depth;
+    } else if (c == '}') {
+      if (depth == 0 && mode == SkipMode::Item && !(first && consumeFirst)) return p;
+      if (depth == 0) return token(at, p + 1);
+      if (--depth == 0) return token(at, p + 1);
+    } else if (c == ';' && depth == 0) {
+      return token(at, p + 1);
+    }
+    token(at, ++p);
+  }
+}
+
+// Moves the input to the sync point after `from` and past the blanks there.
+template <typename ParseInput>
+void resume(ParseInput& in, ParseState& st, std::uint32_t from, SkipMode mode, bool consumeFirst) {
+  const char* p = skipToSync(st, st.base + from, in.end(), mode, consumeFirst);
+  in.iterator() = skipBlanks(p, in.end());
+}
+
+// What parsed of a declaration that failed, kept so that its names are known
+// to the checker: the flags, enum values and parameters before the error.
+void keepPartialDeclaration(ParseState& st) {
+  switch (st.declaration) {
+    case DeclarationKind::Flags:
+      st.flagBlock.flags = take(st, st.flagDeclarations);
+      st.flagBlock.span = st.span(st.flagBlock.keyword.begin, st.lastEnd);
+      st.out.declarations.emplace_back(st.flagBlock);
+      break;
+    case DeclarationKind::Enum:
+      if (st.enumeration.name.text.empty()) break;
+      st.enumeration.values = take(st, st.enumValues);
+      st.enumeration.span = st.span(st.enumeration.keyword.begin, st.lastEnd);
+      st.out.declarations.emplace_back(st.enumeration);
+      break;
+    case DeclarationKind::Operation:
+      if (st.operation.name.text.empty()) break;
+      if (!st.parameters.empty() && st.parameters.back().type.text.empty())
+        st.parameters.pop_back();
+      st.operation.parameters = take(st, st.parameters);
+      st.operation.span = st.span(st.operation.keyword.begin, st.lastEnd);
+      st.out.declarations.emplace_back(st.operation);
+      break;
+    default:
+      break;  // an import without its path, or a mission, macro or world without its body
+  }
+  st.declaration = DeclarationKind::None;
+}
+
+// The sizes of the parse state's stacks where an item began.
+struct RecoveryPoint {
+  std::size_t open, clauses, successors, braces, worldItems;
+};
+
+RecoveryPoint recoveryPoint(const ParseState& st) {
+  return {st.open.size(), st.clauses.size(), st.successors.size(), st.braces.size(),
+          st.worldItems.size()};
+}
+
+void restore(ParseState& st, const RecoveryPoint& at) {
+  st.open.erase(st.open.begin() + static_cast<std::ptrdiff_t>(at.open), st.open.end());
+  st.clauses.resize(at.clauses);
+  st.successors.resize(at.successors);
+  st.braces.resize(at.braces);
+  st.worldItems.resize(at.worldItems);
+  st.negated = false;
+  st.dropClause = false;
+}
+
+// The control: records token positions, turns each error point into a
+// ParseStop and gives `resync` and `block_close` (grammar.hpp) their recovery.
 template <typename Rule>
 struct control : peg::normal<Rule> {
+  template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput>
+  static bool match(ParseInput& in, ParseState& st) {
+    if constexpr (std::is_base_of_v<resync_tag, Rule>) {
+      return matchResync<A, M, Action, Control>(in, st);
+    } else if constexpr (std::is_base_of_v<block_close_tag, Rule>) {
+      return matchBlockClose<A, M, Action, Control>(in, st);
+    } else if constexpr (!kErrorPoint<Rule>.insert.empty()) {
+      // A missing `;` before what can only begin something new is reported
+      // with its fix-it and taken as written: the statement stands.
+      if (peg::normal<Rule>::template match<A, M, Action, Control>(in, st)) return true;
+      if (!startsSomethingNew(in.current(), in.end())) return false;  // the error point raises
+      report(st, syntaxError<Rule>(in, st));
+      return true;
+    } else {
+      return peg::normal<Rule>::template match<A, M, Action, Control>(in, st);
+    }
+  }
+
+  // An item of a block, or a declaration of the file.
+  template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput>
+  static bool matchResync(ParseInput& in, ParseState& st) {
+    constexpr bool isDeclaration = std::is_same_v<typename Rule::closer, file_end>;
+    std::uint32_t start = st.offset(in.current());
+    RecoveryPoint saved = recoveryPoint(st);
+    if constexpr (isDeclaration) {
+      st.unclosedReported = false;
+      st.declaration = DeclarationKind::None;
+    }
+    try {
+      if (peg::normal<Rule>::template match<A, M, Action, Control>(in, st)) return true;
+    } catch (const ParseStop& stop) {
+      report(st, stop);
+      if constexpr (isDeclaration) keepPartialDeclaration(st);
+      restore(st, saved);
+      // Past the last token that parsed, and past a reserved word reported as a misplaced name.
+      std::uint32_t from = std::max(st.lastEnd, start + 1);
+      if (stop.kind == DiagKind::reserved_word) from = std::max(from, stop.span.end);
+      resume(in, st, from, isDeclaration ? SkipMode::Declaration : SkipMode::Item, false);
+      return true;
+    }
+    // No item here: the end of the block or the file, or stray text.
+    const char* p = in.current();
+    if (p == in.end()) return false;
+    if constexpr (!isDeclaration) {
+      if (*p == '}' || startsDeclaration(p, in.end())) return false;
+    }
+    report(st, syntaxError<typename Rule::closer>(in, st));
+    resume(in, st, st.offset(p), isDeclaration ? SkipMode::File : SkipMode::Item, true);
+    return true;
+  }
+
+  // The `}` of a block. At the end of the file or a declaration keyword the
+  // block is closed after one error, which points at its `{`.
+  template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput>
+  static bool matchBlockClose(ParseInput& in, ParseState& st) {
+    if (peg::normal<Rule>::template match<A, M, Action, Control>(in, st)) {
+      if (!st.braces.empty()) st.braces.pop_back();
+      return true;
+    }
+    const char* p = in.current();
+    if (p != in.end() && !startsDeclaration(p, in.end())) return false;  // the error point raises
+    if (!st.unclosedReported) {
+      st.unclosedReported = true;  // the blocks around it close without another error
+      ParseStop stop = syntaxError<Rule>(in, st, /*blockEnd=*/true);
+      if (!st.braces.empty()) stop.noteAt = st.span(st.braces.back(), st.braces.back() + 1);
+      report(st, stop);
+    }
+    if (!st.braces.empty()) st.braces.pop_back();
+    return true;
+  }
+
   template <typename ParseInput>
   static void start(const ParseInput& in, ParseState& st) {
     if constexpr (std::is_base_of_v<token_tag, Rule>) st.tokenBegin = st.offset(in.current());
@@ -1100,6 +1424,7 @@ ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
 
   if (text.size() > kMaxSourceBytes) {
     diags.file_too_large(Span{file, 0, 0}, source.path, text.size(), kMaxSourceBytes);
+    out.complete = false;
     return out;
   }
   bool isNul = false;
@@ -1112,44 +1437,37 @@ ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
       diags.invalid_utf8(Span{file, at, at + 1},
                          static_cast<unsigned>(static_cast<unsigned char>(text[bad])));
     }
+    out.complete = false;
     return out;
   }
 
   ParseState st(file, text.data(), out, diags);
+  std::size_t errorsBefore = diags.errorCount();
   std::size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a byte-order mark
   st.lastBegin = st.lastEnd = static_cast<std::uint32_t>(start);
   peg::memory_input<peg::tracking_mode::lazy, peg::eol::lf_crlf, const char*> in(
       text.data() + start, text.data() + text.size(), source.path.c_str());
   try {
     peg::parse<grammar::file, action, control>(in, st);
+  } catch (const TooManyErrors&) {
+    out.complete = false;
   } catch (const ParseStop& stop) {
-    switch (stop.kind) {
-      case DiagKind::syntax_error: {
-        Diagnostic& d = diags.syntax_error(stop.span, stop.message);
-        if (!stop.fixMessage.empty()) d.fix(stop.fixAt, stop.fix, stop.fixMessage);
-        break;
-      }
-      case DiagKind::reserved_word:
-        diags.reserved_word(stop.span, stop.argument);
-        break;
-      case DiagKind::nesting_too_deep:
-        diags.nesting_too_deep(stop.span, kMaxNesting);
-        break;
-      case DiagKind::unterminated_comment:
-        diags.unterminated_comment(stop.span);
-        break;
-      case DiagKind::unterminated_string:
-        diags.unterminated_string(stop.span);
-        break;
-      default:
-        diags.syntax_error(stop.span, stop.message);
-        break;
+    // Every error point is inside a `resync`; this is a safety net.
+    try {
+      report(st, stop);
+    } catch (const TooManyErrors&) {
     }
+    out.complete = false;
   } catch (const peg::parse_error&) {
     // Every error point raises a ParseStop; this is a safety net that still
     // speaks the language's terms.
     diags.syntax_error(Span{file, st.lastEnd, st.lastEnd}, "unexpected text here");
+    ++st.syntaxErrors;
+    out.complete = false;
   }
+  // Every error of the parser counts, those it reports and goes on from
+  // (clause order, duplicate clauses, integers out of range) too.
+  out.syntaxErrors = static_cast<std::uint32_t>(diags.errorCount() - errorsBefore);
   return out;
 }
 

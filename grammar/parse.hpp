@@ -14,9 +14,15 @@ inline constexpr std::size_t kMaxNesting = 200;
 // nodes is about 6 MB, one of 1,000,000 about 62 MB).
 inline constexpr std::size_t kMaxSourceBytes = 64u << 20;
 
-// Parses `file` of `sources`. On a syntax error, reports one diagnostic and
-// returns the declarations that were complete before it. The tree views the
-// file's text: it is valid while `sources` lives (grammar/ast.hpp).
+// After this many syntax errors in one file the parser stops, with a note.
+inline constexpr std::size_t kMaxSyntaxErrors = 50;
+
+// Parses `file` of `sources`. After a syntax error the parser reports it,
+// skips to the next `;`, `}` or keyword that starts a clause, a node or a
+// declaration, and goes on (docs/reference.md, "Syntax errors"): the tree
+// holds every declaration that parsed, and File::syntaxErrors counts the
+// errors. The tree views the file's text: it is valid while `sources` lives
+// (grammar/ast.hpp).
 ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags);
 
 }  // namespace marie::grammar

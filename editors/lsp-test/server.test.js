@@ -257,6 +257,24 @@ test('completion in a world offers the plan\'s operations, sensor flags and enum
   assert.deepEqual(await complete('p2)'), ['hall', 'p2']);
 });
 
+// Syntax errors in three declarations and type errors in two others: all five
+// at once, each at its place (the golden tests/diagnostics/recovery/five_errors).
+test('every syntax error at once, and the declarations that parsed still checked', async () => {
+  const source = path.join(__dirname, '..', '..', 'tests', 'diagnostics', 'recovery',
+    'five_errors.plan');
+  const text = fs.readFileSync(source, 'utf8');
+  const fiveUri = pathToFileURL(path.join(folder, 'five_errors.plan')).href;
+  await connection.sendNotification(lsp.DidOpenTextDocumentNotification.type, {
+    textDocument: { uri: fiveUri, languageId: 'marie', version: 1, text },
+  });
+  const params = await diagnosticsOf(fiveUri);
+  const errors = params.diagnostics.filter((d) => d.severity === lsp.DiagnosticSeverity.Error);
+  assert.deepEqual(errors.map((d) => [d.range.start.line + 1, d.code]),
+    [[7, 'E0101'], [14, 'E0101'], [21, 'E0403'], [27, 'E0101'], [34, 'E0404']],
+    JSON.stringify(params));
+  assert.deepEqual(errors[1].range.start, find(text, ' charged; }'));
+});
+
 test('shutdown then exit ends the server with status 0', async () => {
   const result = await connection.sendRequest(lsp.ShutdownRequest.type);
   assert.equal(result, null);

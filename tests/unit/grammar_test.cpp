@@ -492,7 +492,8 @@ TEST_CASE("syntax errors say what was expected, just after the last token") {
        "unknown escape `\\q` in a string: use `\\\"`, `\\\\`, `\\n` or `\\t`", "1:28"},
   };
   for (const Case& c : cases) {
-    CAPTURE(c.source);
+    std::string source = c.source;
+    CAPTURE(source);
     Parsed p = parseText(c.source);
     const Diagnostic& d = p.only();
     CHECK(d.kind == DiagKind::syntax_error);
@@ -538,12 +539,74 @@ TEST_CASE("a timeout without a unit parses, for the checker to offer the unit") 
   CHECK(p.diags.all().empty());
 }
 
-TEST_CASE("the declarations complete before a syntax error are kept") {
+TEST_CASE("after a syntax error the parser goes on: every declaration that parsed is kept") {
   Parsed p = parseText("flags { a }\noperation op();\nmission m { simple op() }");
   CHECK(p.diags.errorCount() == 1);
-  REQUIRE(p.file.declarations.size() == 2);
+  CHECK(p.file.syntaxErrors == 1);
+  CHECK(p.file.complete);
+  REQUIRE(p.file.declarations.size() == 3);
   CHECK(std::holds_alternative<ast::FlagBlock>(p.file.declarations[0]));
   CHECK(std::holds_alternative<ast::OperationDeclaration>(p.file.declarations[1]));
+  // The leaf without its `;` is kept: the error is at its end.
+  CHECK(declaration<ast::Tree>(p, 2).successors.size() == 1);
+}
+
+TEST_CASE("every syntax error at once, each at its place, and the rest of the tree kept") {
+  Parsed p = parseText(
+      "flags { a, b }\n"
+      "operation op(n: int;\n"                                                  // 2:20 `)` missing
+      "macro x { final a; simple op(n: 1); }\n"                                 // 3:16 `:` missing
+      "macro y { simple op(n: 1) simple op(n: 2); }\n"                          // 4:26 `;` missing
+      "mission m { and first second { } simple op(n: 3) { turn_on: a; } }\n");  // 5:22
+  REQUIRE(p.diags.all().size() == 4);
+  CHECK(p.where(0) == "2:20");
+  CHECK(p.where(1) == "3:16");
+  CHECK(p.where(2) == "4:26");
+  CHECK(p.where(3) == "5:22");
+  CHECK(p.diags.all()[2].fixes.size() == 1);  // insert `;`
+  REQUIRE(p.file.declarations.size() == 5);
+  // The operation keeps the parameter before the error, so calls to it check.
+  CHECK(declaration<ast::OperationDeclaration>(p, 1).parameters.size() == 1);
+  // A bad clause is left out, its node stays.
+  CHECK(declaration<ast::Tree>(p, 2).clauses.empty());
+  CHECK(declaration<ast::Tree>(p, 2).successors.size() == 1);
+  // The parse goes on at the keyword of the next node.
+  CHECK(declaration<ast::Tree>(p, 3).successors.size() == 2);
+  // A node whose header is wrong is skipped with its body; the next one parses.
+  const ast::Tree& m = declaration<ast::Tree>(p, 4);
+  REQUIRE(m.successors.size() == 1);
+  CHECK(m.successors[0].clauses.size() == 1);
+}
+
+TEST_CASE("an unclosed `{` is reported where the block had to end, with a note at the brace") {
+  Parsed p = parseText("macro x {\n  and {\n    simple a();\n\nmission m { simple b(); }\n");
+  const Diagnostic& d = p.only();
+  CHECK(d.message == "expected a clause, a node or `}`");
+  CHECK(p.where() == "3:16");
+  REQUIRE(d.notes.size() == 1);
+  CHECK(p.text(d.notes[0].span) == "{");
+  CHECK(p.sources.lineColumn(p.id, d.notes[0].span.begin).line == 2);
+  // Both blocks close; the mission after them parses.
+  REQUIRE(p.file.declarations.size() == 2);
+  CHECK(declaration<ast::Tree>(p, 0).successors.size() == 1);
+  CHECK(declaration<ast::Tree>(p, 1).isMission);
+
+  Parsed flags = parseText("flags { a, b\nmission m { }");
+  CHECK(flags.only().message == "expected `,` or `}` in the flag list");
+  REQUIRE(flags.only().notes.size() == 1);
+  CHECK(declaration<ast::FlagBlock>(flags, 0).flags.size() == 2);
+}
+
+TEST_CASE("the parser stops after too many syntax errors, with a note") {
+  std::string text = "mission m {\n";
+  for (int i = 0; i < 80; ++i) text += "  final a;\n";
+  Parsed p = parseText(text + "}\n");
+  REQUIRE(p.diags.errorCount() == grammar::kMaxSyntaxErrors);
+  CHECK_FALSE(p.file.complete);
+  const Diagnostic& last = p.diags.all().back();
+  REQUIRE(last.notes.size() == 1);
+  CHECK(last.notes[0].message.find("too many syntax errors") == 0);
+  CHECK(p.diags.all().front().notes.empty());
 }
 
 TEST_CASE("a reserved word where a name belongs") {
@@ -593,9 +656,14 @@ TEST_CASE("unterminated comments and strings") {
   CHECK(string.only().kind == DiagKind::unterminated_string);
   CHECK(string.where() == "1:8");
 
+  // The mission is left open too: that is a second error.
   Parsed atEnd = parseText("mission m { simple op(a: \"abc");
-  CHECK(atEnd.only().kind == DiagKind::unterminated_string);
+  REQUIRE(atEnd.diags.all().size() == 2);
+  CHECK(atEnd.diags.all()[0].kind == DiagKind::unterminated_string);
   CHECK(atEnd.where() == "1:26");
+
+  // A comment to the end of the file hides the `}` it may hold: no second error.
+  CHECK(parseText("mission m { /* never").only().kind == DiagKind::unterminated_comment);
 
   Parsed escapeAtEnd = parseText("import \"abc\\\n\";");
   CHECK(escapeAtEnd.only().kind == DiagKind::unterminated_string);
@@ -606,8 +674,10 @@ TEST_CASE("an integer out of range is reported and parsing goes on") {
   const Diagnostic& d = p.only();
   CHECK(d.kind == DiagKind::integer_out_of_range);
   CHECK(p.text(d.span) == "99999999999999999999");
+  // The clause is left out rather than checked with a count the file does not say.
   const auto& tree = declaration<ast::Tree>(p, 0);
-  CHECK(tree.clauses.size() == 2);
+  REQUIRE(tree.clauses.size() == 1);
+  CHECK(tree.clauses[0].kind == ast::ClauseKind::Final);
 }
 
 TEST_CASE("clause order and duplicate clauses") {
