@@ -1176,6 +1176,9 @@ template <typename ParseInput>
 void resume(ParseInput& in, ParseState& st, std::uint32_t from, SkipMode mode, bool consumeFirst) {
   const char* p = skipToSync(st, st.base + from, in.end(), mode, consumeFirst);
   in.iterator() = skipBlanks(p, in.end());
+  // The file ends inside what was skipped: it was cut short, and the blocks
+  // still open say so only again.
+  if (in.current() == in.end()) st.unclosedReported = true;
 }
 
 // What parsed of a declaration that failed, kept so that its names are known
@@ -1244,6 +1247,7 @@ struct control : peg::normal<Rule> {
       if (peg::normal<Rule>::template match<A, M, Action, Control>(in, st)) return true;
       if (!startsSomethingNew(in.current(), in.end())) return false;  // the error point raises
       report(st, syntaxError<Rule>(in, st));
+      if (in.current() == in.end()) st.unclosedReported = true;  // cut short, as in resume()
       return true;
     } else {
       return peg::normal<Rule>::template match<A, M, Action, Control>(in, st);

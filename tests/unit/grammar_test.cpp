@@ -656,11 +656,12 @@ TEST_CASE("unterminated comments and strings") {
   CHECK(string.only().kind == DiagKind::unterminated_string);
   CHECK(string.where() == "1:8");
 
-  // The mission is left open too: that is a second error.
+  // The file ends in the string: the mission left open is not a second error.
   Parsed atEnd = parseText("mission m { simple op(a: \"abc");
-  REQUIRE(atEnd.diags.all().size() == 2);
-  CHECK(atEnd.diags.all()[0].kind == DiagKind::unterminated_string);
+  CHECK(atEnd.only().kind == DiagKind::unterminated_string);
   CHECK(atEnd.where() == "1:26");
+  Parsed cut = parseText("mission m {\n  simple op() { turn_on: a");
+  CHECK(cut.only().message == "expected `;` after the `turn_on` clause");
 
   // A comment to the end of the file hides the `}` it may hold: no second error.
   CHECK(parseText("mission m { /* never").only().kind == DiagKind::unterminated_comment);

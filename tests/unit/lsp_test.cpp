@@ -255,12 +255,11 @@ TEST_CASE("lsp server: diagnostics with code, range and related information") {
   client.notify("textDocument/didChange",
                 {{"textDocument", {{"uri", kUri}, {"version", 2}}},
                  {"contentChanges", json::array({{{"text", "mission m {\n  final: \n"}}})}});
-  // Two errors at once: the missing condition, and the mission's `{` left open.
+  // The text ends in the clause: one error, not one more for the open mission.
   json broken = client.diagnostics(kUri);
   CHECK(broken["version"] == 2);
-  REQUIRE(broken["diagnostics"].size() == 2);
+  REQUIRE(broken["diagnostics"].size() == 1);
   CHECK(broken["diagnostics"][0]["message"] == "expected a condition after `final:`");
-  CHECK(broken["diagnostics"][1]["message"] == "expected a clause, a node or `}`");
   client.notify(
       "textDocument/didChange",
       {{"textDocument", {{"uri", kUri}, {"version", 3}}},
