@@ -40,7 +40,7 @@ class BoundsChecker {
       const CheckedNode& node = model_.nodes[n];
       PlannerBound bound;
       bound.node = n;
-      for (const ast::Clause& clause : *node.clauses) {
+      for (const ast::Clause& clause : model_.clausesOf(node)) {
         if (clause.kind == ast::ClauseKind::Replan) {
           checkPlace(node, clause, "replan");
           bound.replanOff = true;
@@ -76,19 +76,19 @@ class BoundsChecker {
         diags_.duplicate_member(name.span, name.text, "the `macros:` list");
         continue;
       }
-      auto found = model_.names.find(name.text);
-      if (found == model_.names.end() || found->second.kind != SymbolKind::Macro) {
+      const Symbol* found = model_.names.find(name.text);
+      if (found == nullptr || found->kind != SymbolKind::Macro) {
         unresolved_.push_back(node);
         Diagnostic& d = diags_.unknown_macro(name.span, name.text);
-        if (found != model_.names.end()) {
-          d.note(found->second.name, fmt::format("`{}` is declared here as {}", name.text,
-                                                 kindText(found->second.kind)));
+        if (found != nullptr) {
+          d.note(found->name, fmt::format("`{}` is declared here as {}", name.text,
+                                          kindText(found->kind)));
         }
         std::string close = closestName(name.text, macroNames_);
         if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
         continue;
       }
-      macros.push_back(found->second.index - firstMacroTree_);
+      macros.push_back(found->index - firstMacroTree_);
     }
     std::sort(macros.begin(), macros.end());  // library order, as the planner lists them
     return macros;

@@ -863,7 +863,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
     trace_->event(event);
   };
   if (replanOffAt(n)) {
-    replanFailed("off");
+    replanFailed("off", {}, [](TraceEvent&) {});
     return kNone;
   }
   std::optional<PendingAnswer> arrived;
