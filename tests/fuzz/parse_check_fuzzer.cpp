@@ -30,8 +30,8 @@ void checkNode(const ast::Node& node, FileId file, std::size_t size) {
   for (const ast::Node& successor : node.successors) checkNode(successor, file, size);
 }
 
-// The parser's contract: spans lie in the file, and a file has at most one
-// diagnostic that stops the parse.
+// The parser's contract: spans lie in the file, and the parser recovers from
+// syntax errors up to its limit (grammar/parse.hpp), counting each.
 void checkParse(const std::string& text) {
   SourceManager sources;
   Diagnostics diags;
@@ -55,7 +55,8 @@ void checkParse(const std::string& text) {
         break;
     }
   }
-  require(stops <= 1);
+  require(stops <= grammar::kMaxSyntaxErrors);
+  if (parsed.complete) require(stops <= parsed.syntaxErrors);
   for (const ast::Declaration& declaration : parsed.declarations) {
     if (const auto* tree = std::get_if<ast::Tree>(&declaration)) {
       requireInside(tree->span, file, text.size());
