@@ -1108,10 +1108,20 @@ bool isDeclarationKeyword(std::string_view w) {
          w == "mission" || w == "macro" || w == "world";
 }
 
+bool isWorldRuleKeyword(std::string_view w) {
+  return w == "init" || w == "at" || w == "on";
+}
+
 // A reserved word that begins a clause, a node or a world rule.
 bool isItemKeyword(std::string_view w) {
   return isReservedWord(w) && !isDeclarationKeyword(w) && w != "true" && w != "false" &&
          w != "after";
+}
+
+// A reserved word that begins an item of a node's body (a clause or a node),
+// or of a world's body: `on` after `replan:` is a bad value, not a new rule.
+bool isItemKeywordOf(std::string_view w, bool world) {
+  return isItemKeyword(w) && isWorldRuleKeyword(w) == world;
 }
 
 bool startsDeclaration(const char* p, const char* end) {
@@ -1128,6 +1138,7 @@ bool startsSomethingNew(const char* p, const char* end) {
 
 enum class SkipMode : std::uint8_t {
   Item,         // inside a block: stop before its `}` or before a clause or node keyword
+  WorldItem,    // inside a world: stop before its `}` or before a world rule's keyword
   Declaration,  // a declaration that failed: its own `}` is skipped too
   File,         // text between declarations: stop only at a declaration keyword
 };
@@ -1157,7 +1168,9 @@ const char* skipToSync(ParseState& st, const char* p, const char* end, SkipMode 
       // `import nav.macro;`: a keyword inside a file name written without quotes starts nothing.
       bool inPath = p != st.base && (p[-1] == '.' || p[-1] == '/');
       if (isDeclarationKeyword(word) && !inPath && !(first && consumeFirst)) return p;
-      if (mode == SkipMode::Item && depth == 0 && isItemKeyword(word) && !(first && consumeFirst))
+      bool inBlock = mode == SkipMode::Item || mode == SkipMode::WorldItem;
+      if (inBlock && depth == 0 && isItemKeywordOf(word, mode == SkipMode::WorldItem) &&
+          !(first && consumeFirst))
         return p;
       p = token(p, p + word.size());
       continue;
@@ -1184,7 +1197,8 @@ const char* skipToSync(ParseState& st, const char* p, const char* end, SkipMode 
     if (c == '{') {
       ++depth;
     } else if (c == '}') {
-      if (depth == 0 && mode == SkipMode::Item && !(first && consumeFirst)) return p;
+      bool inBlock = mode == SkipMode::Item || mode == SkipMode::WorldItem;
+      if (depth == 0 && inBlock && !(first && consumeFirst)) return p;
       if (depth == 0) return token(at, p + 1);
       if (--depth == 0) return token(at, p + 1);
     } else if (c == ';' && depth == 0) {
@@ -1282,6 +1296,8 @@ struct control : peg::normal<Rule> {
             template <typename...> class Control, typename ParseInput>
   static bool matchResync(ParseInput& in, ParseState& st) {
     constexpr bool isDeclaration = std::is_same_v<typename Rule::closer, file_end>;
+    constexpr SkipMode itemMode =
+        std::is_same_v<typename Rule::closer, world_close> ? SkipMode::WorldItem : SkipMode::Item;
     std::uint32_t start = st.offset(in.current());
     RecoveryPoint saved = recoveryPoint(st);
     if constexpr (isDeclaration) {
@@ -1297,7 +1313,7 @@ struct control : peg::normal<Rule> {
       // Past the last token that parsed, and past a reserved word reported as a misplaced name.
       std::uint32_t from = std::max(st.lastEnd, start + 1);
       if (stop.kind == DiagKind::reserved_word) from = std::max(from, stop.span.end);
-      resume(in, st, from, isDeclaration ? SkipMode::Declaration : SkipMode::Item, false);
+      resume(in, st, from, isDeclaration ? SkipMode::Declaration : itemMode, false);
       return true;
     }
     // No item here: the end of the block or the file, or stray text.
@@ -1307,7 +1323,7 @@ struct control : peg::normal<Rule> {
       if (*p == '}' || startsDeclaration(p, in.end())) return false;
     }
     report(st, syntaxError<typename Rule::closer>(in, st));
-    resume(in, st, st.offset(p), isDeclaration ? SkipMode::File : SkipMode::Item, true);
+    resume(in, st, st.offset(p), isDeclaration ? SkipMode::File : itemMode, true);
     return true;
   }
 
