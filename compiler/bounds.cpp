@@ -13,20 +13,6 @@
 namespace marie::compiler {
 namespace {
 
-// "an `action` node", "a `simple` leaf", ... for clause_not_allowed.
-std::string describe(ir::NodeKind kind) {
-  switch (kind) {
-    case ir::NodeKind::Action:
-      return "an `action` node";
-    case ir::NodeKind::Simple:
-      return "a `simple` leaf";
-    case ir::NodeKind::Elementary:
-      return "an `elementary` leaf";
-    default:
-      return "a node";
-  }
-}
-
 class BoundsChecker {
  public:
   BoundsChecker(Model& model, Diagnostics& diags) : model_(model), diags_(diags) {
@@ -61,7 +47,7 @@ class BoundsChecker {
   // nodes (the mission and macro roots included) make.
   void checkPlace(const CheckedNode& node, const ast::Clause& clause, std::string_view keyword) {
     if (node.kind == ir::NodeKind::And || node.kind == ir::NodeKind::Or) return;
-    diags_.clause_not_allowed(clause.keyword, keyword, describe(node.kind),
+    diags_.clause_not_allowed(clause.keyword, keyword, describeNode(model_, node),
                               "`and` and `or` nodes, missions and macros");
   }
 
@@ -81,8 +67,8 @@ class BoundsChecker {
         unresolved_.push_back(node);
         Diagnostic& d = diags_.unknown_macro(name.span, name.text);
         if (found != nullptr) {
-          d.note(found->name, fmt::format("`{}` is declared here as {}", name.text,
-                                          kindText(found->kind)));
+          d.note(found->name,
+                 fmt::format("`{}` is declared here as {}", name.text, kindText(found->kind)));
         }
         std::string close = closestName(name.text, macroNames_);
         if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));

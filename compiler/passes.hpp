@@ -29,6 +29,9 @@ void resolveTrees(Model& model, Diagnostics& diags);
 // Which node may stand where, and which clause belongs to which node kind.
 void checkStructure(const Model& model, Diagnostics& diags);
 
+// "an `and` node", "a mission", ... for messages.
+std::string describeNode(const Model& model, const CheckedNode& node);
+
 // `replan:` and `macros:`: where they may stand, the macro names, and a list
 // that can achieve nothing of its node's final; fills Model::plannerBounds.
 void checkPlannerBounds(Model& model, Diagnostics& diags);

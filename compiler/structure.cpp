@@ -7,10 +7,8 @@
 #include "compiler/passes.hpp"
 
 namespace marie::compiler {
-namespace {
 
-// "an `and` node", "a mission", ... for messages.
-std::string describe(const Model& model, const CheckedNode& node) {
+std::string describeNode(const Model& model, const CheckedNode& node) {
   if (!node.ast) return model.trees[node.tree].ast->isMission ? "a mission" : "a macro";
   switch (node.kind) {
     case ir::NodeKind::And:
@@ -26,6 +24,8 @@ std::string describe(const Model& model, const CheckedNode& node) {
   }
   return "a node";
 }
+
+namespace {
 
 void checkPlacement(const Model& model, const CheckedNode& node, Diagnostics& diags) {
   if (!node.ast) return;
@@ -54,7 +54,7 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
     switch (clause.kind) {
       case ast::ClauseKind::MaxRetries:
         if (!isOr) {
-          diags.clause_not_allowed(clause.keyword, "max_retries", describe(model, node),
+          diags.clause_not_allowed(clause.keyword, "max_retries", describeNode(model, node),
                                    "`or` nodes");
         }
         checkCount(clause, "max_retries", diags);
@@ -65,20 +65,20 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
         break;
       case ast::ClauseKind::Concurrency:
         if (!isAction) {
-          diags.clause_not_allowed(clause.keyword, "concurrency", describe(model, node),
+          diags.clause_not_allowed(clause.keyword, "concurrency", describeNode(model, node),
                                    "`action` nodes");
         }
         break;
       case ast::ClauseKind::MaxReplans:
         if (!replans) {
-          diags.clause_not_allowed(clause.keyword, "max_replans", describe(model, node),
+          diags.clause_not_allowed(clause.keyword, "max_replans", describeNode(model, node),
                                    "`and` and `or` nodes, missions and macros");
         }
         checkCount(clause, "max_replans", diags);
         break;
       case ast::ClauseKind::Timeout:
         if (!isLeaf) {
-          diags.clause_not_allowed(clause.keyword, "timeout", describe(model, node),
+          diags.clause_not_allowed(clause.keyword, "timeout", describeNode(model, node),
                                    "`simple` and `elementary` leaves");
         }
         if (clause.value->number < 0) {
