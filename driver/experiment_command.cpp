@@ -42,7 +42,7 @@ constexpr std::uint64_t kMaxJobs = 1024;
 // A shard file of a million trials has some hundred megabytes.
 constexpr std::size_t kMaxShardBytes = std::size_t{1} << 30;
 
-struct ExperimentOptions {
+struct ExperimentOptions : PlannerTimingOptions {
   std::string plan;
   std::string world;
   std::uint64_t trials = 100;
@@ -58,9 +58,6 @@ struct ExperimentOptions {
   int maxReplans = 100;
   std::vector<std::string> settings;  // --set NAME=V1,V2,...
   bool listParameters = false;
-  std::string plannerLatency = "0";
-  int predictBudget = 4;
-  std::string predictModel;
   std::string learnPath;
   compiler::CompileOptions compile;
 };
@@ -630,19 +627,8 @@ CommandRun setupExperiment(CLI::App& command) {
                   "Strategies, comma-separated: none,marie2001,regress (default marie2001); "
                   "S+predict works ahead")
       ->type_name("S[,S...]");
-  command
-      .add_option("--planner-latency", options->plannerLatency,
-                  "Each planner answer arrives this much simulated time after the request "
-                  "(default 0; a bare number is s)")
-      ->type_name("DURATION");
-  command
-      .add_option("--predict-budget", options->predictBudget,
-                  "+predict: preparations kept at once, asked or answered (default 4)")
-      ->transform(wholeNumberIn(1, 1000));
-  command
-      .add_option("--predict-model", options->predictModel,
-                  "+predict: rank what to prepare by FILE of --learn (docs/experiment.md)")
-      ->type_name("FILE");
+  addPlannerTimingOptions(command, *options,
+                          "+predict: rank what to prepare by FILE of --learn (docs/experiment.md)");
   command
       .add_option("--learn", options->learnPath,
                   "Write per node path how often it failed, why and with which flags (JSON)")

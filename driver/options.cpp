@@ -155,4 +155,20 @@ CLI::Validator shardValue(std::uint64_t maxCount) {
       "");
 }
 
+CLI::Option* addPlannerTimingOptions(CLI::App& command, PlannerTimingOptions& options,
+                                     const std::string& modelHelp) {
+  command
+      .add_option("--planner-latency", options.plannerLatency,
+                  "Each planner answer arrives this much simulated time after the request "
+                  "(default 0; a bare number is s)")
+      ->type_name("DURATION");
+  CLI::Option* budget =
+      command
+          .add_option("--predict-budget", options.predictBudget,
+                      "+predict: preparations kept at once, asked or answered (default 4)")
+          ->transform(wholeNumberIn(1, 1000));
+  command.add_option("--predict-model", options.predictModel, modelHelp)->type_name("FILE");
+  return budget;
+}
+
 }  // namespace marie::driver

@@ -40,6 +40,19 @@ CLI::Validator durationValue(const std::string& bareUnit, bool allowZero);
 // would otherwise read as octal.
 CLI::Validator wholeNumberIn(std::uint64_t min, std::uint64_t max);
 
+// --planner-latency, --predict-budget and --predict-model, which `run` and
+// `experiment` share (docs/runtime.md, "Planner latency", "Working ahead").
+struct PlannerTimingOptions {
+  std::string plannerLatency = "0";
+  int predictBudget = 4;
+  std::string predictModel;
+};
+
+// Adds the three options to `command`; `modelHelp` says where a model comes
+// from. Returns --predict-budget, so that a caller can tell it was given.
+CLI::Option* addPlannerTimingOptions(CLI::App& command, PlannerTimingOptions& options,
+                                     const std::string& modelHelp);
+
 // A decimal number of seconds, at least 0.001 (a millisecond) and at most
 // `maxSeconds`.
 CLI::Validator secondsValue(double maxSeconds);

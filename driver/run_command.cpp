@@ -25,7 +25,7 @@ namespace {
 // --world-timeout: a day is far beyond any world's answer.
 constexpr double kMaxWorldTimeoutSeconds = 86400;
 
-struct RunCommandOptions {
+struct RunCommandOptions : PlannerTimingOptions {
   std::string plan;
   std::string world;
   std::string planner = "marie2001";
@@ -44,10 +44,7 @@ struct RunCommandOptions {
   bool monitorControl = false;
   bool monitorPaused = false;
   std::vector<std::string> settings;  // --set NAME=VALUE: the world's parameters
-  std::string plannerLatency = "0";
-  int predictBudget = 4;
   bool predictBudgetGiven = false;
-  std::string predictModel;
   compiler::CompileOptions compile;
 };
 
@@ -347,20 +344,8 @@ CommandRun setupRun(CLI::App& command) {
                   "marie2001 (default), first, regress, none, or remote:HOST:PORT; any of them "
                   "with +predict works ahead (docs/runtime.md, \"Working ahead\")")
       ->type_name("NAME");
-  command
-      .add_option("--planner-latency", options->plannerLatency,
-                  "Each planner answer arrives this much simulated time after the request "
-                  "(default 0; a bare number is s)")
-      ->type_name("DURATION");
-  CLI::Option* budget =
-      command
-          .add_option("--predict-budget", options->predictBudget,
-                      "+predict: preparations kept at once, asked or answered (default 4)")
-          ->transform(wholeNumberIn(1, 1000));
-  command
-      .add_option("--predict-model", options->predictModel,
-                  "+predict: rank what to prepare by FILE of `marie experiment --learn`")
-      ->type_name("FILE");
+  CLI::Option* budget = addPlannerTimingOptions(
+      command, *options, "+predict: rank what to prepare by FILE of `marie experiment --learn`");
   command.add_option("--seed", options->seed, "Seed of the one random generator (default 0)")
       ->transform(wholeNumberIn(0, UINT64_MAX));
   command

@@ -545,15 +545,19 @@ struct action<count_value> {
     st.clause.value = st.arena.copy(&count, 1).data();
   }
 };
+// A clause whose value is one word (`any`, `off`): kept as a name value.
+void keepWordValue(ParseState& st) {
+  ast::Value word;
+  word.kind = ast::Value::Kind::Name;
+  word.text = st.lastText();
+  word.span = st.lastSpan();
+  st.clause.value = st.arena.copy(&word, 1).data();
+}
 template <>
 struct action<concurrency_value> {
   static void apply0(ParseState& st) {
     st.clause.concurrencyAny = st.lastText() == "any";
-    ast::Value word;
-    word.kind = ast::Value::Kind::Name;
-    word.text = st.lastText();
-    word.span = st.lastSpan();
-    st.clause.value = st.arena.copy(&word, 1).data();
+    keepWordValue(st);
   }
 };
 template <>
@@ -562,13 +566,7 @@ struct action<timeout_value> {
 };
 template <>
 struct action<replan_value> {
-  static void apply0(ParseState& st) {
-    ast::Value word;
-    word.kind = ast::Value::Kind::Name;
-    word.text = st.lastText();
-    word.span = st.lastSpan();
-    st.clause.value = st.arena.copy(&word, 1).data();
-  }
+  static void apply0(ParseState& st) { keepWordValue(st); }
 };
 template <>
 struct action<macro_list_name> {
