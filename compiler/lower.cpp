@@ -2,7 +2,9 @@
 // model's preorder: the mission tree, then each macro tree in library order),
 // siblings get unique names (`name#2`), conditions become bitset pairs.
 #include <algorithm>
+#include <array>
 #include <charconv>
+#include <memory>
 #include <unordered_map>
 
 #include <fmt/format.h>
@@ -20,7 +22,7 @@ class Lowering {
     program_.flagWords = std::max<std::uint32_t>(1, (model_.flags.size() + 63) / 64);
     words_.assign(2 * program_.flagWords, 0);
     singles_.assign(2 * model_.flags.size(), ir::kNone);
-    program_.addCondition(words_.data(), words_.data() + program_.flagWords);  // condition 0
+    program_.conditionWords.assign(words_.size(), 0);  // condition 0, the empty one
     lowerDeclarations();
     lowerNodes();
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
@@ -56,32 +58,36 @@ class Lowering {
   }
 
   // Program::intern with an index of the program's strings by hash (an
-  // open-addressing table of ids), so that a name is never copied to be looked
-  // up and a new one costs no allocation beyond its own string.
+  // open-addressing table of ids, each string's hash kept beside it), so that
+  // a name is never copied to be looked up, a different one is told apart by
+  // its hash, and the table grows without hashing a string again.
   ir::StringId intern(std::string_view text) {
     if (2 * (program_.strings.size() + 1) > stringSlots_.size()) growStrings();
+    std::uint64_t hash = stringHash(text);
     std::size_t mask = stringSlots_.size() - 1;
-    std::size_t i = stringHash(text) & mask;
+    std::size_t i = hash & mask;
     for (; stringSlots_[i] != ir::kNone; i = (i + 1) & mask) {
-      if (program_.strings[stringSlots_[i]] == text) return stringSlots_[i];
+      ir::StringId known = stringSlots_[i];
+      if (stringHashes_[known] == hash && program_.strings[known] == text) return known;
     }
     auto id = static_cast<ir::StringId>(program_.strings.size());
     program_.strings.emplace_back(text);
+    stringHashes_.push_back(hash);
     stringSlots_[i] = id;
     return id;
   }
 
-  static std::size_t stringHash(std::string_view text) {
+  static std::uint64_t stringHash(std::string_view text) {
     std::uint64_t h = 14695981039346656037ull;  // FNV-1a
     for (char c : text) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-    return static_cast<std::size_t>(h ^ (h >> 29));
+    return h ^ (h >> 29);
   }
 
   void growStrings() {
     stringSlots_.assign(stringSlots_.empty() ? 256 : 2 * stringSlots_.size(), ir::kNone);
     std::size_t mask = stringSlots_.size() - 1;
-    for (std::size_t id = 0; id < program_.strings.size(); ++id) {
-      std::size_t i = stringHash(program_.strings[id]) & mask;
+    for (std::size_t id = 0; id < stringHashes_.size(); ++id) {
+      std::size_t i = stringHashes_[id] & mask;
       while (stringSlots_[i] != ir::kNone) i = (i + 1) & mask;
       stringSlots_[i] = static_cast<ir::StringId>(id);
     }
@@ -94,17 +100,45 @@ class Lowering {
     return value;
   }
 
-  // Walks each tree's syntax in preorder, the order in which name resolution
-  // numbered the nodes: the links and names come from the syntax, and from
-  // the model only what resolution found (literals, counts, the call).
+  // One pass over the model's nodes, which name resolution numbered in
+  // preorder and linked: each node is lowered where it stands, and a
+  // composite names its successors when it is reached, so that names and
+  // conditions are made in the same order as a walk of the syntax would.
   void lowerNodes() {
-    program_.nodes.resize(model_.nodes.size());
-    program_.nodeSpans.resize(model_.nodes.size());
-    for (const TreeSymbol& tree : model_.trees) {
-      lowerNode(tree.root, ir::NodeKind::And, ir::kNone, tree.ast->keyword);
-      program_.nodes[tree.root].name = intern(tree.ast->name.text);
-      next_ = tree.root + 1;
-      lowerSuccessors(tree.root, tree.ast->successors);
+    const std::size_t count = model_.nodes.size();
+    program_.nodes.reserve(count);
+    program_.nodeSpans.reserve(count);
+    program_.arguments.reserve(model_.arguments.size());
+    // Each node's name, given when its parent is reached; left uninitialised,
+    // as every slot but the roots' is written before it is read.
+    names_ = std::make_unique_for_overwrite<ir::StringId[]>(count);
+    operationNames_.reserve(program_.operations.size());
+    for (const ir::Operation& op : program_.operations) operationNames_.push_back(op.name);
+    for (ir::NodeId n = 0; n < count; ++n) {
+      const CheckedNode& from = model_.nodes[n];
+      ir::Node& to = program_.nodes.emplace_back();
+      to.kind = from.kind;
+      to.concurrencyAny = from.concurrencyAny;
+      to.parent = from.parent;
+      to.firstChild = from.firstChild;
+      to.nextSibling = from.nextSibling;
+      to.initial = condition(from.initial);
+      to.during = condition(from.during);
+      to.final = condition(from.final);
+      to.turns = turns(from);
+      to.maxRetries = from.maxRetries;
+      to.maxReplans = from.maxReplans;
+      to.timeoutMs = from.timeoutMs;
+      if (from.operation != ir::kNone) to.call = lowerCall(from);
+      if (from.ast != nullptr) {
+        to.name = names_[n];
+        program_.nodeSpans.push_back(from.ast->keyword);
+      } else {
+        const ast::Tree& tree = *model_.trees[from.tree].ast;
+        to.name = intern(tree.name.text);
+        program_.nodeSpans.push_back(tree.keyword);
+      }
+      if (from.firstChild != ir::kNone) nameSuccessors(n);
     }
     for (const PlannerBound& bound : model_.plannerBounds) {
       program_.nodes[bound.node].replanOff = bound.replanOff;
@@ -112,42 +146,6 @@ class Lowering {
       program_.nodes[bound.node].macroList = static_cast<std::uint32_t>(program_.macroLists.size());
       program_.macroLists.push_back(bound.macros);
     }
-  }
-
-  void lowerSuccessors(ir::NodeId parent, ast::List<ast::Node> successors) {
-    std::size_t names = siblingNames_.size();
-    nameSiblings(successors);
-    ir::NodeId previous = ir::kNone;
-    for (std::size_t i = 0; i < successors.size(); ++i) {
-      const ast::Node& successor = successors[i];
-      ir::NodeId id = next_++;
-      lowerNode(id, irKind(successor.kind), parent, successor.keyword);
-      program_.nodes[id].name = siblingNames_[names + i];
-      if (previous == ir::kNone)
-        program_.nodes[parent].firstChild = id;
-      else
-        program_.nodes[previous].nextSibling = id;
-      previous = id;
-      lowerSuccessors(id, successor.successors);
-    }
-    siblingNames_.resize(names);
-  }
-
-  void lowerNode(ir::NodeId n, ir::NodeKind kind, ir::NodeId parent, Span keyword) {
-    const CheckedNode& from = model_.nodes[n];
-    ir::Node& to = program_.nodes[n];
-    to.kind = kind;
-    to.concurrencyAny = from.concurrencyAny;
-    to.parent = parent;
-    to.initial = condition(from.initial);
-    to.during = condition(from.during);
-    to.final = condition(from.final);
-    to.turns = turns(from);
-    to.maxRetries = from.maxRetries;
-    to.maxReplans = from.maxReplans;
-    to.timeoutMs = from.timeoutMs;
-    if (from.operation != ir::kNone) to.call = lowerCall(from);
-    program_.nodeSpans[n] = keyword;
   }
 
   std::uint32_t lowerCall(const CheckedNode& node) {
@@ -160,22 +158,43 @@ class Lowering {
     return static_cast<std::uint32_t>(program_.calls.size() - 1);
   }
 
-  // Appends the names of `successors` to siblingNames_, numbered from their
-  // second use of a name: `go`, `go#2`, `go#3`. Most nodes have a few
-  // successors, so the names taken are kept in a short list, scanned linearly.
-  void nameSiblings(ast::List<ast::Node> successors) {
-    taken_.clear();
-    // clear() costs the map's bucket count, so only a map that was used is cleared.
-    if (!takenMany_.empty()) takenMany_.clear();
-    std::uint32_t count = 0;
-    for (const ast::Node& successor : successors) {
-      std::string_view base = baseName(successor);
-      std::uint32_t uses = ++count <= kShortList ? useShort(taken_, base) : ++takenMany_[base];
-      if (count == kShortList) {  // from now on, look names up in the map
-        for (const auto& [name, n] : taken_) takenMany_[name] = n;
+  // Names the successors of `parent`, numbered from their second use of a
+  // name: `go`, `go#2`, `go#3`. A name's uses are counted by its string id,
+  // stamped with the parent whose list counted them last, so that nothing is
+  // hashed or cleared for a list whose names differ.
+  void nameSuccessors(ir::NodeId parent) {
+    for (ir::NodeId c = model_.nodes[parent].firstChild; c != ir::kNone;
+         c = model_.nodes[c].nextSibling) {
+      ir::StringId base = baseName(model_.nodes[c]);
+      if (base >= usedBy_.size()) {
+        std::size_t size = std::max<std::size_t>(2 * program_.strings.size(), 64);
+        usedBy_.resize(size, ir::kNone);
+        uses_.resize(size, 0);
       }
-      siblingNames_.push_back(uses == 1 ? intern(base) : intern(numbered(base, uses)));
+      std::uint32_t uses = usedBy_[base] == parent ? ++uses_[base] : (uses_[base] = 1);
+      usedBy_[base] = parent;
+      names_[c] = uses == 1 ? base : numberedName(base, uses);
     }
+  }
+
+  // A node's name before numbering: its label, else its operation (interned
+  // with the declarations), else its keyword (interned once).
+  ir::StringId baseName(const CheckedNode& node) {
+    const ast::Node& syntax = *node.ast;
+    if (syntax.label) return intern(syntax.label->text);
+    if (node.operation != ir::kNone) return operationNames_[node.operation];
+    if (ast::isLeaf(syntax.kind)) return intern(syntax.call.operation.text);
+    ir::StringId& known = keywordNames_[static_cast<std::size_t>(syntax.kind)];
+    if (known == ir::kNone) known = intern(ast::keyword(syntax.kind));
+    return known;
+  }
+
+  // The id of `base#uses`, made once: a repeated name usually repeats in
+  // many lists (every `action` of two `sense` leaves has its `sense#2`).
+  ir::StringId numberedName(ir::StringId base, std::uint32_t uses) {
+    auto [it, inserted] = numberedNames_.try_emplace((std::uint64_t{base} << 32) | uses, ir::kNone);
+    if (inserted) it->second = intern(numbered(program_.strings[base], uses));
+    return it->second;
   }
 
   // `base#uses`, in a buffer kept from one call to the next.
@@ -188,23 +207,6 @@ class Lowering {
     return numbered_;
   }
 
-  static constexpr std::uint32_t kShortList = 16;
-
-  static std::uint32_t useShort(std::vector<std::pair<std::string_view, std::uint32_t>>& taken,
-                                std::string_view name) {
-    for (auto& [takenName, uses] : taken) {
-      if (takenName == name) return ++uses;
-    }
-    taken.emplace_back(name, 1);
-    return 1;
-  }
-
-  static std::string_view baseName(const ast::Node& node) {
-    if (node.label) return node.label->text;
-    if (ast::isLeaf(node.kind)) return node.call.operation.text;
-    return ast::keyword(node.kind);
-  }
-
   ir::CondId condition(LiteralRange literals) {
     if (literals.empty()) return ir::kEmpty;
     if (literals.size() == 1)
@@ -213,7 +215,7 @@ class Lowering {
     for (const Literal* l = model_.begin(literals); l != model_.end(literals); ++l) {
       setBit(l->flag, l->negated);
     }
-    return program_.addCondition(words_.data(), words_.data() + program_.flagWords);
+    return addCondition();
   }
 
   ir::CondId turns(const CheckedNode& node) {
@@ -227,7 +229,7 @@ class Lowering {
       setBit(l->flag, false);
     for (const Literal* l = model_.begin(node.turnOff); l != model_.end(node.turnOff); ++l)
       setBit(l->flag, true);
-    return program_.addCondition(words_.data(), words_.data() + program_.flagWords);
+    return addCondition();
   }
 
   // The condition of one literal, the most common kind, kept by flag and half
@@ -237,9 +239,47 @@ class Lowering {
     if (known == ir::kNone) {
       std::fill(words_.begin(), words_.end(), 0);
       setBit(flag, falseHalf);
-      known = program_.addCondition(words_.data(), words_.data() + program_.flagWords);
+      known = addCondition();
     }
     return known;
+  }
+
+  // Program::addCondition for the condition in words_, with an index of its
+  // own: an open-addressing table of condition ids by the words' hash. The
+  // Program's index is left behind, to be rebuilt if it is ever used.
+  ir::CondId addCondition() {
+    const std::size_t width = words_.size();
+    std::uint64_t hash = 1469598103934665603ull, any = 0;
+    for (std::uint64_t word : words_) {
+      hash = (hash ^ word) * 1099511628211ull;
+      any |= word;
+    }
+    if (any == 0) return ir::kEmpty;
+    auto count = static_cast<ir::CondId>(program_.conditionWords.size() / width);
+    if (2 * (count + 1) > conditionSlots_.size()) growConditions(count);
+    std::size_t mask = conditionSlots_.size() - 1;
+    std::size_t i = (hash ^ (hash >> 29)) & mask;
+    for (; conditionSlots_[i] != ir::kNone; i = (i + 1) & mask) {
+      const std::uint64_t* known = &program_.conditionWords[conditionSlots_[i] * width];
+      if (std::equal(words_.begin(), words_.end(), known)) return conditionSlots_[i];
+    }
+    program_.conditionWords.insert(program_.conditionWords.end(), words_.begin(), words_.end());
+    conditionSlots_[i] = count;
+    return count;
+  }
+
+  void growConditions(ir::CondId count) {
+    conditionSlots_.assign(conditionSlots_.empty() ? 256 : 2 * conditionSlots_.size(), ir::kNone);
+    const std::size_t width = words_.size();
+    std::size_t mask = conditionSlots_.size() - 1;
+    for (ir::CondId c = 1; c < count; ++c) {
+      std::uint64_t hash = 1469598103934665603ull;
+      for (std::size_t w = 0; w < width; ++w)
+        hash = (hash ^ program_.conditionWords[c * width + w]) * 1099511628211ull;
+      std::size_t i = (hash ^ (hash >> 29)) & mask;
+      while (conditionSlots_[i] != ir::kNone) i = (i + 1) & mask;
+      conditionSlots_[i] = c;
+    }
   }
 
   void setBit(ir::FlagId flag, bool falseHalf) {
@@ -258,13 +298,18 @@ class Lowering {
   const Model& model_;
   ir::Program program_;
   std::vector<std::uint64_t> words_;
-  std::vector<ir::CondId> singles_;        // see single()
-  std::vector<ir::StringId> stringSlots_;  // see intern()
+  std::vector<ir::CondId> singles_;          // see single()
+  std::vector<ir::StringId> stringSlots_;    // see intern()
+  std::vector<std::uint64_t> stringHashes_;  // by string id
   std::string numbered_;
-  ir::NodeId next_ = 0;                     // the id of the next node in preorder
-  std::vector<ir::StringId> siblingNames_;  // a stack of sibling lists being lowered
-  std::vector<std::pair<std::string_view, std::uint32_t>> taken_;
-  std::unordered_map<std::string_view, std::uint32_t> takenMany_;
+  std::vector<ir::CondId> conditionSlots_;    // see addCondition()
+  std::unique_ptr<ir::StringId[]> names_;     // by node; see lowerNodes()
+  std::vector<ir::StringId> operationNames_;  // by operation: its interned name
+  std::array<ir::StringId, 5> keywordNames_{ir::kNone, ir::kNone, ir::kNone, ir::kNone, ir::kNone};
+  // By string id: the parent whose successors last used it as a name, and how often.
+  std::vector<ir::NodeId> usedBy_;
+  std::vector<std::uint32_t> uses_;
+  std::unordered_map<std::uint64_t, ir::StringId> numberedNames_;  // see numberedName()
 };
 
 }  // namespace

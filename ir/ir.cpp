@@ -89,13 +89,30 @@ CondId Program::addCondition(const std::vector<FlagId>& mustBeTrue,
   return addCondition(words.data(), words.data() + flagWords);
 }
 
-CondId Program::addCondition(const std::uint64_t* mustBeTrue, const std::uint64_t* mustBeFalse) {
-  if (conditionWords.empty()) conditionWords.assign(2 * flagWords, 0);  // condition 0: empty
+namespace {
+
+std::uint64_t conditionHash(const std::uint64_t* mustBeTrue, const std::uint64_t* mustBeFalse,
+                            std::uint32_t flagWords) {
   std::uint64_t hash = 1469598103934665603ull;
   for (std::uint32_t w = 0; w < flagWords; ++w) {
     hash = (hash ^ mustBeTrue[w]) * 1099511628211ull;
     hash = (hash ^ mustBeFalse[w]) * 1099511628211ull;
   }
+  return hash;
+}
+
+}  // namespace
+
+CondId Program::addCondition(const std::uint64_t* mustBeTrue, const std::uint64_t* mustBeFalse) {
+  if (conditionWords.empty()) conditionWords.assign(2 * flagWords, 0);  // condition 0: empty
+  // As for intern(): a producer with its own index (the compiler's lowering)
+  // leaves this one behind, and it is rebuilt on first use.
+  if (conditionIndex.size() + 1 != conditionCount()) {
+    conditionIndex.clear();
+    for (CondId c = 1; c < conditionCount(); ++c)
+      conditionIndex.emplace(conditionHash(mustTrue(c), mustFalse(c), flagWords), c);
+  }
+  std::uint64_t hash = conditionHash(mustBeTrue, mustBeFalse, flagWords);
   auto sameAs = [&](CondId c) {
     return std::memcmp(mustTrue(c), mustBeTrue, flagWords * 8) == 0 &&
            std::memcmp(mustFalse(c), mustBeFalse, flagWords * 8) == 0;

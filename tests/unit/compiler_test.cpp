@@ -715,5 +715,23 @@ TEST_CASE("interning after lowering finds the names the program already holds") 
   CHECK(program.intern("a new name") == added);
 }
 
+TEST_CASE("adding a condition after lowering finds the conditions the program already holds") {
+  Compilation c = compileSource(
+      "flags { ready, clear }\noperation go();\n"
+      "mission m { simple go() { initial: ready, !clear; turn_on: clear; } }\n");
+  REQUIRE(c.program);
+  ir::Program& program = *c.program;
+  const ir::Node& leaf = program.nodes[1];
+  const std::uint32_t conditions = program.conditionCount();
+  CHECK(program.addCondition(std::vector<ir::FlagId>{0}, std::vector<ir::FlagId>{1}) ==
+        leaf.initial);
+  CHECK(program.addCondition(std::vector<ir::FlagId>{1}, std::vector<ir::FlagId>{}) == leaf.turns);
+  CHECK(program.addCondition(std::vector<ir::FlagId>{}, std::vector<ir::FlagId>{}) == ir::kEmpty);
+  CHECK(program.conditionCount() == conditions);
+  ir::CondId added = program.addCondition(std::vector<ir::FlagId>{}, std::vector<ir::FlagId>{0});
+  CHECK(added == conditions);
+  CHECK(program.addCondition(std::vector<ir::FlagId>{}, std::vector<ir::FlagId>{0}) == added);
+}
+
 }  // namespace
 }  // namespace marie::compiler
