@@ -136,13 +136,13 @@ void Analysis::compileWorld(const AnalysisOptions& options) {
   root_ = world.file;
 }
 
-std::size_t Analysis::add(Symbol symbol) {
+std::size_t Analysis::add(Symbol&& symbol) {
   symbols_.push_back(std::move(symbol));
   std::size_t index = symbols_.size() - 1;
   const Symbol& added = symbols_.back();
   bool global = added.kind != SymbolKind::EnumValue && added.kind != SymbolKind::Parameter &&
                 added.kind != SymbolKind::Node;
-  if (global) names_.emplace(added.name, index);  // a redeclaration keeps the first
+  if (global) enterName(index);
   if (added.declaration.valid()) mention(added.declaration, index, true);
   return index;
 }
@@ -152,8 +152,44 @@ void Analysis::mention(Span span, std::size_t symbol, bool declaration) {
 }
 
 std::size_t Analysis::lookup(std::string_view name) const {
-  auto found = names_.find(std::string(name));
-  return found == names_.end() ? kNoSymbol : found->second;
+  if (nameSlots_.empty()) return kNoSymbol;
+  std::uint64_t hash = nameHash(name);
+  std::size_t mask = nameSlots_.size() - 1;
+  for (std::size_t i = hash & mask; nameSlots_[i].symbol != kNoSymbol; i = (i + 1) & mask) {
+    if (nameSlots_[i].hash == hash && symbols_[nameSlots_[i].symbol].name == name)
+      return nameSlots_[i].symbol;
+  }
+  return kNoSymbol;
+}
+
+std::uint64_t Analysis::nameHash(std::string_view name) {
+  std::uint64_t h = 14695981039346656037ull;  // FNV-1a, then a mix of the high bits
+  for (char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  return h ^ (h >> 29);
+}
+
+// Enters a global symbol's name; a redeclaration keeps the first.
+void Analysis::enterName(std::size_t symbol) {
+  if (2 * (nameCount_ + 1) > nameSlots_.size()) {
+    std::vector<NameSlot> old = std::move(nameSlots_);
+    nameSlots_.assign(old.empty() ? 64 : 2 * old.size(), NameSlot{});
+    std::size_t mask = nameSlots_.size() - 1;
+    for (const NameSlot& slot : old) {
+      if (slot.symbol == kNoSymbol) continue;
+      std::size_t i = slot.hash & mask;
+      while (nameSlots_[i].symbol != kNoSymbol) i = (i + 1) & mask;
+      nameSlots_[i] = slot;
+    }
+  }
+  const std::string& name = symbols_[symbol].name;
+  std::uint64_t hash = nameHash(name);
+  std::size_t mask = nameSlots_.size() - 1;
+  std::size_t i = hash & mask;
+  for (; nameSlots_[i].symbol != kNoSymbol; i = (i + 1) & mask) {
+    if (nameSlots_[i].hash == hash && symbols_[nameSlots_[i].symbol].name == name) return;
+  }
+  nameSlots_[i] = {hash, symbol};
+  ++nameCount_;
 }
 
 std::size_t Analysis::enumValue(std::size_t enumSymbol, std::string_view name) const {
@@ -164,7 +200,36 @@ std::size_t Analysis::enumValue(std::size_t enumSymbol, std::string_view name) c
   return kNoSymbol;
 }
 
+namespace {
+
+std::size_t countNodes(ast::List<ast::Node> nodes) {
+  std::size_t count = nodes.size();
+  for (const ast::Node& node : nodes) count += countNodes(node.successors);
+  return count;
+}
+
+}  // namespace
+
 void Analysis::index() {
+  // Sized up front: a symbol per declaration, name and node.
+  std::size_t count = 3;  // the built-in `side`
+  for (const ast::File& file : compilation_.files) {
+    for (const ast::Declaration& declaration : file.declarations) {
+      if (auto* block = std::get_if<ast::FlagBlock>(&declaration)) {
+        count += block->flags.size();
+      } else if (auto* enumeration = std::get_if<ast::EnumDeclaration>(&declaration)) {
+        count += 1 + enumeration->values.size();
+      } else if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
+        count += 1 + operation->parameters.size();
+      } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
+        count += 1 + countNodes(tree->successors);
+      }
+    }
+  }
+  symbols_.reserve(count);
+  occurrences_.reserve(2 * count);
+  // The symbol of each mission and macro, in the order walked below.
+  std::vector<std::size_t> treeSymbols;
   // Declarations first: a name may be used above the line that declares it.
   for (const ast::File& file : compilation_.files) {
     for (const ast::Declaration& declaration : file.declarations) {
@@ -218,8 +283,7 @@ void Analysis::index() {
         symbol.name = tree->name.text;
         symbol.declaration = tree->name.span;
         symbol.tree = tree;
-        symbol.path = tree->name.text;
-        add(std::move(symbol));
+        treeSymbols.push_back(add(std::move(symbol)));
       }
     }
   }
@@ -239,6 +303,7 @@ void Analysis::index() {
     }
   }
 
+  std::size_t trees = 0;
   for (const ast::File& file : compilation_.files) {
     for (const ast::Declaration& declaration : file.declarations) {
       if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
@@ -251,7 +316,7 @@ void Analysis::index() {
           }
         }
       } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
-        indexTree(*tree);
+        indexTree(*tree, treeSymbols[trees++]);
       } else if (auto* world = std::get_if<ast::World>(&declaration)) {
         indexWorld(*world);
       }
@@ -266,32 +331,39 @@ void Analysis::index() {
     std::stable_sort(occurrences_.begin(), occurrences_.end(), before);
 }
 
-void Analysis::indexTree(const ast::Tree& tree) {
-  const std::string path(tree.name.text);
-  indexClauses(tree.clauses, path);
-  std::vector<std::string> names = siblingNames(tree.successors);
-  for (std::size_t i = 0; i < tree.successors.size(); ++i) {
-    indexNode(tree.successors[i], path + "/" + names[i]);
+void Analysis::indexTree(const ast::Tree& tree, std::size_t treeSymbol) {
+  indexClauses(tree.clauses, treeSymbol);
+  indexSuccessors(tree.successors, treeSymbol);
+}
+
+void Analysis::indexSuccessors(ast::List<ast::Node> successors, std::size_t parent) {
+  if (successors.empty()) return;
+  std::vector<std::string> names = siblingNames(successors);
+  for (std::size_t i = 0; i < successors.size(); ++i) {
+    indexNode(successors[i], std::move(names[i]), parent);
   }
 }
 
-void Analysis::indexNode(const ast::Node& node, const std::string& path) {
+void Analysis::indexNode(const ast::Node& node, std::string name, std::size_t parent) {
   Symbol symbol;
   symbol.kind = SymbolKind::Node;
-  symbol.name = path.substr(path.rfind('/') + 1);
+  symbol.name = std::move(name);
   symbol.declaration = node.label ? node.label->span : node.keyword;
+  symbol.parent = parent;
   symbol.node = &node;
-  symbol.path = path;
   // Mentions in source order (keyword, label, call, clauses), so that the
   // sort at the end of index() finds them in place.
   if (node.label) mention(node.keyword, symbols_.size());
-  add(std::move(symbol));
+  std::size_t self = add(std::move(symbol));
   if (ast::isLeaf(node.kind)) indexCall(node.call.operation, node.call.arguments);
-  indexClauses(node.clauses, path);
-  std::vector<std::string> names = siblingNames(node.successors);
-  for (std::size_t i = 0; i < node.successors.size(); ++i) {
-    indexNode(node.successors[i], path + "/" + names[i]);
-  }
+  indexClauses(node.clauses, self);
+  indexSuccessors(node.successors, self);
+}
+
+std::string Analysis::path(std::size_t symbol) const {
+  const Symbol& of = symbols_[symbol];
+  if (of.kind != SymbolKind::Node || of.parent == kNoSymbol) return of.name;
+  return path(of.parent) + "/" + of.name;
 }
 
 std::size_t Analysis::flagSymbol(std::string_view name) const {
@@ -319,7 +391,7 @@ void Analysis::indexWorld(const ast::World& world) {
   }
 }
 
-void Analysis::indexClauses(ast::List<ast::Clause> clauses, const std::string& path) {
+void Analysis::indexClauses(ast::List<ast::Clause> clauses, std::size_t owner) {
   for (const ast::Clause& clause : clauses) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:
@@ -337,7 +409,7 @@ void Analysis::indexClauses(ast::List<ast::Clause> clauses, const std::string& p
           mention(flag.span, symbol);
           auto& by = clause.kind == ast::ClauseKind::TurnOn ? symbols_[symbol].turnedOnBy
                                                             : symbols_[symbol].turnedOffBy;
-          by.push_back(path);
+          by.push_back(owner);
         }
         break;
       case ast::ClauseKind::Macros:  // the names in `macros:` link to their macros

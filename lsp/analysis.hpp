@@ -10,7 +10,6 @@
 #include <optional>
 #include <string>
 #include <string_view>
-#include <unordered_map>
 #include <vector>
 
 #include "compiler/compile.hpp"
@@ -35,8 +34,10 @@ enum class SymbolKind {
 struct Symbol {
   SymbolKind kind = SymbolKind::PlanFlag;
   std::string name;
-  Span declaration;                   // the name where declared; invalid for built-ins
-  std::size_t parent = kNoSymbol;     // EnumValue: its enum; Parameter: its operation
+  Span declaration;  // the name where declared; invalid for built-ins
+  // EnumValue: its enum; Parameter: its operation; Node: the node, mission or
+  // macro it is a successor of.
+  std::size_t parent = kNoSymbol;
   std::vector<std::size_t> children;  // Enum: its values; Operation: its parameters
   // What hover shows; the one matching `kind` is set.
   const ast::FlagDeclaration* flag = nullptr;
@@ -45,8 +46,9 @@ struct Symbol {
   const ast::Parameter* parameter = nullptr;
   const ast::Tree* tree = nullptr;
   const ast::Node* node = nullptr;
-  std::string path;                                  // Node: its path from the mission or macro
-  std::vector<std::string> turnedOnBy, turnedOffBy;  // flags: paths of the nodes
+  // Flags: the nodes (or the mission or macro) whose turn lists name it; see
+  // Analysis::path.
+  std::vector<std::size_t> turnedOnBy, turnedOffBy;
 };
 
 // A place in a source that names a symbol.
@@ -106,6 +108,10 @@ class Analysis {
   const ImportLink* importAt(FileId file, std::uint32_t offset) const;
   // Every occurrence of `symbol`, declarations first.
   std::vector<Occurrence> occurrencesOf(std::size_t symbol) const;
+  // The path of a node from its mission or macro (`m/go/drive#2`), made when
+  // asked for rather than for every node at each re-check; a mission's or
+  // macro's is its name.
+  std::string path(std::size_t symbol) const;
 
   // The URI of a source file of the compilation and its positions.
   std::string uriOf(FileId file) const;
@@ -120,12 +126,13 @@ class Analysis {
   void compileWorld(const AnalysisOptions& options);
   void index();
   void indexWorld(const ast::World& world);
-  void indexTree(const ast::Tree& tree);
-  void indexNode(const ast::Node& node, const std::string& path);
-  void indexClauses(ast::List<ast::Clause> clauses, const std::string& path);
+  void indexTree(const ast::Tree& tree, std::size_t treeSymbol);
+  void indexSuccessors(ast::List<ast::Node> successors, std::size_t parent);
+  void indexNode(const ast::Node& node, std::string name, std::size_t parent);
+  void indexClauses(ast::List<ast::Clause> clauses, std::size_t owner);
   void indexCall(const ast::Ident& operation, ast::List<ast::Argument> arguments);
   std::size_t flagSymbol(std::string_view name) const;
-  std::size_t add(Symbol symbol);
+  std::size_t add(Symbol&& symbol);
   void mention(Span span, std::size_t symbol, bool declaration = false);
   std::size_t enumValue(std::size_t enumSymbol, std::string_view name) const;
   void resolveImports(const AnalysisOptions& options);
@@ -140,7 +147,17 @@ class Analysis {
   std::string worldPlan_;
   std::vector<std::unique_ptr<LineIndex>> lines_;
   std::vector<Symbol> symbols_;
-  std::unordered_map<std::string, std::size_t> names_;
+  // The global names, for lookup(): an open-addressing table of symbol
+  // indexes with each name's hash, so that a lookup by a view of the sources
+  // makes no string and compares a name only when its hash matches.
+  struct NameSlot {
+    std::uint64_t hash = 0;
+    std::size_t symbol = kNoSymbol;
+  };
+  static std::uint64_t nameHash(std::string_view name);
+  void enterName(std::size_t symbol);
+  std::vector<NameSlot> nameSlots_;
+  std::size_t nameCount_ = 0;
   std::vector<Occurrence> occurrences_;
   std::vector<ImportLink> imports_;
 };

@@ -138,10 +138,10 @@ json codeActions(const Analysis& analysis, const Range& range) {
 
 namespace {
 
-std::string flagList(const std::vector<std::string>& paths) {
-  if (paths.empty()) return "no node";
+std::string flagList(const Analysis& analysis, const std::vector<std::size_t>& nodes) {
+  if (nodes.empty()) return "no node";
   std::string text;
-  for (const std::string& path : paths) text += (text.empty() ? "`" : ", `") + path + "`";
+  for (std::size_t node : nodes) text += (text.empty() ? "`" : ", `") + analysis.path(node) + "`";
   return text;
 }
 
@@ -183,18 +183,20 @@ std::string codeBlock(const std::string& code) {
   return "```marie\n" + code + "\n```\n";
 }
 
-std::string hoverText(const Analysis& analysis, const Symbol& symbol) {
+std::string hoverText(const Analysis& analysis, std::size_t index) {
+  const Symbol& symbol = analysis.symbol(index);
   switch (symbol.kind) {
     case SymbolKind::PlanFlag:
       return codeBlock("flags { " + symbol.name + " }") + "plan flag, initially `" +
              (symbol.flag->initial ? "true" : "false") +
-             "`\n\nturned on by: " + flagList(symbol.turnedOnBy) +
-             "\n\nturned off by: " + flagList(symbol.turnedOffBy);
+             "`\n\nturned on by: " + flagList(analysis, symbol.turnedOnBy) +
+             "\n\nturned off by: " + flagList(analysis, symbol.turnedOffBy);
     case SymbolKind::SensorFlag:
       return codeBlock("sensors { " + symbol.name + " }") + "sensor flag, initially `" +
              (symbol.flag->initial ? "true" : "false") +
-             "`; written only by the world\n\nturned on by: " + flagList(symbol.turnedOnBy) +
-             "\n\nturned off by: " + flagList(symbol.turnedOffBy);
+             "`; written only by the world\n\nturned on by: " +
+             flagList(analysis, symbol.turnedOnBy) +
+             "\n\nturned off by: " + flagList(analysis, symbol.turnedOffBy);
     case SymbolKind::Enum: {
       std::string values;
       for (std::size_t child : symbol.children) {
@@ -224,7 +226,8 @@ std::string hoverText(const Analysis& analysis, const Symbol& symbol) {
              "\n\ngoals (final): " + conditionOrNone(symbol.tree->clauses, ast::ClauseKind::Final);
     case SymbolKind::Node: {
       const ast::Node& node = *symbol.node;
-      std::string text = codeBlock(std::string(ast::keyword(node.kind)) + " " + symbol.path);
+      std::string text =
+          codeBlock(std::string(ast::keyword(node.kind)) + " " + analysis.path(index));
       text += "initial " + conditionOrNone(node.clauses, ast::ClauseKind::Initial) + ", during " +
               conditionOrNone(node.clauses, ast::ClauseKind::During) + ", final " +
               conditionOrNone(node.clauses, ast::ClauseKind::Final);
@@ -250,10 +253,8 @@ json hover(const Analysis& analysis, Position position) {
   }
   const Occurrence* occurrence = analysis.occurrenceAt(analysis.root(), offset);
   if (!occurrence) return nullptr;
-  return {
-      {"contents",
-       {{"kind", "markdown"}, {"value", hoverText(analysis, analysis.symbol(occurrence->symbol))}}},
-      {"range", toJson(analysis.range(occurrence->span))}};
+  return {{"contents", {{"kind", "markdown"}, {"value", hoverText(analysis, occurrence->symbol)}}},
+          {"range", toJson(analysis.range(occurrence->span))}};
 }
 
 json definition(const Analysis& analysis, Position position) {

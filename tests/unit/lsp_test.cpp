@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "lsp/analysis.hpp"
 #include "lsp/server.hpp"
 #include "lsp/text.hpp"
 #include "lsp/transport.hpp"
@@ -283,6 +284,51 @@ TEST_CASE("lsp server: diagnostics of an import are shown at the import") {
   json d = published["diagnostics"][0];
   CHECK(d["range"]["start"] == json{{"line", 0}, {"character", 7}});
   CHECK(d["relatedInformation"][0]["location"]["uri"] == kLibUri);
+}
+
+TEST_CASE("lsp analysis: node paths and turn lists name nodes as the IR does") {
+  const std::string path = "/tmp/marie-lsp-unit/paths.plan";
+  AnalysisOptions options;
+  options.overlays[path] =
+      "flags { a, b }\n"
+      "operation go();\n"
+      "mission m {\n"
+      "  and {\n"
+      "    simple go();\n"
+      "    simple go() { turn_on: a; }\n"
+      "    or {\n"
+      "      simple go() { turn_off: b; }\n"
+      "      and { simple go() { turn_on: b; } }\n"
+      "      and { simple go(); }\n"
+      "    }\n"
+      "  }\n"
+      "  and x { simple go() { turn_on: a; } }\n"
+      "}\n";
+  Analysis analysis("file://" + path, path, options);
+  auto paths = [&](const std::vector<std::size_t>& nodes) {
+    std::vector<std::string> out;
+    for (std::size_t node : nodes) out.push_back(analysis.path(node));
+    return out;
+  };
+  const Symbol& a = analysis.symbol(analysis.lookup("a"));
+  const Symbol& b = analysis.symbol(analysis.lookup("b"));
+  CHECK(paths(a.turnedOnBy) == std::vector<std::string>{"m/and/go#2", "m/x/go"});
+  CHECK(paths(b.turnedOnBy) == std::vector<std::string>{"m/and/or/and/go"});
+  CHECK(paths(b.turnedOffBy) == std::vector<std::string>{"m/and/or/go"});
+  CHECK(analysis.path(analysis.lookup("m")) == "m");
+  // Every node's path, in preorder, is the path the IR gives it.
+  marie::compiler::CompileOptions compile;
+  compile.overlays = options.overlays;
+  marie::compiler::Compilation compiled = marie::compiler::compileFile(path, compile);
+  REQUIRE(compiled.program);
+  std::vector<std::string> fromIndex, fromIr;
+  for (std::size_t s = 0; s < analysis.symbols().size(); ++s) {
+    if (analysis.symbol(s).kind == SymbolKind::Node) fromIndex.push_back(analysis.path(s));
+  }
+  for (marie::ir::NodeId n = 1; n < compiled.program->nodes.size(); ++n)
+    fromIr.push_back(compiled.program->path(n));
+  CHECK(fromIndex == fromIr);
+  CHECK(fromIndex.size() == 11);
 }
 
 TEST_CASE("lsp server: hover") {
