@@ -128,8 +128,32 @@ void BM_CompileToIr(benchmark::State& state) {
   state.counters["ir_bytes_per_node"] = bytesPerNode;
 }
 
+// Lowering alone: the checked model of the plan, made once, lowered to IR
+// (and the IR freed) in each iteration; the share of CompileToIr that is not
+// ParseAndCheck.
+void BM_Lower(benchmark::State& state) {
+  using namespace marie::compiler;
+  CompileOptions options = overlay(static_cast<int>(state.range(0)));
+  Compilation compilation;
+  Model model;
+  if (loadProgram("bench.plan", options, compilation, model))
+    checkProgram(model, compilation.diagnostics);
+  if (model.nodes.empty() || !compilation.diagnostics.all().empty()) {
+    state.SkipWithError("the generated plan has diagnostics");
+    return;
+  }
+  for (auto _ : state) {
+    marie::ir::Program program = lowerProgram(model);
+    benchmark::DoNotOptimize(program.nodes.data());
+  }
+  state.counters["ns_per_node"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * model.nodes.size()) * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
 BENCHMARK(BM_Parse)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ParseAndCheck)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CompileToIr)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Lower)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
