@@ -2,6 +2,7 @@
 #include "lsp/analysis.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -47,8 +48,13 @@ std::vector<std::string> Analysis::siblingNames(ast::List<ast::Node> nodes) {
     } else {
       count = ++seenMany[name];
     }
-    names.push_back(count == 1 ? std::string(name)
-                               : std::string(name) + "#" + std::to_string(count));
+    std::string& named = names.emplace_back(name);
+    if (count > 1) {
+      char digits[16];
+      auto [end, error] = std::to_chars(digits, digits + sizeof digits, count);
+      named += '#';
+      named.append(digits, end);
+    }
   }
   return names;
 }
@@ -202,32 +208,51 @@ std::size_t Analysis::enumValue(std::size_t enumSymbol, std::string_view name) c
 
 namespace {
 
-std::size_t countNodes(ast::List<ast::Node> nodes) {
-  std::size_t count = nodes.size();
-  for (const ast::Node& node : nodes) count += countNodes(node.successors);
-  return count;
+// The symbols and (an upper bound of) the mentions of nodes and their clauses.
+struct IndexSizes {
+  std::size_t symbols = 0;
+  std::size_t mentions = 0;
+};
+
+void countClauses(ast::List<ast::Clause> clauses, IndexSizes& sizes) {
+  for (const ast::Clause& clause : clauses)
+    sizes.mentions += clause.condition.literals.size() + clause.flags.size() + 1;
+}
+
+void countNodes(ast::List<ast::Node> nodes, IndexSizes& sizes) {
+  for (const ast::Node& node : nodes) {
+    sizes.symbols += 1;
+    sizes.mentions += 3 + 2 * node.call.arguments.size();  // keyword, label, operation
+    countClauses(node.clauses, sizes);
+    countNodes(node.successors, sizes);
+  }
 }
 
 }  // namespace
 
 void Analysis::index() {
-  // Sized up front: a symbol per declaration, name and node.
-  std::size_t count = 3;  // the built-in `side`
+  // Sized up front: a symbol per declaration, name and node, and about as
+  // many mentions as names written in the trees.
+  IndexSizes sizes;
+  sizes.symbols = 3;  // the built-in `side`
   for (const ast::File& file : compilation_.files) {
     for (const ast::Declaration& declaration : file.declarations) {
       if (auto* block = std::get_if<ast::FlagBlock>(&declaration)) {
-        count += block->flags.size();
+        sizes.symbols += block->flags.size();
       } else if (auto* enumeration = std::get_if<ast::EnumDeclaration>(&declaration)) {
-        count += 1 + enumeration->values.size();
+        sizes.symbols += 1 + enumeration->values.size();
       } else if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
-        count += 1 + operation->parameters.size();
+        sizes.symbols += 1 + operation->parameters.size();
+        sizes.mentions += operation->parameters.size();
       } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
-        count += 1 + countNodes(tree->successors);
+        sizes.symbols += 1;
+        countClauses(tree->clauses, sizes);
+        countNodes(tree->successors, sizes);
       }
     }
   }
-  symbols_.reserve(count);
-  occurrences_.reserve(2 * count);
+  symbols_.reserve(sizes.symbols);
+  occurrences_.reserve(sizes.symbols + sizes.mentions);
   // The symbol of each mission and macro, in the order walked below.
   std::vector<std::size_t> treeSymbols;
   // Declarations first: a name may be used above the line that declares it.
@@ -345,16 +370,18 @@ void Analysis::indexSuccessors(ast::List<ast::Node> successors, std::size_t pare
 }
 
 void Analysis::indexNode(const ast::Node& node, std::string name, std::size_t parent) {
-  Symbol symbol;
+  // Mentions in source order (keyword, label, call, clauses), so that the
+  // sort at the end of index() finds them in place.
+  std::size_t self = symbols_.size();
+  if (node.label) mention(node.keyword, self);
+  // Made in place, as add() would: a node's name is not global.
+  Symbol& symbol = symbols_.emplace_back();
   symbol.kind = SymbolKind::Node;
   symbol.name = std::move(name);
   symbol.declaration = node.label ? node.label->span : node.keyword;
   symbol.parent = parent;
   symbol.node = &node;
-  // Mentions in source order (keyword, label, call, clauses), so that the
-  // sort at the end of index() finds them in place.
-  if (node.label) mention(node.keyword, symbols_.size());
-  std::size_t self = add(std::move(symbol));
+  mention(symbol.declaration, self, true);
   if (ast::isLeaf(node.kind)) indexCall(node.call.operation, node.call.arguments);
   indexClauses(node.clauses, self);
   indexSuccessors(node.successors, self);
