@@ -109,6 +109,7 @@ class Lowering {
     program_.nodes.reserve(count);
     program_.nodeSpans.reserve(count);
     program_.arguments.reserve(model_.arguments.size());
+    program_.calls.reserve(count);  // at most one per node; shrink() gives back the rest
     // Each node's name, given when its parent is reached; left uninitialised,
     // as every slot but the roots' is written before it is read.
     names_ = std::make_unique_for_overwrite<ir::StringId[]>(count);
@@ -151,8 +152,12 @@ class Lowering {
   std::uint32_t lowerCall(const CheckedNode& node) {
     const OperationSymbol& op = model_.operations[node.operation];
     auto first = static_cast<std::uint32_t>(program_.arguments.size());
-    for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
-      program_.arguments.push_back(lowerValue(model_.arguments[node.firstArgument + i]));
+    // Copied as they are, then only the strings interned.
+    const ir::Value* from = model_.arguments.data() + node.firstArgument;
+    program_.arguments.insert(program_.arguments.end(), from, from + op.parameterCount);
+    for (ir::Value* v = program_.arguments.data() + first;
+         v != std::to_address(program_.arguments.end()); ++v) {
+      if (v->kind == ir::TypeKind::String) *v = lowerValue(*v);
     }
     program_.calls.push_back({node.operation, first});
     return static_cast<std::uint32_t>(program_.calls.size() - 1);
