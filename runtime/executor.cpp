@@ -20,32 +20,37 @@ using ir::NodeKind;
 
 enum class State : std::uint8_t { Idle, Running, Succeeded, Failed };
 
+// What a node does at run time. A node of the program's own trees reads what
+// it is (its kind, conditions, links) from its IR node; an instance node
+// (made from a macro's tree) keeps its own links.
 struct RtNode {
-  NodeKind kind = NodeKind::And;
   State state = State::Idle;
-  bool concurrencyAny = false;
-  bool busy = false;      // its drive loop is on the stack: it sees its children end itself
-  bool tried = false;     // run by its `or` parent (a skip counts)
-  bool listDone = false;  // and: no further successor of its own to run
-  bool stopped = false;   // and: the list stopped (a successor failed or could not start)
-  bool hasFinal = false;
-  bool hasDuring = false;
-  bool hasTurns = false;
+  bool busy = false;           // its drive loop is on the stack: it sees its children end itself
+  bool tried = false;          // run by its `or` parent (a skip counts)
+  bool listDone = false;       // and: no further successor of its own to run
+  bool stopped = false;        // and: the list stopped (a successor failed or could not start)
   bool operationLive = false;  // leaf: started in the world and neither finished nor aborted
   bool waiting = false;        // and/or: waits for a planner answer (Executor::pending_)
-  std::uint16_t depth = 0;
-  std::uint32_t parent = kNone, firstChild = kNone, nextSibling = kNone, lastChild = kNone;
-  std::uint32_t source = kNone;  // the IR node it was made from
-  std::uint32_t name = kNone;    // see Executor::nameOf
-  CondId effectiveInitial = ir::kEmpty;
-  CondId effectiveDuring = ir::kEmpty;
-  std::uint32_t cursor = kNone;     // and: the successor considered last; or: first untried
-  std::uint32_t lastEnded = kNone;  // and/or: the successor that just ended
-  std::int32_t runs = 0;            // or: successors run
+  std::uint16_t depth = 0;     // set when it starts or is refused (Executor::enter)
+  // The first and last instance node below it: an instance's own children, or
+  // those inserted after a program node's own successors.
+  std::uint32_t firstChild = kNone, lastChild = kNone;
+  CondId effectiveInitial = kNone;      // kNone: not known yet (Executor::effectiveInitial)
+  CondId effectiveDuring = ir::kEmpty;  // set by Executor::enter
+  std::uint32_t cursor = kNone;         // and: the successor considered last; or: first untried
+  std::uint32_t lastEnded = kNone;      // and/or: the successor that just ended
+  std::int32_t runs = 0;                // or: successors run
   std::int32_t replans = 0;
   ir::MacroId macro = kNone;  // an instance root: the macro it instantiates
   std::uint32_t serial = 0;   // increments at each start; stale watch entries differ
-  OperationHandle handle = 0;
+  std::uint32_t handle = 0;   // leaf: its operation's handle (OperationHandle), 0 for none
+};
+
+// What an instance node keeps that a program node reads from its IR node.
+struct InstanceLinks {
+  std::uint32_t parent = kNone, nextSibling = kNone;
+  std::uint32_t source = kNone;  // the IR node it was made from
+  std::uint32_t name = kNone;    // see Executor::nameOf
 };
 
 // goNoFurther and replan: the node waits for a planner answer and runs on.
@@ -98,6 +103,7 @@ class Executor {
         watchLimit_(program.flags.size(), 64),
         macroMarks_(program.macros.size(), false) {
     if (conditions_.empty()) conditions_.assign(2 * words_, 0);
+    own_ = static_cast<std::uint32_t>(program.nodes.size());
     emptyCondition_.resize(program.conditionCount());
     for (CondId c = 0; c < emptyCondition_.size(); ++c) emptyCondition_[c] = program.empty(c);
     strategy_ = planner_.name();
@@ -122,7 +128,8 @@ class Executor {
   // --- conditions
   const std::uint64_t* mustTrue(CondId c) const { return &conditions_[2 * c * words_]; }
   const std::uint64_t* mustFalse(CondId c) const { return &conditions_[(2 * c + 1) * words_]; }
-  bool holds(CondId c) const {
+  bool holds(CondId c) const { return c == ir::kEmpty || holdsLiterals(c); }
+  bool holdsLiterals(CondId c) const {
     const std::uint64_t* t = mustTrue(c);
     const std::uint64_t* f = mustFalse(c);
     for (std::uint32_t w = 0; w < words_; ++w) {
@@ -137,20 +144,62 @@ class Executor {
     }
     return true;
   }
-  CondId conjunction(CondId a, CondId b);
+  CondId conjunction(CondId a, CondId b) {
+    if (b == ir::kEmpty || a == b) return a;
+    if (a == ir::kEmpty) return b;
+    return madeConjunction(a, b);
+  }
+  CondId madeConjunction(CondId a, CondId b);
 
   // --- nodes
-  const ir::Node& irNode(std::uint32_t n) const { return program_.nodes[nodes_[n].source]; }
+  bool own(std::uint32_t n) const { return n < own_; }
+  const InstanceLinks& links(std::uint32_t n) const { return instances_[n - own_]; }
+  std::uint32_t sourceOf(std::uint32_t n) const { return own(n) ? n : links(n).source; }
+  const ir::Node& irNode(std::uint32_t n) const { return program_.nodes[sourceOf(n)]; }
+  std::uint32_t parentOf(std::uint32_t n) const {
+    return own(n) ? program_.nodes[n].parent : links(n).parent;
+  }
+  std::uint32_t firstChildOf(std::uint32_t n) const {
+    if (own(n) && program_.nodes[n].firstChild != kNone) return program_.nodes[n].firstChild;
+    return nodes_[n].firstChild;
+  }
+  std::uint32_t nextSiblingOf(std::uint32_t n) const {
+    if (!own(n)) return links(n).nextSibling;
+    const ir::Node& ir = program_.nodes[n];
+    if (ir.nextSibling != kNone) return ir.nextSibling;
+    return ir.parent == kNone ? kNone : nodes_[ir.parent].firstChild;  // its instances
+  }
+  bool hasFinal(std::uint32_t n) const { return !emptyCondition_[irNode(n).final]; }
+  bool hasDuring(std::uint32_t n) const { return !emptyCondition_[irNode(n).during]; }
+  bool hasTurns(std::uint32_t n) const { return !emptyCondition_[irNode(n).turns]; }
+  // The node's initial and the during of its ancestors: what it needs to
+  // start. Asked of a node whose parent runs.
+  CondId effectiveInitial(std::uint32_t n) {
+    CondId& known = nodes_[n].effectiveInitial;
+    if (known == kNone) {
+      std::uint32_t parent = parentOf(n);
+      known = parent == kNone ? irNode(n).initial
+                              : conjunction(irNode(n).initial, nodes_[parent].effectiveDuring);
+    }
+    return known;
+  }
+  void enter(std::uint32_t n);
   std::uint32_t addNode(std::uint32_t source, std::uint32_t parent, std::uint32_t name);
   std::uint32_t instantiate(ir::MacroId macro, std::uint32_t parent);
   std::uint32_t copySubtree(std::uint32_t source, std::uint32_t parent, std::uint32_t name);
   std::string_view nameOf(std::uint32_t n) const;
+  bool failsBefore(std::uint32_t a, std::uint32_t b);
   const std::string& pathOf(std::uint32_t n);
   bool running(std::uint32_t n) const { return nodes_[n].state == State::Running; }
 
   // --- execution (returns whether the node is still running)
   bool start(std::uint32_t n);
-  bool drive(std::uint32_t n);
+  bool drive(std::uint32_t n) {
+    nodes_[n].busy = true;
+    bool stillRunning = irNode(n).kind == NodeKind::And ? driveAnd(n) : driveOr(n);
+    nodes_[n].busy = false;
+    return stillRunning;
+  }
   bool driveAnd(std::uint32_t n);
   bool driveOr(std::uint32_t n);
   std::uint32_t goNoFurther(std::uint32_t n, bool successWithoutFinal);
@@ -160,7 +209,13 @@ class Executor {
   void fail(std::uint32_t n, const char* reason);
   void haltChildren(std::uint32_t n);
   void abortOperation(std::uint32_t n);
-  void finish(std::uint32_t n, State state, const char* reason, EventKind kind);
+  void finish(std::uint32_t n, State state, const char* reason, EventKind kind) {
+    if (nodes_[n].waiting) dropAnswer(n);
+    ++changes_;
+    nodes_[n].state = state;
+    emit(kind, n, reason);
+  }
+  void dropAnswer(std::uint32_t n);
   void propagate(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
   // The planner bounds of n and its ancestors (docs/reference.md, "Planner bounds").
@@ -191,15 +246,33 @@ class Executor {
   void explainNoChoice(TraceEvent& event, const NoChoiceExplanation& explanation) const;
 
   // --- status
-  void setFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
+  void setFlag(ir::FlagId flag, bool value, std::uint32_t byNode) {
+    std::uint64_t bit = std::uint64_t{1} << (flag % 64);
+    if (((status_[flag / 64] & bit) != 0) != value) changeFlag(flag, value, byNode);
+  }
+  void changeFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
   bool takeChanged();
-  void checkDuring();
-  void watch(std::uint32_t n);
+  void checkDuring() {
+    if (anyChanged_) checkChangedDuring();
+  }
+  void checkChangedDuring();
+  // A node whose own during must be watched from its start on: filed under
+  // its flags only when a flag changes, by which time most are done.
+  void watch(std::uint32_t n) {
+    unfiled_.emplace_back(n, nodes_[n].serial);
+    if (unfiled_.size() > unfiledLimit_) dropUnfiled();
+  }
+  void dropUnfiled();
+  void fileWatchers();
+  void compactWatchers(ir::FlagId flag);
 
   // --- the tick
   void settle(Millis now);
   void cut();
-  void emit(EventKind kind, std::uint32_t n, const char* reason = nullptr);
+  void emit(EventKind kind, std::uint32_t n, const char* reason = nullptr) {
+    if (trace_ != nullptr) emitEvent(kind, n, reason);
+  }
+  void emitEvent(EventKind kind, std::uint32_t n, const char* reason);
   std::string literalText(ir::FlagId flag, bool value) const {
     std::string text = value ? "" : "!";  // built in place: GCC 12 misreports `"!" + string`
     text += program_.str(program_.flags[flag].name);
@@ -218,19 +291,27 @@ class Executor {
   std::vector<std::uint64_t> conditions_;  // the program's conditions, then conjunctions made here
   std::unordered_map<std::uint64_t, CondId> conjunctions_;
   std::vector<std::uint8_t> emptyCondition_;  // by the program's CondId: no literal at all
+  std::uint32_t own_ = 0;  // the program's own nodes (program.nodes.size()); instances follow
   std::vector<std::uint64_t> status_;
   std::vector<std::uint64_t> changed_;  // flags changed since the last during check
   bool anyChanged_ = false;
 
+  // One node per IR node, at the IR node's own index: the program's own trees
+  // are never copied. Macro instances are appended past them as the planner
+  // inserts them.
   std::vector<RtNode> nodes_;
-  std::vector<std::string> extraNames_;  // instance names like `find_path#2`
-  std::vector<std::string> paths_;       // filled on demand for the trace
+  std::vector<InstanceLinks> instances_;  // by node - own_
+  std::vector<std::uint32_t> preorder_;   // see failsBefore; built on first need
+  std::vector<std::string> extraNames_;   // instance names like `find_path#2`
+  std::vector<std::string> paths_;        // filled on demand for the trace
   std::uint32_t root_ = kNone;
 
   // watchers_[flag]: running nodes whose own during mentions flag, with the
   // serial of the start that registered them; stale entries are dropped lazily.
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> watchers_;
   std::vector<std::size_t> watchLimit_;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> unfiled_;  // see watch()
+  std::size_t unfiledLimit_ = 4096;
   std::vector<std::uint64_t> checking_;  // scratch of checkDuring
   std::vector<std::uint32_t> failing_;   // scratch of checkDuring
 
@@ -261,9 +342,7 @@ class Executor {
 
 // ---------------------------------------------------------------- nodes
 
-CondId Executor::conjunction(CondId a, CondId b) {
-  if (b == ir::kEmpty || a == b) return a;
-  if (a == ir::kEmpty) return b;
+CondId Executor::madeConjunction(CondId a, CondId b) {
   std::uint64_t key = (std::uint64_t{a} << 32) | b;
   auto found = conjunctions_.find(key);
   if (found != conjunctions_.end()) return found->second;
@@ -277,32 +356,33 @@ CondId Executor::conjunction(CondId a, CondId b) {
   return id;
 }
 
+// What n needs once it runs or is refused: its depth and the during it must
+// keep, its own and its ancestors'.
+void Executor::enter(std::uint32_t n) {
+  std::uint32_t parent = parentOf(n);
+  RtNode& node = nodes_[n];
+  if (parent == kNone) {
+    node.effectiveDuring = irNode(n).during;
+    return;
+  }
+  node.depth = static_cast<std::uint16_t>(nodes_[parent].depth + 1);
+  node.effectiveDuring = conjunction(irNode(n).during, nodes_[parent].effectiveDuring);
+}
+
+// An instance node, linked as the last child of `parent`.
 std::uint32_t Executor::addNode(std::uint32_t source, std::uint32_t parent, std::uint32_t name) {
-  const ir::Node& ir = program_.nodes[source];
-  RtNode node;
-  node.kind = ir.kind;
-  node.concurrencyAny = ir.concurrencyAny;
-  node.source = source;
-  node.name = name;
-  node.parent = parent;
-  node.hasFinal = !emptyCondition_[ir.final];
-  node.hasDuring = !emptyCondition_[ir.during];
-  node.hasTurns = !emptyCondition_[ir.turns];
-  CondId inherited = parent == kNone ? ir::kEmpty : nodes_[parent].effectiveDuring;
-  node.effectiveInitial = conjunction(ir.initial, inherited);
-  node.effectiveDuring = conjunction(ir.during, inherited);
   auto id = static_cast<std::uint32_t>(nodes_.size());
+  nodes_.emplace_back();
+  instances_.push_back({parent, kNone, source, name});
   if (parent != kNone) {
-    node.depth = static_cast<std::uint16_t>(nodes_[parent].depth + 1);
     RtNode& p = nodes_[parent];
     if (p.lastChild == kNone) {
       p.firstChild = id;
     } else {
-      nodes_[p.lastChild].nextSibling = id;
+      instances_[p.lastChild - own_].nextSibling = id;
     }
     p.lastChild = id;
   }
-  nodes_.push_back(node);
   return id;
 }
 
@@ -329,7 +409,7 @@ std::uint32_t Executor::instantiate(ir::MacroId macro, std::uint32_t parent) {
   // Named after its macro, numbered like any sibling (`name#2`, `name#3`...).
   std::string_view base = program_.str(program_.macros[macro].name);
   int sameName = 0;
-  for (std::uint32_t c = nodes_[parent].firstChild; c != kNone; c = nodes_[c].nextSibling) {
+  for (std::uint32_t c = firstChildOf(parent); c != kNone; c = nextSiblingOf(c)) {
     std::string_view name = nameOf(c);
     if (name == base || (name.size() > base.size() + 1 && name.substr(0, base.size()) == base &&
                          name[base.size()] == '#')) {
@@ -347,16 +427,43 @@ std::uint32_t Executor::instantiate(ir::MacroId macro, std::uint32_t parent) {
 }
 
 std::string_view Executor::nameOf(std::uint32_t n) const {
-  std::uint32_t name = nodes_[n].name;
+  std::uint32_t name = own(n) ? program_.nodes[n].name : links(n).name;
   if (name < program_.strings.size()) return program_.str(name);
   return extraNames_[name - program_.strings.size()];
+}
+
+// The order in which nodes that fail together fail: highest first, then the
+// program's own nodes in preorder, then instance nodes in the order they were
+// made (docs/runtime.md).
+bool Executor::failsBefore(std::uint32_t a, std::uint32_t b) {
+  if (nodes_[a].depth != nodes_[b].depth) return nodes_[a].depth < nodes_[b].depth;
+  auto own = static_cast<std::uint32_t>(program_.nodes.size());
+  if (a >= own || b >= own) return a < b;
+  if (preorder_.empty()) {
+    // The compiler numbers the mission tree in preorder; an IR read from a
+    // file need not be.
+    preorder_.assign(own, kNone);
+    std::uint32_t rank = 0;
+    std::vector<std::uint32_t> stack{root_};
+    while (!stack.empty()) {
+      std::uint32_t n = stack.back();
+      stack.pop_back();
+      preorder_[n] = rank++;
+      std::size_t mark = stack.size();
+      for (std::uint32_t c = program_.nodes[n].firstChild; c != kNone;
+           c = program_.nodes[c].nextSibling)
+        stack.push_back(c);
+      std::reverse(stack.begin() + static_cast<std::ptrdiff_t>(mark), stack.end());
+    }
+  }
+  return preorder_[a] < preorder_[b];
 }
 
 const std::string& Executor::pathOf(std::uint32_t n) {
   if (paths_.size() < nodes_.size()) paths_.resize(nodes_.size());
   std::string& path = paths_[n];
   if (path.empty()) {
-    std::uint32_t parent = nodes_[n].parent;
+    std::uint32_t parent = parentOf(n);
     if (parent != kNone) {
       path = pathOf(parent);
       path += '/';
@@ -368,8 +475,7 @@ const std::string& Executor::pathOf(std::uint32_t n) {
 
 // ---------------------------------------------------------------- trace
 
-void Executor::emit(EventKind kind, std::uint32_t n, const char* reason) {
-  if (trace_ == nullptr) return;
+void Executor::emitEvent(EventKind kind, std::uint32_t n, const char* reason) {
   TraceEvent event;
   event.kind = kind;
   event.t = now_;
@@ -381,10 +487,8 @@ void Executor::emit(EventKind kind, std::uint32_t n, const char* reason) {
 
 // ---------------------------------------------------------------- status
 
-void Executor::setFlag(ir::FlagId flag, bool value, std::uint32_t byNode) {
+void Executor::changeFlag(ir::FlagId flag, bool value, std::uint32_t byNode) {
   std::uint64_t bit = std::uint64_t{1} << (flag % 64);
-  bool current = (status_[flag / 64] & bit) != 0;
-  if (current == value) return;
   status_[flag / 64] ^= bit;
   changed_[flag / 64] |= bit;
   ++changes_;
@@ -400,25 +504,40 @@ void Executor::setFlag(ir::FlagId flag, bool value, std::uint32_t byNode) {
   }
 }
 
-void Executor::watch(std::uint32_t n) {
-  const RtNode& node = nodes_[n];
-  CondId during = irNode(n).during;
-  const std::uint64_t* t = mustTrue(during);
-  const std::uint64_t* f = mustFalse(during);
-  for (std::uint32_t w = 0; w < words_; ++w) {
-    for (std::uint64_t bits = t[w] | f[w]; bits != 0; bits &= bits - 1) {
-      auto flag = static_cast<std::uint32_t>(w * 64 + __builtin_ctzll(bits));
-      auto& list = watchers_[flag];
-      list.emplace_back(n, node.serial);
-      if (list.size() > watchLimit_[flag]) {
-        // Drop entries of nodes that stopped since; amortised O(1) per entry.
-        std::erase_if(list, [&](const auto& e) {
-          return !running(e.first) || nodes_[e.first].serial != e.second;
-        });
-        watchLimit_[flag] = std::max<std::size_t>(64, 2 * list.size());
+// Files the nodes watched since the last change under the flags of their own
+// during; those that stopped meanwhile need no watching any more.
+void Executor::fileWatchers() {
+  for (const auto& [n, serial] : unfiled_) {
+    if (!running(n) || nodes_[n].serial != serial) continue;
+    CondId during = irNode(n).during;
+    const std::uint64_t* t = mustTrue(during);
+    const std::uint64_t* f = mustFalse(during);
+    for (std::uint32_t w = 0; w < words_; ++w) {
+      for (std::uint64_t bits = t[w] | f[w]; bits != 0; bits &= bits - 1) {
+        auto flag = static_cast<std::uint32_t>(w * 64 + __builtin_ctzll(bits));
+        auto& list = watchers_[flag];
+        list.emplace_back(n, serial);
+        if (list.size() > watchLimit_[flag]) compactWatchers(flag);
       }
     }
   }
+  unfiled_.clear();
+}
+
+// A long stretch without any change: forgets the nodes that stopped.
+void Executor::dropUnfiled() {
+  std::erase_if(unfiled_, [&](const auto& e) {
+    return !running(e.first) || nodes_[e.first].serial != e.second;
+  });
+  unfiledLimit_ = std::max<std::size_t>(4096, 2 * unfiled_.size());
+}
+
+// Drops the entries of nodes that stopped since; amortised O(1) per entry.
+void Executor::compactWatchers(ir::FlagId flag) {
+  auto& list = watchers_[flag];
+  std::erase_if(
+      list, [&](const auto& e) { return !running(e.first) || nodes_[e.first].serial != e.second; });
+  watchLimit_[flag] = std::max<std::size_t>(64, 2 * list.size());
 }
 
 // Takes the set of flags changed since the last check; true if any changed.
@@ -430,12 +549,13 @@ bool Executor::takeChanged() {
 
 // Fails, highest first, every running node whose own during mentions a
 // changed flag and no longer holds (docs/runtime.md, "Starting, completing, failing").
-void Executor::checkDuring() {
+void Executor::checkChangedDuring() {
   while (takeChanged()) {
     // Failing a node may change flags again (its parent reacts): take this
     // round's changes out first, and loop while there are new ones.
     checking_.assign(changed_.begin(), changed_.end());
     std::fill(changed_.begin(), changed_.end(), 0);
+    fileWatchers();
     // A nested check (a failure makes a parent react) finds the scratch taken and makes its own.
     std::vector<std::uint32_t> failing = std::move(failing_);
     failing.clear();
@@ -455,9 +575,8 @@ void Executor::checkDuring() {
       failing_ = std::move(failing);
       continue;
     }
-    std::sort(failing.begin(), failing.end(), [&](std::uint32_t a, std::uint32_t b) {
-      return nodes_[a].depth != nodes_[b].depth ? nodes_[a].depth < nodes_[b].depth : a < b;
-    });
+    std::sort(failing.begin(), failing.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return failsBefore(a, b); });
     failing.erase(std::unique(failing.begin(), failing.end()), failing.end());
     for (std::uint32_t n : failing) {
       if (!running(n) || holds(irNode(n).during)) continue;
@@ -473,11 +592,23 @@ void Executor::checkDuring() {
 bool Executor::start(std::uint32_t n) {
   RtNode& node = nodes_[n];
   const ir::Node& ir = irNode(n);
+  // What enter() and effectiveInitial() do, in place: this is the hot path.
+  std::uint32_t parent = own(n) ? ir.parent : links(n).parent;
+  if (parent == kNone) {
+    node.effectiveDuring = ir.during;
+    node.effectiveInitial = ir.initial;
+  } else {
+    const RtNode& p = nodes_[parent];
+    node.depth = static_cast<std::uint16_t>(p.depth + 1);
+    node.effectiveDuring = conjunction(ir.during, p.effectiveDuring);
+    if (node.effectiveInitial == kNone)
+      node.effectiveInitial = conjunction(ir.initial, p.effectiveDuring);
+  }
   if (!holds(node.effectiveInitial)) {
     finish(n, State::Failed, "initial", EventKind::Failure);
     return false;
   }
-  if (node.hasFinal && holds(ir.final)) {
+  if (!emptyCondition_[ir.final] && holds(ir.final)) {
     finish(n, State::Succeeded, nullptr, EventKind::Skip);
     return false;
   }
@@ -485,21 +616,21 @@ bool Executor::start(std::uint32_t n) {
   ++node.serial;
   ++changes_;
   emit(EventKind::Start, n);
-  if (node.hasDuring) {
+  if (!emptyCondition_[ir.during]) {
     if (!holds(ir.during)) {
       fail(n, "during");
       return false;
     }
     watch(n);
   }
-  switch (node.kind) {
+  switch (ir.kind) {
     case NodeKind::Simple:
     case NodeKind::Elementary: {
-      node.handle = handleNodes_.size() + 1;
+      node.handle = static_cast<std::uint32_t>(handleNodes_.size() + 1);
       handleNodes_.push_back(n);
       if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
       node.operationLive = true;
-      world_.start(OperationStart{node.handle, node.source, &program_.calls[ir.call], now_});
+      world_.start(OperationStart{node.handle, sourceOf(n), &program_.calls[ir.call], now_});
       return true;
     }
     case NodeKind::And:
@@ -511,18 +642,11 @@ bool Executor::start(std::uint32_t n) {
   return true;
 }
 
-bool Executor::drive(std::uint32_t n) {
-  nodes_[n].busy = true;
-  bool stillRunning = nodes_[n].kind == NodeKind::And ? driveAnd(n) : driveOr(n);
-  nodes_[n].busy = false;
-  return stillRunning;
-}
-
 bool Executor::driveAnd(std::uint32_t n) {
   for (;;) {
     if (std::uint32_t ended = nodes_[n].lastEnded; ended != kNone) {
       nodes_[n].lastEnded = kNone;
-      if (nodes_[n].hasFinal && holds(irNode(n).final)) {
+      if (hasFinal(n) && holds(irNode(n).final)) {
         complete(n);
         return false;
       }
@@ -534,7 +658,7 @@ bool Executor::driveAnd(std::uint32_t n) {
     std::uint32_t next = kNone;
     if (!nodes_[n].listDone) {
       std::uint32_t cursor = nodes_[n].cursor;
-      next = cursor == kNone ? nodes_[n].firstChild : nodes_[cursor].nextSibling;
+      next = cursor == kNone ? firstChildOf(n) : nextSiblingOf(cursor);
       if (next == kNone) nodes_[n].listDone = true;
     }
     if (next == kNone) {
@@ -556,7 +680,7 @@ bool Executor::driveOr(std::uint32_t n) {
   for (;;) {
     if (std::uint32_t ended = nodes_[n].lastEnded; ended != kNone) {
       nodes_[n].lastEnded = kNone;
-      bool done = nodes_[n].hasFinal ? holds(ir.final) : nodes_[ended].state == State::Succeeded;
+      bool done = hasFinal(n) ? holds(ir.final) : nodes_[ended].state == State::Succeeded;
       if (done) {
         complete(n);
         return false;
@@ -565,11 +689,11 @@ bool Executor::driveOr(std::uint32_t n) {
     std::uint32_t next = kNone;
     if (ir.maxRetries == ir::kNoRetryLimit || nodes_[n].runs < ir.maxRetries) {
       // The first successor not yet run whose effective initial holds.
-      std::uint32_t c = nodes_[n].cursor == kNone ? nodes_[n].firstChild : nodes_[n].cursor;
-      while (c != kNone && nodes_[c].tried) c = nodes_[c].nextSibling;
+      std::uint32_t c = nodes_[n].cursor == kNone ? firstChildOf(n) : nodes_[n].cursor;
+      while (c != kNone && nodes_[c].tried) c = nextSiblingOf(c);
       nodes_[n].cursor = c;
-      for (; c != kNone; c = nodes_[c].nextSibling) {
-        if (!nodes_[c].tried && nodes_[c].macro == kNone && holds(nodes_[c].effectiveInitial)) {
+      for (; c != kNone; c = nextSiblingOf(c)) {
+        if (!nodes_[c].tried && nodes_[c].macro == kNone && holds(effectiveInitial(c))) {
           next = c;
           ++nodes_[n].runs;
           break;
@@ -594,8 +718,8 @@ bool Executor::driveOr(std::uint32_t n) {
 // macro instance to run next. Returns that instance, kNone when n ended, or
 // kWaiting when n waits for the planner's answer.
 std::uint32_t Executor::goNoFurther(std::uint32_t n, bool successWithoutFinal) {
-  if (!nodes_[n].hasFinal || holds(irNode(n).final)) {
-    if (nodes_[n].hasFinal || successWithoutFinal) {
+  if (!hasFinal(n) || holds(irNode(n).final)) {
+    if (hasFinal(n) || successWithoutFinal) {
       complete(n);
     } else {
       fail(n, "exhausted");
@@ -611,17 +735,18 @@ bool Executor::startAction(std::uint32_t n) {
   nodes_[n].busy = true;
   canStart_.clear();
   std::size_t startable = 0, total = 0;
-  for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling) {
-    bool can = holds(nodes_[c].effectiveInitial);
+  for (std::uint32_t c = firstChildOf(n); c != kNone; c = nextSiblingOf(c)) {
+    enter(c);  // refused, it is reported at its depth
+    bool can = holds(effectiveInitial(c));
     canStart_.push_back(can);
     startable += can;
     ++total;
   }
-  bool all = !nodes_[n].concurrencyAny;
+  bool all = !irNode(n).concurrencyAny;
   if ((all && startable < total) || startable == 0) {
     // Nothing starts: those that cannot start fail, then the action.
     std::size_t i = 0;
-    for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling, ++i) {
+    for (std::uint32_t c = firstChildOf(n); c != kNone; c = nextSiblingOf(c), ++i) {
       if (!canStart_[i]) finish(c, State::Failed, "initial", EventKind::Failure);
     }
     nodes_[n].busy = false;
@@ -632,11 +757,11 @@ bool Executor::startAction(std::uint32_t n) {
   // in order before any outcome is looked at.
   std::vector<bool> can(canStart_);  // starting a child may not reuse the scratch vector
   std::size_t i = 0;
-  for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling, ++i) {
+  for (std::uint32_t c = firstChildOf(n); c != kNone; c = nextSiblingOf(c), ++i) {
     if (!can[i]) finish(c, State::Failed, "initial", EventKind::Failure);
   }
   i = 0;
-  for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling, ++i) {
+  for (std::uint32_t c = firstChildOf(n); c != kNone; c = nextSiblingOf(c), ++i) {
     if (!can[i]) continue;
     start(c);
     if (!running(n)) {
@@ -650,7 +775,7 @@ bool Executor::startAction(std::uint32_t n) {
 
 bool Executor::evaluateAction(std::uint32_t n) {
   int succeeded = 0, failed = 0, stillRunning = 0;
-  for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling) {
+  for (std::uint32_t c = firstChildOf(n); c != kNone; c = nextSiblingOf(c)) {
     switch (nodes_[c].state) {
       case State::Succeeded:
         ++succeeded;
@@ -665,7 +790,7 @@ bool Executor::evaluateAction(std::uint32_t n) {
         break;
     }
   }
-  if (!nodes_[n].concurrencyAny) {
+  if (!irNode(n).concurrencyAny) {
     if (failed > 0) {
       fail(n, "exhausted");
       return false;
@@ -690,19 +815,20 @@ bool Executor::evaluateAction(std::uint32_t n) {
 
 void Executor::complete(std::uint32_t n) {
   const ir::Node& ir = irNode(n);
-  if (nodes_[n].hasTurns) {
+  if (!emptyCondition_[ir.turns]) {
     const std::uint64_t* on = mustTrue(ir.turns);
     const std::uint64_t* off = mustFalse(ir.turns);
+    // Only the literals that change the flags: the others are no change at all.
     for (std::uint32_t w = 0; w < words_; ++w) {
-      for (std::uint64_t bits = off[w]; bits != 0; bits &= bits - 1)
-        setFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), false, n);
+      for (std::uint64_t bits = off[w] & status_[w]; bits != 0; bits &= bits - 1)
+        changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), false, n);
     }
     for (std::uint32_t w = 0; w < words_; ++w) {
-      for (std::uint64_t bits = on[w]; bits != 0; bits &= bits - 1)
-        setFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), true, n);
+      for (std::uint64_t bits = on[w] & ~status_[w]; bits != 0; bits &= bits - 1)
+        changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), true, n);
     }
   }
-  if (ir::isLeaf(nodes_[n].kind) && nodes_[n].hasFinal && !holds(ir.final)) {
+  if (ir::isLeaf(ir.kind) && !emptyCondition_[ir.final] && !holds(ir.final)) {
     finish(n, State::Failed, "final", EventKind::Failure);
   } else {
     finish(n, State::Succeeded, nullptr, EventKind::Success);
@@ -725,7 +851,7 @@ void Executor::abortOperation(std::uint32_t n) {
 
 // Halts the running nodes below n, deepest first, siblings in order.
 void Executor::haltChildren(std::uint32_t n) {
-  for (std::uint32_t c = nodes_[n].firstChild; c != kNone; c = nodes_[c].nextSibling) {
+  for (std::uint32_t c = firstChildOf(n); c != kNone; c = nextSiblingOf(c)) {
     if (!running(c)) continue;
     haltChildren(c);
     abortOperation(c);
@@ -733,20 +859,15 @@ void Executor::haltChildren(std::uint32_t n) {
   }
 }
 
-void Executor::finish(std::uint32_t n, State state, const char* reason, EventKind kind) {
-  if (nodes_[n].waiting) {
-    // Ended while waiting: its answer is dropped when it arrives.
-    nodes_[n].waiting = false;
-    for (const PendingAnswer& p : pending_) {
-      if (p.node != n || p.serial != nodes_[n].serial) continue;
-      plannerWaitMs_ += now_ - p.askedAt;
-      if (p.prepared) ++prediction_.discarded;
-    }
-    std::erase_if(pending_, [&](const PendingAnswer& p) { return p.node == n; });
+// n ended while it waited for the planner: its answer is dropped.
+void Executor::dropAnswer(std::uint32_t n) {
+  nodes_[n].waiting = false;
+  for (const PendingAnswer& p : pending_) {
+    if (p.node != n || p.serial != nodes_[n].serial) continue;
+    plannerWaitMs_ += now_ - p.askedAt;
+    if (p.prepared) ++prediction_.discarded;
   }
-  ++changes_;
-  nodes_[n].state = state;
-  emit(kind, n, reason);
+  std::erase_if(pending_, [&](const PendingAnswer& p) { return p.node == n; });
 }
 
 // n ended outside its parent's drive loop: let the ancestors react, upwards
@@ -754,10 +875,10 @@ void Executor::finish(std::uint32_t n, State state, const char* reason, EventKin
 // that is under way returns.
 void Executor::propagate(std::uint32_t n) {
   for (;;) {
-    std::uint32_t p = nodes_[n].parent;
+    std::uint32_t p = parentOf(n);
     if (p == kNone || !running(p) || nodes_[p].busy) return;
     bool stillRunning;
-    if (nodes_[p].kind == NodeKind::Action) {
+    if (irNode(p).kind == NodeKind::Action) {
       stillRunning = evaluateAction(p);
     } else {
       nodes_[p].lastEnded = n;
@@ -788,7 +909,7 @@ PlanRequest Executor::requestFor(std::uint32_t n, const std::uint64_t* status) {
 
   // A macro never goes under an instance of itself, however deep.
   std::vector<ir::MacroId> marked;
-  for (std::uint32_t a = n; a != kNone; a = nodes_[a].parent) {
+  for (std::uint32_t a = n; a != kNone; a = parentOf(a)) {
     if (nodes_[a].macro != kNone && !macroMarks_[nodes_[a].macro]) {
       macroMarks_[nodes_[a].macro] = true;
       marked.push_back(nodes_[a].macro);
@@ -952,7 +1073,7 @@ std::uint32_t Executor::replan(std::uint32_t n) {
 // `replan: off` holds for the node's whole subtree, macro instances inserted
 // in it included.
 bool Executor::replanOffAt(std::uint32_t n) const {
-  for (std::uint32_t a = n; a != kNone; a = nodes_[a].parent) {
+  for (std::uint32_t a = n; a != kNone; a = parentOf(a)) {
     if (irNode(a).replanOff) return true;
   }
   return false;
@@ -962,7 +1083,7 @@ bool Executor::replanOffAt(std::uint32_t n) const {
 // in one of them is excluded, as an ancestor's instance is, so that every
 // strategy (the remote one and a host's included) honours the lists.
 void Executor::excludeUnlisted(std::uint32_t n, std::vector<bool>& excluded) const {
-  for (std::uint32_t a = n; a != kNone; a = nodes_[a].parent) {
+  for (std::uint32_t a = n; a != kNone; a = parentOf(a)) {
     std::uint32_t list = irNode(a).macroList;
     if (list == ir::kNone) continue;
     std::vector<bool> listed(excluded.size(), false);
@@ -1017,31 +1138,31 @@ bool Executor::holdsIn(CondId c, const std::vector<std::uint64_t>& status) const
 std::uint32_t Executor::replannerOf(std::uint32_t failing,
                                     const std::vector<std::uint64_t>& assumed) {
   // The highest running node whose own during breaks in `assumed` fails first.
-  for (std::uint32_t a = failing; a != kNone; a = nodes_[a].parent) {
-    if (nodes_[a].hasDuring && !holdsIn(irNode(a).during, assumed)) failing = a;
+  for (std::uint32_t a = failing; a != kNone; a = parentOf(a)) {
+    if (hasDuring(a) && !holdsIn(irNode(a).during, assumed)) failing = a;
   }
-  for (std::uint32_t x = failing, p = nodes_[x].parent; p != kNone; x = p, p = nodes_[p].parent) {
+  for (std::uint32_t x = failing, p = parentOf(x); p != kNone; x = p, p = parentOf(p)) {
     const RtNode& node = nodes_[p];
     if (!running(p) || node.waiting) return kNone;
     const ir::Node& ir = irNode(p);
-    if (node.kind == NodeKind::Action) {
-      if (node.concurrencyAny) {
-        for (std::uint32_t c = node.firstChild; c != kNone; c = nodes_[c].nextSibling) {
+    if (ir.kind == NodeKind::Action) {
+      if (ir.concurrencyAny) {
+        for (std::uint32_t c = firstChildOf(p); c != kNone; c = nextSiblingOf(c)) {
           if (c != x && running(c)) return kNone;
         }
       }
       continue;  // it fails with its child
     }
-    if (node.hasFinal && holdsIn(ir.final, assumed)) return kNone;
-    if (node.kind == NodeKind::Or &&
+    if (hasFinal(p) && holdsIn(ir.final, assumed)) return kNone;
+    if (ir.kind == NodeKind::Or &&
         (ir.maxRetries == ir::kNoRetryLimit || node.runs < ir.maxRetries)) {
-      for (std::uint32_t c = node.firstChild; c != kNone; c = nodes_[c].nextSibling) {
+      for (std::uint32_t c = firstChildOf(p); c != kNone; c = nextSiblingOf(c)) {
         if (c != x && !nodes_[c].tried && nodes_[c].macro == kNone &&
-            holdsIn(nodes_[c].effectiveInitial, assumed))
+            holdsIn(effectiveInitial(c), assumed))
           return kNone;
       }
     }
-    if (!node.hasFinal) continue;  // it fails too
+    if (!hasFinal(p)) continue;  // it fails too
     if (node.replans < ir.maxReplans && missionReplans_ < options_.maxReplans && !replanOffAt(p))
       return p;
     // No budget left, or `replan: off`: it fails too.
@@ -1050,7 +1171,7 @@ std::uint32_t Executor::replannerOf(std::uint32_t failing,
 }
 
 void Executor::applyTurns(std::uint32_t n, std::vector<std::uint64_t>& status) const {
-  if (!nodes_[n].hasTurns) return;
+  if (!hasTurns(n)) return;
   CondId turns = irNode(n).turns;
   for (std::uint32_t w = 0; w < words_; ++w) {
     status[w] &= ~mustFalse(turns)[w];
@@ -1063,7 +1184,7 @@ void Executor::applyTurns(std::uint32_t n, std::vector<std::uint64_t>& status) c
 // the drive loops make them. `assumed` becomes the flags then.
 std::uint32_t Executor::replannerAfterSuccess(std::uint32_t done,
                                               std::vector<std::uint64_t>& assumed) {
-  if (nodes_[done].hasFinal) {
+  if (hasFinal(done)) {
     CondId final = irNode(done).final;
     for (std::uint32_t w = 0; w < words_; ++w) {
       assumed[w] &= ~mustFalse(final)[w];
@@ -1071,35 +1192,35 @@ std::uint32_t Executor::replannerAfterSuccess(std::uint32_t done,
     }
   }
   applyTurns(done, assumed);
-  for (std::uint32_t x = done, p = nodes_[x].parent; p != kNone; x = p, p = nodes_[p].parent) {
+  for (std::uint32_t x = done, p = parentOf(x); p != kNone; x = p, p = parentOf(p)) {
     const RtNode& node = nodes_[p];
     const ir::Node& ir = irNode(p);
-    if (node.kind == NodeKind::Action || node.waiting) return kNone;
-    bool finalHolds = node.hasFinal && holdsIn(ir.final, assumed);
-    if (node.kind == NodeKind::And) {
+    if (ir.kind == NodeKind::Action || node.waiting) return kNone;
+    bool finalHolds = hasFinal(p) && holdsIn(ir.final, assumed);
+    if (ir.kind == NodeKind::And) {
       if (finalHolds) {
         applyTurns(p, assumed);
         continue;  // it completes
       }
-      if (!node.listDone && nodes_[x].nextSibling != kNone) return kNone;  // the list goes on
-      if (!node.hasFinal && !node.stopped) {
+      if (!node.listDone && nextSiblingOf(x) != kNone) return kNone;  // the list goes on
+      if (!hasFinal(p) && !node.stopped) {
         applyTurns(p, assumed);
         continue;
       }
     } else {
-      if (finalHolds || !node.hasFinal) {
+      if (finalHolds || !hasFinal(p)) {
         applyTurns(p, assumed);
         continue;
       }
       if (ir.maxRetries == ir::kNoRetryLimit || node.runs < ir.maxRetries) {
-        for (std::uint32_t c = node.firstChild; c != kNone; c = nodes_[c].nextSibling) {
+        for (std::uint32_t c = firstChildOf(p); c != kNone; c = nextSiblingOf(c)) {
           if (c != x && !nodes_[c].tried && nodes_[c].macro == kNone &&
-              holdsIn(nodes_[c].effectiveInitial, assumed))
+              holdsIn(effectiveInitial(c), assumed))
             return kNone;
         }
       }
     }
-    if (!node.hasFinal) return replannerOf(p, assumed);  // it fails
+    if (!hasFinal(p)) return replannerOf(p, assumed);  // it fails
     if (node.replans < ir.maxReplans && missionReplans_ < options_.maxReplans && !replanOffAt(p))
       return p;
     return replannerOf(p, assumed);  // no budget left or `replan: off`: it fails
@@ -1128,7 +1249,7 @@ void Executor::refreshPreparations() {
   std::vector<std::uint32_t> active;  // running nodes, root first
   if (running(root_)) active.push_back(root_);
   for (std::size_t i = 0; i < active.size(); ++i) {
-    for (std::uint32_t c = nodes_[active[i]].firstChild; c != kNone; c = nodes_[c].nextSibling) {
+    for (std::uint32_t c = firstChildOf(active[i]); c != kNone; c = nextSiblingOf(c)) {
       if (running(c)) active.push_back(c);
     }
   }
@@ -1159,13 +1280,13 @@ void Executor::refreshPreparations() {
         if (hypotheses.back().node == kNone) hypotheses.pop_back();
       }
     }
-    if (ir::isLeaf(nodes_[x].kind)) hypothesesFor(x, status_, score, hypotheses);
+    if (ir::isLeaf(irNode(x).kind)) hypothesesFor(x, status_, score, hypotheses);
     {
       std::vector<std::uint64_t> assumed = status_;
       std::uint32_t node = replannerAfterSuccess(x, assumed);
       if (node != kNone) hypotheses.push_back({score, node, std::move(assumed)});
     }
-    if (nodes_[x].hasDuring) {
+    if (hasDuring(x)) {
       const ir::Node& ir = irNode(x);
       for (std::uint32_t w = 0; w < words_; ++w) {
         for (std::uint64_t bits = mustTrue(ir.during)[w] | mustFalse(ir.during)[w]; bits != 0;
@@ -1179,7 +1300,7 @@ void Executor::refreshPreparations() {
     // Completing, with a sensor literal of its own initial or of a running
     // ancestor's no longer holding: the world may use up what let it start
     // (a fresh map, once planned on).
-    for (std::uint32_t a = x; a != kNone; a = nodes_[a].parent) {
+    for (std::uint32_t a = x; a != kNone; a = parentOf(a)) {
       CondId initial = irNode(a).initial;
       for (std::uint32_t w = 0; w < words_; ++w) {
         for (std::uint64_t bits = mustTrue(initial)[w] | mustFalse(initial)[w]; bits != 0;
@@ -1323,8 +1444,9 @@ void Executor::cut() {
 }
 
 void Executor::begin() {
-  nodes_.reserve(program_.nodes.size());
-  root_ = copySubtree(program_.mission, kNone, program_.nodes[program_.mission].name);
+  nodes_.resize(program_.nodes.size());
+  root_ = program_.mission;
+  enter(root_);
 
   world_.bind(program_, random_);
   sensorBuffer_.clear();

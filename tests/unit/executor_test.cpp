@@ -380,3 +380,57 @@ TEST_CASE("runMission calls its tick hook before each tick, with the time of the
   CHECK(run.result.success);
   CHECK(hook.seen == std::vector<marie::Millis>{0, 100, 200});
 }
+
+namespace {
+
+// The program with its nodes renumbered last to first, as an IR read from a
+// file may number them; every tree and sibling order stays the same.
+marie::ir::Program renumberedBackwards(const marie::ir::Program& program) {
+  using marie::ir::kNone;
+  using marie::ir::NodeId;
+  marie::ir::Program out = program;
+  const auto count = static_cast<NodeId>(program.nodes.size());
+  auto moved = [&](NodeId n) { return n == kNone ? kNone : count - 1 - n; };
+  for (NodeId n = 0; n < count; ++n) {
+    marie::ir::Node node = program.nodes[n];
+    node.parent = moved(node.parent);
+    node.firstChild = moved(node.firstChild);
+    node.nextSibling = moved(node.nextSibling);
+    out.nodes[moved(n)] = node;
+    out.nodeSpans[moved(n)] = program.nodeSpans[n];
+  }
+  out.mission = moved(program.mission);
+  for (marie::ir::Macro& macro : out.macros) macro.root = moved(macro.root);
+  return out;
+}
+
+struct EventLines : marie::TraceSink {
+  void event(const marie::TraceEvent& e) override {
+    if (e.kind != marie::EventKind::Flag) lines.push_back(marie::testing::describe(e));
+  }
+  void flush() override {}
+  std::vector<std::string> lines;
+};
+
+}  // namespace
+
+TEST_CASE("nodes that fail together fail in tree order, however the IR numbers them") {
+  auto compilation = marie::testing::compileInline(R"(
+    sensors { s }
+    operation op();
+    mission m { action both { elementary op() { during: !s; } elementary op() { during: !s; } } }
+  )");
+  REQUIRE(compilation);
+  const std::vector<std::string> expected =
+      lines({"start m", "start m/both", "start m/both/op", "start m/both/op#2",
+             "failure m/both/op during", "failure m/both/op#2 aborted", "failure m/both exhausted",
+             "failure m exhausted", "mission failure"});
+  marie::ir::Program backwards = renumberedBackwards(*compilation->program);
+  for (const marie::ir::Program* program : {&*compilation->program, &backwards}) {
+    AbortRecorder world;
+    auto planner = marie::runtime::makePlanner("none", *program);
+    EventLines trace;
+    marie::runtime::runMission(*program, world, *planner, {}, &trace);
+    CHECK(trace.lines == expected);
+  }
+}
