@@ -555,7 +555,7 @@ void Executor::checkChangedDuring() {
     // round's changes out first, and loop while there are new ones.
     checking_.assign(changed_.begin(), changed_.end());
     std::fill(changed_.begin(), changed_.end(), 0);
-    fileWatchers();
+    if (!unfiled_.empty()) fileWatchers();
     // A nested check (a failure makes a parent react) finds the scratch taken and makes its own.
     std::vector<std::uint32_t> failing = std::move(failing_);
     failing.clear();
