@@ -22,7 +22,7 @@ class BoundsChecker {
   }
 
   void run() {
-    for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
+    for (ir::NodeId n : model_.boundedNodes) {
       const CheckedNode& node = model_.nodes[n];
       PlannerBound bound;
       bound.node = n;
@@ -93,11 +93,11 @@ class BoundsChecker {
     }
   }
 
+  // Model::plannerBounds is in node order.
   const PlannerBound* boundOf(ir::NodeId n) const {
-    for (const PlannerBound& b : model_.plannerBounds) {
-      if (b.node == n) return &b;
-    }
-    return nullptr;
+    auto found = std::lower_bound(model_.plannerBounds.begin(), model_.plannerBounds.end(), n,
+                                  [](const PlannerBound& b, ir::NodeId id) { return b.node < id; });
+    return found != model_.plannerBounds.end() && found->node == n ? &*found : nullptr;
   }
 
   // The goal step and regression choose by a macro's final: when no macro

@@ -48,7 +48,6 @@ void checkProgram(Model& model, Diagnostics& diags) {
   resolveTrees(model, diags);
   checkStructure(model, diags);
   checkPlannerBounds(model, diags);
-  checkConditions(model, diags);
   if (whole) checkReachability(model, diags);
   checkFlow(model, diags);
   if (whole) checkUsage(model, diags);

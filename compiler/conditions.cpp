@@ -94,16 +94,17 @@ void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnosti
 
 }  // namespace
 
-void checkConditions(const Model& model, Diagnostics& diags) {
-  for (const CheckedNode& node : model.nodes) {
-    checkTurnList(model, node.turnOn, "turn_on", diags);
-    checkTurnList(model, node.turnOff, "turn_off", diags);
-    checkBothLists(model, node, diags);
-    checkSelfContradiction(model, node.initial, diags);
-    checkSelfContradiction(model, node.during, diags);
-    checkSelfContradiction(model, node.final, diags);
+void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags) {
+  // Most nodes have short lists or none: each check is called only when its
+  // list can hold what it looks for.
+  if (!node.turnOn.empty()) checkTurnList(model, node.turnOn, "turn_on", diags);
+  if (!node.turnOff.empty()) checkTurnList(model, node.turnOff, "turn_off", diags);
+  if (!node.turnOn.empty() && !node.turnOff.empty()) checkBothLists(model, node, diags);
+  if (node.initial.size() > 1) checkSelfContradiction(model, node.initial, diags);
+  if (node.during.size() > 1) checkSelfContradiction(model, node.during, diags);
+  if (node.final.size() > 1) checkSelfContradiction(model, node.final, diags);
+  if (!node.initial.empty() && node.enclosingDuring != ir::kNone)
     checkInheritedDuring(model, node, diags);
-  }
 }
 
 }  // namespace marie::compiler

@@ -4,6 +4,9 @@
 // successor after an earlier one with a strictly weaker `initial` is shadowed
 // when the `or` tries only once.
 #include <algorithm>
+#include <cstdlib>
+#include <memory>
+#include <new>
 
 #include <fmt/format.h>
 
@@ -21,9 +24,7 @@ class FlowAnalysis {
 
   void run() {
     computeChanges();
-    std::size_t depth = 0;
-    for (const CheckedNode& node : model_.nodes) depth = std::max(depth, depthOf(node));
-    frames_.assign((depth + 2) * 2 * words_, 0);
+    frames_.assign((model_.maxDepth + 2) * 2 * words_, 0);
     for (const TreeSymbol& tree : model_.trees) {
       Word* state = frame(0);
       std::fill(state, state + 2 * words_, 0);
@@ -40,13 +41,7 @@ class FlowAnalysis {
  private:
   // A frame holds the known bits, then the values of the known flags.
   Word* frame(std::size_t depth) { return frames_.data() + depth * 2 * words_; }
-  const Word* changes(ir::NodeId n) const { return changes_.data() + n * words_; }
-
-  std::size_t depthOf(const CheckedNode& node) const {
-    std::size_t depth = 0;
-    for (ir::NodeId a = node.parent; a != ir::kNone; a = model_.nodes[a].parent) ++depth;
-    return depth;
-  }
+  const Word* changes(ir::NodeId n) const { return changes_.get() + n * words_; }
 
   void set(Word* state, ir::FlagId f, bool value) {
     if (model_.flags[f].sensor) return;  // only the world writes a sensor flag: never known
@@ -67,36 +62,51 @@ class FlowAnalysis {
   // The flags that a node's subtree may write: its turn lists, and when the
   // planner may be called inside it, whatever any macro writes.
   void computeChanges() {
-    changes_.assign(model_.nodes.size() * words_, 0);
+    // calloc: a large block comes zeroed from the system, so that the rows
+    // never written (those of leaves, below) are never made resident.
+    changes_.reset(static_cast<Word*>(
+        std::calloc(std::max<std::size_t>(1, model_.nodes.size() * words_), sizeof(Word))));
+    if (!changes_) throw std::bad_alloc();
     std::vector<Word> macroWrites(words_, 0);
-    std::vector<bool> mayReplan(model_.nodes.size(), false);
+    std::vector<std::uint8_t> mayReplan(model_.nodes.size(), 0);
     auto add = [&](Word* bits, LiteralRange list) {
       for (const Literal* l = model_.begin(list); l != model_.end(list); ++l) {
         if (l->flag != ir::kNone) bits[l->flag / 64] |= Word{1} << (l->flag % 64);
       }
     };
-    for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
-      const CheckedNode& node = model_.nodes[n];
-      if (model_.isMacroTree(node.tree)) {
-        add(macroWrites.data(), node.turnOn);
-        add(macroWrites.data(), node.turnOff);
+    // Each tree's nodes follow its root, up to the next tree's root.
+    for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
+      if (!model_.isMacroTree(t)) continue;
+      ir::NodeId end = t + 1 < model_.trees.size() ? model_.trees[t + 1].root
+                                                   : static_cast<ir::NodeId>(model_.nodes.size());
+      for (ir::NodeId n = model_.trees[t].root; n < end; ++n) {
+        add(macroWrites.data(), model_.nodes[n].turnOn);
+        add(macroWrites.data(), model_.nodes[n].turnOff);
       }
     }
     for (ir::NodeId n = static_cast<ir::NodeId>(model_.nodes.size()); n-- > 0;) {
       const CheckedNode& node = model_.nodes[n];
-      Word* bits = changes_.data() + n * words_;
+      if (ir::isLeaf(node.kind)) {
+        // A leaf's changes are its turn lists (forgetChild reads them there):
+        // they go straight into its parent's row, and a leaf never plans.
+        Word* up = changes_.get() + node.parent * words_;
+        add(up, node.turnOn);
+        add(up, node.turnOff);
+        continue;
+      }
+      Word* bits = changes_.get() + n * words_;
       add(bits, node.turnOn);
       add(bits, node.turnOff);
       bool plans =
           !node.final.empty() && !ir::isLeaf(node.kind) && node.kind != ir::NodeKind::Action;
-      mayReplan[n] = mayReplan[n] || plans;
+      mayReplan[n] |= plans ? 1 : 0;
       if (mayReplan[n]) {
         for (std::size_t w = 0; w < words_; ++w) bits[w] |= macroWrites[w];
       }
       if (node.parent != ir::kNone) {
-        Word* up = changes_.data() + node.parent * words_;
+        Word* up = changes_.get() + node.parent * words_;
         for (std::size_t w = 0; w < words_; ++w) up[w] |= bits[w];
-        mayReplan[node.parent] = mayReplan[node.parent] || mayReplan[n];
+        mayReplan[node.parent] |= mayReplan[n];
       }
     }
   }
@@ -119,7 +129,7 @@ class FlowAnalysis {
       const CheckedNode& child = model_.nodes[c];
       checkCanStart(child, state);
       enter(c, depth);
-      forget(state, changes(c));
+      forgetChild(state, child);
       // After a successor that succeeded its `final` holds; its turn lists
       // were applied unless it could have been skipped.
       assume(state, child.final);
@@ -134,7 +144,8 @@ class FlowAnalysis {
     Word* state = frame(depth);
     for (ir::NodeId c = node.firstChild; c != ir::kNone; c = model_.nodes[c].nextSibling) {
       enter(c, depth);
-      forget(state, changes(c));  // a later successor runs after this one ran, whatever it did
+      forgetChild(state,
+                  model_.nodes[c]);  // a later successor runs after this one ran, whatever it did
     }
     checkShadowing(node);
   }
@@ -146,8 +157,21 @@ class FlowAnalysis {
     analyze(c, depth + 1);
   }
 
-  void forget(Word* state, const Word* bits) {
-    for (std::size_t w = 0; w < words_; ++w) state[w] &= ~bits[w];
+  // What a successor may have written is no longer known after it ran.
+  void forgetChild(Word* state, const CheckedNode& child) {
+    if (!ir::isLeaf(child.kind)) {
+      const Word* bits = changes(static_cast<ir::NodeId>(&child - model_.nodes.data()));
+      for (std::size_t w = 0; w < words_; ++w) state[w] &= ~bits[w];
+      return;
+    }
+    forgetFlags(state, child.turnOn);
+    forgetFlags(state, child.turnOff);
+  }
+
+  void forgetFlags(Word* state, LiteralRange list) {
+    for (const Literal* l = model_.begin(list); l != model_.end(list); ++l) {
+      if (l->flag != ir::kNone) state[l->flag / 64] &= ~(Word{1} << (l->flag % 64));
+    }
   }
 
   void checkCanStart(const CheckedNode& child, const Word* state) {
@@ -202,8 +226,11 @@ class FlowAnalysis {
   const Model& model_;
   Diagnostics& diags_;
   std::size_t words_;
-  std::vector<Word> changes_;  // per node, words_ each
-  std::vector<Word> frames_;   // the state at each depth of the walk
+  struct Free {
+    void operator()(Word* p) const { std::free(p); }
+  };
+  std::unique_ptr<Word, Free> changes_;  // per composite node, words_ each
+  std::vector<Word> frames_;             // the state at each depth of the walk
 };
 
 }  // namespace

@@ -33,6 +33,16 @@ struct Symbol {
   Span name;            // where it is declared
 };
 
+// Whether two names are the same text. Names are short: a loop the compiler
+// inlines costs less than a call to memcmp.
+inline bool sameText(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i] != b[i]) return false;
+  }
+  return true;
+}
+
 // The one namespace of a program: each name (a view of the sources, never
 // copied) to its symbol, in one open-addressing table of power-of-two size,
 // so that a lookup hashes the name once and probes adjacent slots.
@@ -41,21 +51,23 @@ class NameTable {
   // The symbol declared as `name`, or null.
   const Symbol* find(std::string_view name) const {
     if (slots_.empty()) return nullptr;
-    for (std::size_t i = hash(name) & mask();; i = (i + 1) & mask()) {
+    std::uint32_t h = hash(name);
+    for (std::size_t i = h & mask_;; i = (i + 1) & mask_) {
       const Slot& slot = slots_[i];
       if (!slot.used) return nullptr;
-      if (slot.name == name) return &slot.symbol;
+      if (slot.hash == h && sameText(slot.name, name)) return &slot.symbol;
     }
   }
   // Enters `name` as `symbol`, unless it is there already: then the first
   // declaration is returned, with false.
   std::pair<Symbol*, bool> tryEmplace(std::string_view name, const Symbol& symbol) {
     if (2 * (count_ + 1) > slots_.size()) grow();
-    std::size_t i = hash(name) & mask();
-    for (; slots_[i].used; i = (i + 1) & mask()) {
-      if (slots_[i].name == name) return {&slots_[i].symbol, false};
+    std::uint32_t h = hash(name);
+    std::size_t i = h & mask_;
+    for (; slots_[i].used; i = (i + 1) & mask_) {
+      if (slots_[i].hash == h && sameText(slots_[i].name, name)) return {&slots_[i].symbol, false};
     }
-    slots_[i] = Slot{name, symbol, true};
+    slots_[i] = Slot{name, symbol, h, true};
     ++count_;
     return {&slots_[i].symbol, true};
   }
@@ -71,18 +83,19 @@ class NameTable {
   struct Slot {
     std::string_view name;
     Symbol symbol{};
+    std::uint32_t hash = 0;  // compared before the text: most probes end there
     bool used = false;
   };
 
-  std::size_t mask() const { return slots_.size() - 1; }
-  static std::size_t hash(std::string_view name) {
+  static std::uint32_t hash(std::string_view name) {
     std::uint64_t h = 14695981039346656037ull;  // FNV-1a, then a final mix of the high bits
     for (char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-    return static_cast<std::size_t>(h ^ (h >> 29));
+    return static_cast<std::uint32_t>(h ^ (h >> 29));
   }
   void grow() {
     std::vector<Slot> old = std::move(slots_);
     slots_.assign(old.empty() ? 64 : 2 * old.size(), Slot{});
+    mask_ = slots_.size() - 1;
     count_ = 0;
     for (const Slot& slot : old) {
       if (slot.used) tryEmplace(slot.name, slot.symbol);
@@ -90,6 +103,7 @@ class NameTable {
   }
 
   std::vector<Slot> slots_;
+  std::size_t mask_ = 0;  // the size of slots_ less one
   std::size_t count_ = 0;
 };
 
@@ -152,6 +166,9 @@ struct LiteralRange {
 struct CheckedNode {
   ir::NodeKind kind = ir::NodeKind::And;
   bool concurrencyAny = false;
+  // The kinds of its clauses, bit `1 << ClauseKind`: the passes that judge
+  // a few kinds of clause skip the nodes that have none of them.
+  std::uint16_t clauseKinds = 0;
   const ast::Node* ast = nullptr;  // null for a mission or macro root
   std::uint32_t tree = 0;          // into Model::trees
   ir::NodeId parent = ir::kNone;
@@ -190,6 +207,7 @@ struct Model {
   bool hasMission = false;
 
   std::vector<CheckedNode> nodes;
+  std::uint32_t maxDepth = 0;  // of a node below its tree's root (the root is at 0)
   std::vector<Literal> literals;
   std::vector<ir::Value> arguments;  // string values index `strings`
   std::vector<std::string_view> strings;
@@ -198,7 +216,9 @@ struct Model {
   // would only repeat the error (reachability) are skipped then.
   bool unresolvedFlags = false;
 
-  // The nodes that have a `replan:` or `macros:` clause, in node order.
+  // The nodes that have a `replan:` or `macros:` clause, in node order: their
+  // ids, as resolveTrees found them, and their bounds, set by checkPlannerBounds.
+  std::vector<ir::NodeId> boundedNodes;
   std::vector<PlannerBound> plannerBounds;
 
   const Literal* begin(LiteralRange r) const { return literals.data() + r.begin; }
@@ -213,6 +233,11 @@ struct Model {
     return node.ast ? node.ast->keyword : trees[node.tree].ast->keyword;
   }
 };
+
+// The bit of a clause kind in CheckedNode::clauseKinds.
+constexpr std::uint16_t clauseBit(ast::ClauseKind kind) {
+  return static_cast<std::uint16_t>(1u << static_cast<unsigned>(kind));
+}
 
 // The IR's kind of a node written with `kind`.
 inline ir::NodeKind irKind(ast::NodeKind kind) {

@@ -26,7 +26,8 @@ void declareSymbols(Model& model, Diagnostics& diags);
 // conditions and turn lists, operations and their arguments.
 void resolveTrees(Model& model, Diagnostics& diags);
 
-// Which node may stand where, and which clause belongs to which node kind.
+// Which node may stand where, and which clause belongs to which node kind;
+// in the same walk over the nodes, checkNodeConditions on each.
 void checkStructure(const Model& model, Diagnostics& diags);
 
 // "an `and` node", "a mission", ... for messages.
@@ -36,9 +37,9 @@ std::string describeNode(const Model& model, const CheckedNode& node);
 // that can achieve nothing of its node's final; fills Model::plannerBounds.
 void checkPlannerBounds(Model& model, Diagnostics& diags);
 
-// Turn lists and conditions: sensor flags, both lists, self-contradiction, an
-// `initial` against an inherited `during`.
-void checkConditions(const Model& model, Diagnostics& diags);
+// Turn lists and conditions of one node: sensor flags, both lists,
+// self-contradiction, an `initial` against an inherited `during`.
+void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags);
 
 // Relaxed reachability of every mission and macro goal.
 void checkReachability(const Model& model, Diagnostics& diags);

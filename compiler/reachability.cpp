@@ -18,23 +18,31 @@ class Reachability {
   explicit Reachability(const Model& model) : model_(model) {}
 
   void run() {
-    reached_.assign(2 * model_.flags.size(), false);
+    reached_.assign(2 * model_.flags.size(), 0);
     waiting_.assign(2 * model_.flags.size(), {});
     missing_.assign(model_.nodes.size(), 0);
+    waitingDuring_.assign(model_.nodes.size(), ir::kNone);
     for (ir::FlagId f = 0; f < model_.flags.size(); ++f) {
       if (model_.flags[f].sensor) {
-        reached_[2 * f] = reached_[2 * f + 1] = true;
+        reached_[2 * f] = reached_[2 * f + 1] = 1;
       } else {
-        reached_[2 * f + (model_.flags[f].initial ? 1 : 0)] = true;
+        reached_[2 * f + (model_.flags[f].initial ? 1 : 0)] = 1;
       }
     }
-    // Each node waits on the facts of its effective initial not yet reached.
+    // Each node waits on the facts of its effective initial not yet reached:
+    // its own, and those of the `during`s above it that have such facts.
+    // A node that writes nothing adds no fact: it need not wait.
     for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
-      wait(n, model_.nodes[n].initial);
-      for (ir::NodeId a = model_.nodes[n].enclosingDuring; a != ir::kNone;
-           a = model_.nodes[a].enclosingDuring) {
-        wait(n, model_.nodes[a].during);
-      }
+      const CheckedNode& node = model_.nodes[n];
+      ir::NodeId above =
+          node.enclosingDuring == ir::kNone ? ir::kNone : waitingDuring_[node.enclosingDuring];
+      if (!node.during.empty() && hasUnreached(node.during))
+        waitingDuring_[n] = n;
+      else
+        waitingDuring_[n] = above;
+      if (node.turnOn.empty() && node.turnOff.empty()) continue;
+      wait(n, node.initial);
+      for (ir::NodeId a = above; a != ir::kNone; a = upFrom(a)) wait(n, model_.nodes[a].during);
       if (missing_[n] == 0) ready_.push_back(n);
     }
     while (!ready_.empty()) {
@@ -45,9 +53,23 @@ class Reachability {
     }
   }
 
-  bool reached(const Literal& literal) const { return reached_[fact(literal)]; }
+  bool reached(const Literal& literal) const { return reached_[fact(literal)] != 0; }
 
  private:
+  // The nearest node strictly above `a`'s `during` whose `during` has a fact
+  // not reached at the start.
+  ir::NodeId upFrom(ir::NodeId a) const {
+    ir::NodeId up = model_.nodes[a].enclosingDuring;
+    return up == ir::kNone ? ir::kNone : waitingDuring_[up];
+  }
+
+  bool hasUnreached(LiteralRange condition) const {
+    for (const Literal* l = model_.begin(condition); l != model_.end(condition); ++l) {
+      if (!reached_[fact(*l)]) return true;
+    }
+    return false;
+  }
+
   void wait(ir::NodeId node, LiteralRange condition) {
     for (const Literal* l = model_.begin(condition); l != model_.end(condition); ++l) {
       if (reached_[fact(*l)]) continue;
@@ -60,7 +82,7 @@ class Reachability {
     for (const Literal* l = model_.begin(effects); l != model_.end(effects); ++l) {
       std::uint32_t f = fact(*l);
       if (reached_[f]) continue;
-      reached_[f] = true;
+      reached_[f] = 1;
       for (ir::NodeId n : waiting_[f]) {
         if (--missing_[n] == 0) ready_.push_back(n);
       }
@@ -69,9 +91,12 @@ class Reachability {
   }
 
   const Model& model_;
-  std::vector<bool> reached_;
+  std::vector<std::uint8_t> reached_;
   std::vector<std::vector<ir::NodeId>> waiting_;
   std::vector<std::uint32_t> missing_;
+  // Per node: itself when its `during` has a fact not reached at the start,
+  // else the nearest such node above it; kNone when there is none.
+  std::vector<ir::NodeId> waitingDuring_;
   std::vector<ir::NodeId> ready_;
 };
 

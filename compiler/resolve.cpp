@@ -17,39 +17,34 @@ class Resolver {
     for (const FlagSymbol& flag : model_.flags) flagNames_.push_back(flag.name);
     for (const OperationSymbol& op : model_.operations) operationNames_.push_back(op.name);
     // Sized up front: the node vector of a large plan would otherwise be
-    // copied many times while it grows.
-    Sizes sizes;
-    for (const TreeSymbol& tree : model_.trees) {
-      ++sizes.nodes;
-      count(tree.ast->clauses, tree.ast->successors, sizes);
-    }
-    model_.nodes.reserve(sizes.nodes);
-    model_.literals.reserve(sizes.literals);
-    model_.arguments.reserve(sizes.arguments);
+    // copied many times while it grows. Only the nodes are counted: a walk
+    // that read every clause too would read the whole tree from memory once
+    // more. The literals and arguments are reserved for a generous share per
+    // node, which costs only address space where a plan has fewer (memory
+    // that is never written is never resident); a plan with more grows them.
+    std::size_t nodes = 0;
+    for (const TreeSymbol& tree : model_.trees) nodes += 1 + countNodes(tree.ast->successors);
+    model_.nodes.reserve(nodes);
+    model_.literals.reserve(kLiteralsPerNode * nodes);
+    model_.arguments.reserve(kArgumentsPerNode * nodes);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       const ast::Tree& tree = *model_.trees[t].ast;
       ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, t, ir::kNone);
       model_.trees[t].root = root;
-      addSuccessors(root, tree.successors, t);
+      addSuccessors(root, tree.successors, t, 1);
     }
   }
 
  private:
-  struct Sizes {
-    std::size_t nodes = 0;
-    std::size_t literals = 0;
-    std::size_t arguments = 0;  // as written: defaults add to it
-  };
+  static constexpr std::size_t kLiteralsPerNode = 3;
+  static constexpr std::size_t kArgumentsPerNode = 2;
 
-  static void count(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Sizes& sizes) {
-    for (const ast::Clause& clause : clauses) {
-      sizes.literals += clause.condition.literals.size() + clause.flags.size();
-    }
+  static std::size_t countNodes(ast::List<ast::Node> successors) {
+    std::size_t count = successors.size();
     for (const ast::Node& node : successors) {
-      ++sizes.nodes;
-      sizes.arguments += node.call.arguments.size();
-      count(node.clauses, node.successors, sizes);
+      if (!node.successors.empty()) count += countNodes(node.successors);
     }
+    return count;
   }
 
   ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, ast::List<ast::Clause> clauses,
@@ -64,12 +59,21 @@ class Resolver {
       const CheckedNode& up = model_.nodes[parent];
       node.enclosingDuring = up.during.empty() ? up.enclosingDuring : parent;
     }
-    for (const ast::Clause& clause : clauses) applyClause(id, clause);
+    for (const ast::Clause& clause : clauses) {
+      node.clauseKinds |= clauseBit(clause.kind);
+      applyClause(node, clause);
+    }
+    if (node.clauseKinds &
+        (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
+      model_.boundedNodes.push_back(id);
     if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call);
     return id;
   }
 
-  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t tree) {
+  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t tree,
+                     std::uint32_t depth) {
+    if (successors.empty()) return;
+    if (depth > model_.maxDepth) model_.maxDepth = depth;
     ir::NodeId previous = ir::kNone;
     for (const ast::Node& successor : successors) {
       ir::NodeId id = addNode(irKind(successor.kind), &successor, successor.clauses, tree, parent);
@@ -78,35 +82,37 @@ class Resolver {
       else
         model_.nodes[previous].nextSibling = id;
       previous = id;
-      addSuccessors(id, successor.successors, tree);
+      addSuccessors(id, successor.successors, tree, depth + 1);
     }
   }
 
-  void applyClause(ir::NodeId id, const ast::Clause& clause) {
+  // `node` is the last of Model::nodes, which was sized up front: nothing
+  // added while its clauses are read moves it.
+  void applyClause(CheckedNode& node, const ast::Clause& clause) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:
-        model_.nodes[id].initial = resolveCondition(clause.condition);
+        node.initial = resolveCondition(clause.condition);
         break;
       case ast::ClauseKind::During:
-        model_.nodes[id].during = resolveCondition(clause.condition);
+        node.during = resolveCondition(clause.condition);
         break;
       case ast::ClauseKind::Final:
-        model_.nodes[id].final = resolveCondition(clause.condition);
+        node.final = resolveCondition(clause.condition);
         break;
       case ast::ClauseKind::TurnOn:
-        model_.nodes[id].turnOn = resolveFlagList(clause.flags, false);
+        node.turnOn = resolveFlagList(clause.flags, false);
         break;
       case ast::ClauseKind::TurnOff:
-        model_.nodes[id].turnOff = resolveFlagList(clause.flags, true);
+        node.turnOff = resolveFlagList(clause.flags, true);
         break;
       case ast::ClauseKind::MaxRetries:
-        model_.nodes[id].maxRetries = clampCount(clause.value->integer);
+        node.maxRetries = clampCount(clause.value->integer);
         break;
       case ast::ClauseKind::MaxReplans:
-        model_.nodes[id].maxReplans = clampCount(clause.value->integer);
+        node.maxReplans = clampCount(clause.value->integer);
         break;
       case ast::ClauseKind::Concurrency:
-        model_.nodes[id].concurrencyAny = clause.concurrencyAny;
+        node.concurrencyAny = clause.concurrencyAny;
         break;
       case ast::ClauseKind::Timeout: {
         ir::Value duration;
@@ -114,9 +120,9 @@ class Resolver {
                          "timeout", diags_, duration) &&
             duration.number >= 0) {
           double ms = duration.number * 1000.0 + 0.5;
-          model_.nodes[id].timeoutMs = ms >= static_cast<double>(ir::kNoTimeout)
-                                           ? ir::kNoTimeout - 1
-                                           : static_cast<std::uint32_t>(ms);
+          node.timeoutMs = ms >= static_cast<double>(ir::kNoTimeout)
+                               ? ir::kNoTimeout - 1
+                               : static_cast<std::uint32_t>(ms);
         }
         break;
       }
@@ -156,6 +162,11 @@ class Resolver {
   ir::FlagId resolveFlag(const ast::Ident& name) {
     const Symbol* symbol = model_.names.find(name.text);
     if (symbol && symbol->kind == SymbolKind::Flag) return symbol->index;
+    return reportUndeclaredFlag(name);
+  }
+
+  // Kept out of line, so that the common path above stays short.
+  [[gnu::noinline]] ir::FlagId reportUndeclaredFlag(const ast::Ident& name) {
     model_.unresolvedFlags = true;
     Diagnostic& d = diags_.undeclared_flag(name.span, name.text);
     std::string close = closestName(name.text, flagNames_);
@@ -166,20 +177,15 @@ class Resolver {
   void resolveCall(ir::NodeId id, const ast::Call& call) {
     const Symbol* symbol = model_.names.find(call.operation.text);
     if (!symbol || symbol->kind != SymbolKind::Operation) {
-      if (symbol && symbol->kind == SymbolKind::Macro) {
-        diags_.macro_called_as_operation(call.operation.span, call.operation.text);
-        return;
-      }
-      Diagnostic& d = diags_.undeclared_operation(call.operation.span, call.operation.text);
-      std::string close = closestName(call.operation.text, operationNames_);
-      if (!close.empty())
-        d.fix(call.operation.span, close, fmt::format("did you mean `{}`?", close));
+      reportNotAnOperation(call, symbol);
       return;
     }
     const OperationSymbol& op = model_.operations[symbol->index];
     auto first = static_cast<std::uint32_t>(model_.arguments.size());
-    model_.arguments.resize(first + op.parameterCount);
-    given_.assign(op.parameterCount, false);
+    // One value per parameter, appended one by one: a resize would call
+    // memset for the one or two values of a typical call.
+    for (std::uint32_t i = 0; i < op.parameterCount; ++i) model_.arguments.emplace_back();
+    Given given(op.parameterCount, wideGiven_);
     std::uint32_t position = 0;
     for (const ast::Argument& argument : call.arguments) {
       std::uint32_t slot = findParameter(op, argument.name.text, position++);
@@ -187,11 +193,11 @@ class Resolver {
         reportUnknownArgument(op, argument.name);
         continue;
       }
-      if (given_[slot]) {
-        diags_.duplicate_argument(argument.name.span, argument.name.text);
+      if (given.test(slot)) {
+        reportDuplicateArgument(argument.name);
         continue;
       }
-      given_[slot] = true;
+      given.set(slot);
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.typeKnown) {
         convertValue(model_, argument.value, parameter.type, parameter.name, diags_,
@@ -199,15 +205,25 @@ class Resolver {
       }
     }
     for (std::uint32_t slot = 0; slot < op.parameterCount; ++slot) {
-      if (given_[slot]) continue;
+      if (given.test(slot)) continue;
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.hasDefault)
         model_.arguments[first + slot] = parameter.defaultValue;
       else
-        diags_.missing_argument(call.operation.span, parameter.name, op.name);
+        reportMissingArgument(call, parameter, op);
     }
     model_.nodes[id].operation = symbol->index;
     model_.nodes[id].firstArgument = first;
+  }
+
+  [[gnu::noinline]] void reportNotAnOperation(const ast::Call& call, const Symbol* symbol) {
+    if (symbol && symbol->kind == SymbolKind::Macro) {
+      diags_.macro_called_as_operation(call.operation.span, call.operation.text);
+      return;
+    }
+    Diagnostic& d = diags_.undeclared_operation(call.operation.span, call.operation.text);
+    std::string close = closestName(call.operation.text, operationNames_);
+    if (!close.empty()) d.fix(call.operation.span, close, fmt::format("did you mean `{}`?", close));
   }
 
   // Arguments are mostly written in the parameters' order: the parameter at
@@ -215,15 +231,25 @@ class Resolver {
   std::uint32_t findParameter(const OperationSymbol& op, std::string_view name,
                               std::uint32_t position) const {
     if (position < op.parameterCount &&
-        model_.parameters[op.firstParameter + position].name == name)
+        sameText(model_.parameters[op.firstParameter + position].name, name))
       return position;
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) {
-      if (model_.parameters[op.firstParameter + i].name == name) return i;
+      if (sameText(model_.parameters[op.firstParameter + i].name, name)) return i;
     }
     return ir::kNone;
   }
 
-  void reportUnknownArgument(const OperationSymbol& op, const ast::Ident& name) {
+  [[gnu::noinline]] void reportDuplicateArgument(const ast::Ident& name) {
+    diags_.duplicate_argument(name.span, name.text);
+  }
+
+  [[gnu::noinline]] void reportMissingArgument(const ast::Call& call,
+                                               const ParameterSymbol& parameter,
+                                               const OperationSymbol& op) {
+    diags_.missing_argument(call.operation.span, parameter.name, op.name);
+  }
+
+  [[gnu::noinline]] void reportUnknownArgument(const OperationSymbol& op, const ast::Ident& name) {
     Diagnostic& d = diags_.unknown_argument(name.span, op.name, name.text);
     std::vector<std::string_view> candidates;
     for (std::uint32_t i = 0; i < op.parameterCount; ++i)
@@ -232,11 +258,33 @@ class Resolver {
     if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
   }
 
+  // The parameters a call gave: one word for up to 64 of them, which every
+  // real operation has, else a vector kept from call to call.
+  class Given {
+   public:
+    Given(std::uint32_t count, std::vector<bool>& wide) : wide_(count > 64 ? &wide : nullptr) {
+      if (wide_) wide_->assign(count, false);
+    }
+    bool test(std::uint32_t slot) const {
+      return wide_ ? (*wide_)[slot] : ((bits_ >> slot) & 1u) != 0;
+    }
+    void set(std::uint32_t slot) {
+      if (wide_)
+        (*wide_)[slot] = true;
+      else
+        bits_ |= std::uint64_t{1} << slot;
+    }
+
+   private:
+    std::vector<bool>* wide_;
+    std::uint64_t bits_ = 0;
+  };
+
   Model& model_;
   Diagnostics& diags_;
   std::vector<std::string_view> flagNames_;
   std::vector<std::string_view> operationNames_;
-  std::vector<bool> given_;
+  std::vector<bool> wideGiven_;
 };
 
 }  // namespace

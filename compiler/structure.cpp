@@ -1,5 +1,6 @@
 // Tree structure: which node may stand inside which, which clause belongs to
-// which kind of node, and counts that cannot be negative.
+// which kind of node, and counts that cannot be negative; the walk over the
+// nodes that also checks their conditions (compiler/conditions.cpp).
 #include <string>
 
 #include <fmt/format.h>
@@ -45,7 +46,13 @@ void checkCount(const ast::Clause& clause, std::string_view name, Diagnostics& d
   }
 }
 
+// The clauses checkClauses judges.
+constexpr std::uint16_t kJudgedClauses =
+    clauseBit(ast::ClauseKind::MaxRetries) | clauseBit(ast::ClauseKind::Concurrency) |
+    clauseBit(ast::ClauseKind::MaxReplans) | clauseBit(ast::ClauseKind::Timeout);
+
 void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diags) {
+  if ((node.clauseKinds & kJudgedClauses) == 0) return;
   bool isOr = node.kind == ir::NodeKind::Or;
   bool isAction = node.kind == ir::NodeKind::Action;
   bool isLeaf = ir::isLeaf(node.kind);
@@ -95,9 +102,12 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
 }  // namespace
 
 void checkStructure(const Model& model, Diagnostics& diags) {
+  // One walk over the nodes for both passes: each walk reads every node from
+  // memory again (docs/performance.md).
   for (const CheckedNode& node : model.nodes) {
     checkPlacement(model, node, diags);
     checkClauses(model, node, diags);
+    checkNodeConditions(model, node, diags);
   }
 }
 

@@ -27,7 +27,7 @@ constexpr std::array kUnits = {
 
 const Unit* findUnit(std::string_view name) {
   for (const Unit& unit : kUnits) {
-    if (unit.name == name) return &unit;
+    if (sameText(unit.name, name)) return &unit;
   }
   return nullptr;
 }
@@ -102,8 +102,12 @@ bool builtinType(std::string_view name, ir::TypeKind& kind) {
   return false;
 }
 
-bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
-                  std::string_view parameter, Diagnostics& diags, ir::Value& out) {
+namespace {
+
+// convertValue in full: every case, and the diagnostics.
+[[gnu::noinline]] bool convertOrReport(Model& model, const ast::Value& value, const ir::Type& type,
+                                       std::string_view parameter, Diagnostics& diags,
+                                       ir::Value& out) {
   out = ir::Value{};
   out.kind = type.kind;
   using Kind = ast::Value::Kind;
@@ -145,7 +149,7 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
       if (value.kind != Kind::Name) return mismatch();
       const EnumSymbol& symbol = model.enums[type.enumId];
       for (std::size_t i = 0; i < symbol.values.size(); ++i) {
-        if (symbol.values[i] == value.text) {
+        if (sameText(symbol.values[i], value.text)) {
           out.enumValue = static_cast<std::uint32_t>(i);
           return true;
         }
@@ -181,6 +185,56 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
   }
   out.number = value.number * unit->toSi;
   return true;
+}
+
+}  // namespace
+
+bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
+                  std::string_view parameter, Diagnostics& diags, ir::Value& out) {
+  // The values that check without a word, decided here; the rest, with what
+  // is reported, by convertOrReport.
+  using Kind = ast::Value::Kind;
+  switch (type.kind) {
+    case ir::TypeKind::Bool:
+      if (value.kind != Kind::Bool) break;
+      out = ir::Value{};
+      out.kind = type.kind;
+      out.boolean = value.boolean;
+      return true;
+    case ir::TypeKind::Int:
+      if (value.kind != Kind::Int) break;
+      out = ir::Value{};
+      out.kind = type.kind;
+      out.integer = value.integer;
+      return true;
+    case ir::TypeKind::Length:
+    case ir::TypeKind::Duration:
+    case ir::TypeKind::Angle:
+    case ir::TypeKind::Speed: {
+      if (value.kind != Kind::Quantity) break;
+      const Unit* unit = findUnit(value.text);
+      if (unit == nullptr || unit->dimension != type.kind) break;
+      out = ir::Value{};
+      out.kind = type.kind;
+      out.number = value.number * unit->toSi;
+      return true;
+    }
+    case ir::TypeKind::Enum: {
+      if (value.kind != Kind::Name) break;
+      const EnumSymbol& symbol = model.enums[type.enumId];
+      for (std::size_t i = 0; i < symbol.values.size(); ++i) {
+        if (!sameText(symbol.values[i], value.text)) continue;
+        out = ir::Value{};
+        out.kind = type.kind;
+        out.enumValue = static_cast<std::uint32_t>(i);
+        return true;
+      }
+      break;
+    }
+    default:
+      break;
+  }
+  return convertOrReport(model, value, type, parameter, diags, out);
 }
 
 }  // namespace marie::compiler

@@ -220,6 +220,38 @@ mission m {
                           "type_mismatch 8:34", "duplicate_argument 9:22", "type_mismatch 9:53"});
 }
 
+// More parameters than one word of bits records as given.
+TEST_CASE("a call to an operation of more than 64 parameters") {
+  std::string parameters, arguments;
+  for (int i = 0; i < 69; ++i) {
+    parameters += "p" + std::to_string(i) + ": int, ";
+    arguments += (i ? ", p" : "p") + std::to_string(i) + ": " + std::to_string(100 + i);
+  }
+  std::string declarations = "flags { a }\noperation wide(" + parameters + "last: int = 7);\n";
+
+  Compilation clean = compileSource(declarations + "mission m { simple wide(" + arguments +
+                                    ") { turn_on: a; } }\n");
+  CHECK(found(clean).empty());
+  REQUIRE(clean.program);
+  REQUIRE(clean.program->calls.size() == 1);
+  const std::vector<ir::Value>& values = clean.program->arguments;
+  std::uint32_t first = clean.program->calls[0].firstArgument;
+  REQUIRE(values.size() == first + 70);
+  CHECK(values[first].integer == 100);
+  CHECK(values[first + 66].integer == 166);  // past the first 64
+  CHECK(values[first + 68].integer == 168);
+  CHECK(values[first + 69].integer == 7);  // the default
+
+  // p66 twice: the second is reported; every parameter not given but the
+  // defaulted one is missing.
+  Compilation wrong =
+      compileSource(declarations + "mission m { simple wide(p66: 1, p66: 2) { turn_on: a; } }\n");
+  Found reported = found(wrong);
+  CHECK(std::count(reported.begin(), reported.end(), "missing_argument 3:20") == 68);
+  CHECK(std::count(reported.begin(), reported.end(), "duplicate_argument 3:33") == 1);
+  CHECK(reported.size() == 69);
+}
+
 TEST_CASE("a default of the wrong type is reported at the default") {
   Compilation c = compileSource(R"(flags { a }
 operation drive(speed: speed = 3 m);
