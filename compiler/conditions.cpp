@@ -24,6 +24,14 @@ void checkTurnList(const Model& model, LiteralRange list, std::string_view claus
   }
 }
 
+// Whether checkTurnList can find anything: a list of one flag only when it
+// is a sensor.
+bool mayReportTurnList(const Model& model, LiteralRange list) {
+  if (list.size() != 1) return !list.empty();
+  const Literal& entry = model.literals[list.begin];
+  return entry.flag != ir::kNone && model.flags[entry.flag].sensor;
+}
+
 // Reported once per flag, at its occurrence in whichever list comes later.
 void checkBothLists(const Model& model, const CheckedNode& node, Diagnostics& diags) {
   if (node.turnOn.empty() || node.turnOff.empty()) return;
@@ -97,8 +105,8 @@ void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnosti
 void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags) {
   // Most nodes have short lists or none: each check is called only when its
   // list can hold what it looks for.
-  if (!node.turnOn.empty()) checkTurnList(model, node.turnOn, "turn_on", diags);
-  if (!node.turnOff.empty()) checkTurnList(model, node.turnOff, "turn_off", diags);
+  if (mayReportTurnList(model, node.turnOn)) checkTurnList(model, node.turnOn, "turn_on", diags);
+  if (mayReportTurnList(model, node.turnOff)) checkTurnList(model, node.turnOff, "turn_off", diags);
   if (!node.turnOn.empty() && !node.turnOff.empty()) checkBothLists(model, node, diags);
   if (node.initial.size() > 1) checkSelfContradiction(model, node.initial, diags);
   if (node.during.size() > 1) checkSelfContradiction(model, node.during, diags);

@@ -207,7 +207,8 @@ struct Model {
   bool hasMission = false;
 
   std::vector<CheckedNode> nodes;
-  std::uint32_t maxDepth = 0;  // of a node below its tree's root (the root is at 0)
+  std::vector<std::uint8_t> flagUsed;  // per flag: whether a literal names it (resolveTrees)
+  std::uint32_t maxDepth = 0;          // of a node below its tree's root (the root is at 0)
   std::vector<Literal> literals;
   std::vector<ir::Value> arguments;  // string values index `strings`
   std::vector<std::string_view> strings;

@@ -21,7 +21,6 @@ class Reachability {
     reached_.assign(2 * model_.flags.size(), 0);
     waiting_.assign(2 * model_.flags.size(), {});
     missing_.assign(model_.nodes.size(), 0);
-    waitingDuring_.assign(model_.nodes.size(), ir::kNone);
     for (ir::FlagId f = 0; f < model_.flags.size(); ++f) {
       if (model_.flags[f].sensor) {
         reached_[2 * f] = reached_[2 * f + 1] = 1;
@@ -29,21 +28,20 @@ class Reachability {
         reached_[2 * f + (model_.flags[f].initial ? 1 : 0)] = 1;
       }
     }
-    // Each node waits on the facts of its effective initial not yet reached:
-    // its own, and those of the `during`s above it that have such facts.
+    // Each node waits on the facts of its effective initial not yet reached.
     // A node that writes nothing adds no fact: it need not wait.
     for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
       const CheckedNode& node = model_.nodes[n];
-      ir::NodeId above =
-          node.enclosingDuring == ir::kNone ? ir::kNone : waitingDuring_[node.enclosingDuring];
-      if (!node.during.empty() && hasUnreached(node.during))
-        waitingDuring_[n] = n;
-      else
-        waitingDuring_[n] = above;
       if (node.turnOn.empty() && node.turnOff.empty()) continue;
       wait(n, node.initial);
-      for (ir::NodeId a = above; a != ir::kNone; a = upFrom(a)) wait(n, model_.nodes[a].during);
-      if (missing_[n] == 0) ready_.push_back(n);
+      for (ir::NodeId a = node.enclosingDuring; a != ir::kNone; a = model_.nodes[a].enclosingDuring)
+        wait(n, model_.nodes[a].during);
+      // A node that can start at once adds its facts now: the facts only
+      // grow, so the nodes after it wait on fewer and the fixpoint is the same.
+      if (missing_[n] == 0) {
+        reach(node.turnOn);
+        reach(node.turnOff);
+      }
     }
     while (!ready_.empty()) {
       ir::NodeId n = ready_.back();
@@ -56,20 +54,6 @@ class Reachability {
   bool reached(const Literal& literal) const { return reached_[fact(literal)] != 0; }
 
  private:
-  // The nearest node strictly above `a`'s `during` whose `during` has a fact
-  // not reached at the start.
-  ir::NodeId upFrom(ir::NodeId a) const {
-    ir::NodeId up = model_.nodes[a].enclosingDuring;
-    return up == ir::kNone ? ir::kNone : waitingDuring_[up];
-  }
-
-  bool hasUnreached(LiteralRange condition) const {
-    for (const Literal* l = model_.begin(condition); l != model_.end(condition); ++l) {
-      if (!reached_[fact(*l)]) return true;
-    }
-    return false;
-  }
-
   void wait(ir::NodeId node, LiteralRange condition) {
     for (const Literal* l = model_.begin(condition); l != model_.end(condition); ++l) {
       if (reached_[fact(*l)]) continue;
@@ -94,9 +78,6 @@ class Reachability {
   std::vector<std::uint8_t> reached_;
   std::vector<std::vector<ir::NodeId>> waiting_;
   std::vector<std::uint32_t> missing_;
-  // Per node: itself when its `during` has a fact not reached at the start,
-  // else the nearest such node above it; kNone when there is none.
-  std::vector<ir::NodeId> waitingDuring_;
   std::vector<ir::NodeId> ready_;
 };
 

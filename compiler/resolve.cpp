@@ -15,18 +15,18 @@ class Resolver {
 
   void run() {
     for (const FlagSymbol& flag : model_.flags) flagNames_.push_back(flag.name);
+    model_.flagUsed.assign(model_.flags.size(), 0);
     for (const OperationSymbol& op : model_.operations) operationNames_.push_back(op.name);
     // Sized up front: the node vector of a large plan would otherwise be
-    // copied many times while it grows. Only the nodes are counted: a walk
-    // that read every clause too would read the whole tree from memory once
-    // more. The literals and arguments are reserved for a generous share per
-    // node, which costs only address space where a plan has fewer (memory
-    // that is never written is never resident); a plan with more grows them.
-    std::size_t nodes = 0;
-    for (const TreeSymbol& tree : model_.trees) nodes += 1 + countNodes(tree.ast->successors);
-    model_.nodes.reserve(nodes);
-    model_.literals.reserve(kLiteralsPerNode * nodes);
-    model_.arguments.reserve(kArgumentsPerNode * nodes);
+    // copied many times while it grows.
+    Sizes sizes;
+    for (const TreeSymbol& tree : model_.trees) {
+      ++sizes.nodes;
+      count(tree.ast->clauses, tree.ast->successors, sizes);
+    }
+    model_.nodes.reserve(sizes.nodes);
+    model_.literals.reserve(sizes.literals);
+    model_.arguments.reserve(sizes.arguments);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       const ast::Tree& tree = *model_.trees[t].ast;
       ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, t, ir::kNone);
@@ -36,15 +36,21 @@ class Resolver {
   }
 
  private:
-  static constexpr std::size_t kLiteralsPerNode = 3;
-  static constexpr std::size_t kArgumentsPerNode = 2;
+  struct Sizes {
+    std::size_t nodes = 0;
+    std::size_t literals = 0;
+    std::size_t arguments = 0;  // as written: defaults add to it
+  };
 
-  static std::size_t countNodes(ast::List<ast::Node> successors) {
-    std::size_t count = successors.size();
-    for (const ast::Node& node : successors) {
-      if (!node.successors.empty()) count += countNodes(node.successors);
+  static void count(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Sizes& sizes) {
+    for (const ast::Clause& clause : clauses) {
+      sizes.literals += clause.condition.literals.size() + clause.flags.size();
     }
-    return count;
+    for (const ast::Node& node : successors) {
+      ++sizes.nodes;
+      sizes.arguments += node.call.arguments.size();
+      count(node.clauses, node.successors, sizes);
+    }
   }
 
   ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, ast::List<ast::Clause> clauses,
@@ -161,7 +167,10 @@ class Resolver {
 
   ir::FlagId resolveFlag(const ast::Ident& name) {
     const Symbol* symbol = model_.names.find(name.text);
-    if (symbol && symbol->kind == SymbolKind::Flag) return symbol->index;
+    if (symbol && symbol->kind == SymbolKind::Flag) {
+      model_.flagUsed[symbol->index] = 1;
+      return symbol->index;
+    }
     return reportUndeclaredFlag(name);
   }
 

@@ -12,10 +12,7 @@ std::uint32_t fact(const Literal& literal) {
 }
 
 void checkFlags(const Model& model, Diagnostics& diags) {
-  std::vector<bool> used(model.flags.size(), false);
-  for (const Literal& literal : model.literals) {
-    if (literal.flag != ir::kNone) used[literal.flag] = true;
-  }
+  const std::vector<std::uint8_t>& used = model.flagUsed;
   for (ir::FlagId f = 0; f < model.flags.size(); ++f) {
     if (model.flags[f].inRoot && !used[f])
       diags.unused_flag(model.flags[f].span, model.flags[f].name);
@@ -62,6 +59,13 @@ class GoalUses {
 };
 
 void checkMacros(const Model& model, Diagnostics& diags) {
+  // Only the macros of the root file are judged: without one, nothing below
+  // needs the walk over every node.
+  bool judged = false;
+  for (std::uint32_t t = 0; t < model.trees.size() && !judged; ++t) {
+    judged = model.isMacroTree(t) && model.trees[t].inRoot;
+  }
+  if (!judged) return;
   GoalUses uses(model);
   for (const CheckedNode& node : model.nodes) {
     if (node.kind == ir::NodeKind::And || node.kind == ir::NodeKind::Or) {
