@@ -46,7 +46,6 @@ void checkProgram(Model& model, Diagnostics& diags) {
   bool whole = !hasSyntaxErrors(model);
   declareSymbols(model, diags);
   resolveTrees(model, diags);
-  checkStructure(model, diags);
   checkPlannerBounds(model, diags);
   if (whole) checkReachability(model, diags);
   checkFlow(model, diags);

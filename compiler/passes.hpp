@@ -23,12 +23,13 @@ bool loadProgram(const std::string& rootPath, const CompileOptions& options,
 void declareSymbols(Model& model, Diagnostics& diags);
 
 // Flattens every mission and macro tree into Model::nodes, resolving flags in
-// conditions and turn lists, operations and their arguments.
+// conditions and turn lists, operations and their arguments. Each node is
+// checked as it is made, with checkNodeStructure and checkNodeConditions, so
+// that the nodes are not walked again for them.
 void resolveTrees(Model& model, Diagnostics& diags);
 
-// Which node may stand where, and which clause belongs to which node kind;
-// in the same walk over the nodes, checkNodeConditions on each.
-void checkStructure(const Model& model, Diagnostics& diags);
+// Which node may stand where, and which clause belongs to which node kind.
+void checkNodeStructure(const Model& model, const CheckedNode& node, Diagnostics& diags);
 
 // "an `and` node", "a mission", ... for messages.
 std::string describeNode(const Model& model, const CheckedNode& node);

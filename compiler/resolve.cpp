@@ -1,6 +1,7 @@
 // Name resolution: every mission and macro tree flattened into Model::nodes
 // in preorder, with flags resolved in conditions and turn lists, and each
-// leaf's call resolved to its operation with one typed argument per parameter.
+// leaf's call resolved to its operation with one typed argument per parameter;
+// each node's structure and conditions are checked as it is made.
 #include <fmt/format.h>
 
 #include "compiler/passes.hpp"
@@ -73,6 +74,10 @@ class Resolver {
         (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
       model_.boundedNodes.push_back(id);
     if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call);
+    // Its parent and the enclosing durings are resolved already: the checks
+    // of one node run while it is at hand (passes.hpp).
+    checkNodeStructure(model_, node, diags_);
+    checkNodeConditions(model_, node, diags_);
     return id;
   }
 

@@ -1,6 +1,6 @@
 // Tree structure: which node may stand inside which, which clause belongs to
-// which kind of node, and counts that cannot be negative; the walk over the
-// nodes that also checks their conditions (compiler/conditions.cpp).
+// which kind of node, and counts that cannot be negative. Name resolution
+// runs these checks on each node as it makes it (compiler/resolve.cpp).
 #include <string>
 
 #include <fmt/format.h>
@@ -101,14 +101,9 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
 
 }  // namespace
 
-void checkStructure(const Model& model, Diagnostics& diags) {
-  // One walk over the nodes for both passes: each walk reads every node from
-  // memory again (docs/performance.md).
-  for (const CheckedNode& node : model.nodes) {
-    checkPlacement(model, node, diags);
-    checkClauses(model, node, diags);
-    checkNodeConditions(model, node, diags);
-  }
+void checkNodeStructure(const Model& model, const CheckedNode& node, Diagnostics& diags) {
+  checkPlacement(model, node, diags);
+  checkClauses(model, node, diags);
 }
 
 }  // namespace marie::compiler
