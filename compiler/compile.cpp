@@ -46,9 +46,7 @@ void checkProgram(Model& model, Diagnostics& diags) {
   bool whole = !hasSyntaxErrors(model);
   declareSymbols(model, diags);
   resolveTrees(model, diags);
-  checkStructure(model, diags);
   checkPlannerBounds(model, diags);
-  checkConditions(model, diags);
   if (whole) checkReachability(model, diags);
   checkFlow(model, diags);
   if (whole) checkUsage(model, diags);

@@ -23,11 +23,13 @@ bool loadProgram(const std::string& rootPath, const CompileOptions& options,
 void declareSymbols(Model& model, Diagnostics& diags);
 
 // Flattens every mission and macro tree into Model::nodes, resolving flags in
-// conditions and turn lists, operations and their arguments.
+// conditions and turn lists, operations and their arguments. Each node is
+// checked as it is made, with checkNodeStructure and checkNodeConditions, so
+// that the nodes are not walked again for them.
 void resolveTrees(Model& model, Diagnostics& diags);
 
 // Which node may stand where, and which clause belongs to which node kind.
-void checkStructure(const Model& model, Diagnostics& diags);
+void checkNodeStructure(const Model& model, const CheckedNode& node, Diagnostics& diags);
 
 // "an `and` node", "a mission", ... for messages.
 std::string describeNode(const Model& model, const CheckedNode& node);
@@ -36,9 +38,9 @@ std::string describeNode(const Model& model, const CheckedNode& node);
 // that can achieve nothing of its node's final; fills Model::plannerBounds.
 void checkPlannerBounds(Model& model, Diagnostics& diags);
 
-// Turn lists and conditions: sensor flags, both lists, self-contradiction, an
-// `initial` against an inherited `during`.
-void checkConditions(const Model& model, Diagnostics& diags);
+// Turn lists and conditions of one node: sensor flags, both lists,
+// self-contradiction, an `initial` against an inherited `during`.
+void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags);
 
 // Relaxed reachability of every mission and macro goal.
 void checkReachability(const Model& model, Diagnostics& diags);

@@ -18,24 +18,30 @@ class Reachability {
   explicit Reachability(const Model& model) : model_(model) {}
 
   void run() {
-    reached_.assign(2 * model_.flags.size(), false);
+    reached_.assign(2 * model_.flags.size(), 0);
     waiting_.assign(2 * model_.flags.size(), {});
     missing_.assign(model_.nodes.size(), 0);
     for (ir::FlagId f = 0; f < model_.flags.size(); ++f) {
       if (model_.flags[f].sensor) {
-        reached_[2 * f] = reached_[2 * f + 1] = true;
+        reached_[2 * f] = reached_[2 * f + 1] = 1;
       } else {
-        reached_[2 * f + (model_.flags[f].initial ? 1 : 0)] = true;
+        reached_[2 * f + (model_.flags[f].initial ? 1 : 0)] = 1;
       }
     }
     // Each node waits on the facts of its effective initial not yet reached.
+    // A node that writes nothing adds no fact: it need not wait.
     for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
-      wait(n, model_.nodes[n].initial);
-      for (ir::NodeId a = model_.nodes[n].enclosingDuring; a != ir::kNone;
-           a = model_.nodes[a].enclosingDuring) {
+      const CheckedNode& node = model_.nodes[n];
+      if (node.turnOn.empty() && node.turnOff.empty()) continue;
+      wait(n, node.initial);
+      for (ir::NodeId a = node.enclosingDuring; a != ir::kNone; a = model_.nodes[a].enclosingDuring)
         wait(n, model_.nodes[a].during);
+      // A node that can start at once adds its facts now: the facts only
+      // grow, so the nodes after it wait on fewer and the fixpoint is the same.
+      if (missing_[n] == 0) {
+        reach(node.turnOn);
+        reach(node.turnOff);
       }
-      if (missing_[n] == 0) ready_.push_back(n);
     }
     while (!ready_.empty()) {
       ir::NodeId n = ready_.back();
@@ -45,7 +51,7 @@ class Reachability {
     }
   }
 
-  bool reached(const Literal& literal) const { return reached_[fact(literal)]; }
+  bool reached(const Literal& literal) const { return reached_[fact(literal)] != 0; }
 
  private:
   void wait(ir::NodeId node, LiteralRange condition) {
@@ -60,7 +66,7 @@ class Reachability {
     for (const Literal* l = model_.begin(effects); l != model_.end(effects); ++l) {
       std::uint32_t f = fact(*l);
       if (reached_[f]) continue;
-      reached_[f] = true;
+      reached_[f] = 1;
       for (ir::NodeId n : waiting_[f]) {
         if (--missing_[n] == 0) ready_.push_back(n);
       }
@@ -69,7 +75,7 @@ class Reachability {
   }
 
   const Model& model_;
-  std::vector<bool> reached_;
+  std::vector<std::uint8_t> reached_;
   std::vector<std::vector<ir::NodeId>> waiting_;
   std::vector<std::uint32_t> missing_;
   std::vector<ir::NodeId> ready_;
