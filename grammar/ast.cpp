@@ -11,26 +11,15 @@ constexpr std::size_t kFirstBlock = 4u << 10;
 constexpr std::size_t kLargestBlock = 1u << 20;
 }  // namespace
 
-void* Arena::allocate(std::size_t bytes, std::size_t align) {
-  auto padding = [&] {
-    auto address = reinterpret_cast<std::uintptr_t>(next_);
-    return (align - address % align) % align;
-  };
-  std::size_t pad = padding();
-  if (next_ == nullptr || bytes + pad > left_) {
-    std::size_t size = blocks_.empty() ? kFirstBlock : std::min(kLargestBlock, 2 * lastBlock_);
-    lastBlock_ = size;
-    size = std::max(size, bytes + align);
-    blocks_.emplace_back(new std::byte[size]);
-    next_ = blocks_.back().get();
-    left_ = size;
-    reserved_ += size;
-    pad = padding();
-  }
-  void* out = next_ + pad;
-  next_ += pad + bytes;
-  left_ -= pad + bytes;
-  return out;
+void* Arena::allocateInNewBlock(std::size_t bytes, std::size_t align) {
+  std::size_t size = blocks_.empty() ? kFirstBlock : std::min(kLargestBlock, 2 * lastBlock_);
+  lastBlock_ = size;
+  size = std::max(size, bytes + align);
+  blocks_.emplace_back(new std::byte[size]);
+  next_ = blocks_.back().get();
+  left_ = size;
+  reserved_ += size;
+  return allocate(bytes, align);
 }
 
 }  // namespace marie::ast

@@ -12,6 +12,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -25,28 +26,36 @@
 
 namespace marie::ast {
 
-// A read-only array of the tree, in its File's arena.
+// A read-only array of the tree, in its File's arena. Twelve bytes, aligned
+// on four, so that a record holding lists and spans has no padding: the
+// pointer is kept as bytes.
 template <typename T>
 class List {
  public:
   List() = default;
-  List(const T* data, std::size_t size) : data_(data), size_(static_cast<std::uint32_t>(size)) {}
+  List(const T* data, std::size_t size) : size_(static_cast<std::uint32_t>(size)) {
+    std::memcpy(data_, &data, sizeof data);
+  }
 
-  const T* begin() const { return data_; }
-  const T* end() const { return data_ + size_; }
-  const T* data() const { return data_; }
+  const T* begin() const { return data(); }
+  const T* end() const { return data() + size_; }
+  const T* data() const {
+    const T* out;
+    std::memcpy(&out, data_, sizeof out);
+    return out;
+  }
   std::size_t size() const { return size_; }
   bool empty() const { return size_ == 0; }
-  const T& operator[](std::size_t i) const { return data_[i]; }
+  const T& operator[](std::size_t i) const { return data()[i]; }
   const T& at(std::size_t i) const {
     if (i >= size_) throw std::out_of_range("ast::List::at");
-    return data_[i];
+    return data()[i];
   }
-  const T& front() const { return data_[0]; }
-  const T& back() const { return data_[size_ - 1]; }
+  const T& front() const { return data()[0]; }
+  const T& back() const { return data()[size_ - 1]; }
 
  private:
-  const T* data_ = nullptr;
+  unsigned char data_[sizeof(const T*)] = {};
   std::uint32_t size_ = 0;
 };
 
@@ -66,7 +75,11 @@ class Arena {
     static_assert(std::is_trivially_destructible_v<T>, "the arena runs no destructors");
     if (count == 0) return {};
     T* out = static_cast<T*>(allocate(count * sizeof(T), alignof(T)));
-    for (std::size_t i = 0; i < count; ++i) new (out + i) T(first[i]);
+    if constexpr (std::is_trivially_copyable_v<T>) {
+      std::memcpy(static_cast<void*>(out), first, count * sizeof(T));
+    } else {
+      for (std::size_t i = 0; i < count; ++i) new (out + i) T(first[i]);
+    }
     return List<T>(out, count);
   }
   template <typename T>
@@ -83,7 +96,17 @@ class Arena {
   std::size_t reserved() const { return reserved_; }
 
  private:
-  void* allocate(std::size_t bytes, std::size_t align);
+  // `align` is a power of two. The common case, room in the current block, is inline.
+  void* allocate(std::size_t bytes, std::size_t align) {
+    auto address = reinterpret_cast<std::uintptr_t>(next_);
+    auto pad = static_cast<std::size_t>((~address + 1) & (align - 1));
+    if (next_ == nullptr || bytes + pad > left_) return allocateInNewBlock(bytes, align);
+    void* out = next_ + pad;
+    next_ += pad + bytes;
+    left_ -= pad + bytes;
+    return out;
+  }
+  void* allocateInNewBlock(std::size_t bytes, std::size_t align);
 
   std::vector<std::unique_ptr<std::byte[]>> blocks_;
   std::byte* next_ = nullptr;
@@ -107,7 +130,12 @@ struct Literal {
 // A conjunction of literals.
 struct Condition {
   List<Literal> literals;
-  Span span;
+
+  // First literal to last; invalid when there are none.
+  Span span() const {
+    if (literals.empty()) return Span{};
+    return Span{literals.front().span.file, literals.front().span.begin, literals.back().span.end};
+  }
 };
 
 // A literal value in an argument, a default or a world rule.
@@ -115,10 +143,10 @@ struct Value {
   enum class Kind : std::uint8_t { Bool, Int, Number, String, Quantity, Name };
   Kind kind = Kind::Int;
   bool boolean = false;
+  Span span;                 // the whole literal, unit included
   std::int64_t integer = 0;  // Int
   double number = 0;         // Number, and the magnitude of a Quantity
   std::string_view text;     // String (unescaped), Name (an enum value), Quantity (the unit)
-  Span span;                 // the whole literal, unit included
 
   // Quantity only: the unit, which ends the literal; invalid otherwise.
   Span unitSpan() const {
@@ -146,9 +174,9 @@ enum class ClauseKind : std::uint8_t {
 
 struct Clause {
   ClauseKind kind = ClauseKind::Initial;
+  bool concurrencyAny = false;  // Concurrency: `any` (true) or `all`
   Span keyword;                 // the clause's keyword, e.g. `initial`
   Span span;                    // keyword to `;`
-  bool concurrencyAny = false;  // Concurrency: `any` (true) or `all`
   Condition condition;          // Initial, During, Final
   List<Ident> flags;            // TurnOn, TurnOff; Macros: the macro names (macroNames())
   // MaxRetries, MaxReplans (Int), Timeout (Quantity), Concurrency (the
@@ -198,12 +226,14 @@ inline bool isLeaf(NodeKind kind) {
 
 struct Node {
   NodeKind kind = NodeKind::And;
-  Span keyword;                // `and`, `or`, `action`, `simple`, `elementary`
-  std::optional<Ident> label;  // composites: `and go {`; leaves: `simple go: op()`
-  Call call;                   // leaves only
+  bool hasBody = false;  // leaves: `{ ... }` rather than `;`
+  Span keyword;          // `and`, `or`, `action`, `simple`, `elementary`
+  // Composites: `and go {`; leaves: `simple go: op()`. Null when the node has
+  // none (most have none), else in the arena.
+  const Ident* label = nullptr;
+  Call call;  // leaves only
   List<Clause> clauses;
   List<Node> successors;  // composites only
-  bool hasBody = false;   // leaves: `{ ... }` rather than `;`
   Span span;              // keyword to the closing `}` or `;`
 };
 

@@ -3,10 +3,13 @@
 // docs/worlds.md. Actions and error messages live in parse.cpp; this header is the grammar alone.
 #pragma once
 
+#include <array>
+#include <cstdint>
+#include <cstring>
 #include <string_view>
 
 #include <tao/pegtl.hpp>
-#include <tao/pegtl/contrib/analyze_traits.hpp>  // for the custom identifier rule
+#include <tao/pegtl/contrib/analyze_traits.hpp>  // for the custom rules
 
 namespace marie::grammar {
 
@@ -40,14 +43,84 @@ struct block_close_tag {};
 template <typename Rule>
 struct block_close : Rule, block_close_tag {};
 
+// One table lookup per byte for the character classes of the tokens.
+namespace chars {
+inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4;
+inline constexpr std::array<std::uint8_t, 256> kClass = [] {
+  std::array<std::uint8_t, 256> table{};
+  for (unsigned char c : {' ', '\t', '\n', '\r', '\f', '\v'}) table[c] = kBlank;
+  for (int c = 0; c < 256; ++c) {
+    bool letter = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
+    if (letter) table[c] = kIdentifierStart | kIdentifierChar;
+    if (c >= '0' && c <= '9') table[c] = kIdentifierChar;
+  }
+  return table;
+}();
+inline bool is(char c, std::uint8_t kind) {
+  return (kClass[static_cast<unsigned char>(c)] & kind) != 0;
+}
+}  // namespace chars
+
 struct line_comment : peg::seq<peg::two<'/'>, peg::star<peg::not_one<'\n'>>> {};
 struct block_comment_end : peg::until<peg::string<'*', '/'>> {};
 struct block_comment : peg::if_must<peg::string<'/', '*'>, block_comment_end> {};
 struct comment : peg::sor<line_comment, block_comment> {};
-struct blank : peg::plus<peg::one<' ', '\t', '\n', '\r', '\f', '\v'>> {};
 // Whitespace and comments between tokens; every token rule below consumes
-// the whitespace that follows it.
-struct ws : peg::star<peg::sor<blank, comment>> {};
+// the whitespace that follows it. Blanks are skipped by the table; a comment
+// is matched by `comment`, whose action keeps it.
+struct ws {
+  using rule_t = ws;
+  using subs_t = peg::type_list<comment>;
+
+  template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  static bool match(ParseInput& in, States&&... st) {
+    // Most tokens are followed by nothing or by one space: inline.
+    const char* p = in.current();
+    const char* end = in.end();
+    if (p != end && *p == ' ') ++p;
+    if (p == end || (!chars::is(*p, chars::kBlank) && *p != '/')) {
+      in.bump(static_cast<std::size_t>(p - in.current()));
+      return true;
+    }
+    return skip<A, Action, Control>(in, st...);
+  }
+
+  template <peg::apply_mode A, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  [[gnu::noinline]] static bool skip(ParseInput& in, States&&... st) {
+    const char* p = in.current();
+    const char* end = in.end();
+    while (p != end) {
+      const char c = *p;
+      if (c == ' ') {
+        ++p;
+      } else if (c == '\n') {
+        // The indentation of the next line, eight spaces at a time.
+        ++p;
+        while (end - p >= 8 && std::memcmp(p, "        ", 8) == 0) p += 8;
+      } else if (chars::is(c, chars::kBlank)) {
+        ++p;
+      } else if (c == '/' && end - p >= 2 && (p[1] == '/' || p[1] == '*')) {
+        in.bump(static_cast<std::size_t>(p - in.current()));
+        if (!matchComment<A, Action, Control>(in, st...)) return true;
+        p = in.current();
+      } else {
+        break;
+      }
+    }
+    in.bump(static_cast<std::size_t>(p - in.current()));
+    return true;
+  }
+
+  // Out of line: comments are rare, and the loop above stays small.
+  template <peg::apply_mode A, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  [[gnu::noinline]] static bool matchComment(ParseInput& in, States&&... st) {
+    return Control<comment>::template match<A, peg::rewind_mode::required, Action, Control>(in,
+                                                                                            st...);
+  }
+};
 
 // `[A-Za-z_][A-Za-z0-9_]*` that is not a reserved word.
 struct name_core {
@@ -66,10 +139,33 @@ struct name_core {
     return true;
   }
 
-  static bool isIdentifierStart(char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
+  static bool isIdentifierStart(char c) { return chars::is(c, chars::kIdentifierStart); }
+  static bool isIdentifierChar(char c) { return chars::is(c, chars::kIdentifierChar); }
+};
+
+// An ordered choice among rules that each begin with a known character (a
+// keyword's first letter): only those whose character is next are tried,
+// in order, so that a clause or a node costs one keyword match, not eleven.
+template <char C, typename Rule>
+struct starting_with {
+  static constexpr char first = C;
+  using rule = Rule;
+};
+template <typename... Branches>
+struct first_char_sor {
+  using rule_t = first_char_sor;
+  using subs_t = peg::type_list<typename Branches::rule...>;
+
+  template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  static bool match(ParseInput& in, States&&... st) {
+    if (in.empty()) return false;
+    const char c = *in.current();
+    return ((c == Branches::first &&
+             Control<typename Branches::rule>::template match<A, peg::rewind_mode::required, Action,
+                                                              Control>(in, st...)) ||
+            ...);
   }
-  static bool isIdentifierChar(char c) { return isIdentifierStart(c) || (c >= '0' && c <= '9'); }
 };
 
 template <typename Rule>
@@ -112,11 +208,32 @@ struct boolean_literal : peg::sor<true_keyword, false_keyword> {};
 struct quantity : peg::seq<number, unit> {};  // `3 m`, `0.4 m/s`, `90 deg`
 struct string_literal : padded<string_core> {};
 struct bool_value : peg::seq<boolean_literal> {};
-struct quantity_value : peg::seq<quantity> {};
-struct number_value : peg::seq<number> {};
+// A number, and a quantity when a unit follows: the number is read once.
+struct value_unit : unit {};
+struct numeric_value : peg::seq<number, peg::opt<value_unit>> {};
 struct string_value : peg::seq<string_literal> {};
 struct name_value : peg::seq<name> {};  // an enum value
-struct value : peg::sor<bool_value, quantity_value, number_value, string_value, name_value> {};
+// `sor<bool_value, numeric_value, string_value, name_value>`, tried by the
+// first character: only a name can begin like `true` or `false`.
+struct value {
+  using rule_t = value;
+  using subs_t = peg::type_list<bool_value, numeric_value, string_value, name_value>;
+
+  template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  static bool match(ParseInput& in, States&&... st) {
+    if (in.empty()) return false;
+    const char c = *in.current();
+    if (c == '"') return Control<string_value>::template match<A, M, Action, Control>(in, st...);
+    if (c == '-' || (c >= '0' && c <= '9'))
+      return Control<numeric_value>::template match<A, M, Action, Control>(in, st...);
+    if ((c == 't' || c == 'f') &&
+        Control<bool_value>::template match<A, peg::rewind_mode::required, Action, Control>(in,
+                                                                                            st...))
+      return true;
+    return Control<name_value>::template match<A, M, Action, Control>(in, st...);
+  }
+};
 
 // ---------------------------------------------------------------------------
 // 2. Declarations
@@ -191,7 +308,7 @@ MARIE_KEYWORD(all_word, "all");
 MARIE_KEYWORD(any_word, "any");
 struct concurrency_value : peg::sor<all_word, any_word> {};
 // A bare number parses too: the checker reports the missing unit and offers it.
-struct timeout_value : peg::sor<quantity_value, number_value> {};
+struct timeout_value : peg::seq<numeric_value> {};
 // `replan: off;` and `macros: a, b;` bound the planner (docs/reference.md, "Planner bounds");
 // `replan`, `macros` and `off` are keywords only here, not reserved words.
 MARIE_KEYWORD(off_word, "off");
@@ -226,9 +343,13 @@ struct max_replans_clause : clause_form<max_replans_keyword, count_value> {};
 struct timeout_clause : clause_form<timeout_keyword, timeout_value> {};
 struct replan_clause : clause_form<replan_keyword, replan_value> {};
 struct macros_clause : clause_form<macros_keyword, macro_list> {};
-struct clause : peg::sor<initial_clause, during_clause, final_clause, turn_on_clause,
-                         turn_off_clause, max_retries_clause, concurrency_clause,
-                         max_replans_clause, timeout_clause, replan_clause, macros_clause> {};
+struct clause
+    : first_char_sor<starting_with<'i', initial_clause>, starting_with<'d', during_clause>,
+                     starting_with<'f', final_clause>, starting_with<'t', turn_on_clause>,
+                     starting_with<'t', turn_off_clause>, starting_with<'m', max_retries_clause>,
+                     starting_with<'c', concurrency_clause>, starting_with<'m', max_replans_clause>,
+                     starting_with<'t', timeout_clause>, starting_with<'r', replan_clause>,
+                     starting_with<'m', macros_clause>> {};
 
 // CALL := IDENT '(' (IDENT ':' VALUE (',' IDENT ':' VALUE)*)? ')'
 struct argument_name : name {};
@@ -264,7 +385,23 @@ MARIE_KEYWORD(elementary_keyword, "elementary");
 struct leaf_keyword : peg::sor<simple_keyword, elementary_keyword> {};
 struct leaf_label_name : name {};
 struct leaf_label_colon : punct<':'> {};
-struct leaf_label : peg::seq<leaf_label_name, leaf_label_colon> {};
+// Looks ahead, consuming nothing: fails when a word is not followed by `:`
+// (blanks aside), so that the operation of an unlabelled leaf is not read
+// twice. A comment there leaves the decision to the rule itself.
+struct label_ahead {
+  using rule_t = label_ahead;
+  using subs_t = peg::empty_list;
+
+  template <typename ParseInput>
+  static bool match(ParseInput& in) {
+    const char* p = in.current();
+    const char* end = in.end();
+    while (p != end && chars::is(*p, chars::kIdentifierChar)) ++p;
+    while (p != end && chars::is(*p, chars::kBlank)) ++p;
+    return p != end && (*p == ':' || *p == '/');
+  }
+};
+struct leaf_label : peg::seq<label_ahead, leaf_label_name, leaf_label_colon> {};
 struct leaf_end : punct<';'> {};
 struct leaf_open : punct<'{'> {};
 struct leaf_close : block_close<punct<'}'>> {};
@@ -275,7 +412,8 @@ struct leaf_body
 struct leaf_tail : peg::sor<leaf_end, leaf_body> {};
 struct leaf : peg::if_must<leaf_keyword, peg::opt<leaf_label>, call, leaf_tail> {};
 
-struct node : peg::sor<composite, leaf> {};
+struct node : first_char_sor<starting_with<'a', composite>, starting_with<'o', composite>,
+                             starting_with<'s', leaf>, starting_with<'e', leaf>> {};
 
 // `mission NAME { CLAUSE* NODE* }` and `macro NAME { CLAUSE* NODE* }`
 MARIE_KEYWORD(mission_keyword, "mission");
@@ -362,6 +500,19 @@ struct file : peg::seq<ws, peg::star<resync<declaration, file_end>>, peg::must<f
 
 }  // namespace marie::grammar
 
-// The identifier rule consumes input whenever it succeeds.
+// The identifier rule consumes input whenever it succeeds; whitespace may be
+// empty; a first-character choice is a choice.
 template <typename Name>
 struct tao::pegtl::analyze_traits<Name, marie::grammar::name_core> : analyze_any_traits<> {};
+template <typename Name>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::ws>
+    : analyze_opt_traits<marie::grammar::comment> {};
+template <typename Name, typename... Branches>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::first_char_sor<Branches...>>
+    : analyze_sor_traits<typename Branches::rule...> {};
+template <typename Name>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::label_ahead> : analyze_opt_traits<> {};
+template <typename Name>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::value>
+    : analyze_sor_traits<marie::grammar::bool_value, marie::grammar::numeric_value,
+                         marie::grammar::string_value, marie::grammar::name_value> {};

@@ -131,6 +131,7 @@ struct ParseState {
   ast::Value value;
   std::uint32_t numberBegin = 0;
   std::uint32_t numberEnd = 0;
+  bool hasUnit = false;  // a unit followed the number
   ast::World world;
   std::vector<ast::WorldItem> worldItems;
   ast::InitRule init;
@@ -188,6 +189,19 @@ std::int64_t parseInteger(ParseState& st, std::string_view text, Span where) {
 }
 
 double parseNumber(std::string_view text) {
+  // Most numbers are short integers, exact as doubles: no need for from_chars.
+  if (!text.empty() && text.size() <= 15) {
+    bool negative = text[0] == '-';
+    std::int64_t magnitude = 0;
+    std::size_t i = negative ? 1 : 0;
+    bool digits = i < text.size();
+    for (; i < text.size() && digits; ++i) {
+      char c = text[i];
+      digits = c >= '0' && c <= '9';
+      magnitude = magnitude * 10 + (c - '0');
+    }
+    if (digits) return negative ? -static_cast<double>(magnitude) : static_cast<double>(magnitude);
+  }
   double result = 0;
   std::from_chars(text.data(), text.data() + text.size(), result);
   return result;
@@ -236,9 +250,6 @@ std::size_t clauseOwner(ParseState& st, bool& hasSuccessors) {
 void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.keyword.begin, st.lastEnd);
-  if (!st.literals.empty()) {
-    c.condition.span = st.span(st.literals.front().span.begin, st.literals.back().span.end);
-  }
   c.condition.literals = take(st, st.literals);
   c.flags = take(st, st.turnFlags);
   bool hasSuccessors = false;
@@ -261,26 +272,25 @@ void finishClause(ParseState& st) {
 }
 
 void startNode(ParseState& st, ast::NodeKind kind) {
-  OpenNode open;
+  // The mission or macro is level 1; its successors are level 2.
+  if (st.open.size() + 2 > kMaxNesting) {
+    throw ParseStop{DiagKind::nesting_too_deep, st.lastSpan(), {}, std::to_string(kMaxNesting)};
+  }
+  OpenNode& open = st.open.emplace_back();
   open.node.kind = kind;
   open.node.keyword = st.lastSpan();
   open.clausesBegin = static_cast<std::uint32_t>(st.clauses.size());
   open.successorsBegin = static_cast<std::uint32_t>(st.successors.size());
-  // The mission or macro is level 1; its successors are level 2.
-  if (st.open.size() + 2 > kMaxNesting) {
-    throw ParseStop{DiagKind::nesting_too_deep, open.node.keyword, {}, std::to_string(kMaxNesting)};
-  }
-  st.open.push_back(open);
 }
 
 void finishNode(ParseState& st) {
-  OpenNode open = st.open.back();
-  st.open.pop_back();
+  OpenNode& open = st.open.back();
   ast::Node& node = open.node;
   node.clauses = take(st, st.clauses, open.clausesBegin);
   node.successors = take(st, st.successors, open.successorsBegin);
   node.span = st.span(node.keyword.begin, st.lastEnd);
   st.successors.push_back(node);
+  st.open.pop_back();
 }
 
 // ---------------------------------------------------------------------------
@@ -310,7 +320,12 @@ struct action<number> {
   static void apply0(ParseState& st) {
     st.numberBegin = st.lastBegin;
     st.numberEnd = st.lastEnd;
+    st.hasUnit = false;
   }
+};
+template <>
+struct action<value_unit> {
+  static void apply0(ParseState& st) { st.hasUnit = true; }
 };
 template <>
 struct action<bool_value> {
@@ -321,19 +336,27 @@ struct action<bool_value> {
     st.value.span = st.lastSpan();
   }
 };
+// The number most recently matched and the unit just after it, as a quantity.
+void quantityValue(ParseState& st) {
+  st.value = ast::Value{};
+  st.value.kind = ast::Value::Kind::Quantity;
+  st.value.number = parseNumber(st.text(st.span(st.numberBegin, st.numberEnd)));
+  st.value.text = st.lastText();  // the unit, which ends the span
+  st.value.span = st.span(st.numberBegin, st.lastEnd);
+}
 template <>
 struct action<quantity> {
-  static void apply0(ParseState& st) {
-    st.value = ast::Value{};
-    st.value.kind = ast::Value::Kind::Quantity;
-    st.value.number = parseNumber(st.text(st.span(st.numberBegin, st.numberEnd)));
-    st.value.text = st.lastText();  // the unit, which ends the span
-    st.value.span = st.span(st.numberBegin, st.lastEnd);
-  }
+  static void apply0(ParseState& st) { quantityValue(st); }
 };
 template <>
-struct action<number_value> {
-  static void apply0(ParseState& st) { st.value = numberValue(st); }
+struct action<numeric_value> {
+  static void apply0(ParseState& st) {
+    if (st.hasUnit) {
+      quantityValue(st);
+    } else {
+      st.value = numberValue(st);
+    }
+  }
 };
 template <>
 struct action<string_value> {
@@ -621,7 +644,10 @@ template <>
 struct action<elementary_keyword> : start_node<ast::NodeKind::Elementary> {};
 template <>
 struct action<composite_label> {
-  static void apply0(ParseState& st) { st.open.back().node.label = st.lastIdent(); }
+  static void apply0(ParseState& st) {
+    ast::Ident label = st.lastIdent();
+    st.open.back().node.label = st.arena.copy(&label, 1).data();
+  }
 };
 template <>
 struct action<leaf_label_name> {
@@ -629,7 +655,9 @@ struct action<leaf_label_name> {
 };
 template <>
 struct action<leaf_label> {
-  static void apply0(ParseState& st) { st.open.back().node.label = st.ident; }
+  static void apply0(ParseState& st) {
+    st.open.back().node.label = st.arena.copy(&st.ident, 1).data();
+  }
 };
 template <>
 struct action<leaf_open> {
@@ -1403,16 +1431,19 @@ std::size_t findInvalidByte(std::string_view text, bool& isNul) {
   std::size_t size = text.size();
   std::size_t i = 0;
   while (i < size) {
-    // Fast path: eight ASCII bytes, none of them NUL.
-    if (i + 8 <= size) {
-      std::uint64_t chunk;
-      std::memcpy(&chunk, bytes + i, 8);
+    // Fast path: 32 ASCII bytes, none of them NUL.
+    if (i + 32 <= size) {
+      std::uint64_t chunk[4];
+      std::memcpy(chunk, bytes + i, 32);
       constexpr std::uint64_t kOnes = 0x0101010101010101ull;
       constexpr std::uint64_t kHighs = 0x8080808080808080ull;
-      bool ascii = (chunk & kHighs) == 0;
-      bool hasZero = ((chunk - kOnes) & ~chunk & kHighs) != 0;
-      if (ascii && !hasZero) {
-        i += 8;
+      std::uint64_t high = 0, zero = 0;
+      for (std::uint64_t word : chunk) {
+        high |= word;
+        zero |= (word - kOnes) & ~word;
+      }
+      if (((high | zero) & kHighs) == 0) {
+        i += 32;
         continue;
       }
     }

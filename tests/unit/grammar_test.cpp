@@ -60,6 +60,17 @@ TEST_CASE("the grammar has no left recursion and no empty loops") {
   CHECK(tao::pegtl::analyze<grammar::file>(-1) == 0);
 }
 
+TEST_CASE("the syntax tree's records are compact") {
+  // What a leaf costs in a large plan (docs/performance.md): lists and spans
+  // pack without padding, and a node without a label pays a pointer for it.
+  CHECK(sizeof(ast::List<ast::Node>) == 12);
+  CHECK(alignof(ast::List<ast::Node>) == 4);
+  CHECK(sizeof(ast::Node) <= 120);
+  CHECK(sizeof(ast::Clause) <= 64);
+  CHECK(sizeof(ast::Value) <= 48);
+  CHECK(sizeof(ast::Argument) <= 80);
+}
+
 TEST_CASE("reserved words") {
   // docs/reference.md section 1.
   for (const char* word :
@@ -223,7 +234,7 @@ macro find_path {
   CHECK(final.kind == ast::ClauseKind::Final);
   CHECK(p.text(final.keyword) == "final");
   CHECK(p.text(final.span) == "final: at_end, !lost;");
-  CHECK(p.text(final.condition.span) == "at_end, !lost");
+  CHECK(p.text(final.condition.span()) == "at_end, !lost");
   REQUIRE(final.condition.literals.size() == 2);
   CHECK_FALSE(final.condition.literals[0].negated);
   CHECK(final.condition.literals[1].negated);
@@ -234,7 +245,7 @@ macro find_path {
   REQUIRE(mission.successors.size() == 3);
   const ast::Node& go = mission.successors[0];
   CHECK(go.kind == ast::NodeKind::Or);
-  REQUIRE(go.label.has_value());
+  REQUIRE(go.label != nullptr);
   CHECK(go.label->text == "go");
   CHECK(p.text(go.keyword) == "or");
   REQUIRE(go.clauses.size() == 2);
@@ -245,7 +256,7 @@ macro find_path {
 
   const ast::Node& plan = go.successors[0];
   CHECK(plan.kind == ast::NodeKind::Simple);
-  REQUIRE(plan.label.has_value());
+  REQUIRE(plan.label != nullptr);
   CHECK(plan.label->text == "plan");
   CHECK(plan.hasBody);
   CHECK(plan.call.operation.text == "plan_path");
@@ -261,13 +272,13 @@ macro find_path {
         "simple plan: plan_path(target: p2) { initial: localized; turn_on: path_found, planned; }");
 
   const ast::Node& drive = go.successors[1];
-  CHECK_FALSE(drive.label.has_value());
+  CHECK(drive.label == nullptr);
   CHECK_FALSE(drive.hasBody);
   CHECK(p.text(drive.span) == "simple drive_path();");
 
   const ast::Node& action = mission.successors[1];
   CHECK(action.kind == ast::NodeKind::Action);
-  CHECK_FALSE(action.label.has_value());
+  CHECK(action.label == nullptr);
   REQUIRE(action.clauses.size() == 2);
   CHECK(action.clauses[0].kind == ast::ClauseKind::Concurrency);
   CHECK(action.clauses[0].concurrencyAny);
