@@ -19,6 +19,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -108,7 +109,25 @@ class Arena {
   }
   void* allocateInNewBlock(std::size_t bytes, std::size_t align);
 
-  std::vector<std::unique_ptr<std::byte[]>> blocks_;
+  // One block of memory: from the heap when small, mapped on its own when
+  // large (grammar/ast.cpp).
+  class Block {
+   public:
+    explicit Block(std::size_t size);
+    Block(Block&& other) noexcept
+        : data_(std::exchange(other.data_, nullptr)), size_(other.size_) {}
+    Block& operator=(Block&&) = delete;
+    Block(const Block&) = delete;
+    Block& operator=(const Block&) = delete;
+    ~Block();
+    std::byte* data() const { return data_; }
+
+   private:
+    std::byte* data_ = nullptr;
+    std::size_t size_ = 0;
+  };
+
+  std::vector<Block> blocks_;
   std::byte* next_ = nullptr;
   std::size_t left_ = 0;
   std::size_t lastBlock_ = 0;

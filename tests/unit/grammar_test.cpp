@@ -776,3 +776,25 @@ TEST_CASE("text that is not UTF-8, NUL bytes and oversized files") {
   Parsed large = parseText(std::string(grammar::kMaxSourceBytes + 1, ' '));
   CHECK(large.only().kind == DiagKind::file_too_large);
 }
+
+TEST_CASE("the syntax tree's arena keeps small and huge blocks apart and intact") {
+  marie::ast::Arena arena;
+  std::vector<std::uint64_t> small(100);
+  for (std::size_t i = 0; i < small.size(); ++i) small[i] = i * 3;
+  // Larger than a huge page: a block mapped on its own.
+  std::vector<std::uint64_t> large((5u << 20) / sizeof(std::uint64_t));
+  for (std::size_t i = 0; i < large.size(); ++i) large[i] = i ^ 0x5a5a;
+  std::vector<marie::ast::List<std::uint64_t>> smallCopies;
+  for (int round = 0; round < 50; ++round) smallCopies.push_back(arena.copy(small));
+  marie::ast::List<std::uint64_t> largeCopy = arena.copy(large);
+  marie::ast::List<std::uint64_t> afterLarge = arena.copy(small);
+  CHECK(reinterpret_cast<std::uintptr_t>(largeCopy.data()) % alignof(std::uint64_t) == 0);
+  CHECK(std::equal(large.begin(), large.end(), largeCopy.begin(), largeCopy.end()));
+  for (const auto& copy : smallCopies)
+    CHECK(std::equal(small.begin(), small.end(), copy.begin(), copy.end()));
+  CHECK(std::equal(small.begin(), small.end(), afterLarge.begin(), afterLarge.end()));
+  CHECK(arena.reserved() >= large.size() * sizeof(std::uint64_t));
+  // Moved, the arena's blocks go with it and are freed once.
+  marie::ast::Arena moved = std::move(arena);
+  CHECK(largeCopy[12345] == (12345u ^ 0x5a5a));
+}
