@@ -132,6 +132,7 @@ class Executor {
   bool holdsLiterals(CondId c) const {
     const std::uint64_t* t = mustTrue(c);
     const std::uint64_t* f = mustFalse(c);
+    if (words_ == 1) return (status_[0] & t[0]) == t[0] && (status_[0] & f[0]) == 0;
     for (std::uint32_t w = 0; w < words_; ++w) {
       if ((status_[w] & t[w]) != t[w] || (status_[w] & f[w]) != 0) return false;
     }
@@ -213,6 +214,8 @@ class Executor {
     if (nodes_[n].waiting) dropAnswer(n);
     ++changes_;
     nodes_[n].state = state;
+    // A node that ends before any flag changed was never filed: it needs no watching.
+    if (!unfiled_.empty() && unfiled_.back().first == n) unfiled_.pop_back();
     emit(kind, n, reason);
   }
   void dropAnswer(std::uint32_t n);
@@ -251,6 +254,16 @@ class Executor {
     if (((status_[flag / 64] & bit) != 0) != value) changeFlag(flag, value, byNode);
   }
   void changeFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
+  void turnFlags(std::uint32_t n, CondId turns);
+  // Whether the turn list `turns` changes any flag now: most find their flags set already.
+  bool turnsChange(CondId turns) const {
+    const std::uint64_t* on = mustTrue(turns);
+    const std::uint64_t* off = mustFalse(turns);
+    std::uint64_t changes = 0;
+    for (std::uint32_t w = 0; w < words_; ++w)
+      changes |= (off[w] & status_[w]) | (on[w] & ~status_[w]);
+    return changes != 0;
+  }
   bool takeChanged();
   void checkDuring() {
     if (anyChanged_) checkChangedDuring();
@@ -813,21 +826,24 @@ bool Executor::evaluateAction(std::uint32_t n) {
   return true;
 }
 
+// Sets the flags of the turn list `turns` that it changes, those it turns off first.
+void Executor::turnFlags(std::uint32_t n, CondId turns) {
+  const std::uint64_t* on = mustTrue(turns);
+  const std::uint64_t* off = mustFalse(turns);
+  // Only the literals that change the flags: the others are no change at all.
+  for (std::uint32_t w = 0; w < words_; ++w) {
+    for (std::uint64_t bits = off[w] & status_[w]; bits != 0; bits &= bits - 1)
+      changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), false, n);
+  }
+  for (std::uint32_t w = 0; w < words_; ++w) {
+    for (std::uint64_t bits = on[w] & ~status_[w]; bits != 0; bits &= bits - 1)
+      changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), true, n);
+  }
+}
+
 void Executor::complete(std::uint32_t n) {
   const ir::Node& ir = irNode(n);
-  if (!emptyCondition_[ir.turns]) {
-    const std::uint64_t* on = mustTrue(ir.turns);
-    const std::uint64_t* off = mustFalse(ir.turns);
-    // Only the literals that change the flags: the others are no change at all.
-    for (std::uint32_t w = 0; w < words_; ++w) {
-      for (std::uint64_t bits = off[w] & status_[w]; bits != 0; bits &= bits - 1)
-        changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), false, n);
-    }
-    for (std::uint32_t w = 0; w < words_; ++w) {
-      for (std::uint64_t bits = on[w] & ~status_[w]; bits != 0; bits &= bits - 1)
-        changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), true, n);
-    }
-  }
+  if (!emptyCondition_[ir.turns] && turnsChange(ir.turns)) turnFlags(n, ir.turns);
   if (ir::isLeaf(ir.kind) && !emptyCondition_[ir.final] && !holds(ir.final)) {
     finish(n, State::Failed, "final", EventKind::Failure);
   } else {
@@ -878,10 +894,34 @@ void Executor::propagate(std::uint32_t n) {
     std::uint32_t p = parentOf(n);
     if (p == kNone || !running(p) || nodes_[p].busy) return;
     bool stillRunning;
-    if (irNode(p).kind == NodeKind::Action) {
+    const ir::Node& parent = irNode(p);
+    RtNode& node = nodes_[p];
+    if (parent.kind == NodeKind::Action) {
       stillRunning = evaluateAction(p);
+    } else if (parent.kind == NodeKind::And && emptyCondition_[parent.final] && !node.listDone &&
+               node.cursor == n && nodes_[n].state == State::Succeeded) {
+      // The common case of driveAnd, in short: a successor succeeded and the
+      // next one starts. Anything else goes through the drive loop.
+      std::uint32_t next = nextSiblingOf(n);
+      if (next == kNone) {
+        node.lastEnded = n;
+        stillRunning = drive(p);
+      } else {
+        node.cursor = next;
+        node.busy = true;
+        bool childRunning = start(next);  // may add nodes: `node` is stale after it
+        nodes_[p].busy = false;
+        if (!running(p)) {
+          stillRunning = false;
+        } else if (childRunning) {
+          return;
+        } else {
+          nodes_[p].lastEnded = next;
+          stillRunning = drive(p);
+        }
+      }
     } else {
-      nodes_[p].lastEnded = n;
+      node.lastEnded = n;
       stillRunning = drive(p);
     }
     if (stillRunning) return;
