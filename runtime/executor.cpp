@@ -129,6 +129,12 @@ class Executor {
   const std::uint64_t* mustTrue(CondId c) const { return &conditions_[2 * c * words_]; }
   const std::uint64_t* mustFalse(CondId c) const { return &conditions_[(2 * c + 1) * words_]; }
   bool holds(CondId c) const { return c == ir::kEmpty || holdsLiterals(c); }
+  // holds(), with the check of one word of flags written out at the call.
+  bool holdsInPlace(CondId c) const {
+    if (words_ != 1) return holds(c);
+    const std::uint64_t* t = mustTrue(c);
+    return (status_[0] & t[0]) == t[0] && (status_[0] & t[1]) == 0;
+  }
   bool holdsLiterals(CondId c) const {
     const std::uint64_t* t = mustTrue(c);
     const std::uint64_t* f = mustFalse(c);
@@ -259,6 +265,7 @@ class Executor {
   bool turnsChange(CondId turns) const {
     const std::uint64_t* on = mustTrue(turns);
     const std::uint64_t* off = mustFalse(turns);
+    if (words_ == 1) return ((off[0] & status_[0]) | (on[0] & ~status_[0])) != 0;
     std::uint64_t changes = 0;
     for (std::uint32_t w = 0; w < words_; ++w)
       changes |= (off[w] & status_[w]) | (on[w] & ~status_[w]);
@@ -328,7 +335,8 @@ class Executor {
   std::vector<std::uint64_t> checking_;  // scratch of checkDuring
   std::vector<std::uint32_t> failing_;   // scratch of checkDuring
 
-  std::vector<std::uint32_t> handleNodes_;  // handle - 1 -> node
+  std::vector<std::uint32_t> handleNodes_;  // handle - 1 -> node, for handles up to handles_
+  std::uint32_t handles_ = 0;               // operations started: the last handle given
   std::priority_queue<Deadline, std::vector<Deadline>, std::greater<>> deadlines_;
   std::vector<SensorChange> sensorBuffer_;
   std::vector<FinishedOperation> finishedBuffer_;
@@ -630,7 +638,7 @@ bool Executor::start(std::uint32_t n) {
   ++changes_;
   emit(EventKind::Start, n);
   if (!emptyCondition_[ir.during]) {
-    if (!holds(ir.during)) {
+    if (!holdsInPlace(ir.during)) {
       fail(n, "during");
       return false;
     }
@@ -639,8 +647,10 @@ bool Executor::start(std::uint32_t n) {
   switch (ir.kind) {
     case NodeKind::Simple:
     case NodeKind::Elementary: {
-      node.handle = static_cast<std::uint32_t>(handleNodes_.size() + 1);
-      handleNodes_.push_back(n);
+      node.handle = ++handles_;
+      if (handles_ > handleNodes_.size())
+        handleNodes_.resize(std::max<std::size_t>(1024, 2 * handles_));
+      handleNodes_[handles_ - 1] = n;
       if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
       node.operationLive = true;
       world_.start(OperationStart{node.handle, sourceOf(n), &program_.calls[ir.call], now_});
@@ -902,7 +912,8 @@ void Executor::propagate(std::uint32_t n) {
                node.cursor == n && nodes_[n].state == State::Succeeded) {
       // The common case of driveAnd, in short: a successor succeeded and the
       // next one starts. Anything else goes through the drive loop.
-      std::uint32_t next = nextSiblingOf(n);
+      std::uint32_t next = own(n) ? program_.nodes[n].nextSibling : kNone;
+      if (next == kNone) next = nextSiblingOf(n);
       if (next == kNone) {
         node.lastEnded = n;
         stillRunning = drive(p);
@@ -1445,7 +1456,7 @@ void Executor::settle(Millis now) {
     world_.finished(now, finishedBuffer_);
     happened |= !finishedBuffer_.empty();
     for (const FinishedOperation& op : finishedBuffer_) {
-      if (op.handle == 0 || op.handle > handleNodes_.size()) continue;
+      if (op.handle == 0 || op.handle > handles_) continue;
       std::uint32_t n = handleNodes_[op.handle - 1];
       if (!running(n) || nodes_[n].handle != op.handle) continue;
       nodes_[n].operationLive = false;
