@@ -129,9 +129,16 @@ class Executor {
   const std::uint64_t* mustTrue(CondId c) const { return &conditions_[2 * c * words_]; }
   const std::uint64_t* mustFalse(CondId c) const { return &conditions_[(2 * c + 1) * words_]; }
   bool holds(CondId c) const { return c == ir::kEmpty || holdsLiterals(c); }
+  // holds(), with the check of one word of flags written out at the call.
+  bool holdsInPlace(CondId c) const {
+    if (words_ != 1) return holds(c);
+    const std::uint64_t* t = mustTrue(c);
+    return (status_[0] & t[0]) == t[0] && (status_[0] & t[1]) == 0;
+  }
   bool holdsLiterals(CondId c) const {
     const std::uint64_t* t = mustTrue(c);
     const std::uint64_t* f = mustFalse(c);
+    if (words_ == 1) return (status_[0] & t[0]) == t[0] && (status_[0] & f[0]) == 0;
     for (std::uint32_t w = 0; w < words_; ++w) {
       if ((status_[w] & t[w]) != t[w] || (status_[w] & f[w]) != 0) return false;
     }
@@ -213,6 +220,8 @@ class Executor {
     if (nodes_[n].waiting) dropAnswer(n);
     ++changes_;
     nodes_[n].state = state;
+    // A node that ends before any flag changed was never filed: it needs no watching.
+    if (!unfiled_.empty() && unfiled_.back().first == n) unfiled_.pop_back();
     emit(kind, n, reason);
   }
   void dropAnswer(std::uint32_t n);
@@ -251,6 +260,17 @@ class Executor {
     if (((status_[flag / 64] & bit) != 0) != value) changeFlag(flag, value, byNode);
   }
   void changeFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
+  void turnFlags(std::uint32_t n, CondId turns);
+  // Whether the turn list `turns` changes any flag now: most find their flags set already.
+  bool turnsChange(CondId turns) const {
+    const std::uint64_t* on = mustTrue(turns);
+    const std::uint64_t* off = mustFalse(turns);
+    if (words_ == 1) return ((off[0] & status_[0]) | (on[0] & ~status_[0])) != 0;
+    std::uint64_t changes = 0;
+    for (std::uint32_t w = 0; w < words_; ++w)
+      changes |= (off[w] & status_[w]) | (on[w] & ~status_[w]);
+    return changes != 0;
+  }
   bool takeChanged();
   void checkDuring() {
     if (anyChanged_) checkChangedDuring();
@@ -315,7 +335,8 @@ class Executor {
   std::vector<std::uint64_t> checking_;  // scratch of checkDuring
   std::vector<std::uint32_t> failing_;   // scratch of checkDuring
 
-  std::vector<std::uint32_t> handleNodes_;  // handle - 1 -> node
+  std::vector<std::uint32_t> handleNodes_;  // handle - 1 -> node, for handles up to handles_
+  std::uint32_t handles_ = 0;               // operations started: the last handle given
   std::priority_queue<Deadline, std::vector<Deadline>, std::greater<>> deadlines_;
   std::vector<SensorChange> sensorBuffer_;
   std::vector<FinishedOperation> finishedBuffer_;
@@ -617,7 +638,7 @@ bool Executor::start(std::uint32_t n) {
   ++changes_;
   emit(EventKind::Start, n);
   if (!emptyCondition_[ir.during]) {
-    if (!holds(ir.during)) {
+    if (!holdsInPlace(ir.during)) {
       fail(n, "during");
       return false;
     }
@@ -626,8 +647,10 @@ bool Executor::start(std::uint32_t n) {
   switch (ir.kind) {
     case NodeKind::Simple:
     case NodeKind::Elementary: {
-      node.handle = static_cast<std::uint32_t>(handleNodes_.size() + 1);
-      handleNodes_.push_back(n);
+      node.handle = ++handles_;
+      if (handles_ > handleNodes_.size())
+        handleNodes_.resize(std::max<std::size_t>(1024, 2 * handles_));
+      handleNodes_[handles_ - 1] = n;
       if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
       node.operationLive = true;
       world_.start(OperationStart{node.handle, sourceOf(n), &program_.calls[ir.call], now_});
@@ -813,21 +836,24 @@ bool Executor::evaluateAction(std::uint32_t n) {
   return true;
 }
 
+// Sets the flags of the turn list `turns` that it changes, those it turns off first.
+void Executor::turnFlags(std::uint32_t n, CondId turns) {
+  const std::uint64_t* on = mustTrue(turns);
+  const std::uint64_t* off = mustFalse(turns);
+  // Only the literals that change the flags: the others are no change at all.
+  for (std::uint32_t w = 0; w < words_; ++w) {
+    for (std::uint64_t bits = off[w] & status_[w]; bits != 0; bits &= bits - 1)
+      changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), false, n);
+  }
+  for (std::uint32_t w = 0; w < words_; ++w) {
+    for (std::uint64_t bits = on[w] & ~status_[w]; bits != 0; bits &= bits - 1)
+      changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), true, n);
+  }
+}
+
 void Executor::complete(std::uint32_t n) {
   const ir::Node& ir = irNode(n);
-  if (!emptyCondition_[ir.turns]) {
-    const std::uint64_t* on = mustTrue(ir.turns);
-    const std::uint64_t* off = mustFalse(ir.turns);
-    // Only the literals that change the flags: the others are no change at all.
-    for (std::uint32_t w = 0; w < words_; ++w) {
-      for (std::uint64_t bits = off[w] & status_[w]; bits != 0; bits &= bits - 1)
-        changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), false, n);
-    }
-    for (std::uint32_t w = 0; w < words_; ++w) {
-      for (std::uint64_t bits = on[w] & ~status_[w]; bits != 0; bits &= bits - 1)
-        changeFlag(static_cast<ir::FlagId>(w * 64 + __builtin_ctzll(bits)), true, n);
-    }
-  }
+  if (!emptyCondition_[ir.turns] && turnsChange(ir.turns)) turnFlags(n, ir.turns);
   if (ir::isLeaf(ir.kind) && !emptyCondition_[ir.final] && !holds(ir.final)) {
     finish(n, State::Failed, "final", EventKind::Failure);
   } else {
@@ -878,10 +904,35 @@ void Executor::propagate(std::uint32_t n) {
     std::uint32_t p = parentOf(n);
     if (p == kNone || !running(p) || nodes_[p].busy) return;
     bool stillRunning;
-    if (irNode(p).kind == NodeKind::Action) {
+    const ir::Node& parent = irNode(p);
+    RtNode& node = nodes_[p];
+    if (parent.kind == NodeKind::Action) {
       stillRunning = evaluateAction(p);
+    } else if (parent.kind == NodeKind::And && emptyCondition_[parent.final] && !node.listDone &&
+               node.cursor == n && nodes_[n].state == State::Succeeded) {
+      // The common case of driveAnd, in short: a successor succeeded and the
+      // next one starts. Anything else goes through the drive loop.
+      std::uint32_t next = own(n) ? program_.nodes[n].nextSibling : kNone;
+      if (next == kNone) next = nextSiblingOf(n);
+      if (next == kNone) {
+        node.lastEnded = n;
+        stillRunning = drive(p);
+      } else {
+        node.cursor = next;
+        node.busy = true;
+        bool childRunning = start(next);  // may add nodes: `node` is stale after it
+        nodes_[p].busy = false;
+        if (!running(p)) {
+          stillRunning = false;
+        } else if (childRunning) {
+          return;
+        } else {
+          nodes_[p].lastEnded = next;
+          stillRunning = drive(p);
+        }
+      }
     } else {
-      nodes_[p].lastEnded = n;
+      node.lastEnded = n;
       stillRunning = drive(p);
     }
     if (stillRunning) return;
@@ -1405,7 +1456,7 @@ void Executor::settle(Millis now) {
     world_.finished(now, finishedBuffer_);
     happened |= !finishedBuffer_.empty();
     for (const FinishedOperation& op : finishedBuffer_) {
-      if (op.handle == 0 || op.handle > handleNodes_.size()) continue;
+      if (op.handle == 0 || op.handle > handles_) continue;
       std::uint32_t n = handleNodes_[op.handle - 1];
       if (!running(n) || nodes_[n].handle != op.handle) continue;
       nodes_[n].operationLive = false;
