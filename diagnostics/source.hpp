@@ -2,8 +2,10 @@
 // computed only when a diagnostic is rendered.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <deque>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,9 +32,19 @@ struct LineColumn {
 };
 
 struct SourceFile {
+  SourceFile(std::string path, std::string text) : path(std::move(path)), text(std::move(text)) {}
+
   std::string path;  // as the user named it, or as an import resolved it
   std::string text;
-  std::vector<std::uint32_t> lineStarts;  // byte offset of each line's first byte
+
+ private:
+  friend class SourceManager;
+  // The byte offset of each line's first byte, made when a line or column is
+  // first asked for: a file that checks cleanly never needs it. Callers may
+  // ask from several threads.
+  mutable std::vector<std::uint32_t> lineStarts_;
+  mutable std::atomic<bool> indexed_{false};
+  mutable std::mutex indexing_;
 };
 
 class SourceManager {
@@ -47,6 +59,8 @@ class SourceManager {
   std::string_view text(Span span) const;
 
  private:
+  const std::vector<std::uint32_t>& lineStarts(const SourceFile& file) const;
+
   // A deque: adding a file moves no other, so views of a file's text (the
   // syntax trees' names) stay valid while the manager lives.
   std::deque<SourceFile> files_;

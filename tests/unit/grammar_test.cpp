@@ -3,8 +3,11 @@
 // and every syntax error has its message and its position.
 #include <doctest/doctest.h>
 
+#include <atomic>
 #include <string>
 #include <tao/pegtl/contrib/analyze.hpp>
+#include <thread>
+#include <vector>
 
 #include "grammar/grammar.hpp"
 #include "grammar/parse.hpp"
@@ -797,4 +800,33 @@ TEST_CASE("the syntax tree's arena keeps small and huge blocks apart and intact"
   // Moved, the arena's blocks go with it and are freed once.
   marie::ast::Arena moved = std::move(arena);
   CHECK(largeCopy[12345] == (12345u ^ 0x5a5a));
+}
+
+TEST_CASE("lines and columns, the line index made on first use, from several threads at once") {
+  marie::SourceManager sources;
+  std::string text;
+  for (int line = 1; line <= 2000; ++line) text += "line " + std::to_string(line) + "\r\n";
+  text += "last, without a line break";
+  marie::FileId id = sources.add("lines.plan", text);
+  marie::FileId empty = sources.add("empty.plan", "");
+  std::vector<std::thread> askers;
+  std::atomic<int> wrong{0};
+  for (int t = 0; t < 4; ++t) {
+    askers.emplace_back([&, t] {
+      for (std::uint32_t line = 1 + t; line <= 2000; line += 97) {
+        std::uint32_t offset =
+            static_cast<std::uint32_t>(text.find("line " + std::to_string(line) + "\r"));
+        marie::LineColumn at = sources.lineColumn(id, offset + 2);
+        if (at.line != line || at.column != 3) ++wrong;
+        if (sources.lineText(id, line) != "line " + std::to_string(line)) ++wrong;
+      }
+    });
+  }
+  for (std::thread& asker : askers) asker.join();
+  CHECK(wrong == 0);
+  CHECK(sources.lineText(id, 2001) == "last, without a line break");
+  CHECK(sources.lineText(id, 2002).empty());
+  CHECK(sources.lineColumn(id, static_cast<std::uint32_t>(text.size())).line == 2001);
+  CHECK(sources.lineColumn(empty, 0).line == 1);
+  CHECK(sources.lineText(empty, 1).empty());
 }
