@@ -33,6 +33,15 @@ struct LineColumn {
 
 struct SourceFile {
   SourceFile(std::string path, std::string text) : path(std::move(path)), text(std::move(text)) {}
+  // A copy makes its own line index when it needs one.
+  SourceFile(const SourceFile& other) : path(other.path), text(other.text) {}
+  SourceFile& operator=(const SourceFile& other) {
+    path = other.path;
+    text = other.text;
+    lineStarts_.clear();
+    indexed_.store(false, std::memory_order_relaxed);
+    return *this;
+  }
 
   std::string path;  // as the user named it, or as an import resolved it
   std::string text;

@@ -23,6 +23,14 @@ foreach(library marie_diagnostics marie_ir marie_grammar marie_compiler marie_fo
   endif()
 endforeach()
 
+# The other programs of the build link those libraries too, so they need the
+# sanitizers' run-time libraries.
+foreach(program marie compile_bench runtime_bench hallway_bench lsp_bench)
+  if(TARGET ${program})
+    target_link_options(${program} PRIVATE ${MARIE_FUZZ_SANITIZERS})
+  endif()
+endforeach()
+
 # marie_fuzzer(NAME LIBRARY...): NAME.cpp, linked with libFuzzer and LIBRARY.
 function(marie_fuzzer name)
   add_executable(${name} ${name}.cpp)

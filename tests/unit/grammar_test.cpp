@@ -830,3 +830,15 @@ TEST_CASE("lines and columns, the line index made on first use, from several thr
   CHECK(sources.lineColumn(empty, 0).line == 1);
   CHECK(sources.lineText(empty, 1).empty());
 }
+
+TEST_CASE("a copy of the sources finds the same lines") {
+  marie::SourceManager sources;
+  marie::FileId id = sources.add("a.plan", "one\ntwo\nthree");
+  CHECK(sources.lineColumn(id, 5).line == 2);  // the original's index is made
+  marie::SourceManager copy = sources;
+  CHECK(copy.lineText(id, 3) == "three");
+  CHECK(copy.lineColumn(id, 9).column == 2);
+  copy = marie::SourceManager{};
+  copy = sources;
+  CHECK(copy.lineText(id, 1) == "one");
+}

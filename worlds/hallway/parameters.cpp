@@ -97,8 +97,11 @@ void applyParameters(HallwayParameters& parameters,
                      const std::vector<std::pair<std::string, std::string>>& values) {
   const std::vector<NamedParameter>& list = namedParameters();
   for (const auto& [name, text] : values) {
+    // Compared through a reference of its own: clang before 16 cannot
+    // capture a structured binding, and the fuzz preset builds with clang.
+    const std::string& wanted = name;
     auto found = std::find_if(list.begin(), list.end(),
-                              [&](const NamedParameter& p) { return p.name == name; });
+                              [&](const NamedParameter& p) { return p.name == wanted; });
     if (found == list.end())
       throw WorldError(fmt::format(
           "the hallway has no parameter `{}` (`marie experiment --list-parameters --world "
