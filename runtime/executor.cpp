@@ -458,12 +458,11 @@ std::string_view Executor::nameOf(std::uint32_t n) const {
 // made (docs/runtime.md).
 bool Executor::failsBefore(std::uint32_t a, std::uint32_t b) {
   if (nodes_[a].depth != nodes_[b].depth) return nodes_[a].depth < nodes_[b].depth;
-  auto own = static_cast<std::uint32_t>(program_.nodes.size());
-  if (a >= own || b >= own) return a < b;
+  if (!own(a) || !own(b)) return a < b;
   if (preorder_.empty()) {
     // The compiler numbers the mission tree in preorder; an IR read from a
     // file need not be.
-    preorder_.assign(own, kNone);
+    preorder_.assign(own_, kNone);
     std::uint32_t rank = 0;
     std::vector<std::uint32_t> stack{root_};
     while (!stack.empty()) {
