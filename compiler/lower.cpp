@@ -63,7 +63,7 @@ class Lowering {
   // its hash, and the table grows without hashing a string again.
   ir::StringId intern(std::string_view text) {
     if (2 * (program_.strings.size() + 1) > stringSlots_.size()) growStrings();
-    std::uint64_t hash = stringHash(text);
+    std::uint64_t hash = nameHash(text);
     std::size_t mask = stringSlots_.size() - 1;
     std::size_t i = hash & mask;
     for (; stringSlots_[i] != ir::kNone; i = (i + 1) & mask) {
@@ -75,12 +75,6 @@ class Lowering {
     stringHashes_.push_back(hash);
     stringSlots_[i] = id;
     return id;
-  }
-
-  static std::uint64_t stringHash(std::string_view text) {
-    std::uint64_t h = 14695981039346656037ull;  // FNV-1a
-    for (char c : text) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-    return h ^ (h >> 29);
   }
 
   void growStrings() {

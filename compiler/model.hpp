@@ -33,6 +33,15 @@ struct Symbol {
   Span name;            // where it is declared
 };
 
+// The hash of a name for the open-addressing tables of names (NameTable, the
+// lowering's strings, the language server's index): FNV-1a, then a final mix
+// of the high bits into the low ones that pick the slot.
+inline std::uint64_t nameHash(std::string_view name) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  return h ^ (h >> 29);
+}
+
 // Whether two names are the same text. Names are short: a loop the compiler
 // inlines costs less than a call to memcmp.
 inline bool sameText(std::string_view a, std::string_view b) {
@@ -88,9 +97,7 @@ class NameTable {
   };
 
   static std::uint32_t hash(std::string_view name) {
-    std::uint64_t h = 14695981039346656037ull;  // FNV-1a, then a final mix of the high bits
-    for (char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-    return static_cast<std::uint32_t>(h ^ (h >> 29));
+    return static_cast<std::uint32_t>(nameHash(name));
   }
   void grow() {
     std::vector<Slot> old = std::move(slots_);

@@ -194,17 +194,15 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
   // The values that check without a word, decided here; the rest, with what
   // is reported, by convertOrReport.
   using Kind = ast::Value::Kind;
+  out = ir::Value{};
+  out.kind = type.kind;
   switch (type.kind) {
     case ir::TypeKind::Bool:
       if (value.kind != Kind::Bool) break;
-      out = ir::Value{};
-      out.kind = type.kind;
       out.boolean = value.boolean;
       return true;
     case ir::TypeKind::Int:
       if (value.kind != Kind::Int) break;
-      out = ir::Value{};
-      out.kind = type.kind;
       out.integer = value.integer;
       return true;
     case ir::TypeKind::Length:
@@ -214,8 +212,6 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
       if (value.kind != Kind::Quantity) break;
       const Unit* unit = findUnit(value.text);
       if (unit == nullptr || unit->dimension != type.kind) break;
-      out = ir::Value{};
-      out.kind = type.kind;
       out.number = value.number * unit->toSi;
       return true;
     }
@@ -224,8 +220,6 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
       const EnumSymbol& symbol = model.enums[type.enumId];
       for (std::size_t i = 0; i < symbol.values.size(); ++i) {
         if (!sameText(symbol.values[i], value.text)) continue;
-        out = ir::Value{};
-        out.kind = type.kind;
         out.enumValue = static_cast<std::uint32_t>(i);
         return true;
       }

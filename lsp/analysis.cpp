@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "compiler/check.hpp"
+#include "compiler/model.hpp"
 
 namespace marie::lsp {
 namespace fs = std::filesystem;
@@ -159,19 +160,13 @@ void Analysis::mention(Span span, std::size_t symbol, bool declaration) {
 
 std::size_t Analysis::lookup(std::string_view name) const {
   if (nameSlots_.empty()) return kNoSymbol;
-  std::uint64_t hash = nameHash(name);
+  std::uint64_t hash = compiler::nameHash(name);
   std::size_t mask = nameSlots_.size() - 1;
   for (std::size_t i = hash & mask; nameSlots_[i].symbol != kNoSymbol; i = (i + 1) & mask) {
     if (nameSlots_[i].hash == hash && symbols_[nameSlots_[i].symbol].name == name)
       return nameSlots_[i].symbol;
   }
   return kNoSymbol;
-}
-
-std::uint64_t Analysis::nameHash(std::string_view name) {
-  std::uint64_t h = 14695981039346656037ull;  // FNV-1a, then a mix of the high bits
-  for (char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-  return h ^ (h >> 29);
 }
 
 // Enters a global symbol's name; a redeclaration keeps the first.
@@ -188,7 +183,7 @@ void Analysis::enterName(std::size_t symbol) {
     }
   }
   const std::string& name = symbols_[symbol].name;
-  std::uint64_t hash = nameHash(name);
+  std::uint64_t hash = compiler::nameHash(name);
   std::size_t mask = nameSlots_.size() - 1;
   std::size_t i = hash & mask;
   for (; nameSlots_[i].symbol != kNoSymbol; i = (i + 1) & mask) {

@@ -154,7 +154,6 @@ class Analysis {
     std::uint64_t hash = 0;
     std::size_t symbol = kNoSymbol;
   };
-  static std::uint64_t nameHash(std::string_view name);
   void enterName(std::size_t symbol);
   std::vector<NameSlot> nameSlots_;
   std::size_t nameCount_ = 0;
