@@ -101,6 +101,7 @@ class Executor {
         changed_(words_, 0),
         watchers_(program.flags.size()),
         watchLimit_(program.flags.size(), 64),
+        unfiled_(unfiledLimit_ + 1),
         macroMarks_(program.macros.size(), false) {
     if (conditions_.empty()) conditions_.assign(2 * words_, 0);
     own_ = static_cast<std::uint32_t>(program.nodes.size());
@@ -130,7 +131,7 @@ class Executor {
   const std::uint64_t* mustFalse(CondId c) const { return &conditions_[(2 * c + 1) * words_]; }
   bool holds(CondId c) const { return c == ir::kEmpty || holdsLiterals(c); }
   // holds(), with the check of one word of flags written out at the call.
-  bool holdsInPlace(CondId c) const {
+  [[gnu::always_inline]] bool holdsInPlace(CondId c) const {
     if (words_ != 1) return holds(c);
     const std::uint64_t* t = mustTrue(c);
     return (status_[0] & t[0]) == t[0] && (status_[0] & t[1]) == 0;
@@ -213,19 +214,100 @@ class Executor {
   bool startAction(std::uint32_t n);
   bool evaluateAction(std::uint32_t n);
   void complete(std::uint32_t n);
+  // complete() of a leaf whose operation finished well, its common case (no
+  // final, no flag turned) written out at the call.
+  [[gnu::always_inline]] void completeLeaf(std::uint32_t n) {
+    if (!own(n)) {
+      complete(n);
+      return;
+    }
+    const ir::Node& ir = program_.nodes[n];
+    if (!emptyCondition_[ir.final] || (!emptyCondition_[ir.turns] && turnsChange(ir.turns))) {
+      complete(n);
+      return;
+    }
+    finish(n, State::Succeeded, nullptr, EventKind::Success);
+    checkDuring();
+  }
   void fail(std::uint32_t n, const char* reason);
   void haltChildren(std::uint32_t n);
   void abortOperation(std::uint32_t n);
-  void finish(std::uint32_t n, State state, const char* reason, EventKind kind) {
+  [[gnu::always_inline]] void finish(std::uint32_t n, State state, const char* reason,
+                                     EventKind kind) {
     if (nodes_[n].waiting) dropAnswer(n);
     ++changes_;
     nodes_[n].state = state;
     // A node that ends before any flag changed was never filed: it needs no watching.
-    if (!unfiled_.empty() && unfiled_.back().first == n) unfiled_.pop_back();
+    if (unfiledCount_ != 0 && unfiled_[unfiledCount_ - 1].first == n) --unfiledCount_;
     emit(kind, n, reason);
   }
   void dropAnswer(std::uint32_t n);
-  void propagate(std::uint32_t n);
+  // n ended outside its parent's drive loop: let the ancestors react.
+  [[gnu::always_inline]] void propagate(std::uint32_t n) {
+    if (!startNextInPlace(n)) propagateUp(n);
+  }
+  // The common case of propagate() in short: a program node n, successor of
+  // an `and` without a final that runs it, succeeded, and the next successor
+  // starts. Returns false, having done nothing, in every other case.
+  [[gnu::always_inline]] bool startNextInPlace(std::uint32_t n) {
+    if (!own(n)) return false;
+    const ir::Node& ir = program_.nodes[n];
+    std::uint32_t p = ir.parent;
+    std::uint32_t next = ir.nextSibling;
+    if (p == kNone || next == kNone) return false;
+    RtNode& node = nodes_[p];
+    const ir::Node& parent = program_.nodes[p];
+    if (node.state != State::Running || node.busy || parent.kind != NodeKind::And ||
+        !emptyCondition_[parent.final] || node.listDone || node.cursor != n ||
+        nodes_[n].state != State::Succeeded)
+      return false;
+    node.cursor = next;
+    if (startLeafInPlace(next, p)) return true;
+    node.busy = true;
+    bool childRunning = start(next);  // may add nodes: `node` is stale after it
+    nodes_[p].busy = false;
+    if (!running(p)) {
+      propagateUp(p);
+    } else if (!childRunning) {
+      nodes_[p].lastEnded = next;
+      if (!drive(p)) propagateUp(p);
+    }
+    return true;
+  }
+  // start() of n, a program leaf whose parent p runs with an empty during,
+  // when it starts and keeps running: its common case written out. Returns
+  // false, having done nothing, in every other case.
+  [[gnu::always_inline]] bool startLeafInPlace(std::uint32_t n, std::uint32_t p) {
+    const ir::Node& ir = program_.nodes[n];
+    const RtNode& parent = nodes_[p];
+    if (!ir::isLeaf(ir.kind) || parent.effectiveDuring != ir::kEmpty ||
+        !emptyCondition_[ir.final] || !holdsInPlace(ir.initial) || !holdsInPlace(ir.during))
+      return false;
+    // What start() does for such a leaf: with no inherited during, its
+    // effective conditions are its own.
+    RtNode& node = nodes_[n];
+    node.depth = static_cast<std::uint16_t>(parent.depth + 1);
+    node.effectiveDuring = ir.during;
+    node.effectiveInitial = ir.initial;
+    node.state = State::Running;
+    ++node.serial;
+    ++changes_;
+    emit(EventKind::Start, n);
+    if (!emptyCondition_[ir.during]) watch(n);
+    startOperation(n, node, ir);
+    return true;
+  }
+  // A leaf that started asks the world to start its operation.
+  [[gnu::always_inline]] void startOperation(std::uint32_t n, RtNode& node, const ir::Node& ir) {
+    node.handle = ++handles_;
+    if (handles_ > handleNodes_.size())
+      handleNodes_.resize(std::max<std::size_t>(1024, 2 * handles_));
+    handleNodes_[handles_ - 1] = n;
+    if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
+    node.operationLive = true;
+    world_.start(OperationStart{node.handle, sourceOf(n), &program_.calls[ir.call], now_});
+  }
+  void propagateUp(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
   // The planner bounds of n and its ancestors (docs/reference.md, "Planner bounds").
   bool replanOffAt(std::uint32_t n) const;
@@ -278,9 +360,9 @@ class Executor {
   void checkChangedDuring();
   // A node whose own during must be watched from its start on: filed under
   // its flags only when a flag changes, by which time most are done.
-  void watch(std::uint32_t n) {
-    unfiled_.emplace_back(n, nodes_[n].serial);
-    if (unfiled_.size() > unfiledLimit_) dropUnfiled();
+  [[gnu::always_inline]] void watch(std::uint32_t n) {
+    unfiled_[unfiledCount_++] = {n, nodes_[n].serial};
+    if (unfiledCount_ > unfiledLimit_) dropUnfiled();
   }
   void dropUnfiled();
   void fileWatchers();
@@ -330,8 +412,10 @@ class Executor {
   // serial of the start that registered them; stale entries are dropped lazily.
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> watchers_;
   std::vector<std::size_t> watchLimit_;
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> unfiled_;  // see watch()
+  // See watch(): the first unfiledCount_ entries, with room for one past the limit.
   std::size_t unfiledLimit_ = 4096;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> unfiled_;
+  std::size_t unfiledCount_ = 0;
   std::vector<std::uint64_t> checking_;  // scratch of checkDuring
   std::vector<std::uint32_t> failing_;   // scratch of checkDuring
 
@@ -527,7 +611,8 @@ void Executor::changeFlag(ir::FlagId flag, bool value, std::uint32_t byNode) {
 // Files the nodes watched since the last change under the flags of their own
 // during; those that stopped meanwhile need no watching any more.
 void Executor::fileWatchers() {
-  for (const auto& [n, serial] : unfiled_) {
+  for (std::size_t i = 0; i < unfiledCount_; ++i) {
+    auto [n, serial] = unfiled_[i];
     if (!running(n) || nodes_[n].serial != serial) continue;
     CondId during = irNode(n).during;
     const std::uint64_t* t = mustTrue(during);
@@ -541,15 +626,17 @@ void Executor::fileWatchers() {
       }
     }
   }
-  unfiled_.clear();
+  unfiledCount_ = 0;
 }
 
 // A long stretch without any change: forgets the nodes that stopped.
 void Executor::dropUnfiled() {
-  std::erase_if(unfiled_, [&](const auto& e) {
-    return !running(e.first) || nodes_[e.first].serial != e.second;
-  });
-  unfiledLimit_ = std::max<std::size_t>(4096, 2 * unfiled_.size());
+  auto end = std::remove_if(
+      unfiled_.begin(), unfiled_.begin() + static_cast<std::ptrdiff_t>(unfiledCount_),
+      [&](const auto& e) { return !running(e.first) || nodes_[e.first].serial != e.second; });
+  unfiledCount_ = static_cast<std::size_t>(end - unfiled_.begin());
+  unfiledLimit_ = std::max<std::size_t>(4096, 2 * unfiledCount_);
+  unfiled_.resize(unfiledLimit_ + 1);
 }
 
 // Drops the entries of nodes that stopped since; amortised O(1) per entry.
@@ -575,7 +662,7 @@ void Executor::checkChangedDuring() {
     // round's changes out first, and loop while there are new ones.
     checking_.assign(changed_.begin(), changed_.end());
     std::fill(changed_.begin(), changed_.end(), 0);
-    if (!unfiled_.empty()) fileWatchers();
+    if (unfiledCount_ != 0) fileWatchers();
     // A nested check (a failure makes a parent react) finds the scratch taken and makes its own.
     std::vector<std::uint32_t> failing = std::move(failing_);
     failing.clear();
@@ -645,16 +732,9 @@ bool Executor::start(std::uint32_t n) {
   }
   switch (ir.kind) {
     case NodeKind::Simple:
-    case NodeKind::Elementary: {
-      node.handle = ++handles_;
-      if (handles_ > handleNodes_.size())
-        handleNodes_.resize(std::max<std::size_t>(1024, 2 * handles_));
-      handleNodes_[handles_ - 1] = n;
-      if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
-      node.operationLive = true;
-      world_.start(OperationStart{node.handle, sourceOf(n), &program_.calls[ir.call], now_});
+    case NodeKind::Elementary:
+      startOperation(n, node, ir);
       return true;
-    }
     case NodeKind::And:
     case NodeKind::Or:
       return drive(n);
@@ -898,7 +978,7 @@ void Executor::dropAnswer(std::uint32_t n) {
 // n ended outside its parent's drive loop: let the ancestors react, upwards
 // while they end too. A busy ancestor sees the change itself when the call
 // that is under way returns.
-void Executor::propagate(std::uint32_t n) {
+void Executor::propagateUp(std::uint32_t n) {
   for (;;) {
     std::uint32_t p = parentOf(n);
     if (p == kNone || !running(p) || nodes_[p].busy) return;
@@ -1460,7 +1540,7 @@ void Executor::settle(Millis now) {
       if (!running(n) || nodes_[n].handle != op.handle) continue;
       nodes_[n].operationLive = false;
       if (op.ok) {
-        complete(n);
+        completeLeaf(n);
       } else {
         fail(n, "operation");
       }
