@@ -281,7 +281,8 @@ class Executor {
     const ir::Node& ir = program_.nodes[n];
     const RtNode& parent = nodes_[p];
     if (!ir::isLeaf(ir.kind) || parent.effectiveDuring != ir::kEmpty ||
-        !emptyCondition_[ir.final] || !holdsInPlace(ir.initial) || !holdsInPlace(ir.during))
+        !emptyCondition_[ir.final] || (ir.initial != ir::kEmpty && !holdsInPlace(ir.initial)) ||
+        !holdsInPlace(ir.during))
       return false;
     // What start() does for such a leaf: with no inherited during, its
     // effective conditions are its own.
@@ -294,18 +295,20 @@ class Executor {
     ++changes_;
     emit(EventKind::Start, n);
     if (!emptyCondition_[ir.during]) watch(n);
-    startOperation(n, node, ir);
+    startOperation(n, n, node, ir);
     return true;
   }
   // A leaf that started asks the world to start its operation.
-  [[gnu::always_inline]] void startOperation(std::uint32_t n, RtNode& node, const ir::Node& ir) {
+  // `source` is the IR node of n (n itself for a program node).
+  [[gnu::always_inline]] void startOperation(std::uint32_t n, std::uint32_t source, RtNode& node,
+                                             const ir::Node& ir) {
     node.handle = ++handles_;
     if (handles_ > handleNodes_.size())
       handleNodes_.resize(std::max<std::size_t>(1024, 2 * handles_));
     handleNodes_[handles_ - 1] = n;
     if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
     node.operationLive = true;
-    world_.start(OperationStart{node.handle, sourceOf(n), &program_.calls[ir.call], now_});
+    world_.start(OperationStart{node.handle, source, &program_.calls[ir.call], now_});
   }
   void propagateUp(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
@@ -733,7 +736,7 @@ bool Executor::start(std::uint32_t n) {
   switch (ir.kind) {
     case NodeKind::Simple:
     case NodeKind::Elementary:
-      startOperation(n, node, ir);
+      startOperation(n, sourceOf(n), node, ir);
       return true;
     case NodeKind::And:
     case NodeKind::Or:
