@@ -90,6 +90,8 @@ class Executor {
   Executor(const ir::Program& program, World& world, Planner& planner, const RunOptions& options,
            TraceSink* trace)
       : program_(program),
+        irNodes_(program.nodes.data()),
+        calls_(program.calls.data()),
         world_(world),
         planner_(planner),
         options_(options),
@@ -163,17 +165,17 @@ class Executor {
   bool own(std::uint32_t n) const { return n < own_; }
   const InstanceLinks& links(std::uint32_t n) const { return instances_[n - own_]; }
   std::uint32_t sourceOf(std::uint32_t n) const { return own(n) ? n : links(n).source; }
-  const ir::Node& irNode(std::uint32_t n) const { return program_.nodes[sourceOf(n)]; }
+  const ir::Node& irNode(std::uint32_t n) const { return irNodes_[sourceOf(n)]; }
   std::uint32_t parentOf(std::uint32_t n) const {
-    return own(n) ? program_.nodes[n].parent : links(n).parent;
+    return own(n) ? irNodes_[n].parent : links(n).parent;
   }
   std::uint32_t firstChildOf(std::uint32_t n) const {
-    if (own(n) && program_.nodes[n].firstChild != kNone) return program_.nodes[n].firstChild;
+    if (own(n) && irNodes_[n].firstChild != kNone) return irNodes_[n].firstChild;
     return nodes_[n].firstChild;
   }
   std::uint32_t nextSiblingOf(std::uint32_t n) const {
     if (!own(n)) return links(n).nextSibling;
-    const ir::Node& ir = program_.nodes[n];
+    const ir::Node& ir = irNodes_[n];
     if (ir.nextSibling != kNone) return ir.nextSibling;
     return ir.parent == kNone ? kNone : nodes_[ir.parent].firstChild;  // its instances
   }
@@ -221,7 +223,7 @@ class Executor {
       complete(n);
       return;
     }
-    const ir::Node& ir = program_.nodes[n];
+    const ir::Node& ir = irNodes_[n];
     if (!emptyCondition_[ir.final] || (!emptyCondition_[ir.turns] && turnsChange(ir.turns))) {
       complete(n);
       return;
@@ -251,12 +253,12 @@ class Executor {
   // starts. Returns false, having done nothing, in every other case.
   [[gnu::always_inline]] bool startNextInPlace(std::uint32_t n) {
     if (!own(n)) return false;
-    const ir::Node& ir = program_.nodes[n];
+    const ir::Node& ir = irNodes_[n];
     std::uint32_t p = ir.parent;
     std::uint32_t next = ir.nextSibling;
     if (p == kNone || next == kNone) return false;
     RtNode& node = nodes_[p];
-    const ir::Node& parent = program_.nodes[p];
+    const ir::Node& parent = irNodes_[p];
     if (node.state != State::Running || node.busy || parent.kind != NodeKind::And ||
         !emptyCondition_[parent.final] || node.listDone || node.cursor != n ||
         nodes_[n].state != State::Succeeded)
@@ -278,7 +280,7 @@ class Executor {
   // when it starts and keeps running: its common case written out. Returns
   // false, having done nothing, in every other case.
   [[gnu::always_inline]] bool startLeafInPlace(std::uint32_t n, std::uint32_t p) {
-    const ir::Node& ir = program_.nodes[n];
+    const ir::Node& ir = irNodes_[n];
     const RtNode& parent = nodes_[p];
     if (!ir::isLeaf(ir.kind) || parent.effectiveDuring != ir::kEmpty ||
         !emptyCondition_[ir.final] || (ir.initial != ir::kEmpty && !holdsInPlace(ir.initial)) ||
@@ -308,7 +310,7 @@ class Executor {
     handleNodes_[handles_ - 1] = n;
     if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
     node.operationLive = true;
-    world_.start(OperationStart{node.handle, source, &program_.calls[ir.call], now_});
+    world_.start(OperationStart{node.handle, source, &calls_[ir.call], now_});
   }
   void propagateUp(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
@@ -385,6 +387,8 @@ class Executor {
   }
 
   const ir::Program& program_;
+  const ir::Node* irNodes_;  // program_.nodes.data(): one load fewer on the hot paths
+  const ir::Call* calls_;    // program_.calls.data()
   World& world_;
   Planner& planner_;
   RunOptions options_;
@@ -499,16 +503,16 @@ std::uint32_t Executor::copySubtree(std::uint32_t source, std::uint32_t parent,
   // Iterative pre-order copy: program trees may be deep and wide.
   std::uint32_t top = addNode(source, parent, name);
   std::vector<std::pair<std::uint32_t, std::uint32_t>> stack;  // (IR child, runtime parent)
-  stack.emplace_back(program_.nodes[source].firstChild, top);
+  stack.emplace_back(irNodes_[source].firstChild, top);
   while (!stack.empty()) {
     auto [child, into] = stack.back();
     if (child == kNone) {
       stack.pop_back();
       continue;
     }
-    stack.back().first = program_.nodes[child].nextSibling;
-    std::uint32_t copy = addNode(child, into, program_.nodes[child].name);
-    stack.emplace_back(program_.nodes[child].firstChild, copy);
+    stack.back().first = irNodes_[child].nextSibling;
+    std::uint32_t copy = addNode(child, into, irNodes_[child].name);
+    stack.emplace_back(irNodes_[child].firstChild, copy);
   }
   return top;
 }
@@ -535,7 +539,7 @@ std::uint32_t Executor::instantiate(ir::MacroId macro, std::uint32_t parent) {
 }
 
 std::string_view Executor::nameOf(std::uint32_t n) const {
-  std::uint32_t name = own(n) ? program_.nodes[n].name : links(n).name;
+  std::uint32_t name = own(n) ? irNodes_[n].name : links(n).name;
   if (name < program_.strings.size()) return program_.str(name);
   return extraNames_[name - program_.strings.size()];
 }
@@ -557,8 +561,7 @@ bool Executor::failsBefore(std::uint32_t a, std::uint32_t b) {
       stack.pop_back();
       preorder_[n] = rank++;
       std::size_t mark = stack.size();
-      for (std::uint32_t c = program_.nodes[n].firstChild; c != kNone;
-           c = program_.nodes[c].nextSibling)
+      for (std::uint32_t c = irNodes_[n].firstChild; c != kNone; c = irNodes_[c].nextSibling)
         stack.push_back(c);
       std::reverse(stack.begin() + static_cast<std::ptrdiff_t>(mark), stack.end());
     }
@@ -994,7 +997,7 @@ void Executor::propagateUp(std::uint32_t n) {
                node.cursor == n && nodes_[n].state == State::Succeeded) {
       // The common case of driveAnd, in short: a successor succeeded and the
       // next one starts. Anything else goes through the drive loop.
-      std::uint32_t next = own(n) ? program_.nodes[n].nextSibling : kNone;
+      std::uint32_t next = own(n) ? irNodes_[n].nextSibling : kNone;
       if (next == kNone) next = nextSiblingOf(n);
       if (next == kNone) {
         node.lastEnded = n;
