@@ -106,8 +106,9 @@ class BoundsChecker {
   // random picks for it.
   void checkAchieves(ir::NodeId n, const ast::Clause& clause) {
     const CheckedNode& node = model_.nodes[n];
-    if (node.final.empty()) return;
-    for (const Literal* l = model_.begin(node.final); l != model_.end(node.final); ++l) {
+    LiteralRange final = model_.final(node);
+    if (final.empty()) return;
+    for (const Literal* l = model_.begin(final); l != model_.end(final); ++l) {
       if (l->flag == ir::kNone) return;  // already an error
     }
     if (isUnresolved(n)) return;  // the error says what to fix first
@@ -125,14 +126,15 @@ class BoundsChecker {
     }
     for (ir::MacroId m : allowed) {
       const CheckedNode& root = model_.nodes[model_.trees[m + firstMacroTree_].root];
-      for (const Literal* g = model_.begin(node.final); g != model_.end(node.final); ++g) {
-        for (const Literal* f = model_.begin(root.final); f != model_.end(root.final); ++f) {
+      LiteralRange achieves = model_.final(root);
+      for (const Literal* g = model_.begin(final); g != model_.end(final); ++g) {
+        for (const Literal* f = model_.begin(achieves); f != model_.end(achieves); ++f) {
           if (f->flag == g->flag && f->negated == g->negated) return;
         }
       }
     }
     std::string goals;
-    for (const Literal* l = model_.begin(node.final); l != model_.end(node.final); ++l) {
+    for (const Literal* l = model_.begin(final); l != model_.end(final); ++l) {
       if (!goals.empty()) goals += ", ";
       goals += literalText(model_, *l);
     }

@@ -33,12 +33,12 @@ bool mayReportTurnList(const Model& model, LiteralRange list) {
 }
 
 // Reported once per flag, at its occurrence in whichever list comes later.
-void checkBothLists(const Model& model, const CheckedNode& node, Diagnostics& diags) {
-  if (node.turnOn.empty() || node.turnOff.empty()) return;
-  bool onFirst =
-      model.literals[node.turnOn.begin].span.begin < model.literals[node.turnOff.begin].span.begin;
-  LiteralRange earlier = onFirst ? node.turnOn : node.turnOff;
-  LiteralRange later = onFirst ? node.turnOff : node.turnOn;
+void checkBothLists(const Model& model, LiteralRange turnOn, LiteralRange turnOff,
+                    Diagnostics& diags) {
+  if (turnOn.empty() || turnOff.empty()) return;
+  bool onFirst = model.literals[turnOn.begin].span.begin < model.literals[turnOff.begin].span.begin;
+  LiteralRange earlier = onFirst ? turnOn : turnOff;
+  LiteralRange later = onFirst ? turnOff : turnOn;
   for (std::uint32_t i = later.begin; i < later.end; ++i) {
     const Literal& entry = model.literals[i];
     if (entry.flag == ir::kNone) continue;
@@ -77,14 +77,15 @@ void checkSelfContradiction(const Model& model, LiteralRange condition, Diagnost
 // mission or macro tree: the nearest such ancestor is named.
 void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnostics& diags) {
   if (node.enclosingDuring == ir::kNone) return;
-  for (std::uint32_t i = node.initial.begin; i < node.initial.end; ++i) {
+  LiteralRange initial = model.initial(node);
+  for (std::uint32_t i = initial.begin; i < initial.end; ++i) {
     const Literal& literal = model.literals[i];
     if (literal.flag == ir::kNone) continue;
     const Literal* clash = nullptr;
     for (ir::NodeId a = node.enclosingDuring; a != ir::kNone && !clash;
          a = model.nodes[a].enclosingDuring) {
-      for (const Literal* d = model.begin(model.nodes[a].during);
-           d != model.end(model.nodes[a].during); ++d) {
+      LiteralRange during = model.during(model.nodes[a]);
+      for (const Literal* d = model.begin(during); d != model.end(during); ++d) {
         if (d->flag == literal.flag && d->negated != literal.negated) {
           clash = d;
           break;
@@ -105,13 +106,16 @@ void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnosti
 void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags) {
   // Most nodes have short lists or none: each check is called only when its
   // list can hold what it looks for.
-  if (mayReportTurnList(model, node.turnOn)) checkTurnList(model, node.turnOn, "turn_on", diags);
-  if (mayReportTurnList(model, node.turnOff)) checkTurnList(model, node.turnOff, "turn_off", diags);
-  if (!node.turnOn.empty() && !node.turnOff.empty()) checkBothLists(model, node, diags);
-  if (node.initial.size() > 1) checkSelfContradiction(model, node.initial, diags);
-  if (node.during.size() > 1) checkSelfContradiction(model, node.during, diags);
-  if (node.final.size() > 1) checkSelfContradiction(model, node.final, diags);
-  if (!node.initial.empty() && node.enclosingDuring != ir::kNone)
+  LiteralRange turnOn = model.turnOn(node), turnOff = model.turnOff(node);
+  if (mayReportTurnList(model, turnOn)) checkTurnList(model, turnOn, "turn_on", diags);
+  if (mayReportTurnList(model, turnOff)) checkTurnList(model, turnOff, "turn_off", diags);
+  if (!turnOn.empty() && !turnOff.empty()) checkBothLists(model, turnOn, turnOff, diags);
+  LiteralRange initial = model.initial(node), during = model.during(node);
+  if (initial.size() > 1) checkSelfContradiction(model, initial, diags);
+  if (during.size() > 1) checkSelfContradiction(model, during, diags);
+  LiteralRange final = model.final(node);
+  if (final.size() > 1) checkSelfContradiction(model, final, diags);
+  if (!initial.empty() && node.enclosingDuring != ir::kNone)
     checkInheritedDuring(model, node, diags);
 }
 

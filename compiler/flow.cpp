@@ -4,9 +4,6 @@
 // successor after an earlier one with a strictly weaker `initial` is shadowed
 // when the `or` tries only once.
 #include <algorithm>
-#include <cstdlib>
-#include <memory>
-#include <new>
 
 #include <fmt/format.h>
 
@@ -23,8 +20,8 @@ class FlowAnalysis {
       : model_(model), diags_(diags), words_((model.flags.size() + 63) / 64 + 1) {}
 
   void run() {
-    computeChanges();
-    frames_.assign((model_.maxDepth + 2) * 2 * words_, 0);
+    computeMacroWrites();
+    frames_.assign((model_.maxDepth + 2) * 3 * words_, 0);
     for (const TreeSymbol& tree : model_.trees) {
       Word* state = frame(0);
       std::fill(state, state + 2 * words_, 0);
@@ -39,9 +36,10 @@ class FlowAnalysis {
   }
 
  private:
-  // A frame holds the known bits, then the values of the known flags.
-  Word* frame(std::size_t depth) { return frames_.data() + depth * 2 * words_; }
-  const Word* changes(ir::NodeId n) const { return changes_.get() + n * words_; }
+  // A frame holds the known bits, then the values of the known flags, then
+  // the flags that the subtree analysed at its depth may write.
+  Word* frame(std::size_t depth) { return frames_.data() + depth * 3 * words_; }
+  Word* written(std::size_t depth) { return frame(depth) + 2 * words_; }
 
   void set(Word* state, ir::FlagId f, bool value) {
     if (model_.flags[f].sensor) return;  // only the world writes a sensor flag: never known
@@ -59,113 +57,136 @@ class FlowAnalysis {
     }
   }
 
-  // The flags that a node's subtree may write: its turn lists, and when the
-  // planner may be called inside it, whatever any macro writes.
-  void computeChanges() {
-    // calloc: a large block comes zeroed from the system, so that the rows
-    // never written (those of leaves, below) are never made resident.
-    changes_.reset(static_cast<Word*>(
-        std::calloc(std::max<std::size_t>(1, model_.nodes.size() * words_), sizeof(Word))));
-    if (!changes_) throw std::bad_alloc();
-    std::vector<Word> macroWrites(words_, 0);
-    std::vector<std::uint8_t> mayReplan(model_.nodes.size(), 0);
-    auto add = [&](Word* bits, LiteralRange list) {
-      for (const Literal* l = model_.begin(list); l != model_.end(list); ++l) {
-        if (l->flag != ir::kNone) bits[l->flag / 64] |= Word{1} << (l->flag % 64);
-      }
-    };
-    // Each tree's nodes follow its root, up to the next tree's root.
+  void add(Word* bits, LiteralRange list) const {
+    for (const Literal* l = model_.begin(list); l != model_.end(list); ++l) {
+      if (l->flag != ir::kNone) bits[l->flag / 64] |= Word{1} << (l->flag % 64);
+    }
+  }
+  void addTurns(Word* bits, const CheckedNode& node) const {
+    add(bits, model_.turnOn(node));
+    add(bits, model_.turnOff(node));
+  }
+  // Whether the planner may be called at this node: a composite other than
+  // an `action` with a `final`.
+  bool plans(const CheckedNode& node) const {
+    return !ir::isLeaf(node.kind) && node.kind != ir::NodeKind::Action &&
+           !model_.final(node).empty();
+  }
+
+  // What any macro writes: a subtree in which the planner may be called may
+  // write it too. Each tree's nodes follow its root, up to the next tree's root.
+  void computeMacroWrites() {
+    macroWrites_.assign(words_, 0);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       if (!model_.isMacroTree(t)) continue;
       ir::NodeId end = t + 1 < model_.trees.size() ? model_.trees[t + 1].root
                                                    : static_cast<ir::NodeId>(model_.nodes.size());
-      for (ir::NodeId n = model_.trees[t].root; n < end; ++n) {
-        add(macroWrites.data(), model_.nodes[n].turnOn);
-        add(macroWrites.data(), model_.nodes[n].turnOff);
-      }
-    }
-    for (ir::NodeId n = static_cast<ir::NodeId>(model_.nodes.size()); n-- > 0;) {
-      const CheckedNode& node = model_.nodes[n];
-      if (ir::isLeaf(node.kind)) {
-        // A leaf's changes are its turn lists (forgetChild reads them there):
-        // they go straight into its parent's row, and a leaf never plans.
-        Word* up = changes_.get() + node.parent * words_;
-        add(up, node.turnOn);
-        add(up, node.turnOff);
-        continue;
-      }
-      Word* bits = changes_.get() + n * words_;
-      add(bits, node.turnOn);
-      add(bits, node.turnOff);
-      bool plans =
-          !node.final.empty() && !ir::isLeaf(node.kind) && node.kind != ir::NodeKind::Action;
-      mayReplan[n] |= plans ? 1 : 0;
-      if (mayReplan[n]) {
-        for (std::size_t w = 0; w < words_; ++w) bits[w] |= macroWrites[w];
-      }
-      if (node.parent != ir::kNone) {
-        Word* up = changes_.get() + node.parent * words_;
-        for (std::size_t w = 0; w < words_; ++w) up[w] |= bits[w];
-        mayReplan[node.parent] |= mayReplan[n];
-      }
+      for (ir::NodeId n = model_.trees[t].root; n < end; ++n)
+        addTurns(macroWrites_.data(), model_.nodes[n]);
     }
   }
 
-  // `state` (frame `depth`) is what is known when node `n` starts.
+  // The flags that node n's subtree may write go into `bits`: the turn lists
+  // in it, and whatever any macro writes when the planner may be called in
+  // it (the caller adds that when this returns true).
+  bool addSubtreeWrites(ir::NodeId n, Word* bits) const {
+    const CheckedNode& node = model_.nodes[n];
+    addTurns(bits, node);
+    bool mayPlan = plans(node);
+    for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling)
+      mayPlan |= addSubtreeWrites(c, bits);
+    return mayPlan;
+  }
+
+  // `state` (frame `depth`) is what is known when node `n` starts. What its
+  // subtree may write is left in written(depth), for its parent.
   void analyze(ir::NodeId n, std::size_t depth) {
     const CheckedNode& node = model_.nodes[n];
     Word* state = frame(depth);
-    assume(state, node.initial);  // it started, so its initial held
-    assume(state, node.during);   // and its during holds while it runs
+    assume(state, model_.initial(node));  // it started, so its initial held
+    assume(state, model_.during(node));   // and its during holds while it runs
+    Word* bits = written(depth);
+    std::fill(bits, bits + words_, 0);
+    addTurns(bits, node);
+    bool mayPlan = plans(node);
     if (node.kind == ir::NodeKind::And)
-      analyzeAnd(node, depth);
+      mayPlan |= analyzeAnd(n, depth);
     else if (node.kind == ir::NodeKind::Or)
-      analyzeOr(node, depth);
+      mayPlan |= analyzeOr(n, depth);
+    if (mayPlan) {
+      for (std::size_t w = 0; w < words_; ++w) bits[w] |= macroWrites_[w];
+    }
+    mayPlan_ = mayPlan;
   }
 
-  void analyzeAnd(const CheckedNode& node, std::size_t depth) {
+  // Returns whether the planner may be called in a successor's subtree.
+  bool analyzeAnd(ir::NodeId n, std::size_t depth) {
     Word* state = frame(depth);
-    for (ir::NodeId c = node.firstChild; c != ir::kNone; c = model_.nodes[c].nextSibling) {
+    bool mayPlan = false;
+    for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling) {
       const CheckedNode& child = model_.nodes[c];
       checkCanStart(child, state);
-      enter(c, depth);
-      forgetChild(state, child);
+      mayPlan |= enter(c, depth);
+      forgetChild(state, child, depth);
       // After a successor that succeeded its `final` holds; its turn lists
       // were applied unless it could have been skipped.
-      assume(state, child.final);
-      if (child.final.empty()) {
-        assume(state, child.turnOff);
-        assume(state, child.turnOn);
+      LiteralRange final = model_.final(child);
+      assume(state, final);
+      if (final.empty()) {
+        assume(state, model_.turnOff(child));
+        assume(state, model_.turnOn(child));
       }
     }
+    return mayPlan;
   }
 
-  void analyzeOr(const CheckedNode& node, std::size_t depth) {
+  bool analyzeOr(ir::NodeId n, std::size_t depth) {
     Word* state = frame(depth);
-    for (ir::NodeId c = node.firstChild; c != ir::kNone; c = model_.nodes[c].nextSibling) {
-      enter(c, depth);
-      forgetChild(state,
-                  model_.nodes[c]);  // a later successor runs after this one ran, whatever it did
+    bool mayPlan = false;
+    for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling) {
+      mayPlan |= enter(c, depth);
+      // A later successor runs after this one ran, whatever it did.
+      forgetChild(state, model_.nodes[c], depth);
     }
-    checkShadowing(node);
+    checkShadowing(n);
+    return mayPlan;
   }
 
-  // Runs the analysis of a composite successor from a copy of the state.
-  void enter(ir::NodeId c, std::size_t depth) {
-    if (ir::isLeaf(model_.nodes[c].kind) || model_.nodes[c].kind == ir::NodeKind::Action) return;
+  // Runs the analysis of a composite successor from a copy of the state, and
+  // leaves what it may write in written(depth + 1); an `action`'s is only
+  // collected. Returns whether the planner may be called in it.
+  bool enter(ir::NodeId c, std::size_t depth) {
+    const CheckedNode& child = model_.nodes[c];
+    if (ir::isLeaf(child.kind)) return false;
+    if (child.kind == ir::NodeKind::Action) {
+      Word* bits = written(depth + 1);
+      std::fill(bits, bits + words_, 0);
+      bool mayPlan = addSubtreeWrites(c, bits);
+      if (mayPlan) {
+        for (std::size_t w = 0; w < words_; ++w) bits[w] |= macroWrites_[w];
+      }
+      return mayPlan;
+    }
     std::copy(frame(depth), frame(depth) + 2 * words_, frame(depth + 1));
     analyze(c, depth + 1);
+    return mayPlan_;
   }
 
-  // What a successor may have written is no longer known after it ran.
-  void forgetChild(Word* state, const CheckedNode& child) {
+  // What a successor may have written is no longer known after it ran; the
+  // parent at `depth` may write it too.
+  void forgetChild(Word* state, const CheckedNode& child, std::size_t depth) {
+    Word* parentBits = written(depth);
     if (!ir::isLeaf(child.kind)) {
-      const Word* bits = changes(static_cast<ir::NodeId>(&child - model_.nodes.data()));
-      for (std::size_t w = 0; w < words_; ++w) state[w] &= ~bits[w];
+      const Word* bits = written(depth + 1);
+      for (std::size_t w = 0; w < words_; ++w) {
+        state[w] &= ~bits[w];
+        parentBits[w] |= bits[w];
+      }
       return;
     }
-    forgetFlags(state, child.turnOn);
-    forgetFlags(state, child.turnOff);
+    forgetFlags(state, model_.turnOn(child));
+    forgetFlags(state, model_.turnOff(child));
+    addTurns(parentBits, child);
   }
 
   void forgetFlags(Word* state, LiteralRange list) {
@@ -175,7 +196,8 @@ class FlowAnalysis {
   }
 
   void checkCanStart(const CheckedNode& child, const Word* state) {
-    for (const Literal* l = model_.begin(child.initial); l != model_.end(child.initial); ++l) {
+    LiteralRange initial = model_.initial(child);
+    for (const Literal* l = model_.begin(initial); l != model_.end(initial); ++l) {
       if (l->flag == ir::kNone) continue;
       Word bit = Word{1} << (l->flag % 64);
       if (!(state[l->flag / 64] & bit)) continue;
@@ -202,11 +224,11 @@ class FlowAnalysis {
   // later one could start. Equal initials are a retry, not shadowing. Only an
   // `or` that tries once (`max_retries: 1`) never runs the later one: any
   // other chooses again among the untried successors when the earlier fails.
-  void checkShadowing(const CheckedNode& node) {
-    if (node.maxRetries != 1) return;
+  void checkShadowing(ir::NodeId n) {
+    if (model_.limitsOf(model_.nodes[n]).maxRetries != 1) return;
     std::vector<std::pair<ir::NodeId, std::vector<std::uint32_t>>> earlier;
-    for (ir::NodeId c = node.firstChild; c != ir::kNone; c = model_.nodes[c].nextSibling) {
-      std::vector<std::uint32_t> set = literalSet(model_.nodes[c].initial);
+    for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling) {
+      std::vector<std::uint32_t> set = literalSet(model_.initial(model_.nodes[c]));
       for (const auto& [before, beforeSet] : earlier) {
         if (beforeSet.size() < set.size() &&
             std::includes(set.begin(), set.end(), beforeSet.begin(), beforeSet.end())) {
@@ -226,11 +248,9 @@ class FlowAnalysis {
   const Model& model_;
   Diagnostics& diags_;
   std::size_t words_;
-  struct Free {
-    void operator()(Word* p) const { std::free(p); }
-  };
-  std::unique_ptr<Word, Free> changes_;  // per composite node, words_ each
-  std::vector<Word> frames_;             // the state at each depth of the walk
+  std::vector<Word> macroWrites_;
+  std::vector<Word> frames_;  // the state at each depth of the walk
+  bool mayPlan_ = false;      // set by analyze: whether the planner may be called in its subtree
 };
 
 }  // namespace

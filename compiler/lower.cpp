@@ -115,25 +115,26 @@ class Lowering {
       to.kind = from.kind;
       to.concurrencyAny = from.concurrencyAny;
       to.parent = from.parent;
-      to.firstChild = from.firstChild;
+      to.firstChild = model_.firstChild(n);
       to.nextSibling = from.nextSibling;
-      to.initial = condition(from.initial);
-      to.during = condition(from.during);
-      to.final = condition(from.final);
+      to.initial = condition(model_.initial(from));
+      to.during = condition(model_.during(from));
+      to.final = condition(model_.final(from));
       to.turns = turns(from);
-      to.maxRetries = from.maxRetries;
-      to.maxReplans = from.maxReplans;
-      to.timeoutMs = from.timeoutMs;
+      NodeLimits limits = model_.limitsOf(from);
+      to.maxRetries = limits.maxRetries;
+      to.maxReplans = limits.maxReplans;
+      to.timeoutMs = limits.timeoutMs;
       if (from.operation != ir::kNone) to.call = lowerCall(from);
       if (from.ast != nullptr) {
         to.name = names_[n];
         program_.nodeSpans.push_back(from.ast->keyword);
       } else {
-        const ast::Tree& tree = *model_.trees[from.tree].ast;
+        const ast::Tree& tree = *model_.trees[model_.treeOf(n)].ast;
         to.name = intern(tree.name.text);
         program_.nodeSpans.push_back(tree.keyword);
       }
-      if (from.firstChild != ir::kNone) nameSuccessors(n);
+      if (to.firstChild != ir::kNone) nameSuccessors(n);
     }
     for (const PlannerBound& bound : model_.plannerBounds) {
       program_.nodes[bound.node].replanOff = bound.replanOff;
@@ -147,11 +148,10 @@ class Lowering {
     const OperationSymbol& op = model_.operations[node.operation];
     auto first = static_cast<std::uint32_t>(program_.arguments.size());
     // Copied as they are, then only the strings interned.
-    const ir::Value* from = model_.arguments.data() + node.firstArgument;
-    program_.arguments.insert(program_.arguments.end(), from, from + op.parameterCount);
-    for (ir::Value* v = program_.arguments.data() + first;
-         v != std::to_address(program_.arguments.end()); ++v) {
-      if (v->kind == ir::TypeKind::String) *v = lowerValue(*v);
+    const ArgumentValue* from = model_.arguments.data() + node.firstArgument;
+    for (const ArgumentValue* a = from; a != from + op.parameterCount; ++a) {
+      ir::Value v = a->value();
+      program_.arguments.push_back(v.kind == ir::TypeKind::String ? lowerValue(v) : v);
     }
     program_.calls.push_back({node.operation, first});
     return static_cast<std::uint32_t>(program_.calls.size() - 1);
@@ -162,7 +162,7 @@ class Lowering {
   // stamped with the parent whose list counted them last, so that nothing is
   // hashed or cleared for a list whose names differ.
   void nameSuccessors(ir::NodeId parent) {
-    for (ir::NodeId c = model_.nodes[parent].firstChild; c != ir::kNone;
+    for (ir::NodeId c = model_.firstChild(parent); c != ir::kNone;
          c = model_.nodes[c].nextSibling) {
       ir::StringId base = baseName(model_.nodes[c]);
       if (base >= usedBy_.size()) {
@@ -218,15 +218,16 @@ class Lowering {
   }
 
   ir::CondId turns(const CheckedNode& node) {
-    if (node.turnOn.empty() && node.turnOff.empty()) return ir::kEmpty;
-    if (node.turnOn.size() + node.turnOff.size() == 1) {
-      bool on = node.turnOn.size() == 1;
-      return single(model_.begin(on ? node.turnOn : node.turnOff)->flag, !on);
+    LiteralRange turnOn = model_.turnOn(node), turnOff = model_.turnOff(node);
+    if (turnOn.empty() && turnOff.empty()) return ir::kEmpty;
+    if (turnOn.size() + turnOff.size() == 1) {
+      bool on = turnOn.size() == 1;
+      return single(model_.begin(on ? turnOn : turnOff)->flag, !on);
     }
     std::fill(words_.begin(), words_.end(), 0);
-    for (const Literal* l = model_.begin(node.turnOn); l != model_.end(node.turnOn); ++l)
+    for (const Literal* l = model_.begin(turnOn); l != model_.end(turnOn); ++l)
       setBit(l->flag, false);
-    for (const Literal* l = model_.begin(node.turnOff); l != model_.end(node.turnOff); ++l)
+    for (const Literal* l = model_.begin(turnOff); l != model_.end(turnOff); ++l)
       setBit(l->flag, true);
     return addCondition();
   }

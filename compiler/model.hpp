@@ -4,7 +4,9 @@
 // reads it and adds to it; lowering turns it into an ir::Program.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -167,29 +169,99 @@ struct LiteralRange {
   bool empty() const { return begin == end; }
 };
 
+// The parts of a node's literals, in the order they follow each other in
+// Model::literals.
+enum class LiteralPart : std::uint8_t { Initial, During, Final, TurnOn, TurnOff };
+
 // One node of a plan tree, in preorder, with what name resolution found: its
 // links, its resolved literals, counts and call. The rest (its clauses, its
-// keyword, its names) is read from the syntax tree.
+// keyword, its names) is read from the syntax tree. Forty bytes: what most
+// nodes lack is implied or kept apart, and read through the Model.
+// - Its successors follow it: the first is the next node, when that node's
+//   parent is this one (Model::firstChild); its tree is found from the roots
+//   (Model::treeOf).
+// - Its literals are one block of Model::literals, from `literals` up to the
+//   next node's: its `initial`, `during`, `final`, `turn_on` and `turn_off`
+//   in that order, with the sizes of the first four in `counts` (the last
+//   takes the rest). A count past 254 puts them all in Model::wideCounts.
+// - `max_retries:`, `max_replans:` and `timeout:` are in Model::limits, for
+//   the nodes whose clauseKinds has their bit (Model::limitsOf).
 struct CheckedNode {
-  ir::NodeKind kind = ir::NodeKind::And;
-  bool concurrencyAny = false;
-  // The kinds of its clauses, bit `1 << ClauseKind`: the passes that judge
-  // a few kinds of clause skip the nodes that have none of them.
-  std::uint16_t clauseKinds = 0;
   const ast::Node* ast = nullptr;  // null for a mission or macro root
-  std::uint32_t tree = 0;          // into Model::trees
   ir::NodeId parent = ir::kNone;
-  ir::NodeId firstChild = ir::kNone;
   ir::NodeId nextSibling = ir::kNone;
   // The nearest ancestor in the same tree whose `during` is not empty: the
   // walk up to every `during` that holds while this node runs.
   ir::NodeId enclosingDuring = ir::kNone;
-  LiteralRange initial, during, final, turnOn, turnOff;  // into Model::literals
+  std::uint32_t literals = 0;             // its first literal in Model::literals
+  ir::OperationId operation = ir::kNone;  // leaves whose call resolved
+  std::uint32_t firstArgument = 0;        // into Model::arguments, one per parameter
+  // The kinds of its clauses, bit `1 << ClauseKind`: the passes that judge
+  // a few kinds of clause skip the nodes that have none of them.
+  std::uint16_t clauseKinds = 0;
+  ir::NodeKind kind = ir::NodeKind::And;
+  bool concurrencyAny = false;
+  std::uint8_t counts[4] =
+      {};  // initial, during, final, turn_on; kWideCounts: in Model::wideCounts
+};
+
+inline constexpr std::uint8_t kWideCounts = 255;
+
+// The sizes of the first four parts of a node whose literals do not fit in
+// CheckedNode::counts.
+struct WideCounts {
+  ir::NodeId node = ir::kNone;
+  std::uint32_t counts[4] = {};
+};
+
+// The counts and the timeout of a node that has a `max_retries:`,
+// `max_replans:` or `timeout:` clause.
+struct NodeLimits {
+  ir::NodeId node = ir::kNone;
   std::int32_t maxRetries = ir::kNoRetryLimit;
   std::int32_t maxReplans = ir::kDefaultMaxReplans;
   std::uint32_t timeoutMs = ir::kNoTimeout;
-  ir::OperationId operation = ir::kNone;  // leaves whose call resolved
-  std::uint32_t firstArgument = 0;        // into Model::arguments, one per parameter
+};
+
+// A resolved argument in sixteen bytes: an ir::Value holds only the field of
+// its kind (compiler/values.cpp), so the number and the integer share a word,
+// and the string and the enum value another.
+struct ArgumentValue {
+  ir::TypeKind kind = ir::TypeKind::Int;
+  bool boolean = false;
+  std::uint32_t small = 0;  // String: the text (a StringId); Enum: the value's index
+  std::uint64_t bits = 0;   // Int: the integer; Number and quantities: the double's bits
+
+  static ArgumentValue of(const ir::Value& value) {
+    ArgumentValue out;
+    out.kind = value.kind;
+    out.boolean = value.boolean;
+    if (value.kind == ir::TypeKind::String) {
+      out.small = value.text;
+    } else if (value.kind == ir::TypeKind::Enum) {
+      out.small = value.enumValue;
+    } else if (value.kind == ir::TypeKind::Int) {
+      out.bits = static_cast<std::uint64_t>(value.integer);
+    } else {
+      std::memcpy(&out.bits, &value.number, sizeof out.bits);
+    }
+    return out;
+  }
+  ir::Value value() const {
+    ir::Value out;
+    out.kind = kind;
+    out.boolean = boolean;
+    if (kind == ir::TypeKind::String) {
+      out.text = small;
+    } else if (kind == ir::TypeKind::Enum) {
+      out.enumValue = small;
+    } else if (kind == ir::TypeKind::Int) {
+      out.integer = static_cast<std::int64_t>(bits);
+    } else {
+      std::memcpy(&out.number, &bits, sizeof bits);
+    }
+    return out;
+  }
 };
 
 // The planner bounds of one node (docs/reference.md, "Planner bounds"), from
@@ -217,7 +289,9 @@ struct Model {
   std::vector<std::uint8_t> flagUsed;  // per flag: whether a literal names it (resolveTrees)
   std::uint32_t maxDepth = 0;          // of a node below its tree's root (the root is at 0)
   std::vector<Literal> literals;
-  std::vector<ir::Value> arguments;  // string values index `strings`
+  std::vector<WideCounts> wideCounts;    // in node order
+  std::vector<NodeLimits> limits;        // in node order
+  std::vector<ArgumentValue> arguments;  // string values index `strings`
   std::vector<std::string_view> strings;
 
   // Whether a pass could not resolve every flag name; later analyses that
@@ -231,16 +305,81 @@ struct Model {
 
   const Literal* begin(LiteralRange r) const { return literals.data() + r.begin; }
   const Literal* end(LiteralRange r) const { return literals.data() + r.end; }
+
+  ir::NodeId idOf(const CheckedNode& node) const {
+    return static_cast<ir::NodeId>(&node - nodes.data());
+  }
+  // Its first successor, or kNone.
+  ir::NodeId firstChild(ir::NodeId n) const {
+    return n + 1 < nodes.size() && nodes[n + 1].parent == n ? n + 1 : ir::kNone;
+  }
+  ir::NodeId firstChild(const CheckedNode& node) const { return firstChild(idOf(node)); }
+  // The mission or macro a node belongs to: the last tree whose root is not after it.
+  std::uint32_t treeOf(ir::NodeId n) const {
+    auto after = std::upper_bound(trees.begin(), trees.end(), n,
+                                  [](ir::NodeId id, const TreeSymbol& t) { return id < t.root; });
+    return static_cast<std::uint32_t>(after - trees.begin() - 1);
+  }
+
+  // One part of a node's literals.
+  LiteralRange part(const CheckedNode& node, LiteralPart which) const {
+    auto k = static_cast<unsigned>(which);
+    if (node.counts[0] == kWideCounts) return widePart(node, k);
+    std::uint32_t begin = node.literals;
+    for (unsigned i = 0; i < k; ++i) begin += node.counts[i];
+    return {begin, k < 4 ? begin + node.counts[k] : literalsEnd(node)};
+  }
+  LiteralRange initial(const CheckedNode& node) const { return part(node, LiteralPart::Initial); }
+  LiteralRange during(const CheckedNode& node) const { return part(node, LiteralPart::During); }
+  LiteralRange final(const CheckedNode& node) const { return part(node, LiteralPart::Final); }
+  LiteralRange turnOn(const CheckedNode& node) const { return part(node, LiteralPart::TurnOn); }
+  LiteralRange turnOff(const CheckedNode& node) const { return part(node, LiteralPart::TurnOff); }
+
+  // `max_retries:`, `max_replans:` and `timeout:` of a node, the defaults
+  // when it has none of them.
+  NodeLimits limitsOf(const CheckedNode& node) const {
+    if ((node.clauseKinds & kLimitClauses) == 0) return NodeLimits{};
+    ir::NodeId id = idOf(node);
+    auto it = std::lower_bound(limits.begin(), limits.end(), id,
+                               [](const NodeLimits& l, ir::NodeId n) { return l.node < n; });
+    return it != limits.end() && it->node == id ? *it : NodeLimits{};
+  }
+
   bool isMacroTree(std::uint32_t tree) const { return !trees[tree].ast->isMission; }
   // The clauses of a node, or of the mission or macro at a root.
   ast::List<ast::Clause> clausesOf(const CheckedNode& node) const {
-    return node.ast ? node.ast->clauses : trees[node.tree].ast->clauses;
+    return node.ast ? node.ast->clauses : trees[treeOf(idOf(node))].ast->clauses;
   }
   // `and`, `simple`, ...; `mission` or `macro` at a root.
   Span keywordOf(const CheckedNode& node) const {
-    return node.ast ? node.ast->keyword : trees[node.tree].ast->keyword;
+    return node.ast ? node.ast->keyword : trees[treeOf(idOf(node))].ast->keyword;
+  }
+
+  // The clauses whose values are in `limits`.
+  static constexpr std::uint16_t kLimitClauses =
+      (1u << static_cast<unsigned>(ast::ClauseKind::MaxRetries)) |
+      (1u << static_cast<unsigned>(ast::ClauseKind::MaxReplans)) |
+      (1u << static_cast<unsigned>(ast::ClauseKind::Timeout));
+
+ private:
+  // Where a node's block of literals ends: where the next node's begins.
+  std::uint32_t literalsEnd(const CheckedNode& node) const {
+    ir::NodeId next = idOf(node) + 1;
+    return next < nodes.size() ? nodes[next].literals : static_cast<std::uint32_t>(literals.size());
+  }
+  LiteralRange widePart(const CheckedNode& node, unsigned k) const {
+    ir::NodeId id = idOf(node);
+    const WideCounts& wide =
+        *std::lower_bound(wideCounts.begin(), wideCounts.end(), id,
+                          [](const WideCounts& w, ir::NodeId n) { return w.node < n; });
+    std::uint32_t begin = node.literals;
+    for (unsigned i = 0; i < k; ++i) begin += wide.counts[i];
+    return {begin, k < 4 ? begin + wide.counts[k] : literalsEnd(node)};
   }
 };
+
+static_assert(sizeof(CheckedNode) <= 40, "a node of a large plan: keep it small");
+static_assert(sizeof(ArgumentValue) == 16);
 
 // The bit of a clause kind in CheckedNode::clauseKinds.
 constexpr std::uint16_t clauseBit(ast::ClauseKind kind) {

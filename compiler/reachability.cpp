@@ -32,22 +32,22 @@ class Reachability {
     // A node that writes nothing adds no fact: it need not wait.
     for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
       const CheckedNode& node = model_.nodes[n];
-      if (node.turnOn.empty() && node.turnOff.empty()) continue;
-      wait(n, node.initial);
+      if (model_.turnOn(node).empty() && model_.turnOff(node).empty()) continue;
+      wait(n, model_.initial(node));
       for (ir::NodeId a = node.enclosingDuring; a != ir::kNone; a = model_.nodes[a].enclosingDuring)
-        wait(n, model_.nodes[a].during);
+        wait(n, model_.during(model_.nodes[a]));
       // A node that can start at once adds its facts now: the facts only
       // grow, so the nodes after it wait on fewer and the fixpoint is the same.
       if (missing_[n] == 0) {
-        reach(node.turnOn);
-        reach(node.turnOff);
+        reach(model_.turnOn(node));
+        reach(model_.turnOff(node));
       }
     }
     while (!ready_.empty()) {
       ir::NodeId n = ready_.back();
       ready_.pop_back();
-      reach(model_.nodes[n].turnOn);
-      reach(model_.nodes[n].turnOff);
+      reach(model_.turnOn(model_.nodes[n]));
+      reach(model_.turnOff(model_.nodes[n]));
     }
   }
 
@@ -91,7 +91,8 @@ void checkReachability(const Model& model, Diagnostics& diags) {
   reachability.run();
   for (const TreeSymbol& tree : model.trees) {
     const CheckedNode& root = model.nodes[tree.root];
-    for (const Literal* goal = model.begin(root.final); goal != model.end(root.final); ++goal) {
+    for (const Literal* goal = model.begin(model.final(root)); goal != model.end(model.final(root));
+         ++goal) {
       if (reachability.reached(*goal)) continue;
       diags.unreachable_goal(goal->span, literalText(model, *goal),
                              goal->negated ? "false" : "true");

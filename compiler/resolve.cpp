@@ -30,9 +30,10 @@ class Resolver {
     model_.arguments.reserve(sizes.arguments);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       const ast::Tree& tree = *model_.trees[t].ast;
-      ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, t, ir::kNone);
-      model_.trees[t].root = root;
-      addSuccessors(root, tree.successors, t, 1);
+      // Set first: Model::treeOf finds a root's tree while it is checked.
+      model_.trees[t].root = static_cast<ir::NodeId>(model_.nodes.size());
+      ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, ir::kNone);
+      addSuccessors(root, tree.successors, 1);
     }
   }
 
@@ -55,21 +56,25 @@ class Resolver {
   }
 
   ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, ast::List<ast::Clause> clauses,
-                     std::uint32_t tree, ir::NodeId parent) {
+                     ir::NodeId parent) {
     auto id = static_cast<ir::NodeId>(model_.nodes.size());
     CheckedNode& node = model_.nodes.emplace_back();
     node.kind = kind;
     node.ast = ast;
-    node.tree = tree;
     node.parent = parent;
+    node.literals = static_cast<std::uint32_t>(model_.literals.size());
     if (parent != ir::kNone) {
       const CheckedNode& up = model_.nodes[parent];
-      node.enclosingDuring = up.during.empty() ? up.enclosingDuring : parent;
+      node.enclosingDuring = model_.during(up).empty() ? up.enclosingDuring : parent;
     }
+    NodeLimits limits;
+    limits.node = id;
     for (const ast::Clause& clause : clauses) {
       node.clauseKinds |= clauseBit(clause.kind);
-      applyClause(node, clause);
+      applyClause(node, clause, limits);
     }
+    storeLiterals(id, node);
+    if (node.clauseKinds & Model::kLimitClauses) model_.limits.push_back(limits);
     if (node.clauseKinds &
         (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
       model_.boundedNodes.push_back(id);
@@ -81,46 +86,43 @@ class Resolver {
     return id;
   }
 
-  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t tree,
-                     std::uint32_t depth) {
+  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t depth) {
     if (successors.empty()) return;
     if (depth > model_.maxDepth) model_.maxDepth = depth;
     ir::NodeId previous = ir::kNone;
     for (const ast::Node& successor : successors) {
-      ir::NodeId id = addNode(irKind(successor.kind), &successor, successor.clauses, tree, parent);
-      if (previous == ir::kNone)
-        model_.nodes[parent].firstChild = id;
-      else
-        model_.nodes[previous].nextSibling = id;
+      // The first successor is the node after its parent (Model::firstChild).
+      ir::NodeId id = addNode(irKind(successor.kind), &successor, successor.clauses, parent);
+      if (previous != ir::kNone) model_.nodes[previous].nextSibling = id;
       previous = id;
-      addSuccessors(id, successor.successors, tree, depth + 1);
+      addSuccessors(id, successor.successors, depth + 1);
     }
   }
 
   // `node` is the last of Model::nodes, which was sized up front: nothing
   // added while its clauses are read moves it.
-  void applyClause(CheckedNode& node, const ast::Clause& clause) {
+  void applyClause(CheckedNode& node, const ast::Clause& clause, NodeLimits& limits) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:
-        node.initial = resolveCondition(clause.condition);
+        resolveCondition(clause.condition, LiteralPart::Initial);
         break;
       case ast::ClauseKind::During:
-        node.during = resolveCondition(clause.condition);
+        resolveCondition(clause.condition, LiteralPart::During);
         break;
       case ast::ClauseKind::Final:
-        node.final = resolveCondition(clause.condition);
+        resolveCondition(clause.condition, LiteralPart::Final);
         break;
       case ast::ClauseKind::TurnOn:
-        node.turnOn = resolveFlagList(clause.flags, false);
+        resolveFlagList(clause.flags, false, LiteralPart::TurnOn);
         break;
       case ast::ClauseKind::TurnOff:
-        node.turnOff = resolveFlagList(clause.flags, true);
+        resolveFlagList(clause.flags, true, LiteralPart::TurnOff);
         break;
       case ast::ClauseKind::MaxRetries:
-        node.maxRetries = clampCount(clause.value->integer);
+        limits.maxRetries = clampCount(clause.value->integer);
         break;
       case ast::ClauseKind::MaxReplans:
-        node.maxReplans = clampCount(clause.value->integer);
+        limits.maxReplans = clampCount(clause.value->integer);
         break;
       case ast::ClauseKind::Concurrency:
         node.concurrencyAny = clause.concurrencyAny;
@@ -131,9 +133,9 @@ class Resolver {
                          "timeout", diags_, duration) &&
             duration.number >= 0) {
           double ms = duration.number * 1000.0 + 0.5;
-          node.timeoutMs = ms >= static_cast<double>(ir::kNoTimeout)
-                               ? ir::kNoTimeout - 1
-                               : static_cast<std::uint32_t>(ms);
+          limits.timeoutMs = ms >= static_cast<double>(ir::kNoTimeout)
+                                 ? ir::kNoTimeout - 1
+                                 : static_cast<std::uint32_t>(ms);
         }
         break;
       }
@@ -149,25 +151,50 @@ class Resolver {
     return value > INT32_MAX ? INT32_MAX : static_cast<std::int32_t>(value);
   }
 
-  LiteralRange resolveCondition(const ast::Condition& condition) {
-    LiteralRange range;
-    range.begin = static_cast<std::uint32_t>(model_.literals.size());
+  // A clause's literals are resolved in the order of the clauses, into the
+  // scratch list of their part (a later clause of the same kind replaces an
+  // earlier one), and stored by storeLiterals in the order of the parts.
+  void resolveCondition(const ast::Condition& condition, LiteralPart part) {
+    std::vector<Literal>& into = parts_[static_cast<unsigned>(part)];
+    into.clear();
     for (const ast::Literal& literal : condition.literals) {
-      model_.literals.push_back(Literal{resolveFlag(literal.flag), literal.negated, literal.span});
+      into.push_back(Literal{resolveFlag(literal.flag), literal.negated, literal.span});
     }
-    range.end = static_cast<std::uint32_t>(model_.literals.size());
-    return range;
+    filled_ |= 1u << static_cast<unsigned>(part);
   }
 
   // A turn list as literals: `turn_on: a` sets `a`, `turn_off: a` sets `!a`.
-  LiteralRange resolveFlagList(ast::List<ast::Ident> flags, bool off) {
-    LiteralRange range;
-    range.begin = static_cast<std::uint32_t>(model_.literals.size());
+  void resolveFlagList(ast::List<ast::Ident> flags, bool off, LiteralPart part) {
+    std::vector<Literal>& into = parts_[static_cast<unsigned>(part)];
+    into.clear();
     for (const ast::Ident& flag : flags) {
-      model_.literals.push_back(Literal{resolveFlag(flag), off, flag.span});
+      into.push_back(Literal{resolveFlag(flag), off, flag.span});
     }
-    range.end = static_cast<std::uint32_t>(model_.literals.size());
-    return range;
+    filled_ |= 1u << static_cast<unsigned>(part);
+  }
+
+  // Appends the node's parts to Model::literals and records their sizes.
+  void storeLiterals(ir::NodeId id, CheckedNode& node) {
+    if (filled_ == 0) return;
+    bool wide = false;
+    for (unsigned k = 0; k < 4; ++k) {
+      if ((filled_ >> k) & 1u) wide |= parts_[k].size() >= kWideCounts;
+    }
+    WideCounts counts;
+    counts.node = id;
+    for (unsigned k = 0; k < 5; ++k) {
+      if (!((filled_ >> k) & 1u)) continue;
+      model_.literals.insert(model_.literals.end(), parts_[k].begin(), parts_[k].end());
+      if (k < 4) {
+        counts.counts[k] = static_cast<std::uint32_t>(parts_[k].size());
+        if (!wide) node.counts[k] = static_cast<std::uint8_t>(parts_[k].size());
+      }
+    }
+    if (wide) {
+      node.counts[0] = kWideCounts;
+      model_.wideCounts.push_back(counts);
+    }
+    filled_ = 0;
   }
 
   ir::FlagId resolveFlag(const ast::Ident& name) {
@@ -199,6 +226,7 @@ class Resolver {
     // One value per parameter, appended one by one: a resize would call
     // memset for the one or two values of a typical call.
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) model_.arguments.emplace_back();
+    ir::Value converted;
     Given given(op.parameterCount, wideGiven_);
     std::uint32_t position = 0;
     for (const ast::Argument& argument : call.arguments) {
@@ -214,15 +242,15 @@ class Resolver {
       given.set(slot);
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.typeKnown) {
-        convertValue(model_, argument.value, parameter.type, parameter.name, diags_,
-                     model_.arguments[first + slot]);
+        convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
+        model_.arguments[first + slot] = ArgumentValue::of(converted);
       }
     }
     for (std::uint32_t slot = 0; slot < op.parameterCount; ++slot) {
       if (given.test(slot)) continue;
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.hasDefault)
-        model_.arguments[first + slot] = parameter.defaultValue;
+        model_.arguments[first + slot] = ArgumentValue::of(parameter.defaultValue);
       else
         reportMissingArgument(call, parameter, op);
     }
@@ -299,6 +327,8 @@ class Resolver {
   std::vector<std::string_view> flagNames_;
   std::vector<std::string_view> operationNames_;
   std::vector<bool> wideGiven_;
+  std::vector<Literal> parts_[5];  // a node's literals by part, while its clauses are read
+  unsigned filled_ = 0;            // bit k: parts_[k] holds this node's part k
 };
 
 }  // namespace

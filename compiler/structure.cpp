@@ -10,7 +10,8 @@
 namespace marie::compiler {
 
 std::string describeNode(const Model& model, const CheckedNode& node) {
-  if (!node.ast) return model.trees[node.tree].ast->isMission ? "a mission" : "a macro";
+  if (!node.ast)
+    return model.trees[model.treeOf(model.idOf(node))].ast->isMission ? "a mission" : "a macro";
   switch (node.kind) {
     case ir::NodeKind::And:
       return "an `and` node";

@@ -67,24 +67,29 @@ void checkMacros(const Model& model, Diagnostics& diags) {
   }
   if (!judged) return;
   GoalUses uses(model);
-  for (const CheckedNode& node : model.nodes) {
+  // The nodes follow their tree's root, up to the next tree's root.
+  std::uint32_t tree = 0;
+  for (ir::NodeId n = 0; n < model.nodes.size(); ++n) {
+    while (tree + 1 < model.trees.size() && model.trees[tree + 1].root <= n) ++tree;
+    const CheckedNode& node = model.nodes[n];
     if (node.kind == ir::NodeKind::And || node.kind == ir::NodeKind::Or) {
-      uses.add(model, node.final, node.tree);
+      uses.add(model, model.final(node), tree);
     }
   }
   for (std::uint32_t t = 0; t < model.trees.size(); ++t) {
     if (!model.isMacroTree(t)) continue;
     const CheckedNode& root = model.nodes[model.trees[t].root];
-    uses.add(model, root.initial, t);
-    uses.add(model, root.during, t);
+    uses.add(model, model.initial(root), t);
+    uses.add(model, model.during(root), t);
   }
   for (std::uint32_t t = 0; t < model.trees.size(); ++t) {
     if (!model.isMacroTree(t) || !model.trees[t].inRoot) continue;
     const CheckedNode& root = model.nodes[model.trees[t].root];
-    if (root.final.empty()) continue;
+    if (model.final(root).empty()) continue;
     const ast::Ident& name = model.trees[t].ast->name;
     bool used = false, implied = true;
-    for (const Literal* goal = model.begin(root.final); goal != model.end(root.final); ++goal) {
+    LiteralRange final = model.final(root);
+    for (const Literal* goal = model.begin(final); goal != model.end(final); ++goal) {
       if (goal->flag == ir::kNone) {
         // An undeclared flag was reported; do not add noise, and nothing says
         // the `initial` gives it.
@@ -94,7 +99,8 @@ void checkMacros(const Model& model, Diagnostics& diags) {
       }
       used = used || uses.usedByOther(*goal, t);
       bool given = false;
-      for (const Literal* p = model.begin(root.initial); p != model.end(root.initial); ++p) {
+      LiteralRange initial = model.initial(root);
+      for (const Literal* p = model.begin(initial); p != model.end(initial); ++p) {
         given = given || (p->flag == goal->flag && p->negated == goal->negated);
       }
       implied = implied && given;
