@@ -14,10 +14,10 @@ void checkTurnList(const Model& model, LiteralRange list, std::string_view claus
     const Literal& entry = model.literals[i];
     if (entry.flag == ir::kNone) continue;
     const FlagSymbol& flag = model.flags[entry.flag];
-    if (flag.sensor) diags.sensor_in_turn_list(entry.span, flag.name, clause);
+    if (flag.sensor) diags.sensor_in_turn_list(entry.span(), flag.name, clause);
     for (std::uint32_t j = list.begin; j < i; ++j) {
       if (model.literals[j].flag == entry.flag) {
-        diags.duplicate_flag_in_list(entry.span, flag.name);
+        diags.duplicate_flag_in_list(entry.span(), flag.name);
         break;
       }
     }
@@ -36,7 +36,8 @@ bool mayReportTurnList(const Model& model, LiteralRange list) {
 void checkBothLists(const Model& model, LiteralRange turnOn, LiteralRange turnOff,
                     Diagnostics& diags) {
   if (turnOn.empty() || turnOff.empty()) return;
-  bool onFirst = model.literals[turnOn.begin].span.begin < model.literals[turnOff.begin].span.begin;
+  bool onFirst =
+      model.literals[turnOn.begin].span().begin < model.literals[turnOff.begin].span().begin;
   LiteralRange earlier = onFirst ? turnOn : turnOff;
   LiteralRange later = onFirst ? turnOff : turnOn;
   for (std::uint32_t i = later.begin; i < later.end; ++i) {
@@ -48,7 +49,7 @@ void checkBothLists(const Model& model, LiteralRange turnOn, LiteralRange turnOf
     if (repeated) continue;
     for (std::uint32_t j = earlier.begin; j < earlier.end; ++j) {
       if (model.literals[j].flag == entry.flag) {
-        diags.flag_in_both_turn_lists(entry.span, model.flags[entry.flag].name);
+        diags.flag_in_both_turn_lists(entry.span(), model.flags[entry.flag].name);
         break;
       }
     }
@@ -69,7 +70,7 @@ void checkSelfContradiction(const Model& model, LiteralRange condition, Diagnost
     bool opposite = literal.negated ? seenTrue : seenFalse;
     bool reported = seenTrue && seenFalse;
     if (opposite && !reported)
-      diags.contradictory_condition(literal.span, model.flags[literal.flag].name);
+      diags.contradictory_condition(literal.span(), model.flags[literal.flag].name);
   }
 }
 
@@ -94,9 +95,9 @@ void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnosti
     }
     if (!clash) continue;
     diags
-        .initial_contradicts_during(literal.span, literalText(model, literal),
+        .initial_contradicts_during(literal.span(), literalText(model, literal),
                                     literalText(model, *clash))
-        .note(clash->span,
+        .note(clash->span(),
               fmt::format("the enclosing `during` requires `{}` here", literalText(model, *clash)));
   }
 }

@@ -203,7 +203,8 @@ class FlowAnalysis {
       if (!(state[l->flag / 64] & bit)) continue;
       bool value = (state[words_ + l->flag / 64] & bit) != 0;
       if (value != l->negated) continue;  // the literal holds
-      diags_.successor_never_starts(l->span, model_.flags[l->flag].name, value ? "true" : "false");
+      diags_.successor_never_starts(l->span(), model_.flags[l->flag].name,
+                                    value ? "true" : "false");
       return;  // one warning per successor
     }
   }

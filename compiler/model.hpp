@@ -155,12 +155,33 @@ struct TreeSymbol {
   ir::NodeId root = ir::kNone;  // into Model::nodes, set by resolveTrees
 };
 
-// A resolved literal; `flag` is kNone when the name is undeclared.
+// A resolved literal; `flag` is kNone when the name is undeclared. Sixteen
+// bytes: the span's file shares a word with the sign.
 struct Literal {
+  Literal() : file_(kNoFile31), negated(false) {}
+  Literal(ir::FlagId flag, bool negated, Span span)
+      : flag(flag),
+        begin_(span.begin),
+        end_(span.end),
+        file_(span.file < kNoFile31 ? span.file : kNoFile31),
+        negated(negated) {}
+
+  // The literal, `!` included; a turn-list entry's name.
+  Span span() const { return Span{file_ == kNoFile31 ? kNoFile : file_, begin_, end_}; }
+
   ir::FlagId flag = ir::kNone;
-  bool negated = false;
-  Span span;  // the literal, `!` included; a turn-list entry's name
+
+ private:
+  static constexpr std::uint32_t kNoFile31 = 0x7fffffffu;  // a file id past 31 bits is not kept
+  std::uint32_t begin_ = 0;
+  std::uint32_t end_ = 0;
+  std::uint32_t file_ : 31;
+
+ public:
+  bool negated : 1;
 };
+
+static_assert(sizeof(Literal) == 16);
 
 struct LiteralRange {
   std::uint32_t begin = 0;

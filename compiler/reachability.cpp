@@ -94,7 +94,7 @@ void checkReachability(const Model& model, Diagnostics& diags) {
     for (const Literal* goal = model.begin(model.final(root)); goal != model.end(model.final(root));
          ++goal) {
       if (reachability.reached(*goal)) continue;
-      diags.unreachable_goal(goal->span, literalText(model, *goal),
+      diags.unreachable_goal(goal->span(), literalText(model, *goal),
                              goal->negated ? "false" : "true");
     }
   }
