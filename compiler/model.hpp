@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "diagnostics/diagnostic.hpp"
+#include "diagnostics/huge_pages.hpp"
 #include "grammar/ast.hpp"
 #include "ir/ir.hpp"
 
@@ -306,13 +307,13 @@ struct Model {
   std::vector<TreeSymbol> trees;  // the mission (if any) first, then macros in library order
   bool hasMission = false;
 
-  std::vector<CheckedNode> nodes;
+  LargeVector<CheckedNode> nodes;
   std::vector<std::uint8_t> flagUsed;  // per flag: whether a literal names it (resolveTrees)
   std::uint32_t maxDepth = 0;          // of a node below its tree's root (the root is at 0)
-  std::vector<Literal> literals;
+  LargeVector<Literal> literals;
   std::vector<WideCounts> wideCounts;    // in node order
   std::vector<NodeLimits> limits;        // in node order
-  std::vector<ArgumentValue> arguments;  // string values index `strings`
+  LargeVector<ArgumentValue> arguments;  // string values index `strings`
   std::vector<std::string_view> strings;
 
   // Whether a pass could not resolve every flag name; later analyses that

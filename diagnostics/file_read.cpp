@@ -1,4 +1,5 @@
 #include "diagnostics/file_read.hpp"
+#include "diagnostics/huge_pages.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -88,6 +89,8 @@ FileRead readBoundedFile(const std::string& path, std::size_t limit) {
   // Room for the last read too, which finds the end: without it the string
   // would double its capacity for those few bytes.
   text.reserve(static_cast<std::size_t>(info.st_size) + kBlock);
+  // A large file's text is read once and kept: one page fault per 2 MB.
+  adviseHugePages(text.data(), text.capacity());
   for (;;) {
     std::size_t had = text.size();
     std::size_t want = std::min(kBlock, limit + 1 - had);

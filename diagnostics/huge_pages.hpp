@@ -1,0 +1,86 @@
+// Large buffers in huge pages: a buffer of megabytes (the source text of a
+// large plan, the checker's node and literal vectors) costs one page fault per
+// 2 MB instead of one per 4 KB, where the system gives huge pages on request
+// (docs/performance.md, "Page faults and the line index").
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <new>
+#include <vector>
+
+#include <sys/mman.h>
+
+namespace marie {
+
+inline constexpr std::size_t kHugePageBytes = std::size_t{2} << 20;
+
+// Asks for huge pages for the whole 2 MB pages inside [data, data + bytes).
+// Only advice: where huge pages are off, nothing changes.
+inline void adviseHugePages(void* data, std::size_t bytes) {
+  auto first = reinterpret_cast<std::uintptr_t>(data);
+  std::uintptr_t begin = (first + kHugePageBytes - 1) & ~(kHugePageBytes - 1);
+  std::uintptr_t end = (first + bytes) & ~(kHugePageBytes - 1);
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+}
+
+// A mapping of its own for `bytes`, aligned on 2 MB and advised as huge
+// pages. A last piece of less than 1 MB stays in small pages, so that no
+// more than 1 MB is resident that is not used.
+inline std::size_t largeBufferLength(std::size_t bytes) {
+  std::size_t whole = bytes & ~(kHugePageBytes - 1);
+  std::size_t rest = bytes - whole;
+  return rest >= kHugePageBytes / 2 ? whole + kHugePageBytes : (bytes + 4095) & ~std::size_t{4095};
+}
+
+inline void* mapLargeBuffer(std::size_t bytes) {
+  std::size_t length = largeBufferLength(bytes);
+  std::size_t reserved = length + kHugePageBytes;
+  void* mapped =
+      mmap(nullptr, reserved, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (mapped == MAP_FAILED) throw std::bad_alloc();
+  auto first = reinterpret_cast<std::uintptr_t>(mapped);
+  std::uintptr_t aligned = (first + kHugePageBytes - 1) & ~(kHugePageBytes - 1);
+  std::uintptr_t used = aligned + length, end = first + reserved;
+  if (aligned > first) munmap(mapped, aligned - first);
+  if (end > used) munmap(reinterpret_cast<void*>(used), end - used);
+  adviseHugePages(reinterpret_cast<void*>(aligned), length);
+  return reinterpret_cast<void*>(aligned);
+}
+
+inline void unmapLargeBuffer(void* data, std::size_t bytes) {
+  munmap(data, largeBufferLength(bytes));
+}
+
+// A vector's allocator that puts arrays of 2 MB or more in a mapping of their
+// own (mapLargeBuffer), and smaller ones on the heap.
+template <typename T>
+struct LargeBufferAllocator {
+  using value_type = T;
+
+  LargeBufferAllocator() = default;
+  template <typename U>
+  LargeBufferAllocator(const LargeBufferAllocator<U>&) {}
+
+  T* allocate(std::size_t n) {
+    if (n * sizeof(T) >= kHugePageBytes) return static_cast<T*>(mapLargeBuffer(n * sizeof(T)));
+    return std::allocator<T>().allocate(n);
+  }
+  void deallocate(T* p, std::size_t n) {
+    if (n * sizeof(T) >= kHugePageBytes)
+      unmapLargeBuffer(p, n * sizeof(T));
+    else
+      std::allocator<T>().deallocate(p, n);
+  }
+  template <typename U>
+  bool operator==(const LargeBufferAllocator<U>&) const {
+    return true;
+  }
+};
+
+// A vector whose large arrays are in huge pages.
+template <typename T>
+using LargeVector = std::vector<T, LargeBufferAllocator<T>>;
+
+}  // namespace marie
