@@ -107,14 +107,15 @@ void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnosti
 void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags) {
   // Most nodes have short lists or none: each check is called only when its
   // list can hold what it looks for.
-  LiteralRange turnOn = model.turnOn(node), turnOff = model.turnOff(node);
+  Model::NodeLiterals parts = model.literalsOf(node);
+  LiteralRange turnOn = parts[LiteralPart::TurnOn], turnOff = parts[LiteralPart::TurnOff];
   if (mayReportTurnList(model, turnOn)) checkTurnList(model, turnOn, "turn_on", diags);
   if (mayReportTurnList(model, turnOff)) checkTurnList(model, turnOff, "turn_off", diags);
   if (!turnOn.empty() && !turnOff.empty()) checkBothLists(model, turnOn, turnOff, diags);
-  LiteralRange initial = model.initial(node), during = model.during(node);
+  LiteralRange initial = parts[LiteralPart::Initial], during = parts[LiteralPart::During];
   if (initial.size() > 1) checkSelfContradiction(model, initial, diags);
   if (during.size() > 1) checkSelfContradiction(model, during, diags);
-  LiteralRange final = model.final(node);
+  LiteralRange final = parts[LiteralPart::Final];
   if (final.size() > 1) checkSelfContradiction(model, final, diags);
   if (!initial.empty() && node.enclosingDuring != ir::kNone)
     checkInheritedDuring(model, node, diags);

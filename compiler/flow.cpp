@@ -62,10 +62,7 @@ class FlowAnalysis {
       if (l->flag != ir::kNone) bits[l->flag / 64] |= Word{1} << (l->flag % 64);
     }
   }
-  void addTurns(Word* bits, const CheckedNode& node) const {
-    add(bits, model_.turnOn(node));
-    add(bits, model_.turnOff(node));
-  }
+  void addTurns(Word* bits, const CheckedNode& node) const { add(bits, model_.turns(node)); }
   // Whether the planner may be called at this node: a composite other than
   // an `action` with a `final`.
   bool plans(const CheckedNode& node) const {
@@ -103,12 +100,13 @@ class FlowAnalysis {
   void analyze(ir::NodeId n, std::size_t depth) {
     const CheckedNode& node = model_.nodes[n];
     Word* state = frame(depth);
-    assume(state, model_.initial(node));  // it started, so its initial held
-    assume(state, model_.during(node));   // and its during holds while it runs
+    Model::NodeLiterals parts = model_.literalsOf(node);
+    assume(state, parts[LiteralPart::Initial]);  // it started, so its initial held
+    assume(state, parts[LiteralPart::During]);   // and its during holds while it runs
     Word* bits = written(depth);
     std::fill(bits, bits + words_, 0);
-    addTurns(bits, node);
-    bool mayPlan = plans(node);
+    add(bits, parts.turns());
+    bool mayPlan = node.kind != ir::NodeKind::Action && !parts[LiteralPart::Final].empty();
     if (node.kind == ir::NodeKind::And)
       mayPlan |= analyzeAnd(n, depth);
     else if (node.kind == ir::NodeKind::Or)
@@ -125,16 +123,17 @@ class FlowAnalysis {
     bool mayPlan = false;
     for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling) {
       const CheckedNode& child = model_.nodes[c];
-      checkCanStart(child, state);
+      Model::NodeLiterals parts = model_.literalsOf(child);
+      checkCanStart(parts[LiteralPart::Initial], state);
       mayPlan |= enter(c, depth);
-      forgetChild(state, child, depth);
+      forgetChild(state, child, parts.turns(), depth);
       // After a successor that succeeded its `final` holds; its turn lists
       // were applied unless it could have been skipped.
-      LiteralRange final = model_.final(child);
+      LiteralRange final = parts[LiteralPart::Final];
       assume(state, final);
       if (final.empty()) {
-        assume(state, model_.turnOff(child));
-        assume(state, model_.turnOn(child));
+        assume(state, parts[LiteralPart::TurnOff]);
+        assume(state, parts[LiteralPart::TurnOn]);
       }
     }
     return mayPlan;
@@ -146,7 +145,9 @@ class FlowAnalysis {
     for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling) {
       mayPlan |= enter(c, depth);
       // A later successor runs after this one ran, whatever it did.
-      forgetChild(state, model_.nodes[c], depth);
+      const CheckedNode& child = model_.nodes[c];
+      forgetChild(state, child, ir::isLeaf(child.kind) ? model_.turns(child) : LiteralRange{},
+                  depth);
     }
     checkShadowing(n);
     return mayPlan;
@@ -174,7 +175,8 @@ class FlowAnalysis {
 
   // What a successor may have written is no longer known after it ran; the
   // parent at `depth` may write it too.
-  void forgetChild(Word* state, const CheckedNode& child, std::size_t depth) {
+  // `turns` are a leaf's turn lists.
+  void forgetChild(Word* state, const CheckedNode& child, LiteralRange turns, std::size_t depth) {
     Word* parentBits = written(depth);
     if (!ir::isLeaf(child.kind)) {
       const Word* bits = written(depth + 1);
@@ -184,9 +186,8 @@ class FlowAnalysis {
       }
       return;
     }
-    forgetFlags(state, model_.turnOn(child));
-    forgetFlags(state, model_.turnOff(child));
-    addTurns(parentBits, child);
+    forgetFlags(state, turns);
+    add(parentBits, turns);
   }
 
   void forgetFlags(Word* state, LiteralRange list) {
@@ -195,8 +196,7 @@ class FlowAnalysis {
     }
   }
 
-  void checkCanStart(const CheckedNode& child, const Word* state) {
-    LiteralRange initial = model_.initial(child);
+  void checkCanStart(LiteralRange initial, const Word* state) {
     for (const Literal* l = model_.begin(initial); l != model_.end(initial); ++l) {
       if (l->flag == ir::kNone) continue;
       Word bit = Word{1} << (l->flag % 64);

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -204,8 +205,9 @@ enum class LiteralPart : std::uint8_t { Initial, During, Final, TurnOn, TurnOff 
 //   (Model::treeOf).
 // - Its literals are one block of Model::literals, from `literals` up to the
 //   next node's: its `initial`, `during`, `final`, `turn_on` and `turn_off`
-//   in that order, with the sizes of the first four in `counts` (the last
-//   takes the rest). A count past 254 puts them all in Model::wideCounts.
+//   in that order, with where each of the first four ends in `ends`,
+//   counted from `literals` (the last takes the rest). A node whose first
+//   four parts hold more than 254 literals has its ends in Model::wideEnds.
 // - `max_retries:`, `max_replans:` and `timeout:` are in Model::limits, for
 //   the nodes whose clauseKinds has their bit (Model::limitsOf).
 struct CheckedNode {
@@ -223,17 +225,17 @@ struct CheckedNode {
   std::uint16_t clauseKinds = 0;
   ir::NodeKind kind = ir::NodeKind::And;
   bool concurrencyAny = false;
-  std::uint8_t counts[4] =
-      {};  // initial, during, final, turn_on; kWideCounts: in Model::wideCounts
+  // The ends of its initial, during, final and turn_on; kWideEnds: in Model::wideEnds.
+  std::uint8_t ends[4] = {};
 };
 
-inline constexpr std::uint8_t kWideCounts = 255;
+inline constexpr std::uint8_t kWideEnds = 255;
 
-// The sizes of the first four parts of a node whose literals do not fit in
-// CheckedNode::counts.
-struct WideCounts {
+// The ends of the first four parts of a node whose literals do not fit in
+// CheckedNode::ends, counted from its first literal.
+struct WideEnds {
   ir::NodeId node = ir::kNone;
-  std::uint32_t counts[4] = {};
+  std::uint32_t ends[4] = {};
 };
 
 // The counts and the timeout of a node that has a `max_retries:`,
@@ -311,7 +313,7 @@ struct Model {
   std::vector<std::uint8_t> flagUsed;  // per flag: whether a literal names it (resolveTrees)
   std::uint32_t maxDepth = 0;          // of a node below its tree's root (the root is at 0)
   LargeVector<Literal> literals;
-  std::vector<WideCounts> wideCounts;    // in node order
+  std::vector<WideEnds> wideEnds;        // in node order
   std::vector<NodeLimits> limits;        // in node order
   LargeVector<ArgumentValue> arguments;  // string values index `strings`
   std::vector<std::string_view> strings;
@@ -346,10 +348,34 @@ struct Model {
   // One part of a node's literals.
   LiteralRange part(const CheckedNode& node, LiteralPart which) const {
     auto k = static_cast<unsigned>(which);
-    if (node.counts[0] == kWideCounts) return widePart(node, k);
-    std::uint32_t begin = node.literals;
-    for (unsigned i = 0; i < k; ++i) begin += node.counts[i];
-    return {begin, k < 4 ? begin + node.counts[k] : literalsEnd(node)};
+    if (node.ends[0] == kWideEnds) return widePart(node, k);
+    std::uint32_t first = node.literals;
+    return {k == 0 ? first : first + node.ends[k - 1],
+            k < 4 ? first + node.ends[k] : literalsEnd(node)};
+  }
+  // All five parts at once, for a pass that reads most of them.
+  struct NodeLiterals {
+    std::uint32_t bounds[6];  // where each part begins, then where the last ends
+    LiteralRange operator[](LiteralPart which) const {
+      auto k = static_cast<unsigned>(which);
+      return {bounds[k], bounds[k + 1]};
+    }
+    LiteralRange turns() const { return {bounds[3], bounds[5]}; }
+  };
+  NodeLiterals literalsOf(const CheckedNode& node) const {
+    NodeLiterals out;
+    out.bounds[0] = node.literals;
+    if (node.ends[0] == kWideEnds) {
+      for (unsigned k = 0; k < 4; ++k) out.bounds[k + 1] = widePart(node, k).end;
+    } else {
+      for (unsigned k = 0; k < 4; ++k) out.bounds[k + 1] = node.literals + node.ends[k];
+    }
+    out.bounds[5] = literalsEnd(node);
+    return out;
+  }
+  // Both turn lists, turn_on's then turn_off's: the flags a node writes.
+  LiteralRange turns(const CheckedNode& node) const {
+    return {part(node, LiteralPart::TurnOn).begin, literalsEnd(node)};
   }
   LiteralRange initial(const CheckedNode& node) const { return part(node, LiteralPart::Initial); }
   LiteralRange during(const CheckedNode& node) const { return part(node, LiteralPart::During); }
@@ -386,17 +412,18 @@ struct Model {
  private:
   // Where a node's block of literals ends: where the next node's begins.
   std::uint32_t literalsEnd(const CheckedNode& node) const {
-    ir::NodeId next = idOf(node) + 1;
-    return next < nodes.size() ? nodes[next].literals : static_cast<std::uint32_t>(literals.size());
+    const CheckedNode* next = &node + 1;
+    return next != std::to_address(nodes.end()) ? next->literals
+                                                : static_cast<std::uint32_t>(literals.size());
   }
   LiteralRange widePart(const CheckedNode& node, unsigned k) const {
     ir::NodeId id = idOf(node);
-    const WideCounts& wide =
-        *std::lower_bound(wideCounts.begin(), wideCounts.end(), id,
-                          [](const WideCounts& w, ir::NodeId n) { return w.node < n; });
-    std::uint32_t begin = node.literals;
-    for (unsigned i = 0; i < k; ++i) begin += wide.counts[i];
-    return {begin, k < 4 ? begin + wide.counts[k] : literalsEnd(node)};
+    const WideEnds& wide =
+        *std::lower_bound(wideEnds.begin(), wideEnds.end(), id,
+                          [](const WideEnds& w, ir::NodeId n) { return w.node < n; });
+    std::uint32_t first = node.literals;
+    return {k == 0 ? first : first + wide.ends[k - 1],
+            k < 4 ? first + wide.ends[k] : literalsEnd(node)};
   }
 };
 

@@ -32,22 +32,19 @@ class Reachability {
     // A node that writes nothing adds no fact: it need not wait.
     for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
       const CheckedNode& node = model_.nodes[n];
-      if (model_.turnOn(node).empty() && model_.turnOff(node).empty()) continue;
+      LiteralRange turns = model_.turns(node);
+      if (turns.empty()) continue;
       wait(n, model_.initial(node));
       for (ir::NodeId a = node.enclosingDuring; a != ir::kNone; a = model_.nodes[a].enclosingDuring)
         wait(n, model_.during(model_.nodes[a]));
       // A node that can start at once adds its facts now: the facts only
       // grow, so the nodes after it wait on fewer and the fixpoint is the same.
-      if (missing_[n] == 0) {
-        reach(model_.turnOn(node));
-        reach(model_.turnOff(node));
-      }
+      if (missing_[n] == 0) reach(turns);
     }
     while (!ready_.empty()) {
       ir::NodeId n = ready_.back();
       ready_.pop_back();
-      reach(model_.turnOn(model_.nodes[n]));
-      reach(model_.turnOff(model_.nodes[n]));
+      reach(model_.turns(model_.nodes[n]));
     }
   }
 

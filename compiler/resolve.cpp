@@ -151,50 +151,69 @@ class Resolver {
     return value > INT32_MAX ? INT32_MAX : static_cast<std::int32_t>(value);
   }
 
-  // A clause's literals are resolved in the order of the clauses, into the
-  // scratch list of their part (a later clause of the same kind replaces an
-  // earlier one), and stored by storeLiterals in the order of the parts.
+  // A clause's literals are resolved and appended in the order of the
+  // clauses; storeLiterals puts them in the order of the parts when the
+  // clauses were not (a later clause of the same kind replaces an earlier one).
   void resolveCondition(const ast::Condition& condition, LiteralPart part) {
-    std::vector<Literal>& into = parts_[static_cast<unsigned>(part)];
-    into.clear();
+    unsigned k = beginPart(part);
     for (const ast::Literal& literal : condition.literals) {
-      into.push_back(Literal{resolveFlag(literal.flag), literal.negated, literal.span});
+      model_.literals.push_back(Literal{resolveFlag(literal.flag), literal.negated, literal.span});
     }
-    filled_ |= 1u << static_cast<unsigned>(part);
+    partEnd_[k] = static_cast<std::uint32_t>(model_.literals.size());
   }
 
   // A turn list as literals: `turn_on: a` sets `a`, `turn_off: a` sets `!a`.
   void resolveFlagList(ast::List<ast::Ident> flags, bool off, LiteralPart part) {
-    std::vector<Literal>& into = parts_[static_cast<unsigned>(part)];
-    into.clear();
+    unsigned k = beginPart(part);
     for (const ast::Ident& flag : flags) {
-      into.push_back(Literal{resolveFlag(flag), off, flag.span});
+      model_.literals.push_back(Literal{resolveFlag(flag), off, flag.span});
     }
-    filled_ |= 1u << static_cast<unsigned>(part);
+    partEnd_[k] = static_cast<std::uint32_t>(model_.literals.size());
   }
 
-  // Appends the node's parts to Model::literals and records their sizes.
+  unsigned beginPart(LiteralPart part) {
+    auto k = static_cast<unsigned>(part);
+    if ((filled_ >> k) != 0) inOrder_ = false;  // this part or a later one came first
+    filled_ |= 1u << k;
+    partBegin_[k] = static_cast<std::uint32_t>(model_.literals.size());
+    return k;
+  }
+
+  // Records where the node's parts end, once they are in order.
   void storeLiterals(ir::NodeId id, CheckedNode& node) {
     if (filled_ == 0) return;
-    bool wide = false;
+    if (!inOrder_) reorderLiterals(node.literals);
+    std::uint32_t ends[4];
+    std::uint32_t end = 0;
     for (unsigned k = 0; k < 4; ++k) {
-      if ((filled_ >> k) & 1u) wide |= parts_[k].size() >= kWideCounts;
+      if ((filled_ >> k) & 1u) end = partEnd_[k] - node.literals;
+      ends[k] = end;
     }
-    WideCounts counts;
-    counts.node = id;
-    for (unsigned k = 0; k < 5; ++k) {
-      if (!((filled_ >> k) & 1u)) continue;
-      model_.literals.insert(model_.literals.end(), parts_[k].begin(), parts_[k].end());
-      if (k < 4) {
-        counts.counts[k] = static_cast<std::uint32_t>(parts_[k].size());
-        if (!wide) node.counts[k] = static_cast<std::uint8_t>(parts_[k].size());
-      }
-    }
-    if (wide) {
-      node.counts[0] = kWideCounts;
-      model_.wideCounts.push_back(counts);
+    if (end < kWideEnds) {
+      for (unsigned k = 0; k < 4; ++k) node.ends[k] = static_cast<std::uint8_t>(ends[k]);
+    } else {
+      node.ends[0] = kWideEnds;
+      WideEnds& wide = model_.wideEnds.emplace_back();
+      wide.node = id;
+      std::copy(ends, ends + 4, wide.ends);
     }
     filled_ = 0;
+    inOrder_ = true;
+  }
+
+  // The node's literals from `first` on, in the order of their parts; a
+  // part's earlier clauses are dropped.
+  [[gnu::noinline]] void reorderLiterals(std::uint32_t first) {
+    scratch_.assign(model_.literals.begin() + first, model_.literals.end());
+    model_.literals.resize(first);
+    for (unsigned k = 0; k < 5; ++k) {
+      if (!((filled_ >> k) & 1u)) continue;
+      auto from = scratch_.begin() + (partBegin_[k] - first);
+      auto to = scratch_.begin() + (partEnd_[k] - first);
+      partBegin_[k] = static_cast<std::uint32_t>(model_.literals.size());
+      model_.literals.insert(model_.literals.end(), from, to);
+      partEnd_[k] = static_cast<std::uint32_t>(model_.literals.size());
+    }
   }
 
   ir::FlagId resolveFlag(const ast::Ident& name) {
@@ -327,8 +346,11 @@ class Resolver {
   std::vector<std::string_view> flagNames_;
   std::vector<std::string_view> operationNames_;
   std::vector<bool> wideGiven_;
-  std::vector<Literal> parts_[5];  // a node's literals by part, while its clauses are read
-  unsigned filled_ = 0;            // bit k: parts_[k] holds this node's part k
+  // Where the parts of the node being made begin and end in Model::literals.
+  std::uint32_t partBegin_[5] = {}, partEnd_[5] = {};
+  unsigned filled_ = 0;  // bit k: the node has part k
+  bool inOrder_ = true;  // its clauses came in the order of the parts, each once
+  std::vector<Literal> scratch_;
 };
 
 }  // namespace
