@@ -109,6 +109,7 @@ class Lowering {
     names_ = std::make_unique_for_overwrite<ir::StringId[]>(count);
     operationNames_.reserve(program_.operations.size());
     for (const ir::Operation& op : program_.operations) operationNames_.push_back(op.name);
+    std::size_t nextLimits = 0;
     for (ir::NodeId n = 0; n < count; ++n) {
       const CheckedNode& from = model_.nodes[n];
       ir::Node& to = program_.nodes.emplace_back();
@@ -121,7 +122,9 @@ class Lowering {
       to.during = condition(model_.during(from));
       to.final = condition(model_.final(from));
       to.turns = turns(from);
-      NodeLimits limits = model_.limitsOf(from);
+      // Model::limits is in node order: the next entry is this node's when it has one.
+      NodeLimits limits;
+      if (from.clauseKinds & Model::kLimitClauses) limits = model_.limits[nextLimits++];
       to.maxRetries = limits.maxRetries;
       to.maxReplans = limits.maxReplans;
       to.timeoutMs = limits.timeoutMs;

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <new>
 #include <vector>
@@ -25,36 +26,32 @@ inline void adviseHugePages(void* data, std::size_t bytes) {
   if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 }
 
-// A mapping of its own for `bytes`, aligned on 2 MB and advised as huge
-// pages. A last piece of less than 1 MB stays in small pages, so that no
-// more than 1 MB is resident that is not used.
+// Memory for `bytes`, aligned on 2 MB and advised as huge pages. A last
+// piece of less than 1 MB stays in small pages, so that no more than 1 MB is
+// resident that is not used. From malloc, which maps a block this large on
+// its own and, as for any other block, sets its thresholds from it when it is
+// freed: a program that makes such buffers again and again gets them from
+// the heap it kept, already resident.
 inline std::size_t largeBufferLength(std::size_t bytes) {
   std::size_t whole = bytes & ~(kHugePageBytes - 1);
   std::size_t rest = bytes - whole;
-  return rest >= kHugePageBytes / 2 ? whole + kHugePageBytes : (bytes + 4095) & ~std::size_t{4095};
+  return rest >= kHugePageBytes / 2 ? whole + kHugePageBytes : bytes;
 }
 
-inline void* mapLargeBuffer(std::size_t bytes) {
+inline void* allocateLargeBuffer(std::size_t bytes) {
   std::size_t length = largeBufferLength(bytes);
-  std::size_t reserved = length + kHugePageBytes;
-  void* mapped =
-      mmap(nullptr, reserved, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-  if (mapped == MAP_FAILED) throw std::bad_alloc();
-  auto first = reinterpret_cast<std::uintptr_t>(mapped);
-  std::uintptr_t aligned = (first + kHugePageBytes - 1) & ~(kHugePageBytes - 1);
-  std::uintptr_t used = aligned + length, end = first + reserved;
-  if (aligned > first) munmap(mapped, aligned - first);
-  if (end > used) munmap(reinterpret_cast<void*>(used), end - used);
-  adviseHugePages(reinterpret_cast<void*>(aligned), length);
-  return reinterpret_cast<void*>(aligned);
+  void* data = nullptr;
+  if (posix_memalign(&data, kHugePageBytes, length) != 0) throw std::bad_alloc();
+  adviseHugePages(data, length);
+  return data;
 }
 
-inline void unmapLargeBuffer(void* data, std::size_t bytes) {
-  munmap(data, largeBufferLength(bytes));
+inline void freeLargeBuffer(void* data) {
+  std::free(data);
 }
 
-// A vector's allocator that puts arrays of 2 MB or more in a mapping of their
-// own (mapLargeBuffer), and smaller ones on the heap.
+// A vector's allocator that puts arrays of 2 MB or more in huge pages
+// (allocateLargeBuffer).
 template <typename T>
 struct LargeBufferAllocator {
   using value_type = T;
@@ -64,12 +61,12 @@ struct LargeBufferAllocator {
   LargeBufferAllocator(const LargeBufferAllocator<U>&) {}
 
   T* allocate(std::size_t n) {
-    if (n * sizeof(T) >= kHugePageBytes) return static_cast<T*>(mapLargeBuffer(n * sizeof(T)));
+    if (n * sizeof(T) >= kHugePageBytes) return static_cast<T*>(allocateLargeBuffer(n * sizeof(T)));
     return std::allocator<T>().allocate(n);
   }
   void deallocate(T* p, std::size_t n) {
     if (n * sizeof(T) >= kHugePageBytes)
-      unmapLargeBuffer(p, n * sizeof(T));
+      freeLargeBuffer(p);
     else
       std::allocator<T>().deallocate(p, n);
   }
