@@ -151,8 +151,8 @@ class Lowering {
     const OperationSymbol& op = model_.operations[node.operation];
     auto first = static_cast<std::uint32_t>(program_.arguments.size());
     // Copied as they are, then only the strings interned.
-    const ArgumentValue* from = model_.arguments.data() + node.firstArgument;
-    for (const ArgumentValue* a = from; a != from + op.parameterCount; ++a) {
+    const ResolvedValue* from = model_.arguments.data() + node.firstArgument;
+    for (const ResolvedValue* a = from; a != from + op.parameterCount; ++a) {
       ir::Value v = a->value();
       program_.arguments.push_back(v.kind == ir::TypeKind::String ? lowerValue(v) : v);
     }

@@ -250,14 +250,14 @@ struct NodeLimits {
 // A resolved argument in sixteen bytes: an ir::Value holds only the field of
 // its kind (compiler/values.cpp), so the number and the integer share a word,
 // and the string and the enum value another.
-struct ArgumentValue {
+struct ResolvedValue {
   ir::TypeKind kind = ir::TypeKind::Int;
   bool boolean = false;
   std::uint32_t small = 0;  // String: the text (a StringId); Enum: the value's index
   std::uint64_t bits = 0;   // Int: the integer; Number and quantities: the double's bits
 
-  static ArgumentValue of(const ir::Value& value) {
-    ArgumentValue out;
+  static ResolvedValue of(const ir::Value& value) {
+    ResolvedValue out;
     out.kind = value.kind;
     out.boolean = value.boolean;
     if (value.kind == ir::TypeKind::String) {
@@ -315,7 +315,7 @@ struct Model {
   LargeVector<Literal> literals;
   std::vector<WideEnds> wideEnds;        // in node order
   std::vector<NodeLimits> limits;        // in node order
-  LargeVector<ArgumentValue> arguments;  // string values index `strings`
+  LargeVector<ResolvedValue> arguments;  // string values index `strings`
   std::vector<std::string_view> strings;
 
   // Whether a pass could not resolve every flag name; later analyses that
@@ -428,7 +428,7 @@ struct Model {
 };
 
 static_assert(sizeof(CheckedNode) <= 40, "a node of a large plan: keep it small");
-static_assert(sizeof(ArgumentValue) == 16);
+static_assert(sizeof(ResolvedValue) == 16);
 
 // The bit of a clause kind in CheckedNode::clauseKinds.
 constexpr std::uint16_t clauseBit(ast::ClauseKind kind) {

@@ -262,14 +262,14 @@ class Resolver {
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.typeKnown) {
         convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
-        model_.arguments[first + slot] = ArgumentValue::of(converted);
+        model_.arguments[first + slot] = ResolvedValue::of(converted);
       }
     }
     for (std::uint32_t slot = 0; slot < op.parameterCount; ++slot) {
       if (given.test(slot)) continue;
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.hasDefault)
-        model_.arguments[first + slot] = ArgumentValue::of(parameter.defaultValue);
+        model_.arguments[first + slot] = ResolvedValue::of(parameter.defaultValue);
       else
         reportMissingArgument(call, parameter, op);
     }
