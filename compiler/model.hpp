@@ -330,6 +330,8 @@ struct Model {
   const Literal* begin(LiteralRange r) const { return literals.data() + r.begin; }
   const Literal* end(LiteralRange r) const { return literals.data() + r.end; }
 
+  // The accessors below take a node of `nodes` itself, never a copy: its id
+  // and the node after it are found from its address.
   ir::NodeId idOf(const CheckedNode& node) const {
     return static_cast<ir::NodeId>(&node - nodes.data());
   }
