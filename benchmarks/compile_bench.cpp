@@ -84,6 +84,13 @@ marie::compiler::CompileOptions overlay(int nodes) {
   return options;
 }
 
+// The nodes of a tree: the mission or macro and every node under it.
+std::size_t countNodes(const marie::ast::List<marie::ast::Node>& nodes) {
+  std::size_t count = nodes.size();
+  for (const marie::ast::Node& node : nodes) count += countNodes(node.successors);
+  return count;
+}
+
 void BM_Parse(benchmark::State& state) {
   const std::string& source = plan(static_cast<int>(state.range(0)));
   for (auto _ : state) {
@@ -95,6 +102,17 @@ void BM_Parse(benchmark::State& state) {
     if (diags.hasErrors()) state.SkipWithError("the generated plan does not parse");
   }
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * source.size()));
+  // The syntax tree's memory, from one more parse outside the timing: the
+  // arena's blocks over the nodes of the plan.
+  marie::SourceManager sources;
+  marie::Diagnostics diags;
+  marie::ast::File file = marie::grammar::parse(sources, sources.add("bench.plan", source), diags);
+  double nodes = 0;
+  for (const marie::ast::Declaration& declaration : file.declarations)
+    if (const auto* tree = std::get_if<marie::ast::Tree>(&declaration))
+      nodes += static_cast<double>(1 + countNodes(tree->successors));
+  state.counters["arena_bytes_per_node"] =
+      nodes > 0 ? static_cast<double>(file.arena.reserved()) / nodes : 0;
 }
 
 // Parsing and every check, without lowering.

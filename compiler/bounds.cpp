@@ -18,7 +18,7 @@ class BoundsChecker {
   BoundsChecker(Model& model, Diagnostics& diags) : model_(model), diags_(diags) {
     firstMacroTree_ = model_.hasMission ? 1 : 0;
     for (std::size_t t = firstMacroTree_; t < model_.trees.size(); ++t)
-      macroNames_.push_back(model_.trees[t].ast->name.text);
+      macroNames_.push_back(model_.trees[t].ast->name.text());
   }
 
   void run() {
@@ -47,7 +47,7 @@ class BoundsChecker {
   // nodes (the mission and macro roots included) make.
   void checkPlace(const CheckedNode& node, const ast::Clause& clause, std::string_view keyword) {
     if (node.kind == ir::NodeKind::And || node.kind == ir::NodeKind::Or) return;
-    diags_.clause_not_allowed(clause.keyword, keyword, describeNode(model_, node),
+    diags_.clause_not_allowed(clause.keyword(), keyword, describeNode(model_, node),
                               "`and` and `or` nodes, missions and macros");
   }
 
@@ -57,20 +57,20 @@ class BoundsChecker {
     for (std::size_t i = 0; i < names.size(); ++i) {
       const ast::Ident& name = names[i];
       bool repeated = false;
-      for (std::size_t j = 0; j < i && !repeated; ++j) repeated = names[j].text == name.text;
+      for (std::size_t j = 0; j < i && !repeated; ++j) repeated = names[j].text() == name.text();
       if (repeated) {
-        diags_.duplicate_member(name.span, name.text, "the `macros:` list");
+        diags_.duplicate_member(name.span, name.text(), "the `macros:` list");
         continue;
       }
-      const Symbol* found = model_.names.find(name.text);
+      const Symbol* found = model_.names.find(name.text());
       if (found == nullptr || found->kind != SymbolKind::Macro) {
         unresolved_.push_back(node);
-        Diagnostic& d = diags_.unknown_macro(name.span, name.text);
+        Diagnostic& d = diags_.unknown_macro(name.span, name.text());
         if (found != nullptr) {
           d.note(found->name,
-                 fmt::format("`{}` is declared here as {}", name.text, kindText(found->kind)));
+                 fmt::format("`{}` is declared here as {}", name.text(), kindText(found->kind)));
         }
-        std::string close = closestName(name.text, macroNames_);
+        std::string close = closestName(name.text(), macroNames_);
         if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
         continue;
       }
@@ -136,9 +136,9 @@ class BoundsChecker {
       if (!goals.empty()) goals += ", ";
       goals += literalText(model_, *l);
     }
-    Diagnostic& d = diags_.macros_cannot_achieve(clause.keyword, goals);
+    Diagnostic& d = diags_.macros_cannot_achieve(clause.keyword(), goals);
     if (narrowing != nullptr) {
-      d.note(narrowing->keyword,
+      d.note(narrowing->keyword(),
              "the `macros:` list of an enclosing node also bounds this one: only the macros "
              "both lists name may be inserted");
     }

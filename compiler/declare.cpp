@@ -40,13 +40,13 @@ class Declarer {
   }
 
   bool enter(const ast::Ident& name, SymbolKind kind, std::uint32_t index) {
-    auto [first, inserted] = model_.names.tryEmplace(name.text, Symbol{kind, index, name.span});
+    auto [first, inserted] = model_.names.tryEmplace(name.text(), Symbol{kind, index, name.span});
     if (inserted) return true;
-    Diagnostic& d = diags_.duplicate_declaration(name.span, name.text);
+    Diagnostic& d = diags_.duplicate_declaration(name.span, name.text());
     if (first->name.valid()) {
-      d.note(first->name, fmt::format("`{}` is first declared here", name.text));
+      d.note(first->name, fmt::format("`{}` is first declared here", name.text()));
     } else {
-      d.note(Span{}, fmt::format("`{}` is built in", name.text));
+      d.note(Span{}, fmt::format("`{}` is built in", name.text()));
     }
     return false;
   }
@@ -59,21 +59,22 @@ class Declarer {
       auto index = static_cast<std::uint32_t>(model_.flags.size());
       if (!enter(flag.name, SymbolKind::Flag, index)) continue;
       model_.flags.push_back(
-          FlagSymbol{flag.name.text, block.sensors, flag.initial, file.isRoot, flag.name.span});
+          FlagSymbol{flag.name.text(), block.sensors, flag.initial, file.isRoot, flag.name.span});
     }
   }
 
   void declare(const ast::EnumDeclaration& decl, const LoadedFile& file, std::vector<TreeSymbol>&) {
     auto index = static_cast<std::uint32_t>(model_.enums.size());
     if (!enter(decl.name, SymbolKind::Enum, index)) return;
-    EnumSymbol symbol{decl.name.text, {}, file.isRoot, false, decl.name.span};
+    EnumSymbol symbol{decl.name.text(), {}, file.isRoot, false, decl.name.span};
     for (const ast::Ident& value : decl.values) {
-      if (std::find(symbol.values.begin(), symbol.values.end(), value.text) !=
+      if (std::find(symbol.values.begin(), symbol.values.end(), value.text()) !=
           symbol.values.end()) {
-        diags_.duplicate_member(value.span, value.text, fmt::format("enum `{}`", decl.name.text));
+        diags_.duplicate_member(value.span, value.text(),
+                                fmt::format("enum `{}`", decl.name.text()));
         continue;
       }
-      symbol.values.push_back(value.text);
+      symbol.values.push_back(value.text());
     }
     model_.enums.push_back(std::move(symbol));
   }
@@ -81,7 +82,7 @@ class Declarer {
   void declare(const ast::OperationDeclaration& decl, const LoadedFile&, std::vector<TreeSymbol>&) {
     auto index = static_cast<std::uint32_t>(model_.operations.size());
     if (!enter(decl.name, SymbolKind::Operation, index)) return;
-    model_.operations.push_back(OperationSymbol{decl.name.text, 0, 0, decl.name.span});
+    model_.operations.push_back(OperationSymbol{decl.name.text(), 0, 0, decl.name.span});
     operationAsts_.push_back(&decl);
   }
 
@@ -106,19 +107,19 @@ class Declarer {
     for (const ast::Parameter& p : decl.parameters) {
       bool repeated = false;
       for (std::uint32_t i = symbol.firstParameter; i < model_.parameters.size(); ++i) {
-        repeated = repeated || model_.parameters[i].name == p.name.text;
+        repeated = repeated || model_.parameters[i].name == p.name.text();
       }
       if (repeated) {
-        diags_.duplicate_member(p.name.span, p.name.text,
-                                fmt::format("the parameters of `{}`", decl.name.text));
+        diags_.duplicate_member(p.name.span, p.name.text(),
+                                fmt::format("the parameters of `{}`", decl.name.text()));
         continue;
       }
       ParameterSymbol parameter;
-      parameter.name = p.name.text;
+      parameter.name = p.name.text();
       parameter.span = p.name.span;
       parameter.typeKnown = resolveType(p.type, parameter.type);
       if (p.defaultValue && parameter.typeKnown) {
-        parameter.hasDefault = convertValue(model_, *p.defaultValue, parameter.type, p.name.text,
+        parameter.hasDefault = convertValue(model_, *p.defaultValue, parameter.type, p.name.text(),
                                             diags_, parameter.defaultValue);
       }
       // A default that does not check still counts as given, so that calls
@@ -131,8 +132,8 @@ class Declarer {
   }
 
   bool resolveType(const ast::Ident& name, ir::Type& type) {
-    if (builtinType(name.text, type.kind)) return true;
-    const Symbol* symbol = model_.names.find(name.text);
+    if (builtinType(name.text(), type.kind)) return true;
+    const Symbol* symbol = model_.names.find(name.text());
     if (symbol && symbol->kind == SymbolKind::Enum) {
       type.kind = ir::TypeKind::Enum;
       type.enumId = symbol->index;
@@ -141,8 +142,8 @@ class Declarer {
     std::vector<std::string_view> candidates = {"bool",   "int",      "number", "string",
                                                 "length", "duration", "angle",  "speed"};
     for (const EnumSymbol& e : model_.enums) candidates.push_back(e.name);
-    Diagnostic& d = diags_.undeclared_type(name.span, name.text);
-    std::string close = closestName(name.text, candidates);
+    Diagnostic& d = diags_.undeclared_type(name.span, name.text());
+    std::string close = closestName(name.text(), candidates);
     if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
     return false;
   }

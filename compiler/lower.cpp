@@ -30,7 +30,7 @@ class Lowering {
       if (tree.ast->isMission)
         program_.mission = tree.root;
       else
-        program_.macros.push_back({intern(tree.ast->name.text), tree.root, tree.ast->name.span});
+        program_.macros.push_back({intern(tree.ast->name.text()), tree.root, tree.ast->name.span});
     }
     shrink();
     return std::move(program_);
@@ -127,10 +127,10 @@ class Lowering {
       if (from.operation != ir::kNone) to.call = lowerCall(from);
       if (from.ast != nullptr) {
         to.name = names_[n];
-        program_.nodeSpans.push_back(from.ast->keyword);
+        program_.nodeSpans.push_back(from.ast->keyword());
       } else {
         const ast::Tree& tree = *model_.trees[from.tree].ast;
-        to.name = intern(tree.name.text);
+        to.name = intern(tree.name.text());
         program_.nodeSpans.push_back(tree.keyword);
       }
       if (from.firstChild != ir::kNone) nameSuccessors(n);
@@ -180,9 +180,9 @@ class Lowering {
   // with the declarations), else its keyword (interned once).
   ir::StringId baseName(const CheckedNode& node) {
     const ast::Node& syntax = *node.ast;
-    if (syntax.label) return intern(syntax.label->text);
+    if (syntax.label()) return intern(syntax.label()->text());
     if (node.operation != ir::kNone) return operationNames_[node.operation];
-    if (ast::isLeaf(syntax.kind)) return intern(syntax.call.operation.text);
+    if (ast::isLeaf(syntax.kind)) return intern(syntax.call.operation.text());
     ir::StringId& known = keywordNames_[static_cast<std::size_t>(syntax.kind)];
     if (known == ir::kNone) known = intern(ast::keyword(syntax.kind));
     return known;

@@ -238,7 +238,7 @@ struct Model {
   }
   // `and`, `simple`, ...; `mission` or `macro` at a root.
   Span keywordOf(const CheckedNode& node) const {
-    return node.ast ? node.ast->keyword : trees[node.tree].ast->keyword;
+    return node.ast ? node.ast->keyword() : trees[node.tree].ast->keyword;
   }
 };
 

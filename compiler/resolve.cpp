@@ -45,7 +45,7 @@ class Resolver {
 
   static void count(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Sizes& sizes) {
     for (const ast::Clause& clause : clauses) {
-      sizes.literals += clause.condition.literals.size() + clause.flags.size();
+      sizes.literals += clause.condition().literals.size() + clause.flags().size();
     }
     for (const ast::Node& node : successors) {
       ++sizes.nodes;
@@ -102,32 +102,32 @@ class Resolver {
   void applyClause(CheckedNode& node, const ast::Clause& clause) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:
-        node.initial = resolveCondition(clause.condition);
+        node.initial = resolveCondition(clause.condition());
         break;
       case ast::ClauseKind::During:
-        node.during = resolveCondition(clause.condition);
+        node.during = resolveCondition(clause.condition());
         break;
       case ast::ClauseKind::Final:
-        node.final = resolveCondition(clause.condition);
+        node.final = resolveCondition(clause.condition());
         break;
       case ast::ClauseKind::TurnOn:
-        node.turnOn = resolveFlagList(clause.flags, false);
+        node.turnOn = resolveFlagList(clause.flags(), false);
         break;
       case ast::ClauseKind::TurnOff:
-        node.turnOff = resolveFlagList(clause.flags, true);
+        node.turnOff = resolveFlagList(clause.flags(), true);
         break;
       case ast::ClauseKind::MaxRetries:
-        node.maxRetries = clampCount(clause.value->integer);
+        node.maxRetries = clampCount(clause.value().integer());
         break;
       case ast::ClauseKind::MaxReplans:
-        node.maxReplans = clampCount(clause.value->integer);
+        node.maxReplans = clampCount(clause.value().integer());
         break;
       case ast::ClauseKind::Concurrency:
         node.concurrencyAny = clause.concurrencyAny;
         break;
       case ast::ClauseKind::Timeout: {
         ir::Value duration;
-        if (convertValue(model_, *clause.value, ir::Type{ir::TypeKind::Duration, ir::kNone},
+        if (convertValue(model_, clause.value(), ir::Type{ir::TypeKind::Duration, ir::kNone},
                          "timeout", diags_, duration) &&
             duration.number >= 0) {
           double ms = duration.number * 1000.0 + 0.5;
@@ -153,7 +153,8 @@ class Resolver {
     LiteralRange range;
     range.begin = static_cast<std::uint32_t>(model_.literals.size());
     for (const ast::Literal& literal : condition.literals) {
-      model_.literals.push_back(Literal{resolveFlag(literal.flag), literal.negated, literal.span});
+      model_.literals.push_back(
+          Literal{resolveFlag(literal.flag), literal.negated(), literal.span()});
     }
     range.end = static_cast<std::uint32_t>(model_.literals.size());
     return range;
@@ -171,7 +172,7 @@ class Resolver {
   }
 
   ir::FlagId resolveFlag(const ast::Ident& name) {
-    const Symbol* symbol = model_.names.find(name.text);
+    const Symbol* symbol = model_.names.find(name.text());
     if (symbol && symbol->kind == SymbolKind::Flag) {
       model_.flagUsed[symbol->index] = 1;
       return symbol->index;
@@ -182,14 +183,14 @@ class Resolver {
   // Kept out of line, so that the common path above stays short.
   [[gnu::noinline]] ir::FlagId reportUndeclaredFlag(const ast::Ident& name) {
     model_.unresolvedFlags = true;
-    Diagnostic& d = diags_.undeclared_flag(name.span, name.text);
-    std::string close = closestName(name.text, flagNames_);
+    Diagnostic& d = diags_.undeclared_flag(name.span, name.text());
+    std::string close = closestName(name.text(), flagNames_);
     if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
     return ir::kNone;
   }
 
   void resolveCall(ir::NodeId id, const ast::Call& call) {
-    const Symbol* symbol = model_.names.find(call.operation.text);
+    const Symbol* symbol = model_.names.find(call.operation.text());
     if (!symbol || symbol->kind != SymbolKind::Operation) {
       reportNotAnOperation(call, symbol);
       return;
@@ -202,7 +203,7 @@ class Resolver {
     Given given(op.parameterCount, wideGiven_);
     std::uint32_t position = 0;
     for (const ast::Argument& argument : call.arguments) {
-      std::uint32_t slot = findParameter(op, argument.name.text, position++);
+      std::uint32_t slot = findParameter(op, argument.name.text(), position++);
       if (slot == ir::kNone) {
         reportUnknownArgument(op, argument.name);
         continue;
@@ -232,11 +233,11 @@ class Resolver {
 
   [[gnu::noinline]] void reportNotAnOperation(const ast::Call& call, const Symbol* symbol) {
     if (symbol && symbol->kind == SymbolKind::Macro) {
-      diags_.macro_called_as_operation(call.operation.span, call.operation.text);
+      diags_.macro_called_as_operation(call.operation.span, call.operation.text());
       return;
     }
-    Diagnostic& d = diags_.undeclared_operation(call.operation.span, call.operation.text);
-    std::string close = closestName(call.operation.text, operationNames_);
+    Diagnostic& d = diags_.undeclared_operation(call.operation.span, call.operation.text());
+    std::string close = closestName(call.operation.text(), operationNames_);
     if (!close.empty()) d.fix(call.operation.span, close, fmt::format("did you mean `{}`?", close));
   }
 
@@ -254,7 +255,7 @@ class Resolver {
   }
 
   [[gnu::noinline]] void reportDuplicateArgument(const ast::Ident& name) {
-    diags_.duplicate_argument(name.span, name.text);
+    diags_.duplicate_argument(name.span, name.text());
   }
 
   [[gnu::noinline]] void reportMissingArgument(const ast::Call& call,
@@ -264,11 +265,11 @@ class Resolver {
   }
 
   [[gnu::noinline]] void reportUnknownArgument(const OperationSymbol& op, const ast::Ident& name) {
-    Diagnostic& d = diags_.unknown_argument(name.span, op.name, name.text);
+    Diagnostic& d = diags_.unknown_argument(name.span, op.name, name.text());
     std::vector<std::string_view> candidates;
     for (std::uint32_t i = 0; i < op.parameterCount; ++i)
       candidates.push_back(model_.parameters[op.firstParameter + i].name);
-    std::string close = closestName(name.text, candidates);
+    std::string close = closestName(name.text(), candidates);
     if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
   }
 

@@ -41,8 +41,8 @@ void checkPlacement(const Model& model, const CheckedNode& node, Diagnostics& di
 }
 
 void checkCount(const ast::Clause& clause, std::string_view name, Diagnostics& diags) {
-  if (clause.value->kind == ast::Value::Kind::Int && clause.value->integer < 0) {
-    diags.negative_count(clause.value->span, name, clause.value->integer);
+  if (clause.value().kind == ast::Value::Kind::Int && clause.value().integer() < 0) {
+    diags.negative_count(clause.value().span, name, clause.value().integer());
   }
 }
 
@@ -61,36 +61,37 @@ void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diag
     switch (clause.kind) {
       case ast::ClauseKind::MaxRetries:
         if (!isOr) {
-          diags.clause_not_allowed(clause.keyword, "max_retries", describeNode(model, node),
+          diags.clause_not_allowed(clause.keyword(), "max_retries", describeNode(model, node),
                                    "`or` nodes");
         }
         checkCount(clause, "max_retries", diags);
         // The count gates every try, the first included: 0 would run nothing.
-        if (isOr && clause.value->kind == ast::Value::Kind::Int && clause.value->integer == 0) {
-          diags.zero_retries(clause.value->span);
+        if (isOr && clause.value().kind == ast::Value::Kind::Int && clause.value().integer() == 0) {
+          diags.zero_retries(clause.value().span);
         }
         break;
       case ast::ClauseKind::Concurrency:
         if (!isAction) {
-          diags.clause_not_allowed(clause.keyword, "concurrency", describeNode(model, node),
+          diags.clause_not_allowed(clause.keyword(), "concurrency", describeNode(model, node),
                                    "`action` nodes");
         }
         break;
       case ast::ClauseKind::MaxReplans:
         if (!replans) {
-          diags.clause_not_allowed(clause.keyword, "max_replans", describeNode(model, node),
+          diags.clause_not_allowed(clause.keyword(), "max_replans", describeNode(model, node),
                                    "`and` and `or` nodes, missions and macros");
         }
         checkCount(clause, "max_replans", diags);
         break;
       case ast::ClauseKind::Timeout:
         if (!isLeaf) {
-          diags.clause_not_allowed(clause.keyword, "timeout", describeNode(model, node),
+          diags.clause_not_allowed(clause.keyword(), "timeout", describeNode(model, node),
                                    "`simple` and `elementary` leaves");
         }
-        if (clause.value->number < 0) {
-          diags.negative_count(clause.value->span, "timeout",
-                               fmt::format("{} {}", clause.value->number, clause.value->text));
+        if (clause.value().number() < 0) {
+          diags.negative_count(
+              clause.value().span, "timeout",
+              fmt::format("{} {}", clause.value().number(), clause.value().text()));
         }
         break;
       default:

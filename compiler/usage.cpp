@@ -100,8 +100,8 @@ void checkMacros(const Model& model, Diagnostics& diags) {
       implied = implied && given;
     }
     // A macro library checked on its own serves plans that are not here.
-    if (!used && model.hasMission) diags.unused_macro(name.span, name.text);
-    if (implied) diags.macro_achieves_nothing_new(name.span, name.text);
+    if (!used && model.hasMission) diags.unused_macro(name.span, name.text());
+    if (implied) diags.macro_achieves_nothing_new(name.span, name.text());
   }
 }
 

@@ -47,17 +47,18 @@ std::string foundValue(const ast::Value& value) {
     case ast::Value::Kind::Bool:
       return fmt::format("`{}`", value.boolean ? "true" : "false");
     case ast::Value::Kind::Int:
-      return fmt::format("the integer `{}`", value.integer);
+      return fmt::format("the integer `{}`", value.integer());
     case ast::Value::Kind::Number:
-      return fmt::format("the number `{}` without a unit", value.number);
+      return fmt::format("the number `{}` without a unit", value.number());
     case ast::Value::Kind::String:
       return "a string";
     case ast::Value::Kind::Name:
-      return fmt::format("the name `{}`", value.text);
+      return fmt::format("the name `{}`", value.text());
     case ast::Value::Kind::Quantity:
-      if (const Unit* unit = findUnit(value.text))
-        return fmt::format("the {} `{} {}`", typeName(unit->dimension), value.number, value.text);
-      return fmt::format("`{} {}`", value.number, value.text);
+      if (const Unit* unit = findUnit(value.text()))
+        return fmt::format("the {} `{} {}`", typeName(unit->dimension), value.number(),
+                           value.text());
+      return fmt::format("`{} {}`", value.number(), value.text());
   }
   return "a value";
 }
@@ -118,9 +119,9 @@ namespace {
         parameter, foundValue(value));
     return false;
   };
-  const Unit* unit = value.kind == Kind::Quantity ? findUnit(value.text) : nullptr;
+  const Unit* unit = value.kind == Kind::Quantity ? findUnit(value.text()) : nullptr;
   if (value.kind == Kind::Quantity && !unit) {
-    diags.unknown_unit(value.unitSpan(), value.text);
+    diags.unknown_unit(value.unitSpan(), value.text());
     return false;
   }
   switch (type.kind) {
@@ -130,32 +131,32 @@ namespace {
       return true;
     case ir::TypeKind::Int:
       if (value.kind != Kind::Int) return mismatch();
-      out.integer = value.integer;
+      out.integer = value.integer();
       return true;
     case ir::TypeKind::Number:
       if (value.kind == Kind::Int)
-        out.number = static_cast<double>(value.integer);
+        out.number = static_cast<double>(value.integer());
       else if (value.kind == Kind::Number)
-        out.number = value.number;
+        out.number = value.number();
       else
         return mismatch();
       return true;
     case ir::TypeKind::String:
       if (value.kind != Kind::String) return mismatch();
       out.text = static_cast<ir::StringId>(model.strings.size());
-      model.strings.push_back(value.text);
+      model.strings.push_back(value.text());
       return true;
     case ir::TypeKind::Enum: {
       if (value.kind != Kind::Name) return mismatch();
       const EnumSymbol& symbol = model.enums[type.enumId];
       for (std::size_t i = 0; i < symbol.values.size(); ++i) {
-        if (sameText(symbol.values[i], value.text)) {
+        if (sameText(symbol.values[i], value.text())) {
           out.enumValue = static_cast<std::uint32_t>(i);
           return true;
         }
       }
-      Diagnostic& d = diags.undeclared_enum_value(value.span, value.text, symbol.name);
-      std::string close = closestName(value.text, symbol.values);
+      Diagnostic& d = diags.undeclared_enum_value(value.span, value.text(), symbol.name);
+      std::string close = closestName(value.text(), symbol.values);
       if (!close.empty()) d.fix(value.span, close, fmt::format("did you mean `{}`?", close));
       return false;
     }
@@ -168,8 +169,8 @@ namespace {
     mismatch();
     for (const Unit& offered : kUnits) {
       if (offered.dimension != type.kind) continue;
-      std::string number = value.kind == Kind::Int ? fmt::format("{}", value.integer)
-                                                   : fmt::format("{}", value.number);
+      std::string number = value.kind == Kind::Int ? fmt::format("{}", value.integer())
+                                                   : fmt::format("{}", value.number());
       std::string written = fmt::format("{} {}", number, offered.name);
       diags.all().back().fix(value.span, written, fmt::format("write `{}`", written));
       break;
@@ -178,12 +179,12 @@ namespace {
   }
   if (value.kind != Kind::Quantity) return mismatch();
   if (unit->dimension != type.kind) {
-    diags.wrong_dimension(value.span, fmt::format("{} {}", value.number, value.text),
+    diags.wrong_dimension(value.span, fmt::format("{} {}", value.number(), value.text()),
                           withArticle(typeName(unit->dimension)), parameter,
                           withArticle(typeName(type.kind)), unitList(type.kind));
     return false;
   }
-  out.number = value.number * unit->toSi;
+  out.number = value.number() * unit->toSi;
   return true;
 }
 
@@ -203,23 +204,23 @@ bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
       return true;
     case ir::TypeKind::Int:
       if (value.kind != Kind::Int) break;
-      out.integer = value.integer;
+      out.integer = value.integer();
       return true;
     case ir::TypeKind::Length:
     case ir::TypeKind::Duration:
     case ir::TypeKind::Angle:
     case ir::TypeKind::Speed: {
       if (value.kind != Kind::Quantity) break;
-      const Unit* unit = findUnit(value.text);
+      const Unit* unit = findUnit(value.text());
       if (unit == nullptr || unit->dimension != type.kind) break;
-      out.number = value.number * unit->toSi;
+      out.number = value.number() * unit->toSi;
       return true;
     }
     case ir::TypeKind::Enum: {
       if (value.kind != Kind::Name) break;
       const EnumSymbol& symbol = model.enums[type.enumId];
       for (std::size_t i = 0; i < symbol.values.size(); ++i) {
-        if (!sameText(symbol.values[i], value.text)) continue;
+        if (!sameText(symbol.values[i], value.text())) continue;
         out.enumValue = static_cast<std::uint32_t>(i);
         return true;
       }

@@ -33,7 +33,7 @@ std::string expectedTypeName(const ir::Type& type, const ir::Program& program) {
 }
 
 std::string quantityText(const ast::Value& value) {
-  return fmt::format("{} {}", value.number, value.text);
+  return fmt::format("{} {}", value.number(), value.text());
 }
 
 // One pass over the world's items, in written order, so that every error is
@@ -65,7 +65,7 @@ class ScriptChecker {
       std::optional<ir::FlagId> flag = sensorFlag(assignment.flag);
       if (!flag) continue;
       if (std::find(initialised_.begin(), initialised_.end(), *flag) != initialised_.end()) {
-        diags_.world_duplicate_init(assignment.flag.span, assignment.flag.text);
+        diags_.world_duplicate_init(assignment.flag.span, assignment.flag.text());
         continue;
       }
       initialised_.push_back(*flag);
@@ -114,14 +114,14 @@ class ScriptChecker {
     auto index = static_cast<std::uint32_t>(script_.rules.size());
     if (checked.arguments.empty()) {
       if (script.bareRule != ir::kNone) {
-        diags_.world_duplicate_rule(rule.operation.span, rule.operation.text);
+        diags_.world_duplicate_rule(rule.operation.span, rule.operation.text());
         return;
       }
       script.bareRule = index;
     } else {
       for (std::uint32_t earlier : script.argumentRules) {
         if (sameArguments(script_.rules[earlier].arguments, checked.arguments)) {
-          diags_.world_duplicate_rule(rule.operation.span, rule.operation.text);
+          diags_.world_duplicate_rule(rule.operation.span, rule.operation.text());
           return;
         }
       }
@@ -144,27 +144,27 @@ class ScriptChecker {
   }
 
   std::optional<ir::OperationId> operation(const ast::Ident& name) {
-    auto it = operationsByName_.find(name.text);
+    auto it = operationsByName_.find(name.text());
     if (it != operationsByName_.end()) return it->second;
-    Diagnostic& d = diags_.world_unknown_operation(name.span, name.text);
+    Diagnostic& d = diags_.world_unknown_operation(name.span, name.text());
     std::vector<std::string_view> candidates;
     for (const auto& [known, id] : operationsByName_) candidates.push_back(known);
     std::sort(candidates.begin(), candidates.end());
-    std::string suggestion = closestName(name.text, candidates);
+    std::string suggestion = closestName(name.text(), candidates);
     if (!suggestion.empty())
       d.fix(name.span, suggestion, fmt::format("did you mean `{}`?", suggestion));
     return std::nullopt;
   }
 
   std::optional<ir::FlagId> sensorFlag(const ast::Ident& name) {
-    auto it = flagsByName_.find(name.text);
+    auto it = flagsByName_.find(name.text());
     if (it == flagsByName_.end()) {
-      Diagnostic& d = diags_.world_unknown_sensor(name.span, name.text);
+      Diagnostic& d = diags_.world_unknown_sensor(name.span, name.text());
       std::vector<std::string_view> candidates;
       for (const ir::Flag& flag : program_.flags) {
         if (flag.sensor) candidates.push_back(program_.str(flag.name));
       }
-      std::string suggestion = closestName(name.text, candidates);
+      std::string suggestion = closestName(name.text(), candidates);
       if (!suggestion.empty()) {
         d.fix(name.span, suggestion, fmt::format("did you mean `{}`?", suggestion));
       }
@@ -172,7 +172,7 @@ class ScriptChecker {
     }
     const ir::Flag& flag = program_.flags[it->second];
     if (!flag.sensor) {
-      diags_.world_sets_plan_flag(name.span, name.text)
+      diags_.world_sets_plan_flag(name.span, name.text())
           .note(flag.span, "declared here as a plan flag");
       return std::nullopt;
     }
@@ -187,19 +187,19 @@ class ScriptChecker {
       std::uint32_t index = ir::kNone;
       for (std::uint32_t i = 0; i < operation.parameterCount; ++i) {
         if (program_.str(program_.parameters[operation.firstParameter + i].name) ==
-            argument.name.text) {
+            argument.name.text()) {
           index = i;
         }
       }
       if (index == ir::kNone) {
-        diags_.unknown_argument(argument.name.span, rule.operation.text, argument.name.text);
+        diags_.unknown_argument(argument.name.span, rule.operation.text(), argument.name.text());
         ok = false;
         continue;
       }
       bool duplicate = std::any_of(out.begin(), out.end(),
                                    [&](const ir::ScriptArgument& m) { return m.index == index; });
       if (duplicate) {
-        diags_.duplicate_argument(argument.name.span, argument.name.text);
+        diags_.duplicate_argument(argument.name.span, argument.name.text());
         ok = false;
         continue;
       }
@@ -224,7 +224,7 @@ class ScriptChecker {
     ir::ScriptValue out;
     out.kind = type.kind;
     auto mismatch = [&] {
-      diags_.type_mismatch(value.span, expectedTypeName(type, program_), argument.name.text,
+      diags_.type_mismatch(value.span, expectedTypeName(type, program_), argument.name.text(),
                            foundValue(value));
       return std::nullopt;
     };
@@ -235,53 +235,54 @@ class ScriptChecker {
         return out;
       case ir::TypeKind::Int:
         if (value.kind != ast::Value::Kind::Int) return mismatch();
-        out.integer = value.integer;
+        out.integer = value.integer();
         return out;
       case ir::TypeKind::Number:
         if (value.kind == ast::Value::Kind::Int) {
-          out.number = static_cast<double>(value.integer);
+          out.number = static_cast<double>(value.integer());
         } else if (value.kind == ast::Value::Kind::Number) {
-          out.number = value.number;
+          out.number = value.number();
         } else {
           return mismatch();
         }
         return out;
       case ir::TypeKind::String:
         if (value.kind != ast::Value::Kind::String) return mismatch();
-        out.text = value.text;
+        out.text = value.text();
         return out;
       case ir::TypeKind::Enum: {
         if (value.kind != ast::Value::Kind::Name) return mismatch();
         if (type.enumId >= program_.enums.size()) return mismatch();
         const ir::Enum& declared = program_.enums[type.enumId];
         for (std::uint32_t i = 0; i < declared.values.size(); ++i) {
-          if (program_.str(declared.values[i]) == value.text) {
+          if (program_.str(declared.values[i]) == value.text()) {
             out.enumValue = i;
             return out;
           }
         }
         Diagnostic& d =
-            diags_.undeclared_enum_value(value.span, value.text, program_.str(declared.name));
+            diags_.undeclared_enum_value(value.span, value.text(), program_.str(declared.name));
         std::vector<std::string_view> names;
         for (ir::StringId v : declared.values) names.push_back(program_.str(v));
-        std::string close = closestName(value.text, names);
+        std::string close = closestName(value.text(), names);
         if (!close.empty()) d.fix(value.span, close, fmt::format("did you mean `{}`?", close));
         return std::nullopt;
       }
       default: {  // a quantity
         if (value.kind != ast::Value::Kind::Quantity) return mismatch();
-        const Unit* unit = findUnit(value.text);
+        const Unit* unit = findUnit(value.text());
         if (!unit) {
-          diags_.unknown_unit(value.unitSpan().valid() ? value.unitSpan() : value.span, value.text);
+          diags_.unknown_unit(value.unitSpan().valid() ? value.unitSpan() : value.span,
+                              value.text());
           return std::nullopt;
         }
         if (unit->dimension != type.kind) {
           diags_.wrong_dimension(value.span, quantityText(value),
-                                 withArticle(typeName(unit->dimension)), argument.name.text,
+                                 withArticle(typeName(unit->dimension)), argument.name.text(),
                                  withArticle(typeName(type.kind)), unitList(type.kind));
           return std::nullopt;
         }
-        out.number = value.number * unit->toSi;
+        out.number = value.number() * unit->toSi;
         return out;
       }
     }
@@ -293,9 +294,9 @@ class ScriptChecker {
       diags_.type_mismatch(value.span, "a `duration` (s, ms, min)", what, foundValue(value));
       return std::nullopt;
     }
-    const Unit* unit = findUnit(value.text);
+    const Unit* unit = findUnit(value.text());
     if (!unit) {
-      diags_.unknown_unit(value.unitSpan().valid() ? value.unitSpan() : value.span, value.text);
+      diags_.unknown_unit(value.unitSpan().valid() ? value.unitSpan() : value.span, value.text());
       return std::nullopt;
     }
     if (unit->dimension != ir::TypeKind::Duration) {
@@ -304,11 +305,11 @@ class ScriptChecker {
                              unitList(ir::TypeKind::Duration));
       return std::nullopt;
     }
-    if (value.number < 0) {
+    if (value.number() < 0) {
       diags_.world_negative_time(value.span, quantityText(value));
       return std::nullopt;
     }
-    double millis = std::min(value.number * unit->toSi * 1000.0, kMaxMillis);
+    double millis = std::min(value.number() * unit->toSi * 1000.0, kMaxMillis);
     return static_cast<std::int64_t>(std::llround(millis));
   }
 
@@ -354,9 +355,9 @@ class ScriptChecker {
   std::optional<double> probability(const ast::Value& value) {
     double p = 0;
     if (value.kind == ast::Value::Kind::Int) {
-      p = static_cast<double>(value.integer);
+      p = static_cast<double>(value.integer());
     } else if (value.kind == ast::Value::Kind::Number) {
-      p = value.number;
+      p = value.number();
     } else {
       diags_.type_mismatch(value.span, "a `number` in [0, 1]", "@", foundValue(value));
       return std::nullopt;

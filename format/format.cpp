@@ -370,7 +370,7 @@ class Printer {
 
   bool fits(std::size_t width) const { return em_.column() + width <= kLineWidth; }
 
-  void ident(const ast::Ident& name) { em_.token(name.text, name.span); }
+  void ident(const ast::Ident& name) { em_.token(name.text(), name.span); }
 
   // `open item, item close` on one line, or one item per line.
   void list(std::string_view open, std::string_view close, std::size_t count, bool oneLine,
@@ -443,16 +443,16 @@ class Printer {
         em_.token(text(v.span), v.span);
         break;
       case ast::Value::Kind::String:
-        em_.token(quoted(v.text), v.span);
+        em_.token(quoted(v.text()), v.span);
         break;
       case ast::Value::Kind::Name:
-        em_.token(v.text, v.span);
+        em_.token(v.text(), v.span);
         break;
       case ast::Value::Kind::Quantity: {
         std::uint32_t end = numberEnd(v.span.begin);
         em_.token(text({v.span.file, v.span.begin, end}), {v.span.file, v.span.begin, end});
         em_.space();
-        em_.token(v.text, v.unitSpan());
+        em_.token(v.text(), v.unitSpan());
         break;
       }
     }
@@ -569,37 +569,37 @@ class Printer {
         em_.punct(",");
         em_.space();
       }
-      if (literal.negated)
-        em_.token("!", {literal.span.file, literal.span.begin, literal.span.begin + 1});
+      if (literal.negated())
+        em_.token("!", {literal.span().file, literal.span().begin, literal.span().begin + 1});
       ident(literal.flag);
     }
   }
 
   void clause(const ast::Clause& c) {
-    em_.token(clauseKeyword(c.kind), c.keyword);
+    em_.token(clauseKeyword(c.kind), c.keyword());
     em_.punct(":");
     em_.space();
     switch (c.kind) {
       case ast::ClauseKind::Initial:
       case ast::ClauseKind::During:
       case ast::ClauseKind::Final:
-        condition(c.condition);
+        condition(c.condition());
         break;
       case ast::ClauseKind::TurnOn:
       case ast::ClauseKind::TurnOff:
       case ast::ClauseKind::Macros:  // its names are kept in `flags`
-        for (std::size_t i = 0; i < c.flags.size(); ++i) {
+        for (std::size_t i = 0; i < c.flags().size(); ++i) {
           if (i > 0) {
             em_.punct(",");
             em_.space();
           }
-          ident(c.flags[i]);
+          ident(c.flags()[i]);
         }
         break;
       case ast::ClauseKind::MaxRetries:
       case ast::ClauseKind::MaxReplans:
       case ast::ClauseKind::Timeout:
-        value(*c.value);
+        value(c.value());
         break;
       case ast::ClauseKind::Concurrency:
         em_.token(c.concurrencyAny ? "any" : "all", c.valueSpan());
@@ -626,15 +626,15 @@ class Printer {
     ident(c.operation);
     auto items = [&](Printer& p) { p.arguments(c.arguments, true); };
     // Room for the ` {` or `;` that follows.
-    bool oneLine = flat_ || (!hasComment(c.span) && fits(flatWidth(items) + 2));
+    bool oneLine = flat_ || (!hasComment(c.span()) && fits(flatWidth(items) + 2));
     arguments(c.arguments, oneLine);
   }
 
   void leafHead(const ast::Node& n) {
-    em_.token(ast::keyword(n.kind), n.keyword);
+    em_.token(ast::keyword(n.kind), n.keyword());
     em_.space();
-    if (n.label) {
-      ident(*n.label);
+    if (n.label()) {
+      ident(*n.label());
       em_.punct(":");
       em_.space();
     }
@@ -643,7 +643,7 @@ class Printer {
 
   void leaf(const ast::Node& n) {
     std::size_t start = em_.column();
-    bool commentInBody = n.hasBody && hasComment(n.call.span.end, n.span.end);
+    bool commentInBody = n.hasBody && hasComment(n.call.span().end, n.span.end);
     leafHead(n);
     if (n.clauses.empty() && !commentInBody) {
       if (n.hasBody) {
@@ -682,10 +682,10 @@ class Printer {
       leaf(n);
       return;
     }
-    em_.token(ast::keyword(n.kind), n.keyword);
-    if (n.label) {
+    em_.token(ast::keyword(n.kind), n.keyword());
+    if (n.label()) {
       em_.space();
-      ident(*n.label);
+      ident(*n.label());
     }
     em_.space();
     body(n.clauses, n.successors, n.span);

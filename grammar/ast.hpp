@@ -134,16 +134,53 @@ class Arena {
   std::size_t reserved_ = 0;
 };
 
-struct Ident {
-  std::string_view text;
-  Span span;
+// A pointer kept as bytes, so that a record holding one aligns on four and
+// has no padding around its spans.
+template <typename T>
+class PackedPointer {
+ public:
+  PackedPointer() = default;
+  PackedPointer(const T* pointer) { std::memcpy(bytes_, &pointer, sizeof pointer); }
+  const T* get() const {
+    const T* out;
+    std::memcpy(&out, bytes_, sizeof out);
+    return out;
+  }
+
+ private:
+  unsigned char bytes_[sizeof(const T*)] = {};
 };
 
-// `!flag` or `flag`. `span` covers the `!` when there is one.
-struct Literal {
-  Ident flag;
-  bool negated = false;
+// A name as written. Twenty bytes: the text is the source between the span's
+// ends, so only where it starts is kept.
+struct Ident {
+  Ident() = default;
+  // `text` is the source text of `span`.
+  Ident(std::string_view text, Span span) : span(span), data_(text.data()) {}
+
+  std::string_view text() const { return std::string_view(data_.get(), span.end - span.begin); }
+
   Span span;
+
+ private:
+  PackedPointer<char> data_;
+};
+
+// `!flag` or `flag`.
+struct Literal {
+  Literal() = default;
+  // `span` covers the `!` when there is one.
+  Literal(Ident flag, bool negated, Span span)
+      : flag(flag), bang_(negated ? flag.span.begin - span.begin : 0) {}
+
+  Ident flag;
+
+  bool negated() const { return bang_ != 0; }
+  // The `!` to the flag's end.
+  Span span() const { return Span{flag.span.file, flag.span.begin - bang_, flag.span.end}; }
+
+ private:
+  std::uint32_t bang_ = 0;  // bytes from the `!` to the flag; 0 without a `!`
 };
 
 // A conjunction of literals.
@@ -153,25 +190,56 @@ struct Condition {
   // First literal to last; invalid when there are none.
   Span span() const {
     if (literals.empty()) return Span{};
-    return Span{literals.front().span.file, literals.front().span.begin, literals.back().span.end};
+    return Span{literals.front().span().file, literals.front().span().begin,
+                literals.back().span().end};
   }
 };
 
 // A literal value in an argument, a default or a world rule.
+// Thirty-six bytes, aligned on four: the integer and the number share their
+// bytes (a kind has one or the other) and the text is a pointer and a size.
 struct Value {
   enum class Kind : std::uint8_t { Bool, Int, Number, String, Quantity, Name };
   Kind kind = Kind::Int;
   bool boolean = false;
-  Span span;                 // the whole literal, unit included
-  std::int64_t integer = 0;  // Int
-  double number = 0;         // Number, and the magnitude of a Quantity
-  std::string_view text;     // String (unescaped), Name (an enum value), Quantity (the unit)
+  Span span;  // the whole literal, unit included
+
+  // Int; 0 for the other kinds.
+  std::int64_t integer() const { return kind == Kind::Int ? load<std::int64_t>() : 0; }
+  // Number, and the magnitude of a Quantity; an Int as a double; 0 otherwise.
+  double number() const {
+    if (kind == Kind::Int) return static_cast<double>(load<std::int64_t>());
+    return kind == Kind::Number || kind == Kind::Quantity ? load<double>() : 0;
+  }
+  // String (unescaped), Name (an enum value), Quantity (the unit).
+  std::string_view text() const { return std::string_view(text_.get(), textSize_); }
+
+  // For an Int.
+  void setInteger(std::int64_t value) { std::memcpy(magnitude_, &value, sizeof value); }
+  // For a Number or a Quantity.
+  void setNumber(double value) { std::memcpy(magnitude_, &value, sizeof value); }
+  void setText(std::string_view text) {
+    text_ = text.data();
+    textSize_ = static_cast<std::uint32_t>(text.size());
+  }
 
   // Quantity only: the unit, which ends the literal; invalid otherwise.
   Span unitSpan() const {
     if (kind != Kind::Quantity) return Span{};
-    return Span{span.file, span.end - static_cast<std::uint32_t>(text.size()), span.end};
+    return Span{span.file, span.end - textSize_, span.end};
   }
+
+ private:
+  template <typename T>
+  T load() const {
+    T out;
+    std::memcpy(&out, magnitude_, sizeof out);
+    return out;
+  }
+
+  unsigned char magnitude_[8] = {};  // the integer or the number, by kind
+  PackedPointer<char> text_;
+  std::uint32_t textSize_ = 0;
 };
 
 // What a clause without a value points at.
@@ -191,22 +259,98 @@ enum class ClauseKind : std::uint8_t {
   Macros,
 };
 
+// The keyword that writes a clause of this kind.
+inline std::string_view keyword(ClauseKind kind) {
+  switch (kind) {
+    case ClauseKind::Initial:
+      return "initial";
+    case ClauseKind::During:
+      return "during";
+    case ClauseKind::Final:
+      return "final";
+    case ClauseKind::TurnOn:
+      return "turn_on";
+    case ClauseKind::TurnOff:
+      return "turn_off";
+    case ClauseKind::MaxRetries:
+      return "max_retries";
+    case ClauseKind::Concurrency:
+      return "concurrency";
+    case ClauseKind::MaxReplans:
+      return "max_replans";
+    case ClauseKind::Timeout:
+      return "timeout";
+    case ClauseKind::Replan:
+      return "replan";
+    case ClauseKind::Macros:
+      return "macros";
+  }
+  return "initial";
+}
+
+// Twenty-eight bytes: a clause has a condition, a list of names or a value,
+// by its kind, and these share their bytes.
 struct Clause {
   ClauseKind kind = ClauseKind::Initial;
   bool concurrencyAny = false;  // Concurrency: `any` (true) or `all`
-  Span keyword;                 // the clause's keyword, e.g. `initial`
   Span span;                    // keyword to `;`
-  Condition condition;          // Initial, During, Final
-  List<Ident> flags;            // TurnOn, TurnOff; Macros: the macro names (macroNames())
+
+  // The clause's keyword, e.g. `initial`, which begins its span.
+  Span keyword() const {
+    return Span{span.file, span.begin,
+                span.begin + static_cast<std::uint32_t>(ast::keyword(kind).size())};
+  }
+  // Initial, During, Final; empty for the other kinds.
+  Condition condition() const {
+    return hasCondition() ? Condition{load<List<Literal>>()} : Condition{};
+  }
+  // TurnOn, TurnOff; Macros: the macro names (macroNames()); empty for the other kinds.
+  List<Ident> flags() const { return hasFlags() ? load<List<Ident>>() : List<Ident>{}; }
   // MaxRetries, MaxReplans (Int), Timeout (Quantity), Concurrency (the
-  // `all`/`any` word as a Name); kNoValue for the other kinds. In the arena,
-  // since most clauses have none.
-  const Value* value = &kNoValue;
+  // `all`/`any` word as a Name), Replan (`off`); kNoValue for the other
+  // kinds. In the arena, since most clauses have none.
+  const Value& value() const {
+    const Value* out = hasFlags() || hasCondition() ? nullptr : load<PackedPointer<Value>>().get();
+    return out != nullptr ? *out : kNoValue;
+  }
 
   // Concurrency: the `all`/`any` word; Replan: the `off` word.
-  Span valueSpan() const { return value->span; }
+  Span valueSpan() const { return value().span; }
   // Macros: the names listed.
-  List<Ident> macroNames() const { return flags; }
+  List<Ident> macroNames() const { return flags(); }
+
+  // What the clause holds; each is kept only for the kinds that have it.
+  void setCondition(Condition literals) {
+    if (hasCondition()) store(literals.literals);
+  }
+  void setFlags(List<Ident> names) {
+    if (hasFlags()) store(names);
+  }
+  void setValue(const Value* given) {
+    if (!hasFlags() && !hasCondition()) store(PackedPointer<Value>(given));
+  }
+
+ private:
+  bool hasCondition() const {
+    return kind == ClauseKind::Initial || kind == ClauseKind::During || kind == ClauseKind::Final;
+  }
+  bool hasFlags() const {
+    return kind == ClauseKind::TurnOn || kind == ClauseKind::TurnOff || kind == ClauseKind::Macros;
+  }
+  template <typename T>
+  T load() const {
+    static_assert(sizeof(T) <= sizeof payload_ && std::is_trivially_copyable_v<T>);
+    T out;
+    std::memcpy(static_cast<void*>(&out), payload_, sizeof out);
+    return out;
+  }
+  template <typename T>
+  void store(const T& item) {
+    static_assert(sizeof(T) <= sizeof payload_ && std::is_trivially_copyable_v<T>);
+    std::memcpy(payload_, static_cast<const void*>(&item), sizeof item);
+  }
+
+  unsigned char payload_[12] = {};  // List<Literal>, List<Ident> or PackedPointer<Value>
 };
 
 struct Argument {
@@ -217,7 +361,10 @@ struct Argument {
 struct Call {
   Ident operation;
   List<Argument> arguments;
-  Span span;  // name to `)`
+  std::uint32_t end = 0;  // after the `)`
+
+  // The operation's name to the `)`.
+  Span span() const { return Span{operation.span.file, operation.span.begin, end}; }
 };
 
 enum class NodeKind : std::uint8_t { And, Or, Action, Simple, Elementary };
@@ -246,14 +393,23 @@ inline bool isLeaf(NodeKind kind) {
 struct Node {
   NodeKind kind = NodeKind::And;
   bool hasBody = false;  // leaves: `{ ... }` rather than `;`
-  Span keyword;          // `and`, `or`, `action`, `simple`, `elementary`
-  // Composites: `and go {`; leaves: `simple go: op()`. Null when the node has
-  // none (most have none), else in the arena.
-  const Ident* label = nullptr;
-  Call call;  // leaves only
+  Call call;             // leaves only
   List<Clause> clauses;
   List<Node> successors;  // composites only
   Span span;              // keyword to the closing `}` or `;`
+
+  // `and`, `or`, `action`, `simple`, `elementary`, which begins the span.
+  Span keyword() const {
+    return Span{span.file, span.begin,
+                span.begin + static_cast<std::uint32_t>(ast::keyword(kind).size())};
+  }
+  // Composites: `and go {`; leaves: `simple go: op()`. Null when the node has
+  // none (most have none), else in the arena.
+  const Ident* label() const { return label_.get(); }
+  void setLabel(const Ident* label) { label_ = label; }
+
+ private:
+  PackedPointer<Ident> label_;
 };
 
 struct Import {

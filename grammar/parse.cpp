@@ -148,7 +148,7 @@ struct ParseState {
   std::string_view lastText() const {
     return std::string_view(base + lastBegin, lastEnd - lastBegin);
   }
-  ast::Ident lastIdent() const { return ast::Ident{lastText(), lastSpan()}; }
+  ast::Ident lastIdent() const { return ast::Ident(lastText(), lastSpan()); }
   std::string_view text(Span s) const { return std::string_view(base + s.begin, s.end - s.begin); }
 };
 
@@ -215,11 +215,10 @@ ast::Value numberValue(ParseState& st) {
   v.span = where;
   if (isIntegerText(text)) {
     v.kind = ast::Value::Kind::Int;
-    v.integer = parseInteger(st, text, where);
-    v.number = static_cast<double>(v.integer);
+    v.setInteger(parseInteger(st, text, where));
   } else {
     v.kind = ast::Value::Kind::Number;
-    v.number = parseNumber(text);
+    v.setNumber(parseNumber(text));
   }
   return v;
 }
@@ -249,22 +248,22 @@ std::size_t clauseOwner(ParseState& st, bool& hasSuccessors) {
 
 void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
-  c.span = st.span(c.keyword.begin, st.lastEnd);
-  c.condition.literals = take(st, st.literals);
-  c.flags = take(st, st.turnFlags);
+  c.span = st.span(c.span.begin, st.lastEnd);
+  c.setCondition(ast::Condition{take(st, st.literals)});
+  c.setFlags(take(st, st.turnFlags));
   bool hasSuccessors = false;
   std::size_t begin = clauseOwner(st, hasSuccessors);
-  std::string_view keyword = st.text(c.keyword);
+  std::string_view keyword = ast::keyword(c.kind);
   if (st.dropClause) {
     st.dropClause = false;
     return;
   }
-  if (hasSuccessors) st.diags.clause_after_successor(c.keyword, keyword);
+  if (hasSuccessors) st.diags.clause_after_successor(c.keyword(), keyword);
   for (std::size_t i = begin; i < st.clauses.size(); ++i) {
     const ast::Clause& earlier = st.clauses[i];
     if (earlier.kind == c.kind) {
-      st.diags.duplicate_clause(c.keyword, keyword)
-          .note(earlier.keyword, fmt::format("`{}` is first given here", keyword));
+      st.diags.duplicate_clause(c.keyword(), keyword)
+          .note(earlier.keyword(), fmt::format("`{}` is first given here", keyword));
       return;  // the first one stands
     }
   }
@@ -278,7 +277,7 @@ void startNode(ParseState& st, ast::NodeKind kind) {
   }
   OpenNode& open = st.open.emplace_back();
   open.node.kind = kind;
-  open.node.keyword = st.lastSpan();
+  open.node.span = st.lastSpan();  // the keyword, until the node ends
   open.clausesBegin = static_cast<std::uint32_t>(st.clauses.size());
   open.successorsBegin = static_cast<std::uint32_t>(st.successors.size());
 }
@@ -288,7 +287,7 @@ void finishNode(ParseState& st) {
   ast::Node& node = open.node;
   node.clauses = take(st, st.clauses, open.clausesBegin);
   node.successors = take(st, st.successors, open.successorsBegin);
-  node.span = st.span(node.keyword.begin, st.lastEnd);
+  node.span = st.span(node.span.begin, st.lastEnd);
   st.successors.push_back(node);
   st.open.pop_back();
 }
@@ -340,8 +339,8 @@ struct action<bool_value> {
 void quantityValue(ParseState& st) {
   st.value = ast::Value{};
   st.value.kind = ast::Value::Kind::Quantity;
-  st.value.number = parseNumber(st.text(st.span(st.numberBegin, st.numberEnd)));
-  st.value.text = st.lastText();  // the unit, which ends the span
+  st.value.setNumber(parseNumber(st.text(st.span(st.numberBegin, st.numberEnd))));
+  st.value.setText(st.lastText());  // the unit, which ends the span
   st.value.span = st.span(st.numberBegin, st.lastEnd);
 }
 template <>
@@ -363,7 +362,7 @@ struct action<string_value> {
   static void apply0(ParseState& st) {
     st.value = ast::Value{};
     st.value.kind = ast::Value::Kind::String;
-    st.value.text = unescape(st, st.lastText());
+    st.value.setText(unescape(st, st.lastText()));
     st.value.span = st.lastSpan();
   }
 };
@@ -372,7 +371,7 @@ struct action<name_value> {
   static void apply0(ParseState& st) {
     st.value = ast::Value{};
     st.value.kind = ast::Value::Kind::Name;
-    st.value.text = st.lastText();
+    st.value.setText(st.lastText());
     st.value.span = st.lastSpan();
   }
 };
@@ -508,7 +507,7 @@ struct start_clause {
   static void apply0(ParseState& st) {
     st.clause = ast::Clause{};
     st.clause.kind = Kind;
-    st.clause.keyword = st.lastSpan();
+    st.clause.span = st.lastSpan();  // the keyword, until the clause ends
     st.literals.clear();
     st.turnFlags.clear();
   }
@@ -547,7 +546,7 @@ template <>
 struct action<literal_flag> {
   static void apply0(ParseState& st) {
     std::uint32_t begin = st.negated ? st.bangBegin : st.lastBegin;
-    st.literals.push_back(ast::Literal{st.lastIdent(), st.negated, st.span(begin, st.lastEnd)});
+    st.literals.push_back(ast::Literal(st.lastIdent(), st.negated, st.span(begin, st.lastEnd)));
     st.negated = false;
   }
 };
@@ -565,16 +564,16 @@ struct action<count_value> {
     // A count out of range is reported; the clause is left out rather than
     // checked with a count the file does not say.
     st.dropClause = st.diags.errorCount() != errors;
-    st.clause.value = st.arena.copy(&count, 1).data();
+    st.clause.setValue(st.arena.copy(&count, 1).data());
   }
 };
 // A clause whose value is one word (`any`, `off`): kept as a name value.
 void keepWordValue(ParseState& st) {
   ast::Value word;
   word.kind = ast::Value::Kind::Name;
-  word.text = st.lastText();
+  word.setText(st.lastText());
   word.span = st.lastSpan();
-  st.clause.value = st.arena.copy(&word, 1).data();
+  st.clause.setValue(st.arena.copy(&word, 1).data());
 }
 template <>
 struct action<concurrency_value> {
@@ -585,7 +584,7 @@ struct action<concurrency_value> {
 };
 template <>
 struct action<timeout_value> {
-  static void apply0(ParseState& st) { st.clause.value = st.arena.copy(&st.value, 1).data(); }
+  static void apply0(ParseState& st) { st.clause.setValue(st.arena.copy(&st.value, 1).data()); }
 };
 template <>
 struct action<replan_value> {
@@ -623,7 +622,7 @@ struct action<call> {
   static void apply0(ParseState& st) {
     ast::Call& call = st.open.back().node.call;
     call.arguments = take(st, st.arguments);
-    call.span = st.span(call.operation.span.begin, st.lastEnd);
+    call.end = st.lastEnd;
   }
 };
 
@@ -646,7 +645,7 @@ template <>
 struct action<composite_label> {
   static void apply0(ParseState& st) {
     ast::Ident label = st.lastIdent();
-    st.open.back().node.label = st.arena.copy(&label, 1).data();
+    st.open.back().node.setLabel(st.arena.copy(&label, 1).data());
   }
 };
 template <>
@@ -656,7 +655,7 @@ struct action<leaf_label_name> {
 template <>
 struct action<leaf_label> {
   static void apply0(ParseState& st) {
-    st.open.back().node.label = st.arena.copy(&st.ident, 1).data();
+    st.open.back().node.setLabel(st.arena.copy(&st.ident, 1).data());
   }
 };
 template <>
@@ -834,6 +833,7 @@ template <>
 struct action<outcome_probability> {
   static void apply0(ParseState& st) {
     ast::Value p = numberValue(st);
+    p.setNumber(p.number());  // an integer written as a probability
     p.kind = ast::Value::Kind::Number;
     st.outcome.probability = p;
   }
@@ -1040,7 +1040,7 @@ ParseStop syntaxError(const ParseInput& in, ParseState& st, bool blockEnd = fals
       afterOpen && !point.afterOpen.empty() ? point.afterOpen : point.message;
   std::string_view subject;
   if constexpr (point.subject == Subject::LastToken) subject = last;
-  if constexpr (point.subject == Subject::Clause) subject = st.text(st.clause.keyword);
+  if constexpr (point.subject == Subject::Clause) subject = st.text(st.clause.keyword());
   if constexpr (point.subject == Subject::Tree) subject = st.tree.isMission ? "mission" : "macro";
   // Messages quote braces (`{`), so the placeholder is replaced by hand, not by fmt.
   std::string text(message);
@@ -1254,14 +1254,14 @@ void keepPartialDeclaration(ParseState& st) {
       st.out.declarations.emplace_back(st.flagBlock);
       break;
     case DeclarationKind::Enum:
-      if (st.enumeration.name.text.empty()) break;
+      if (st.enumeration.name.text().empty()) break;
       st.enumeration.values = take(st, st.enumValues);
       st.enumeration.span = st.span(st.enumeration.keyword.begin, st.lastEnd);
       st.out.declarations.emplace_back(st.enumeration);
       break;
     case DeclarationKind::Operation:
-      if (st.operation.name.text.empty()) break;
-      if (!st.parameters.empty() && st.parameters.back().type.text.empty())
+      if (st.operation.name.text().empty()) break;
+      if (!st.parameters.empty() && st.parameters.back().type.text().empty())
         st.parameters.pop_back();
       st.operation.parameters = take(st, st.parameters);
       st.operation.span = st.span(st.operation.keyword.begin, st.lastEnd);

@@ -18,8 +18,8 @@ std::string conditionText(const ast::Condition& condition) {
   std::string text;
   for (const ast::Literal& literal : condition.literals) {
     if (!text.empty()) text += ", ";
-    if (literal.negated) text += '!';
-    text += literal.flag.text;
+    if (literal.negated()) text += '!';
+    text += literal.flag.text();
   }
   return text;
 }
@@ -33,10 +33,10 @@ std::vector<std::string> Analysis::siblingNames(ast::List<ast::Node> nodes) {
   std::unordered_map<std::string_view, int> seenMany;
   for (const ast::Node& node : nodes) {
     std::string_view name;
-    if (node.label) {
-      name = node.label->text;
+    if (node.label()) {
+      name = node.label()->text();
     } else if (ast::isLeaf(node.kind)) {
-      name = node.call.operation.text;
+      name = node.call.operation.text();
     } else {
       name = ast::keyword(node.kind);
     }
@@ -211,7 +211,7 @@ struct IndexSizes {
 
 void countClauses(ast::List<ast::Clause> clauses, IndexSizes& sizes) {
   for (const ast::Clause& clause : clauses)
-    sizes.mentions += clause.condition.literals.size() + clause.flags.size() + 1;
+    sizes.mentions += clause.condition().literals.size() + clause.flags().size() + 1;
 }
 
 void countNodes(ast::List<ast::Node> nodes, IndexSizes& sizes) {
@@ -257,7 +257,7 @@ void Analysis::index() {
         for (const ast::FlagDeclaration& flag : block->flags) {
           Symbol symbol;
           symbol.kind = block->sensors ? SymbolKind::SensorFlag : SymbolKind::PlanFlag;
-          symbol.name = flag.name.text;
+          symbol.name = flag.name.text();
           symbol.declaration = flag.name.span;
           symbol.flag = &flag;
           add(std::move(symbol));
@@ -265,14 +265,14 @@ void Analysis::index() {
       } else if (auto* enumeration = std::get_if<ast::EnumDeclaration>(&declaration)) {
         Symbol symbol;
         symbol.kind = SymbolKind::Enum;
-        symbol.name = enumeration->name.text;
+        symbol.name = enumeration->name.text();
         symbol.declaration = enumeration->name.span;
         symbol.enumeration = enumeration;
         std::size_t owner = add(std::move(symbol));
         for (const ast::Ident& value : enumeration->values) {
           Symbol member;
           member.kind = SymbolKind::EnumValue;
-          member.name = value.text;
+          member.name = value.text();
           member.declaration = value.span;
           member.parent = owner;
           member.enumeration = enumeration;
@@ -282,14 +282,14 @@ void Analysis::index() {
       } else if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
         Symbol symbol;
         symbol.kind = SymbolKind::Operation;
-        symbol.name = operation->name.text;
+        symbol.name = operation->name.text();
         symbol.declaration = operation->name.span;
         symbol.operation = operation;
         std::size_t owner = add(std::move(symbol));
         for (const ast::Parameter& parameter : operation->parameters) {
           Symbol member;
           member.kind = SymbolKind::Parameter;
-          member.name = parameter.name.text;
+          member.name = parameter.name.text();
           member.declaration = parameter.name.span;
           member.parent = owner;
           member.operation = operation;
@@ -300,7 +300,7 @@ void Analysis::index() {
       } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
         Symbol symbol;
         symbol.kind = tree->isMission ? SymbolKind::Mission : SymbolKind::Macro;
-        symbol.name = tree->name.text;
+        symbol.name = tree->name.text();
         symbol.declaration = tree->name.span;
         symbol.tree = tree;
         treeSymbols.push_back(add(std::move(symbol)));
@@ -328,11 +328,11 @@ void Analysis::index() {
     for (const ast::Declaration& declaration : file.declarations) {
       if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
         for (const ast::Parameter& parameter : operation->parameters) {
-          std::size_t type = lookup(parameter.type.text);
+          std::size_t type = lookup(parameter.type.text());
           if (type == kNoSymbol || symbols_[type].kind != SymbolKind::Enum) continue;
           mention(parameter.type.span, type);
           if (parameter.defaultValue && parameter.defaultValue->kind == ast::Value::Kind::Name) {
-            mention(parameter.defaultValue->span, enumValue(type, parameter.defaultValue->text));
+            mention(parameter.defaultValue->span, enumValue(type, parameter.defaultValue->text()));
           }
         }
       } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
@@ -368,12 +368,12 @@ void Analysis::indexNode(const ast::Node& node, std::string name, std::size_t pa
   // Mentions in source order (keyword, label, call, clauses), so that the
   // sort at the end of index() finds them in place.
   std::size_t self = symbols_.size();
-  if (node.label) mention(node.keyword, self);
+  if (node.label()) mention(node.keyword(), self);
   // Made in place, as add() would: a node's name is not global.
   Symbol& symbol = symbols_.emplace_back();
   symbol.kind = SymbolKind::Node;
   symbol.name = std::move(name);
-  symbol.declaration = node.label ? node.label->span : node.keyword;
+  symbol.declaration = node.label() ? node.label()->span : node.keyword();
   symbol.parent = parent;
   symbol.node = &node;
   mention(symbol.declaration, self, true);
@@ -409,7 +409,7 @@ void Analysis::indexWorld(const ast::World& world) {
     }
     if (assignments == nullptr) continue;
     for (const ast::SensorAssignment& assignment : *assignments)
-      mention(assignment.flag.span, flagSymbol(assignment.flag.text));
+      mention(assignment.flag.span, flagSymbol(assignment.flag.text()));
   }
 }
 
@@ -419,14 +419,14 @@ void Analysis::indexClauses(ast::List<ast::Clause> clauses, std::size_t owner) {
       case ast::ClauseKind::Initial:
       case ast::ClauseKind::During:
       case ast::ClauseKind::Final:
-        for (const ast::Literal& literal : clause.condition.literals) {
-          mention(literal.flag.span, flagSymbol(literal.flag.text));
+        for (const ast::Literal& literal : clause.condition().literals) {
+          mention(literal.flag.span, flagSymbol(literal.flag.text()));
         }
         break;
       case ast::ClauseKind::TurnOn:
       case ast::ClauseKind::TurnOff:
-        for (const ast::Ident& flag : clause.flags) {
-          std::size_t symbol = flagSymbol(flag.text);
+        for (const ast::Ident& flag : clause.flags()) {
+          std::size_t symbol = flagSymbol(flag.text());
           if (symbol == kNoSymbol) continue;
           mention(flag.span, symbol);
           auto& by = clause.kind == ast::ClauseKind::TurnOn ? symbols_[symbol].turnedOnBy
@@ -436,7 +436,7 @@ void Analysis::indexClauses(ast::List<ast::Clause> clauses, std::size_t owner) {
         break;
       case ast::ClauseKind::Macros:  // the names in `macros:` link to their macros
         for (const ast::Ident& name : clause.macroNames()) {
-          std::size_t symbol = lookup(name.text);
+          std::size_t symbol = lookup(name.text());
           if (symbol != kNoSymbol && symbols_[symbol].kind == SymbolKind::Macro)
             mention(name.span, symbol);
         }
@@ -448,7 +448,7 @@ void Analysis::indexClauses(ast::List<ast::Clause> clauses, std::size_t owner) {
 }
 
 void Analysis::indexCall(const ast::Ident& name, ast::List<ast::Argument> arguments) {
-  std::size_t operation = lookup(name.text);
+  std::size_t operation = lookup(name.text());
   if (operation != kNoSymbol && symbols_[operation].kind != SymbolKind::Operation) {
     operation = kNoSymbol;
   }
@@ -457,18 +457,18 @@ void Analysis::indexCall(const ast::Ident& name, ast::List<ast::Argument> argume
     std::size_t parameter = kNoSymbol;
     if (operation != kNoSymbol) {
       for (std::size_t child : symbols_[operation].children) {
-        if (symbols_[child].name == argument.name.text) parameter = child;
+        if (symbols_[child].name == argument.name.text()) parameter = child;
       }
     }
     mention(argument.name.span, parameter);
     if (argument.value.kind != ast::Value::Kind::Name) continue;
     std::size_t value = kNoSymbol;
     if (parameter != kNoSymbol) {
-      value = enumValue(lookup(symbols_[parameter].parameter->type.text), argument.value.text);
+      value = enumValue(lookup(symbols_[parameter].parameter->type.text()), argument.value.text());
     } else {
       // An unknown operation or parameter: any enum value of that name.
       for (std::size_t i = 0; i < symbols_.size() && value == kNoSymbol; ++i) {
-        if (symbols_[i].kind == SymbolKind::EnumValue && symbols_[i].name == argument.value.text)
+        if (symbols_[i].kind == SymbolKind::EnumValue && symbols_[i].name == argument.value.text())
           value = i;
       }
     }

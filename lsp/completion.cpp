@@ -188,7 +188,7 @@ class Completer {
       for (std::size_t child : analysis_.symbol(operation).children) {
         const Symbol& parameter = analysis_.symbol(child);
         if (named.count(parameter.name)) continue;
-        std::string detail(parameter.parameter->type.text);
+        std::string detail(parameter.parameter->type.text());
         if (parameter.parameter->defaultValue) {
           detail += " = " +
                     std::string(analysis_.sources().text(parameter.parameter->defaultValue->span));
@@ -208,7 +208,7 @@ class Completer {
     for (std::size_t child : analysis_.symbol(operation).children) {
       const Symbol& parameter = analysis_.symbol(child);
       if (parameter.name != name) continue;
-      const std::string type(parameter.parameter->type.text);
+      const std::string type(parameter.parameter->type.text());
       if (type == "bool") {
         keyword("true", "bool");
         keyword("false", "bool");
@@ -332,12 +332,12 @@ class Completer {
       int placeholder = 0;
       for (std::size_t child : symbol.children) {
         const ast::Parameter& parameter = *analysis_.symbol(child).parameter;
-        detail += fmt::format("{}{}: {}", detail.size() > 1 ? ", " : "", parameter.name.text,
-                              parameter.type.text);
+        detail += fmt::format("{}{}: {}", detail.size() > 1 ? ", " : "", parameter.name.text(),
+                              parameter.type.text());
         if (parameter.defaultValue) continue;
         if (placeholder++ > 0) snippet += ", ";
-        snippet +=
-            fmt::format("{}: ${{{}:{}}}", parameter.name.text, placeholder, parameter.type.text);
+        snippet += fmt::format("{}: ${{{}:{}}}", parameter.name.text(), placeholder,
+                               parameter.type.text());
       }
       item["detail"] = detail + ")";
       if (asCall) {

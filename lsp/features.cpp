@@ -145,15 +145,16 @@ std::string flagList(const Analysis& analysis, const std::vector<std::size_t>& n
   return text;
 }
 
-const ast::Condition* clauseCondition(ast::List<ast::Clause> clauses, ast::ClauseKind kind) {
+std::optional<ast::Condition> clauseCondition(ast::List<ast::Clause> clauses,
+                                              ast::ClauseKind kind) {
   for (const ast::Clause& clause : clauses) {
-    if (clause.kind == kind) return &clause.condition;
+    if (clause.kind == kind) return clause.condition();
   }
-  return nullptr;
+  return std::nullopt;
 }
 
 std::string conditionOrNone(ast::List<ast::Clause> clauses, ast::ClauseKind kind) {
-  const ast::Condition* condition = clauseCondition(clauses, kind);
+  std::optional<ast::Condition> condition = clauseCondition(clauses, kind);
   if (!condition || condition->literals.empty()) return "none";
   // Built in place: GCC 12 misreports `"`" + std::string` under -O2 (-Wrestrict).
   std::string text = "`";
@@ -163,7 +164,7 @@ std::string conditionOrNone(ast::List<ast::Clause> clauses, ast::ClauseKind kind
 }
 
 std::string parameterText(const Analysis& analysis, const ast::Parameter& parameter) {
-  std::string text = fmt::format("{}: {}", parameter.name.text, parameter.type.text);
+  std::string text = fmt::format("{}: {}", parameter.name.text(), parameter.type.text());
   if (parameter.defaultValue) {
     text += " = " + std::string(analysis.sources().text(parameter.defaultValue->span));
   }
@@ -171,7 +172,7 @@ std::string parameterText(const Analysis& analysis, const ast::Parameter& parame
 }
 
 std::string signature(const Analysis& analysis, const ast::OperationDeclaration& operation) {
-  std::string text = fmt::format("operation {}(", operation.name.text);
+  std::string text = fmt::format("operation {}(", operation.name.text());
   for (std::size_t i = 0; i < operation.parameters.size(); ++i) {
     if (i > 0) text += ", ";
     text += parameterText(analysis, operation.parameters[i]);
@@ -211,7 +212,7 @@ std::string hoverText(const Analysis& analysis, std::size_t index) {
       return codeBlock(signature(analysis, *symbol.operation));
     case SymbolKind::Parameter:
       return codeBlock(parameterText(analysis, *symbol.parameter)) + "parameter of operation `" +
-             std::string(symbol.operation->name.text) + "`" +
+             std::string(symbol.operation->name.text()) + "`" +
              (symbol.parameter->defaultValue ? "; may be left out" : "");
     case SymbolKind::Macro:
       return codeBlock("macro " + symbol.name) + "preconditions: initial " +
@@ -325,7 +326,7 @@ json nodeSymbols(const Analysis& analysis, ast::List<ast::Node> nodes,
     bool leaf = ast::isLeaf(node.kind);
     json symbol = documentSymbol(
         analysis, names[i], std::string(ast::keyword(node.kind)) + " " + path,
-        leaf ? kMethod : kStruct, node.span, node.label ? node.label->span : node.keyword);
+        leaf ? kMethod : kStruct, node.span, node.label() ? node.label()->span : node.keyword());
     symbol["children"] = nodeSymbols(analysis, node.successors, path);
     children.push_back(std::move(symbol));
   }
@@ -349,32 +350,33 @@ json documentSymbols(const Analysis& analysis) {
         Span span = flag.name.span;
         if (flag.initialSpan) span.end = flag.initialSpan->end;
         symbol["children"].push_back(
-            documentSymbol(analysis, flag.name.text,
+            documentSymbol(analysis, flag.name.text(),
                            std::string(block->sensors ? "sensor" : "plan") +
                                " flag = " + (flag.initial ? "true" : "false"),
                            kBoolean, span, flag.name.span));
       }
       result.push_back(std::move(symbol));
     } else if (auto* enumeration = std::get_if<ast::EnumDeclaration>(&declaration)) {
-      json symbol = documentSymbol(analysis, enumeration->name.text, "enum", kEnum,
+      json symbol = documentSymbol(analysis, enumeration->name.text(), "enum", kEnum,
                                    enumeration->span, enumeration->name.span);
       for (const ast::Ident& value : enumeration->values) {
         symbol["children"].push_back(
-            documentSymbol(analysis, value.text, "", kEnumMember, value.span, value.span));
+            documentSymbol(analysis, value.text(), "", kEnumMember, value.span, value.span));
       }
       result.push_back(std::move(symbol));
     } else if (auto* operation = std::get_if<ast::OperationDeclaration>(&declaration)) {
-      result.push_back(documentSymbol(analysis, operation->name.text,
+      result.push_back(documentSymbol(analysis, operation->name.text(),
                                       signature(analysis, *operation), kFunction, operation->span,
                                       operation->name.span));
     } else if (auto* tree = std::get_if<ast::Tree>(&declaration)) {
-      json symbol = documentSymbol(analysis, tree->name.text, tree->isMission ? "mission" : "macro",
-                                   tree->isMission ? kModule : kClass, tree->span, tree->name.span);
-      symbol["children"] = nodeSymbols(analysis, tree->successors, tree->name.text);
+      json symbol =
+          documentSymbol(analysis, tree->name.text(), tree->isMission ? "mission" : "macro",
+                         tree->isMission ? kModule : kClass, tree->span, tree->name.span);
+      symbol["children"] = nodeSymbols(analysis, tree->successors, tree->name.text());
       result.push_back(std::move(symbol));
     } else if (auto* world = std::get_if<ast::World>(&declaration)) {
-      result.push_back(documentSymbol(analysis, world->name.text, "world", kNamespace, world->span,
-                                      world->name.span));
+      result.push_back(documentSymbol(analysis, world->name.text(), "world", kNamespace,
+                                      world->span, world->name.span));
     }
   }
   return result;

@@ -25,7 +25,7 @@ void requireInside(const Span& span, FileId file, std::size_t size) {
 
 void checkNode(const ast::Node& node, FileId file, std::size_t size) {
   requireInside(node.span, file, size);
-  requireInside(node.keyword, file, size);
+  requireInside(node.keyword(), file, size);
   for (const ast::Clause& clause : node.clauses) requireInside(clause.span, file, size);
   for (const ast::Node& successor : node.successors) checkNode(successor, file, size);
 }

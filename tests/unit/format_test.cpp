@@ -45,41 +45,42 @@ class Dump {
  private:
   void put(const ast::Value& v) {
     out_ += "value " + std::to_string(static_cast<int>(v.kind)) + " " + std::to_string(v.boolean) +
-            " " + std::to_string(v.integer) + " " + std::to_string(v.number) + " [" + v.text + "] ";
+            " " + std::to_string(v.integer()) + " " + std::to_string(v.number()) + " [" + v.text() +
+            "] ";
   }
   void put(const ast::Import& i) { out_ += "import " + i.path + "\n"; }
   void put(const ast::FlagBlock& b) {
     out_ += b.sensors ? "sensors" : "flags";
     for (const auto& f : b.flags) {
-      out_ += " " + f.name.text + "=" + std::to_string(f.initial) + (f.initialSpan ? "!" : "");
+      out_ += " " + f.name.text() + "=" + std::to_string(f.initial) + (f.initialSpan ? "!" : "");
     }
     out_ += "\n";
   }
   void put(const ast::EnumDeclaration& e) {
-    out_ += "enum " + e.name.text;
-    for (const auto& v : e.values) out_ += " " + v.text;
+    out_ += "enum " + e.name.text();
+    for (const auto& v : e.values) out_ += " " + v.text();
     out_ += "\n";
   }
   void put(const ast::OperationDeclaration& o) {
-    out_ += "operation " + o.name.text;
+    out_ += "operation " + o.name.text();
     for (const auto& p : o.parameters) {
-      out_ += " " + p.name.text + ":" + p.type.text;
+      out_ += " " + p.name.text() + ":" + p.type.text();
       if (p.defaultValue) put(*p.defaultValue);
     }
     out_ += "\n";
   }
   void put(const ast::Clause& c) {
     out_ += "clause " + std::to_string(static_cast<int>(c.kind));
-    for (const auto& l : c.condition.literals) out_ += (l.negated ? " !" : " ") + l.flag.text;
-    for (const auto& f : c.flags) out_ += " " + f.text;
-    put(*c.value);
+    for (const auto& l : c.condition().literals) out_ += (l.negated() ? " !" : " ") + l.flag.text();
+    for (const auto& f : c.flags()) out_ += " " + f.text();
+    put(c.value());
     out_ += std::to_string(c.concurrencyAny) + "\n";
   }
   void put(const ast::Node& n) {
     out_ += "node " + std::to_string(static_cast<int>(n.kind)) + " " +
-            (n.label ? n.label->text : "-") + " " + n.call.operation.text;
+            (n.label() ? n.label()->text() : "-") + " " + n.call.operation.text();
     for (const auto& a : n.call.arguments) {
-      out_ += " " + a.name.text + ":";
+      out_ += " " + a.name.text() + ":";
       put(a.value);
     }
     out_ += "{\n";
@@ -88,13 +89,13 @@ class Dump {
     out_ += "}\n";
   }
   void put(const ast::Tree& t) {
-    out_ += std::string(t.isMission ? "mission " : "macro ") + t.name.text + "{\n";
+    out_ += std::string(t.isMission ? "mission " : "macro ") + t.name.text() + "{\n";
     for (const auto& c : t.clauses) put(c);
     for (const auto& s : t.successors) put(s);
     out_ += "}\n";
   }
   void put(const ast::SensorAssignment& a) {
-    out_ += " " + a.flag.text + "=" + std::to_string(a.value);
+    out_ += " " + a.flag.text() + "=" + std::to_string(a.value);
   }
   void put(const ast::InitRule& r) {
     out_ += "init";
@@ -102,15 +103,15 @@ class Dump {
     out_ += "\n";
   }
   void put(const ast::TimedRule& r) {
-    out_ += std::string(r.relative ? "on " : "at ") + (r.operation ? r.operation->text : "-");
+    out_ += std::string(r.relative ? "on " : "at ") + (r.operation ? r.operation->text() : "-");
     put(r.time);
     for (const auto& a : r.assignments) put(a);
     out_ += "\n";
   }
   void put(const ast::OperationRule& r) {
-    out_ += "rule " + r.operation.text + std::to_string(r.hasArguments);
+    out_ += "rule " + r.operation.text() + std::to_string(r.hasArguments);
     for (const auto& a : r.arguments) {
-      out_ += " " + a.name.text + ":";
+      out_ += " " + a.name.text() + ":";
       put(a.value);
     }
     for (const auto& choice : r.sequence) {
@@ -124,7 +125,7 @@ class Dump {
     out_ += "\n";
   }
   void put(const ast::World& w) {
-    out_ += "world " + w.name.text + "{\n";
+    out_ += "world " + w.name.text() + "{\n";
     for (const auto& item : w.items) std::visit([this](const auto& x) { put(x); }, item);
     out_ += "}\n";
   }

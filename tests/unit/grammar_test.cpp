@@ -64,14 +64,81 @@ TEST_CASE("the grammar has no left recursion and no empty loops") {
 }
 
 TEST_CASE("the syntax tree's records are compact") {
-  // What a leaf costs in a large plan (docs/performance.md): lists and spans
-  // pack without padding, and a node without a label pays a pointer for it.
+  // What a leaf costs in a large plan (docs/performance.md): lists, pointers
+  // and spans pack without padding, spans that follow from others are not
+  // kept, and what a record holds only for some kinds shares its bytes.
   CHECK(sizeof(ast::List<ast::Node>) == 12);
   CHECK(alignof(ast::List<ast::Node>) == 4);
-  CHECK(sizeof(ast::Node) <= 120);
-  CHECK(sizeof(ast::Clause) <= 64);
-  CHECK(sizeof(ast::Value) <= 48);
-  CHECK(sizeof(ast::Argument) <= 80);
+  CHECK(sizeof(ast::Ident) == 20);
+  CHECK(alignof(ast::Ident) == 4);
+  CHECK(sizeof(ast::Literal) == 24);
+  CHECK(sizeof(ast::Value) == 36);
+  CHECK(sizeof(ast::Argument) == 56);
+  CHECK(sizeof(ast::Clause) == 28);
+  CHECK(sizeof(ast::Call) == 36);
+  CHECK(sizeof(ast::Node) == 84);
+}
+
+TEST_CASE("spans and values the syntax tree derives rather than keeps") {
+  Parsed p = parseText(R"(flags { a, b }
+operation op(k: int, x: number);
+mission m {
+  max_replans: 4;
+  simple op(k: 7, x: 2.5) {
+    initial: ! /* not */ a, b;
+    turn_on: a;
+    timeout: 3 s;
+  }
+  elementary op(k: -2, x: 1);
+}
+)");
+  REQUIRE(p.diags.all().empty());
+  const auto& mission = declaration<ast::Tree>(p, 2);
+  CHECK(p.text(mission.clauses[0].keyword()) == "max_replans");
+  const ast::Node& leaf = mission.successors.at(0);
+  CHECK(p.text(leaf.keyword()) == "simple");
+  CHECK(p.text(leaf.call.span()) == "op(k: 7, x: 2.5)");
+  CHECK(p.text(mission.successors.at(1).keyword()) == "elementary");
+
+  // A literal's span starts at its `!`, whatever lies between.
+  const ast::Clause& initial = leaf.clauses.at(0);
+  CHECK(p.text(initial.keyword()) == "initial");
+  REQUIRE(initial.condition().literals.size() == 2);
+  const ast::Literal& negated = initial.condition().literals[0];
+  CHECK(negated.negated());
+  CHECK(p.text(negated.span()) == "! /* not */ a");
+  CHECK(p.text(negated.flag.span) == "a");
+  CHECK_FALSE(initial.condition().literals[1].negated());
+  CHECK(p.text(initial.condition().literals[1].span()) == "b");
+  CHECK(initial.flags().empty());
+  CHECK(&initial.value() == &ast::kNoValue);
+
+  // Each clause holds only what its kind has.
+  const ast::Clause& turnOn = leaf.clauses.at(1);
+  CHECK(p.text(turnOn.keyword()) == "turn_on");
+  REQUIRE(turnOn.flags().size() == 1);
+  CHECK(turnOn.flags()[0].text() == "a");
+  CHECK(turnOn.condition().literals.empty());
+  CHECK(&turnOn.value() == &ast::kNoValue);
+  const ast::Clause& timeout = leaf.clauses.at(2);
+  CHECK(p.text(timeout.keyword()) == "timeout");
+  CHECK(timeout.value().number() == 3);
+  CHECK(timeout.value().text() == "s");
+  CHECK(p.text(timeout.value().unitSpan()) == "s");
+  CHECK(timeout.flags().empty());
+  CHECK(timeout.condition().literals.empty());
+
+  // An integer reads as a number too; a number has no integer.
+  const ast::Value& seven = leaf.call.arguments.at(0).value;
+  CHECK(seven.kind == ast::Value::Kind::Int);
+  CHECK(seven.integer() == 7);
+  CHECK(seven.number() == 7.0);
+  const ast::Value& real = leaf.call.arguments.at(1).value;
+  CHECK(real.kind == ast::Value::Kind::Number);
+  CHECK(real.number() == 2.5);
+  CHECK(real.integer() == 0);
+  CHECK(mission.successors.at(1).call.arguments.at(0).value.integer() == -2);
+  CHECK(mission.successors.at(1).call.arguments.at(0).value.number() == -2.0);
 }
 
 TEST_CASE("reserved words") {
@@ -111,7 +178,7 @@ operation stop();
   const auto& flags = declaration<ast::FlagBlock>(p, 1);
   CHECK_FALSE(flags.sensors);
   REQUIRE(flags.flags.size() == 3);
-  CHECK(flags.flags[0].name.text == "localized");
+  CHECK(flags.flags[0].name.text() == "localized");
   CHECK(flags.flags[0].initial);
   REQUIRE(flags.flags[0].initialSpan.has_value());
   CHECK(p.text(*flags.flags[0].initialSpan) == "true");
@@ -127,31 +194,31 @@ operation stop();
   CHECK(p.text(sensors.flags[0].name.span) == "obstacle");
 
   const auto& place = declaration<ast::EnumDeclaration>(p, 3);
-  CHECK(place.name.text == "place");
+  CHECK(place.name.text() == "place");
   REQUIRE(place.values.size() == 2);
-  CHECK(place.values[1].text == "p2b");
+  CHECK(place.values[1].text() == "p2b");
 
   const auto& planPath = declaration<ast::OperationDeclaration>(p, 4);
-  CHECK(planPath.name.text == "plan_path");
+  CHECK(planPath.name.text() == "plan_path");
   REQUIRE(planPath.parameters.size() == 1);
-  CHECK(planPath.parameters[0].name.text == "target");
-  CHECK(planPath.parameters[0].type.text == "place");
+  CHECK(planPath.parameters[0].name.text() == "target");
+  CHECK(planPath.parameters[0].type.text() == "place");
   CHECK_FALSE(planPath.parameters[0].defaultValue.has_value());
 
   const auto& drive = declaration<ast::OperationDeclaration>(p, 5);
   REQUIRE(drive.parameters.size() == 3);
   const ast::Value& speed = drive.parameters[0].defaultValue.value();
   CHECK(speed.kind == ast::Value::Kind::Quantity);
-  CHECK(speed.number == doctest::Approx(0.4));
-  CHECK(speed.text == "m/s");
+  CHECK(speed.number() == doctest::Approx(0.4));
+  CHECK(speed.text() == "m/s");
   CHECK(p.text(speed.span) == "0.4 m/s");
   CHECK(p.text(speed.unitSpan()) == "m/s");
   const ast::Value& name = drive.parameters[1].defaultValue.value();
   CHECK(name.kind == ast::Value::Kind::String);
-  CHECK(name.text == "a\"b\\c\n");
+  CHECK(name.text() == "a\"b\\c\n");
   const ast::Value& n = drive.parameters[2].defaultValue.value();
   CHECK(n.kind == ast::Value::Kind::Int);
-  CHECK(n.integer == -2);
+  CHECK(n.integer() == -2);
 
   const auto& stop = declaration<ast::OperationDeclaration>(p, 6);
   CHECK(stop.parameters.empty());
@@ -172,30 +239,30 @@ TEST_CASE("values of every kind") {
   CHECK(args[1].value.kind == K::Bool);
   CHECK_FALSE(args[1].value.boolean);
   CHECK(args[2].value.kind == K::Int);
-  CHECK(args[2].value.integer == 42);
+  CHECK(args[2].value.integer() == 42);
   CHECK(args[3].value.kind == K::Number);
-  CHECK(args[3].value.number == doctest::Approx(0.4));
+  CHECK(args[3].value.number() == doctest::Approx(0.4));
   CHECK(args[4].value.kind == K::Number);
-  CHECK(args[4].value.number == doctest::Approx(1000));
+  CHECK(args[4].value.number() == doctest::Approx(1000));
   CHECK(args[5].value.kind == K::Int);
-  CHECK(args[5].value.integer == -2);
+  CHECK(args[5].value.integer() == -2);
   CHECK(args[6].value.kind == K::Number);
-  CHECK(args[6].value.number == doctest::Approx(-0.015));
+  CHECK(args[6].value.number() == doctest::Approx(-0.015));
   CHECK(args[7].value.kind == K::String);
-  CHECK(args[7].value.text == "x\ty");
+  CHECK(args[7].value.text() == "x\ty");
   CHECK(args[8].value.kind == K::Quantity);
-  CHECK(args[8].value.number == doctest::Approx(3));
-  CHECK(args[8].value.text == "m");
-  CHECK(args[9].value.text == "deg");
-  CHECK(args[10].value.text == "ms");
-  CHECK(args[10].value.number == doctest::Approx(250));
+  CHECK(args[8].value.number() == doctest::Approx(3));
+  CHECK(args[8].value.text() == "m");
+  CHECK(args[9].value.text() == "deg");
+  CHECK(args[10].value.text() == "ms");
+  CHECK(args[10].value.number() == doctest::Approx(250));
   CHECK(p.text(args[10].value.span) == "250ms");
-  CHECK(args[11].value.text == "min");
+  CHECK(args[11].value.text() == "min");
   CHECK(args[12].value.kind == K::Name);
-  CHECK(args[12].value.text == "hall");
+  CHECK(args[12].value.text() == "hall");
   // Units are stored as written; the compiler reports an unknown one.
   CHECK(args[13].value.kind == K::Quantity);
-  CHECK(args[13].value.text == "furlong");
+  CHECK(args[13].value.text() == "furlong");
   CHECK(p.text(args[0].name.span) == "a");
   CHECK(p.text(args[7].value.span) == "\"x\\ty\"");
 }
@@ -229,59 +296,59 @@ macro find_path {
 
   const auto& mission = declaration<ast::Tree>(p, 0);
   CHECK(mission.isMission);
-  CHECK(mission.name.text == "hallway");
+  CHECK(mission.name.text() == "hallway");
   REQUIRE(mission.clauses.size() == 2);
   CHECK(mission.clauses[0].kind == ast::ClauseKind::MaxReplans);
-  CHECK(mission.clauses[0].value->integer == 2);
+  CHECK(mission.clauses[0].value().integer() == 2);
   const ast::Clause& final = mission.clauses[1];
   CHECK(final.kind == ast::ClauseKind::Final);
-  CHECK(p.text(final.keyword) == "final");
+  CHECK(p.text(final.keyword()) == "final");
   CHECK(p.text(final.span) == "final: at_end, !lost;");
-  CHECK(p.text(final.condition.span()) == "at_end, !lost");
-  REQUIRE(final.condition.literals.size() == 2);
-  CHECK_FALSE(final.condition.literals[0].negated);
-  CHECK(final.condition.literals[1].negated);
-  CHECK(final.condition.literals[1].flag.text == "lost");
-  CHECK(p.text(final.condition.literals[1].span) == "!lost");
-  CHECK(p.text(final.condition.literals[1].flag.span) == "lost");
+  CHECK(p.text(final.condition().span()) == "at_end, !lost");
+  REQUIRE(final.condition().literals.size() == 2);
+  CHECK_FALSE(final.condition().literals[0].negated());
+  CHECK(final.condition().literals[1].negated());
+  CHECK(final.condition().literals[1].flag.text() == "lost");
+  CHECK(p.text(final.condition().literals[1].span()) == "!lost");
+  CHECK(p.text(final.condition().literals[1].flag.span) == "lost");
 
   REQUIRE(mission.successors.size() == 3);
   const ast::Node& go = mission.successors[0];
   CHECK(go.kind == ast::NodeKind::Or);
-  REQUIRE(go.label != nullptr);
-  CHECK(go.label->text == "go");
-  CHECK(p.text(go.keyword) == "or");
+  REQUIRE(go.label() != nullptr);
+  CHECK(go.label()->text() == "go");
+  CHECK(p.text(go.keyword()) == "or");
   REQUIRE(go.clauses.size() == 2);
   CHECK(go.clauses[0].kind == ast::ClauseKind::MaxRetries);
-  CHECK(go.clauses[0].value->integer == 3);
+  CHECK(go.clauses[0].value().integer() == 3);
   CHECK(go.clauses[1].kind == ast::ClauseKind::During);
   REQUIRE(go.successors.size() == 2);
 
   const ast::Node& plan = go.successors[0];
   CHECK(plan.kind == ast::NodeKind::Simple);
-  REQUIRE(plan.label != nullptr);
-  CHECK(plan.label->text == "plan");
+  REQUIRE(plan.label() != nullptr);
+  CHECK(plan.label()->text() == "plan");
   CHECK(plan.hasBody);
-  CHECK(plan.call.operation.text == "plan_path");
-  CHECK(p.text(plan.call.span) == "plan_path(target: p2)");
+  CHECK(plan.call.operation.text() == "plan_path");
+  CHECK(p.text(plan.call.span()) == "plan_path(target: p2)");
   REQUIRE(plan.call.arguments.size() == 1);
-  CHECK(plan.call.arguments[0].name.text == "target");
-  CHECK(plan.call.arguments[0].value.text == "p2");
+  CHECK(plan.call.arguments[0].name.text() == "target");
+  CHECK(plan.call.arguments[0].value.text() == "p2");
   REQUIRE(plan.clauses.size() == 2);
   CHECK(plan.clauses[1].kind == ast::ClauseKind::TurnOn);
-  REQUIRE(plan.clauses[1].flags.size() == 2);
-  CHECK(plan.clauses[1].flags[1].text == "planned");
+  REQUIRE(plan.clauses[1].flags().size() == 2);
+  CHECK(plan.clauses[1].flags()[1].text() == "planned");
   CHECK(p.text(plan.span) ==
         "simple plan: plan_path(target: p2) { initial: localized; turn_on: path_found, planned; }");
 
   const ast::Node& drive = go.successors[1];
-  CHECK(drive.label == nullptr);
+  CHECK(drive.label() == nullptr);
   CHECK_FALSE(drive.hasBody);
   CHECK(p.text(drive.span) == "simple drive_path();");
 
   const ast::Node& action = mission.successors[1];
   CHECK(action.kind == ast::NodeKind::Action);
-  CHECK(action.label == nullptr);
+  CHECK(action.label() == nullptr);
   REQUIRE(action.clauses.size() == 2);
   CHECK(action.clauses[0].kind == ast::ClauseKind::Concurrency);
   CHECK(action.clauses[0].concurrencyAny);
@@ -292,8 +359,8 @@ macro find_path {
   CHECK(wall.kind == ast::NodeKind::Elementary);
   REQUIRE(wall.clauses.size() == 1);
   CHECK(wall.clauses[0].kind == ast::ClauseKind::Timeout);
-  CHECK(wall.clauses[0].value->kind == ast::Value::Kind::Quantity);
-  CHECK(wall.clauses[0].value->text == "s");
+  CHECK(wall.clauses[0].value().kind == ast::Value::Kind::Quantity);
+  CHECK(wall.clauses[0].value().text() == "s");
 
   const ast::Node& empty = mission.successors[2];
   CHECK(empty.kind == ast::NodeKind::And);
@@ -302,7 +369,7 @@ macro find_path {
 
   const auto& macro = declaration<ast::Tree>(p, 1);
   CHECK_FALSE(macro.isMission);
-  CHECK(macro.name.text == "find_path");
+  CHECK(macro.name.text() == "find_path");
   CHECK(macro.clauses.size() == 2);
   CHECK(macro.successors.size() == 1);
 }
@@ -330,19 +397,19 @@ TEST_CASE("a world file parses to the expected tree") {
                        "test.world");
   REQUIRE(p.diags.all().empty());
   const auto& world = declaration<ast::World>(p, 0);
-  CHECK(world.name.text == "bumpy");
+  CHECK(world.name.text() == "bumpy");
   REQUIRE(world.items.size() == 8);
 
   const auto& init = std::get<ast::InitRule>(world.items[0]);
   REQUIRE(init.assignments.size() == 2);
-  CHECK(init.assignments[0].flag.text == "obstacle");
+  CHECK(init.assignments[0].flag.text() == "obstacle");
   CHECK_FALSE(init.assignments[0].value);
   CHECK(init.assignments[1].value);
   CHECK(p.text(init.assignments[1].valueSpan) == "true");
   CHECK(p.text(init.span) == "init: obstacle = false, door = true;");
 
   const auto& planPath = std::get<ast::OperationRule>(world.items[1]);
-  CHECK(planPath.operation.text == "plan_path");
+  CHECK(planPath.operation.text() == "plan_path");
   CHECK_FALSE(planPath.hasArguments);
   REQUIRE(planPath.sequence.size() == 2);
   CHECK_FALSE(planPath.sequence[0].alternatives.at(0).ok);
@@ -351,8 +418,8 @@ TEST_CASE("a world file parses to the expected tree") {
   const auto& drive = std::get<ast::OperationRule>(world.items[2]);
   const ast::Outcome& after = drive.sequence.at(0).alternatives.at(0);
   REQUIRE(after.after.has_value());
-  CHECK(after.after->number == doctest::Approx(3));
-  CHECK(after.after->text == "s");
+  CHECK(after.after->number() == doctest::Approx(3));
+  CHECK(after.after->text() == "s");
   CHECK_FALSE(after.probability.has_value());
 
   const auto& wall = std::get<ast::OperationRule>(world.items[3]);
@@ -360,7 +427,7 @@ TEST_CASE("a world file parses to the expected tree") {
   const ast::OutcomeChoice& choice = wall.sequence[0];
   REQUIRE(choice.alternatives.size() == 2);
   REQUIRE(choice.alternatives[0].probability.has_value());
-  CHECK(choice.alternatives[0].probability->number == doctest::Approx(0.7));
+  CHECK(choice.alternatives[0].probability->number() == doctest::Approx(0.7));
   CHECK(p.text(choice.alternatives[0].span) == "ok after 5 s @ 0.7");
   CHECK_FALSE(choice.alternatives[1].ok);
   CHECK(p.text(choice.span) == "ok after 5 s @ 0.7 | fail after 2 s");
@@ -368,7 +435,7 @@ TEST_CASE("a world file parses to the expected tree") {
   const auto& matched = std::get<ast::OperationRule>(world.items[4]);
   CHECK(matched.hasArguments);
   REQUIRE(matched.arguments.size() == 1);
-  CHECK(matched.arguments[0].value.text == "p2");
+  CHECK(matched.arguments[0].value.text() == "p2");
 
   const auto& stop = std::get<ast::OperationRule>(world.items[5]);
   CHECK_FALSE(stop.hasArguments);
@@ -376,15 +443,15 @@ TEST_CASE("a world file parses to the expected tree") {
   const auto& at = std::get<ast::TimedRule>(world.items[6]);
   CHECK_FALSE(at.relative);
   CHECK_FALSE(at.operation.has_value());
-  CHECK(at.time.number == doctest::Approx(2));
+  CHECK(at.time.number() == doctest::Approx(2));
   REQUIRE(at.assignments.size() == 1);
   CHECK(at.assignments[0].value);
 
   const auto& on = std::get<ast::TimedRule>(world.items[7]);
   CHECK(on.relative);
   REQUIRE(on.operation.has_value());
-  CHECK(on.operation->text == "drive_path");
-  CHECK(on.time.number == doctest::Approx(1.5));
+  CHECK(on.operation->text() == "drive_path");
+  CHECK(on.time.number() == doctest::Approx(1.5));
   CHECK(on.assignments.size() == 2);
   CHECK(p.text(on.span) == "on drive_path + 1.5 s: obstacle = false, door = false;");
 }
@@ -718,7 +785,7 @@ TEST_CASE("clause order and duplicate clauses") {
   // The tree is complete: the first `final` stands, the late `initial` is kept.
   const auto& tree = declaration<ast::Tree>(p, 0);
   REQUIRE(tree.clauses.size() == 2);
-  CHECK(tree.clauses[0].condition.literals.at(0).flag.text == "a");
+  CHECK(tree.clauses[0].condition().literals.at(0).flag.text() == "a");
   CHECK(tree.clauses[1].kind == ast::ClauseKind::Initial);
 
   Parsed leaf = parseText("mission m { simple op() { timeout: 1 s; timeout: 2 s; } }");

@@ -127,42 +127,45 @@ class WorldBuilder {
     return s;
   }
   std::string_view text(const std::string& text) { return arena_.copy(std::string_view(text)); }
-  ast::Ident ident(const std::string& name) { return {text(name), span()}; }
+  // A name's span is as wide as its text, as in a parsed tree.
+  ast::Ident ident(const std::string& name) {
+    return {text(name), span(static_cast<std::uint32_t>(name.size()))};
+  }
 
   // The unit ends the literal's span, as in a parsed one.
   ast::Value quantity(double magnitude, const std::string& unit) {
     ast::Value v;
     v.kind = ast::Value::Kind::Quantity;
-    v.number = magnitude;
-    v.text = text(unit);
+    v.setNumber(magnitude);
+    v.setText(text(unit));
     v.span = span(static_cast<std::uint32_t>(unit.size()) + 1);
     return v;
   }
   ast::Value number(double n) {
     ast::Value v;
     v.kind = ast::Value::Kind::Number;
-    v.number = n;
+    v.setNumber(n);
     v.span = span();
     return v;
   }
   ast::Value integer(std::int64_t n) {
     ast::Value v;
     v.kind = ast::Value::Kind::Int;
-    v.integer = n;
+    v.setInteger(n);
     v.span = span();
     return v;
   }
   ast::Value name(const std::string& text) {
     ast::Value v;
     v.kind = ast::Value::Kind::Name;
-    v.text = this->text(text);
+    v.setText(this->text(text));
     v.span = span();
     return v;
   }
   ast::Value string(const std::string& text) {
     ast::Value v;
     v.kind = ast::Value::Kind::String;
-    v.text = this->text(text);
+    v.setText(this->text(text));
     v.span = span();
     return v;
   }
