@@ -87,7 +87,7 @@ marie::compiler::CompileOptions overlay(int nodes) {
 // The nodes of a tree: the mission or macro and every node under it.
 std::size_t countNodes(const marie::ast::List<marie::ast::Node>& nodes) {
   std::size_t count = nodes.size();
-  for (const marie::ast::Node& node : nodes) count += countNodes(node.successors);
+  for (const marie::ast::Node& node : nodes) count += countNodes(node.successors());
   return count;
 }
 

@@ -182,7 +182,7 @@ class Lowering {
     const ast::Node& syntax = *node.ast;
     if (syntax.label()) return intern(syntax.label()->text());
     if (node.operation != ir::kNone) return operationNames_[node.operation];
-    if (ast::isLeaf(syntax.kind)) return intern(syntax.call.operation.text());
+    if (ast::isLeaf(syntax.kind)) return intern(syntax.call().operation.text());
     ir::StringId& known = keywordNames_[static_cast<std::size_t>(syntax.kind)];
     if (known == ir::kNone) known = intern(ast::keyword(syntax.kind));
     return known;

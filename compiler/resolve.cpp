@@ -49,8 +49,8 @@ class Resolver {
     }
     for (const ast::Node& node : successors) {
       ++sizes.nodes;
-      sizes.arguments += node.call.arguments.size();
-      count(node.clauses, node.successors, sizes);
+      sizes.arguments += node.call().arguments.size();
+      count(node.clauses, node.successors(), sizes);
     }
   }
 
@@ -73,7 +73,7 @@ class Resolver {
     if (node.clauseKinds &
         (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
       model_.boundedNodes.push_back(id);
-    if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call);
+    if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call());
     // Its parent and the enclosing durings are resolved already: the checks
     // of one node run while it is at hand (passes.hpp).
     checkNodeStructure(model_, node, diags_);
@@ -93,7 +93,7 @@ class Resolver {
       else
         model_.nodes[previous].nextSibling = id;
       previous = id;
-      addSuccessors(id, successor.successors, tree, depth + 1);
+      addSuccessors(id, successor.successors(), tree, depth + 1);
     }
   }
 

@@ -638,12 +638,12 @@ class Printer {
       em_.punct(":");
       em_.space();
     }
-    call(n.call);
+    call(n.call());
   }
 
   void leaf(const ast::Node& n) {
     std::size_t start = em_.column();
-    bool commentInBody = n.hasBody && hasComment(n.call.span().end, n.span.end);
+    bool commentInBody = n.hasBody && hasComment(n.call().span().end, n.span.end);
     leafHead(n);
     if (n.clauses.empty() && !commentInBody) {
       if (n.hasBody) {
@@ -688,7 +688,7 @@ class Printer {
       ident(*n.label());
     }
     em_.space();
-    body(n.clauses, n.successors, n.span);
+    body(n.clauses, n.successors(), n.span);
   }
 
   // --- worlds

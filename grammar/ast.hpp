@@ -390,27 +390,50 @@ inline bool isLeaf(NodeKind kind) {
   return kind == NodeKind::Simple || kind == NodeKind::Elementary;
 }
 
+// Seventy-two bytes: a leaf's call and a composite's successors share theirs.
 struct Node {
   NodeKind kind = NodeKind::And;
   bool hasBody = false;  // leaves: `{ ... }` rather than `;`
-  Call call;             // leaves only
   List<Clause> clauses;
-  List<Node> successors;  // composites only
-  Span span;              // keyword to the closing `}` or `;`
+  Span span;  // keyword to the closing `}` or `;`
 
   // `and`, `or`, `action`, `simple`, `elementary`, which begins the span.
   Span keyword() const {
     return Span{span.file, span.begin,
                 span.begin + static_cast<std::uint32_t>(ast::keyword(kind).size())};
   }
+  // Leaves only; an empty call for a composite.
+  const Call& call() const;
+  // Composites only; empty for a leaf.
+  List<Node> successors() const { return isLeaf(kind) ? List<Node>{} : payload_.successors; }
   // Composites: `and go {`; leaves: `simple go: op()`. Null when the node has
   // none (most have none), else in the arena.
   const Ident* label() const { return label_.get(); }
+
+  // Each is kept only for the kinds that have it.
+  void setCall(const Call& call) {
+    if (isLeaf(kind)) payload_.call = call;
+  }
+  void setSuccessors(List<Node> successors) {
+    if (!isLeaf(kind)) payload_.successors = successors;
+  }
   void setLabel(const Ident* label) { label_ = label; }
 
  private:
+  union Payload {
+    Payload() : call() {}
+    Call call;
+    List<Node> successors;
+  } payload_;
   PackedPointer<Ident> label_;
 };
+
+// What a composite's call() is.
+inline constexpr Call kNoCall{};
+
+inline const Call& Node::call() const {
+  return isLeaf(kind) ? payload_.call : kNoCall;
+}
 
 struct Import {
   std::string_view path;  // unescaped

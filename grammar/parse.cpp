@@ -80,6 +80,7 @@ enum class DeclarationKind : std::uint8_t { None, Import, Flags, Enum, Operation
 // indexes on.
 struct OpenNode {
   ast::Node node;
+  ast::Call call;  // a leaf's, until the node ends
   std::uint32_t clausesBegin = 0;
   std::uint32_t successorsBegin = 0;
 };
@@ -286,7 +287,8 @@ void finishNode(ParseState& st) {
   OpenNode& open = st.open.back();
   ast::Node& node = open.node;
   node.clauses = take(st, st.clauses, open.clausesBegin);
-  node.successors = take(st, st.successors, open.successorsBegin);
+  node.setSuccessors(take(st, st.successors, open.successorsBegin));
+  node.setCall(open.call);
   node.span = st.span(node.span.begin, st.lastEnd);
   st.successors.push_back(node);
   st.open.pop_back();
@@ -613,14 +615,14 @@ struct action<argument> {
 template <>
 struct action<call_operation> {
   static void apply0(ParseState& st) {
-    st.open.back().node.call.operation = st.lastIdent();
+    st.open.back().call.operation = st.lastIdent();
     st.arguments.clear();
   }
 };
 template <>
 struct action<call> {
   static void apply0(ParseState& st) {
-    ast::Call& call = st.open.back().node.call;
+    ast::Call& call = st.open.back().call;
     call.arguments = take(st, st.arguments);
     call.end = st.lastEnd;
   }

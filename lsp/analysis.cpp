@@ -36,7 +36,7 @@ std::vector<std::string> Analysis::siblingNames(ast::List<ast::Node> nodes) {
     if (node.label()) {
       name = node.label()->text();
     } else if (ast::isLeaf(node.kind)) {
-      name = node.call.operation.text();
+      name = node.call().operation.text();
     } else {
       name = ast::keyword(node.kind);
     }
@@ -217,9 +217,9 @@ void countClauses(ast::List<ast::Clause> clauses, IndexSizes& sizes) {
 void countNodes(ast::List<ast::Node> nodes, IndexSizes& sizes) {
   for (const ast::Node& node : nodes) {
     sizes.symbols += 1;
-    sizes.mentions += 3 + 2 * node.call.arguments.size();  // keyword, label, operation
+    sizes.mentions += 3 + 2 * node.call().arguments.size();  // keyword, label, operation
     countClauses(node.clauses, sizes);
-    countNodes(node.successors, sizes);
+    countNodes(node.successors(), sizes);
   }
 }
 
@@ -377,9 +377,9 @@ void Analysis::indexNode(const ast::Node& node, std::string name, std::size_t pa
   symbol.parent = parent;
   symbol.node = &node;
   mention(symbol.declaration, self, true);
-  if (ast::isLeaf(node.kind)) indexCall(node.call.operation, node.call.arguments);
+  if (ast::isLeaf(node.kind)) indexCall(node.call().operation, node.call().arguments);
   indexClauses(node.clauses, self);
-  indexSuccessors(node.successors, self);
+  indexSuccessors(node.successors(), self);
 }
 
 std::string Analysis::path(std::size_t symbol) const {

@@ -327,7 +327,7 @@ json nodeSymbols(const Analysis& analysis, ast::List<ast::Node> nodes,
     json symbol = documentSymbol(
         analysis, names[i], std::string(ast::keyword(node.kind)) + " " + path,
         leaf ? kMethod : kStruct, node.span, node.label() ? node.label()->span : node.keyword());
-    symbol["children"] = nodeSymbols(analysis, node.successors, path);
+    symbol["children"] = nodeSymbols(analysis, node.successors(), path);
     children.push_back(std::move(symbol));
   }
   return children;

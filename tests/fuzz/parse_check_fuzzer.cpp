@@ -27,7 +27,7 @@ void checkNode(const ast::Node& node, FileId file, std::size_t size) {
   requireInside(node.span, file, size);
   requireInside(node.keyword(), file, size);
   for (const ast::Clause& clause : node.clauses) requireInside(clause.span, file, size);
-  for (const ast::Node& successor : node.successors) checkNode(successor, file, size);
+  for (const ast::Node& successor : node.successors()) checkNode(successor, file, size);
 }
 
 // The parser's contract: spans lie in the file, and the parser recovers from

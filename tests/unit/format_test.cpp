@@ -78,14 +78,14 @@ class Dump {
   }
   void put(const ast::Node& n) {
     out_ += "node " + std::to_string(static_cast<int>(n.kind)) + " " +
-            (n.label() ? n.label()->text() : "-") + " " + n.call.operation.text();
-    for (const auto& a : n.call.arguments) {
+            (n.label() ? n.label()->text() : "-") + " " + n.call().operation.text();
+    for (const auto& a : n.call().arguments) {
       out_ += " " + a.name.text() + ":";
       put(a.value);
     }
     out_ += "{\n";
     for (const auto& c : n.clauses) put(c);
-    for (const auto& s : n.successors) put(s);
+    for (const auto& s : n.successors()) put(s);
     out_ += "}\n";
   }
   void put(const ast::Tree& t) {

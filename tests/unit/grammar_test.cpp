@@ -76,7 +76,7 @@ TEST_CASE("the syntax tree's records are compact") {
   CHECK(sizeof(ast::Argument) == 56);
   CHECK(sizeof(ast::Clause) == 28);
   CHECK(sizeof(ast::Call) == 36);
-  CHECK(sizeof(ast::Node) == 84);
+  CHECK(sizeof(ast::Node) == 72);
 }
 
 TEST_CASE("spans and values the syntax tree derives rather than keeps") {
@@ -97,7 +97,7 @@ mission m {
   CHECK(p.text(mission.clauses[0].keyword()) == "max_replans");
   const ast::Node& leaf = mission.successors.at(0);
   CHECK(p.text(leaf.keyword()) == "simple");
-  CHECK(p.text(leaf.call.span()) == "op(k: 7, x: 2.5)");
+  CHECK(p.text(leaf.call().span()) == "op(k: 7, x: 2.5)");
   CHECK(p.text(mission.successors.at(1).keyword()) == "elementary");
 
   // A literal's span starts at its `!`, whatever lies between.
@@ -129,16 +129,16 @@ mission m {
   CHECK(timeout.condition().literals.empty());
 
   // An integer reads as a number too; a number has no integer.
-  const ast::Value& seven = leaf.call.arguments.at(0).value;
+  const ast::Value& seven = leaf.call().arguments.at(0).value;
   CHECK(seven.kind == ast::Value::Kind::Int);
   CHECK(seven.integer() == 7);
   CHECK(seven.number() == 7.0);
-  const ast::Value& real = leaf.call.arguments.at(1).value;
+  const ast::Value& real = leaf.call().arguments.at(1).value;
   CHECK(real.kind == ast::Value::Kind::Number);
   CHECK(real.number() == 2.5);
   CHECK(real.integer() == 0);
-  CHECK(mission.successors.at(1).call.arguments.at(0).value.integer() == -2);
-  CHECK(mission.successors.at(1).call.arguments.at(0).value.number() == -2.0);
+  CHECK(mission.successors.at(1).call().arguments.at(0).value.integer() == -2);
+  CHECK(mission.successors.at(1).call().arguments.at(0).value.number() == -2.0);
 }
 
 TEST_CASE("reserved words") {
@@ -231,7 +231,7 @@ TEST_CASE("values of every kind") {
             i: 3 m, j: 90 deg, k: 250ms, l: 2 min, m: hall, n: 3 furlong);
 })");
   REQUIRE(p.diags.all().empty());
-  const auto& args = declaration<ast::Tree>(p, 0).successors.at(0).call.arguments;
+  const auto& args = declaration<ast::Tree>(p, 0).successors.at(0).call().arguments;
   REQUIRE(args.size() == 14);
   using K = ast::Value::Kind;
   CHECK(args[0].value.kind == K::Bool);
@@ -322,18 +322,18 @@ macro find_path {
   CHECK(go.clauses[0].kind == ast::ClauseKind::MaxRetries);
   CHECK(go.clauses[0].value().integer() == 3);
   CHECK(go.clauses[1].kind == ast::ClauseKind::During);
-  REQUIRE(go.successors.size() == 2);
+  REQUIRE(go.successors().size() == 2);
 
-  const ast::Node& plan = go.successors[0];
+  const ast::Node& plan = go.successors()[0];
   CHECK(plan.kind == ast::NodeKind::Simple);
   REQUIRE(plan.label() != nullptr);
   CHECK(plan.label()->text() == "plan");
   CHECK(plan.hasBody);
-  CHECK(plan.call.operation.text() == "plan_path");
-  CHECK(p.text(plan.call.span()) == "plan_path(target: p2)");
-  REQUIRE(plan.call.arguments.size() == 1);
-  CHECK(plan.call.arguments[0].name.text() == "target");
-  CHECK(plan.call.arguments[0].value.text() == "p2");
+  CHECK(plan.call().operation.text() == "plan_path");
+  CHECK(p.text(plan.call().span()) == "plan_path(target: p2)");
+  REQUIRE(plan.call().arguments.size() == 1);
+  CHECK(plan.call().arguments[0].name.text() == "target");
+  CHECK(plan.call().arguments[0].value.text() == "p2");
   REQUIRE(plan.clauses.size() == 2);
   CHECK(plan.clauses[1].kind == ast::ClauseKind::TurnOn);
   REQUIRE(plan.clauses[1].flags().size() == 2);
@@ -341,7 +341,7 @@ macro find_path {
   CHECK(p.text(plan.span) ==
         "simple plan: plan_path(target: p2) { initial: localized; turn_on: path_found, planned; }");
 
-  const ast::Node& drive = go.successors[1];
+  const ast::Node& drive = go.successors()[1];
   CHECK(drive.label() == nullptr);
   CHECK_FALSE(drive.hasBody);
   CHECK(p.text(drive.span) == "simple drive_path();");
@@ -354,8 +354,8 @@ macro find_path {
   CHECK(action.clauses[0].concurrencyAny);
   CHECK(p.text(action.clauses[0].valueSpan()) == "any");
   CHECK(action.clauses[1].kind == ast::ClauseKind::TurnOff);
-  REQUIRE(action.successors.size() == 2);
-  const ast::Node& wall = action.successors[0];
+  REQUIRE(action.successors().size() == 2);
+  const ast::Node& wall = action.successors()[0];
   CHECK(wall.kind == ast::NodeKind::Elementary);
   REQUIRE(wall.clauses.size() == 1);
   CHECK(wall.clauses[0].kind == ast::ClauseKind::Timeout);
@@ -365,7 +365,7 @@ macro find_path {
   const ast::Node& empty = mission.successors[2];
   CHECK(empty.kind == ast::NodeKind::And);
   CHECK(empty.clauses.empty());
-  CHECK(empty.successors.empty());
+  CHECK(empty.successors().empty());
 
   const auto& macro = declaration<ast::Tree>(p, 1);
   CHECK_FALSE(macro.isMission);
