@@ -10,6 +10,7 @@
 // the SourceManager it was parsed from live.
 #pragma once
 
+#include <cassert>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -156,7 +157,9 @@ class PackedPointer {
 struct Ident {
   Ident() = default;
   // `text` is the source text of `span`.
-  Ident(std::string_view text, Span span) : span(span), data_(text.data()) {}
+  Ident(std::string_view text, Span span) : span(span), data_(text.data()) {
+    assert(text.size() == span.end - span.begin);
+  }
 
   std::string_view text() const { return std::string_view(data_.get(), span.end - span.begin); }
 
