@@ -402,7 +402,7 @@ struct Model {
   }
   // `and`, `simple`, ...; `mission` or `macro` at a root.
   Span keywordOf(const CheckedNode& node) const {
-    return node.ast ? node.ast->keyword : trees[treeOf(idOf(node))].ast->keyword;
+    return node.ast ? node.ast->keyword() : trees[treeOf(idOf(node))].ast->keyword;
   }
 
   // The clauses whose values are in `limits`.

@@ -46,12 +46,12 @@ class Resolver {
 
   static void count(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Sizes& sizes) {
     for (const ast::Clause& clause : clauses) {
-      sizes.literals += clause.condition.literals.size() + clause.flags.size();
+      sizes.literals += clause.condition().literals.size() + clause.flags().size();
     }
     for (const ast::Node& node : successors) {
       ++sizes.nodes;
-      sizes.arguments += node.call.arguments.size();
-      count(node.clauses, node.successors, sizes);
+      sizes.arguments += node.call().arguments.size();
+      count(node.clauses, node.successors(), sizes);
     }
   }
 
@@ -78,7 +78,7 @@ class Resolver {
     if (node.clauseKinds &
         (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
       model_.boundedNodes.push_back(id);
-    if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call);
+    if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call());
     // Its parent and the enclosing durings are resolved already: the checks
     // of one node run while it is at hand (passes.hpp).
     checkNodeStructure(model_, node, diags_);
@@ -95,7 +95,7 @@ class Resolver {
       ir::NodeId id = addNode(irKind(successor.kind), &successor, successor.clauses, parent);
       if (previous != ir::kNone) model_.nodes[previous].nextSibling = id;
       previous = id;
-      addSuccessors(id, successor.successors, depth + 1);
+      addSuccessors(id, successor.successors(), depth + 1);
     }
   }
 
@@ -104,32 +104,32 @@ class Resolver {
   void applyClause(CheckedNode& node, const ast::Clause& clause, NodeLimits& limits) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:
-        resolveCondition(clause.condition, LiteralPart::Initial);
+        resolveCondition(clause.condition(), LiteralPart::Initial);
         break;
       case ast::ClauseKind::During:
-        resolveCondition(clause.condition, LiteralPart::During);
+        resolveCondition(clause.condition(), LiteralPart::During);
         break;
       case ast::ClauseKind::Final:
-        resolveCondition(clause.condition, LiteralPart::Final);
+        resolveCondition(clause.condition(), LiteralPart::Final);
         break;
       case ast::ClauseKind::TurnOn:
-        resolveFlagList(clause.flags, false, LiteralPart::TurnOn);
+        resolveFlagList(clause.flags(), false, LiteralPart::TurnOn);
         break;
       case ast::ClauseKind::TurnOff:
-        resolveFlagList(clause.flags, true, LiteralPart::TurnOff);
+        resolveFlagList(clause.flags(), true, LiteralPart::TurnOff);
         break;
       case ast::ClauseKind::MaxRetries:
-        limits.maxRetries = clampCount(clause.value->integer);
+        limits.maxRetries = clampCount(clause.value().integer());
         break;
       case ast::ClauseKind::MaxReplans:
-        limits.maxReplans = clampCount(clause.value->integer);
+        limits.maxReplans = clampCount(clause.value().integer());
         break;
       case ast::ClauseKind::Concurrency:
         node.concurrencyAny = clause.concurrencyAny;
         break;
       case ast::ClauseKind::Timeout: {
         ir::Value duration;
-        if (convertValue(model_, *clause.value, ir::Type{ir::TypeKind::Duration, ir::kNone},
+        if (convertValue(model_, clause.value(), ir::Type{ir::TypeKind::Duration, ir::kNone},
                          "timeout", diags_, duration) &&
             duration.number >= 0) {
           double ms = duration.number * 1000.0 + 0.5;
@@ -157,7 +157,8 @@ class Resolver {
   void resolveCondition(const ast::Condition& condition, LiteralPart part) {
     unsigned k = beginPart(part);
     for (const ast::Literal& literal : condition.literals) {
-      model_.literals.push_back(Literal{resolveFlag(literal.flag), literal.negated, literal.span});
+      model_.literals.push_back(
+          Literal{resolveFlag(literal.flag), literal.negated(), literal.span()});
     }
     partEnd_[k] = static_cast<std::uint32_t>(model_.literals.size());
   }
@@ -217,7 +218,7 @@ class Resolver {
   }
 
   ir::FlagId resolveFlag(const ast::Ident& name) {
-    const Symbol* symbol = model_.names.find(name.text);
+    const Symbol* symbol = model_.names.find(name.text());
     if (symbol && symbol->kind == SymbolKind::Flag) {
       model_.flagUsed[symbol->index] = 1;
       return symbol->index;
@@ -228,14 +229,14 @@ class Resolver {
   // Kept out of line, so that the common path above stays short.
   [[gnu::noinline]] ir::FlagId reportUndeclaredFlag(const ast::Ident& name) {
     model_.unresolvedFlags = true;
-    Diagnostic& d = diags_.undeclared_flag(name.span, name.text);
-    std::string close = closestName(name.text, flagNames_);
+    Diagnostic& d = diags_.undeclared_flag(name.span, name.text());
+    std::string close = closestName(name.text(), flagNames_);
     if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
     return ir::kNone;
   }
 
   void resolveCall(ir::NodeId id, const ast::Call& call) {
-    const Symbol* symbol = model_.names.find(call.operation.text);
+    const Symbol* symbol = model_.names.find(call.operation.text());
     if (!symbol || symbol->kind != SymbolKind::Operation) {
       reportNotAnOperation(call, symbol);
       return;
@@ -249,7 +250,7 @@ class Resolver {
     Given given(op.parameterCount, wideGiven_);
     std::uint32_t position = 0;
     for (const ast::Argument& argument : call.arguments) {
-      std::uint32_t slot = findParameter(op, argument.name.text, position++);
+      std::uint32_t slot = findParameter(op, argument.name.text(), position++);
       if (slot == ir::kNone) {
         reportUnknownArgument(op, argument.name);
         continue;
@@ -279,11 +280,11 @@ class Resolver {
 
   [[gnu::noinline]] void reportNotAnOperation(const ast::Call& call, const Symbol* symbol) {
     if (symbol && symbol->kind == SymbolKind::Macro) {
-      diags_.macro_called_as_operation(call.operation.span, call.operation.text);
+      diags_.macro_called_as_operation(call.operation.span, call.operation.text());
       return;
     }
-    Diagnostic& d = diags_.undeclared_operation(call.operation.span, call.operation.text);
-    std::string close = closestName(call.operation.text, operationNames_);
+    Diagnostic& d = diags_.undeclared_operation(call.operation.span, call.operation.text());
+    std::string close = closestName(call.operation.text(), operationNames_);
     if (!close.empty()) d.fix(call.operation.span, close, fmt::format("did you mean `{}`?", close));
   }
 
@@ -301,7 +302,7 @@ class Resolver {
   }
 
   [[gnu::noinline]] void reportDuplicateArgument(const ast::Ident& name) {
-    diags_.duplicate_argument(name.span, name.text);
+    diags_.duplicate_argument(name.span, name.text());
   }
 
   [[gnu::noinline]] void reportMissingArgument(const ast::Call& call,
@@ -311,11 +312,11 @@ class Resolver {
   }
 
   [[gnu::noinline]] void reportUnknownArgument(const OperationSymbol& op, const ast::Ident& name) {
-    Diagnostic& d = diags_.unknown_argument(name.span, op.name, name.text);
+    Diagnostic& d = diags_.unknown_argument(name.span, op.name, name.text());
     std::vector<std::string_view> candidates;
     for (std::uint32_t i = 0; i < op.parameterCount; ++i)
       candidates.push_back(model_.parameters[op.firstParameter + i].name);
-    std::string close = closestName(name.text, candidates);
+    std::string close = closestName(name.text(), candidates);
     if (!close.empty()) d.fix(name.span, close, fmt::format("did you mean `{}`?", close));
   }
 
