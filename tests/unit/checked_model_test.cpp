@@ -38,7 +38,7 @@ std::string text(const Model& model, LiteralRange range) {
 // The node of the mission whose operation is `op`.
 const CheckedNode& leaf(const Model& model, std::string_view op) {
   for (const CheckedNode& node : model.nodes) {
-    if (node.ast && node.ast->call.operation.text == op) return node;
+    if (node.ast && node.ast->call().operation.text() == op) return node;
   }
   FAIL("no leaf calls " << op);
   return model.nodes.front();
