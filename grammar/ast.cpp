@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <new>
 
-#include <sys/mman.h>
+#include "diagnostics/huge_pages.hpp"
 
 namespace marie::ast {
 
@@ -13,34 +13,21 @@ namespace {
 constexpr std::size_t kFirstBlock = 4u << 10;
 constexpr std::size_t kLargestBlock = 8u << 20;
 
-// From this size on, a block is mapped on its own, aligned to a huge page and
-// marked for huge pages: the tree of a large file then costs one page fault
-// per 2 MB instead of one per 4 KB, and those faults were a quarter of the
-// time of checking it.
-constexpr std::size_t kHugePage = 2u << 20;
-
-std::byte* mapHugeBlock(std::size_t size) {
-  std::size_t length = size + kHugePage;
-  void* mapped = mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-  if (mapped == MAP_FAILED) throw std::bad_alloc();
-  auto first = reinterpret_cast<std::uintptr_t>(mapped);
-  std::uintptr_t aligned = (first + kHugePage - 1) & ~(kHugePage - 1);
-  std::uintptr_t used = aligned + size, end = first + length;
-  if (aligned > first) munmap(mapped, aligned - first);
-  if (end > used) munmap(reinterpret_cast<void*>(used), end - used);
-  // Only advice: where huge pages are off, the block works as any other.
-  madvise(reinterpret_cast<void*>(aligned), size, MADV_HUGEPAGE);
-  return reinterpret_cast<std::byte*>(aligned);
-}
 }  // namespace
 
+// From this size on, a block is aligned to a huge page and advised as huge
+// pages (diagnostics/huge_pages.hpp): the tree of a large file then costs one
+// page fault per 2 MB instead of one per 4 KB, and those faults were a
+// quarter of the time of checking it.
 Arena::Block::Block(std::size_t size)
-    : data_(size >= kHugePage ? mapHugeBlock(size) : new std::byte[size]), size_(size) {}
+    : data_(size >= kHugePageBytes ? static_cast<std::byte*>(allocateLargeBuffer(size))
+                                   : new std::byte[size]),
+      size_(size) {}
 
 Arena::Block::~Block() {
   if (data_ == nullptr) return;
-  if (size_ >= kHugePage)
-    munmap(data_, size_);
+  if (size_ >= kHugePageBytes)
+    freeLargeBuffer(data_);
   else
     delete[] data_;
 }
@@ -49,7 +36,7 @@ void* Arena::allocateInNewBlock(std::size_t bytes, std::size_t align) {
   std::size_t size = blocks_.empty() ? kFirstBlock : std::min(kLargestBlock, 2 * lastBlock_);
   lastBlock_ = size;
   size = std::max(size, bytes + align);
-  if (size >= kHugePage) size = (size + kHugePage - 1) & ~(kHugePage - 1);
+  if (size >= kHugePageBytes) size = (size + kHugePageBytes - 1) & ~(kHugePageBytes - 1);
   blocks_.emplace_back(size);
   next_ = blocks_.back().data();
   left_ = size;

@@ -110,8 +110,7 @@ class Arena {
   }
   void* allocateInNewBlock(std::size_t bytes, std::size_t align);
 
-  // One block of memory: from the heap when small, mapped on its own when
-  // large (grammar/ast.cpp).
+  // One block of memory: in huge pages when large (grammar/ast.cpp).
   class Block {
    public:
     explicit Block(std::size_t size);
