@@ -263,18 +263,28 @@ class Executor {
         !emptyCondition_[parent.final] || node.listDone || node.cursor != n ||
         nodes_[n].state != State::Succeeded)
       return false;
-    node.cursor = next;
-    if (startLeafInPlace(next, p)) return true;
-    node.busy = true;
-    bool childRunning = start(next);  // may add nodes: `node` is stale after it
-    nodes_[p].busy = false;
-    if (!running(p)) {
-      propagateUp(p);
-    } else if (!childRunning) {
-      nodes_[p].lastEnded = next;
-      if (!drive(p)) propagateUp(p);
-    }
+    // An IR link, between program nodes, as every read of irNodes_ assumes.
+    if (!own(next)) __builtin_unreachable();
+    if (!startNextOfAnd(p, n, next)) propagateUp(p);
     return true;
+  }
+  // p, an `and` without a final, saw n, its cursor, succeed: starts `next`,
+  // the successor after n (kNone: there is none), the way its drive loop
+  // would. Returns whether p still runs.
+  [[gnu::always_inline]] bool startNextOfAnd(std::uint32_t p, std::uint32_t n, std::uint32_t next) {
+    if (next == kNone) {
+      nodes_[p].lastEnded = n;
+      return drive(p);
+    }
+    nodes_[p].cursor = next;
+    if (own(next) && startLeafInPlace(next, p)) return true;
+    nodes_[p].busy = true;
+    bool childRunning = start(next);  // may add nodes: no reference into nodes_ lives across it
+    nodes_[p].busy = false;
+    if (!running(p)) return false;
+    if (childRunning) return true;
+    nodes_[p].lastEnded = next;
+    return drive(p);
   }
   // start() of n, a program leaf whose parent p runs with an empty during,
   // when it starts and keeps running: its common case written out. Returns
@@ -999,23 +1009,7 @@ void Executor::propagateUp(std::uint32_t n) {
       // next one starts. Anything else goes through the drive loop.
       std::uint32_t next = own(n) ? irNodes_[n].nextSibling : kNone;
       if (next == kNone) next = nextSiblingOf(n);
-      if (next == kNone) {
-        node.lastEnded = n;
-        stillRunning = drive(p);
-      } else {
-        node.cursor = next;
-        node.busy = true;
-        bool childRunning = start(next);  // may add nodes: `node` is stale after it
-        nodes_[p].busy = false;
-        if (!running(p)) {
-          stillRunning = false;
-        } else if (childRunning) {
-          return;
-        } else {
-          nodes_[p].lastEnded = next;
-          stillRunning = drive(p);
-        }
-      }
+      stillRunning = startNextOfAnd(p, n, next);
     } else {
       node.lastEnded = n;
       stillRunning = drive(p);
