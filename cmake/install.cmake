@@ -4,7 +4,7 @@
 include(CMakePackageConfigHelpers)
 
 set(MARIE_INSTALLED_LAYERS marie_diagnostics marie_ir marie_runtime marie_grammar marie_compiler
-                           marie_monitor)
+                           marie_monitor marie_net)
 install(TARGETS ${MARIE_INSTALLED_LAYERS} EXPORT marieTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,13 +1,8 @@
-# The live monitor's layer (docs/monitor.md): an HTTP server from Debian's
-# cpp-httplib, which ships a compiled library with a pkg-config file, and
-# the page of monitor/web/ built into it as string literals.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-
-marie_layer(monitor DIRS monitor DEPS marie_runtime Threads::Threads
-            PRIVATE_DEPS nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
-# An installed program that links marie::monitor links the same library.
-target_link_libraries(marie_monitor INTERFACE $<INSTALL_INTERFACE:cpp-httplib>)
+# The live monitor's layer (docs/monitor.md): its own small HTTP server
+# (monitor/http.cpp) on the shared socket code of net/, and the page of
+# monitor/web/ built into it as string literals.
+marie_layer(monitor DIRS monitor DEPS marie_runtime marie_net Threads::Threads
+            PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
 set(MARIE_WEB_FILES index.html monitor.js monitor.css)
 list(TRANSFORM MARIE_WEB_FILES PREPEND ${CMAKE_SOURCE_DIR}/monitor/web/ OUTPUT_VARIABLE web_paths)

@@ -1,12 +1,11 @@
 #include "monitor/monitor.hpp"
 
-#include <httplib.h>
-
 #include <algorithm>
 #include <charconv>
 
 #include <nlohmann/json.hpp>
 
+#include "monitor/http.hpp"
 #include "monitor/web_files.hpp"
 
 namespace marie::monitor {
@@ -21,9 +20,6 @@ constexpr auto kWorldSampleEvery = std::chrono::milliseconds(100);
 // a page that went away.
 constexpr auto kKeepAliveEvery = std::chrono::seconds(2);
 constexpr std::size_t kEchoesPerSample = 400;
-// With a charset, which keeps cpp-httplib from compressing the answer: its
-// brotli takes seconds for the structure of a large tree, and the page
-// is read over loopback.
 constexpr const char* kJson = "application/json; charset=utf-8";
 
 // The literals of condition `c` as the language writes them: `a, !b`.
@@ -418,8 +414,7 @@ std::string Monitor::control(const std::string& action) {
   return "";
 }
 
-bool Monitor::serveStream(const std::shared_ptr<Client>& client, void* sinkPointer) {
-  auto& sink = *static_cast<httplib::DataSink*>(sinkPointer);
+bool Monitor::serveStream(const std::shared_ptr<Client>& client, http::Stream& stream) {
   std::unique_lock lock(mutex_);
   auto lastWrite = Clock::now();
   while (true) {
@@ -442,7 +437,7 @@ bool Monitor::serveStream(const std::shared_ptr<Client>& client, void* sinkPoint
     if (out.empty()) out = ": keep-alive\n\n";
     lock.unlock();
     // Written without the lock: a slow page holds up only its own stream.
-    bool written = sink.write(out.data(), out.size());
+    bool written = stream.write(out);
     lastWrite = Clock::now();
     lock.lock();
     if (!written) return false;
@@ -450,44 +445,46 @@ bool Monitor::serveStream(const std::shared_ptr<Client>& client, void* sinkPoint
   }
 }
 
-bool Monitor::listen(std::string& error) {
-  structure_ = structureJson();
-  server_ = std::make_unique<httplib::Server>();
-  httplib::Server& s = *server_;
-  // Each page's stream holds a thread; the others answer everything else.
-  const int threads = options_.maxStreams + 6;
-  s.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
-  s.set_keep_alive_timeout(1);
-  s.set_payload_max_length(4096);
-  s.set_read_timeout(2, 0);
-  s.set_write_timeout(2, 0);
-  s.set_keep_alive_max_count(100);
-  s.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
-    res.status = 500;
-    res.set_content("the monitor could not answer this request\n", "text/plain");
-  });
-  s.set_default_headers({{"Cache-Control", "no-store"}});
+http::Response Monitor::answer(const http::Request& request) {
+  using http::textResponse;
+  auto json = [](std::string body) {
+    http::Response r;
+    r.type = kJson;
+    r.body = std::move(body);
+    return r;
+  };
+  const std::string& path = request.path;
+  const WebFile* page = nullptr;
   for (const WebFile& file : webFiles()) {
-    std::string route = file.name == "index.html" ? "/" : "/" + std::string(file.name);
-    auto serve = [file](const httplib::Request&, httplib::Response& res) {
-      res.set_content(file.content.data(), file.content.size(), std::string(file.type));
-    };
-    s.Get(route, serve);
-    if (route == "/") s.Get("/index.html", serve);
+    if (path == "/" + std::string(file.name) || (file.name == "index.html" && path == "/")) {
+      page = &file;
+    }
   }
-  s.Get("/api/structure", [this](const httplib::Request&, httplib::Response& res) {
-    res.set_content(structure_, kJson);
-  });
-  s.Get("/api/state", [this](const httplib::Request&, httplib::Response& res) {
+  bool post = path == "/api/control";
+  if (page == nullptr && !post && path != "/api/structure" && path != "/api/state" &&
+      path != "/api/replay" && path != "/api/events") {
+    return textResponse(404, "the monitor has no page `" + path + "`\n");
+  }
+  if (request.method != (post ? "POST" : "GET")) {
+    http::Response r =
+        textResponse(405, "`" + path + "` answers " + (post ? "POST" : "GET") + " only\n");
+    r.headers = {{"Allow", post ? "POST" : "GET"}};
+    return r;
+  }
+  if (page != nullptr) {
+    http::Response r;
+    r.type = std::string(page->type);
+    r.body = std::string(page->content);
+    return r;
+  }
+  if (path == "/api/structure") return json(structure_);
+  if (path == "/api/state") {
     std::lock_guard lock(mutex_);
-    res.set_content(snapshotJson(), kJson);
-  });
-  s.Get("/api/replay", [this](const httplib::Request&, httplib::Response& res) {
+    return json(snapshotJson());
+  }
+  if (path == "/api/replay") {
     if (!replayMode_) {
-      res.status = 404;
-      res.set_content("this monitor shows a live run; its events come from /api/events\n",
-                      "text/plain");
-      return;
+      return textResponse(404, "this monitor shows a live run; its events come from /api/events\n");
     }
     std::string body = "[";
     for (std::size_t i = 0; i < replayEvents_.size(); ++i) {
@@ -495,72 +492,66 @@ bool Monitor::listen(std::string& error) {
       body += replayEvents_[i];
     }
     body += "]";
-    res.set_content(body, kJson);
-  });
-  s.Get("/api/events", [this](const httplib::Request&, httplib::Response& res) {
+    return json(std::move(body));
+  }
+  if (path == "/api/events") {
     auto client = std::make_shared<Client>();
     {
       std::lock_guard lock(mutex_);
       if (replayMode_ || streams_ >= options_.maxStreams) {
-        res.status = 503;
-        res.set_content(replayMode_ ? "a replay has no live stream\n"
-                                    : "the monitor serves its limit of " +
-                                          std::to_string(options_.maxStreams) +
-                                          " pages at once; try again later\n",
-                        "text/plain");
-        return;
+        return textResponse(503, replayMode_ ? "a replay has no live stream\n"
+                                             : "the monitor serves its limit of " +
+                                                   std::to_string(options_.maxStreams) +
+                                                   " pages at once; try again later\n");
       }
       ++streams_;
       clients_.push_back(client);
     }
-    res.set_header("X-Accel-Buffering", "no");
-    res.set_chunked_content_provider(
-        "text/event-stream",
-        [this, client](std::size_t, httplib::DataSink& sink) {
-          if (!serveStream(client, &sink)) return false;  // the page went away
-          sink.done();
-          return true;
-        },
-        [this, client](bool) {
-          std::lock_guard lock(mutex_);
-          std::erase(clients_, client);
-          --streams_;
-          changed_.notify_all();
-        });
-  });
-  s.Post("/api/control", [this](const httplib::Request& req, httplib::Response& res) {
-    if (!options_.control || replayMode_) {
-      res.status = 403;
-      res.set_content(replayMode_ ? "a replay has no run to control\n"
-                                  : "control from the page is off: start the run with "
-                                    "--monitor-control\n",
-                      "text/plain");
-      return;
-    }
-    std::string why = control(req.get_param_value("do"));
-    res.status = why.empty() ? 200 : 400;
-    res.set_content(why.empty() ? "ok\n" : why + "\n", "text/plain");
-  });
-  if (options_.port == 0) {
-    port_ = s.bind_to_any_port(options_.host);
-    if (port_ < 0) port_ = 0;
-  } else if (s.bind_to_port(options_.host, options_.port)) {
-    port_ = options_.port;
+    http::Response r;
+    r.type = "text/event-stream";
+    r.headers = {{"X-Accel-Buffering", "no"}};
+    r.stream = [this, client](http::Stream& stream) {
+      bool ended = serveStream(client, stream);  // false: the page went away
+      std::lock_guard lock(mutex_);
+      std::erase(clients_, client);
+      --streams_;
+      changed_.notify_all();
+      return ended;
+    };
+    return r;
   }
-  if (port_ == 0) {
+  // POST /api/control
+  if (!options_.control || replayMode_) {
+    return textResponse(403, replayMode_ ? "a replay has no run to control\n"
+                                         : "control from the page is off: start the run with "
+                                           "--monitor-control\n");
+  }
+  std::string why = control(request.param("do"));
+  return textResponse(why.empty() ? 200 : 400, why.empty() ? "ok\n" : why + "\n");
+}
+
+bool Monitor::listen(std::string& error) {
+  structure_ = structureJson();
+  http::ServerOptions o;
+  // Each page's stream holds a connection; the others answer everything else.
+  o.maxConnections = static_cast<std::size_t>(options_.maxStreams) + 28;
+  server_ = std::make_unique<http::Server>(
+      [this](const http::Request& request) { return answer(request); }, o);
+  std::string why;
+  if (!server_->listen(options_.host, options_.port, why)) {
     error = "cannot listen on " + options_.host + ":" + std::to_string(options_.port) +
             " (a port in use, or an address not of this machine)";
     server_.reset();
     return false;
   }
-  serverThread_ = std::thread([&s] { s.listen_after_bind(); });
+  port_ = server_->port();
   return true;
 }
 
 void Monitor::close() {
   {
     std::unique_lock lock(mutex_);
-    if (closing_ && !serverThread_.joinable()) return;
+    if (closing_ && !server_) return;
   }
   publishBatch(0, true);
   {
@@ -571,7 +562,6 @@ void Monitor::close() {
     changed_.wait_for(lock, std::chrono::seconds(1), [&] { return streams_ == 0; });
   }
   if (server_) server_->stop();
-  if (serverThread_.joinable()) serverThread_.join();
   server_.reset();
 }
 

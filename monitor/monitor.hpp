@@ -25,11 +25,13 @@
 #include "runtime/observable.hpp"
 #include "runtime/trace.hpp"
 
-namespace httplib {
-class Server;
-}
-
 namespace marie::monitor {
+namespace http {
+class Server;
+class Stream;
+struct Request;
+struct Response;
+}  // namespace http
 
 struct MonitorOptions {
   std::string host = "127.0.0.1";  // loopback unless asked
@@ -111,7 +113,8 @@ class Monitor : public marie::TraceSink, public runtime::TickHook {
   void publishBatch(Millis now, bool last);
   void deliver(const std::string& message);  // with mutex_ held
   // Writes a page's stream until it ends (true) or the page went away (false).
-  bool serveStream(const std::shared_ptr<Client>& client, void* sink);
+  bool serveStream(const std::shared_ptr<Client>& client, http::Stream& stream);
+  http::Response answer(const http::Request& request);
   std::string control(const std::string& action);
 
   const ir::Program* program_;
@@ -122,8 +125,7 @@ class Monitor : public marie::TraceSink, public runtime::TickHook {
   bool replayMode_ = false;
   std::vector<std::string> replayEvents_;
 
-  std::unique_ptr<httplib::Server> server_;
-  std::thread serverThread_;
+  std::unique_ptr<http::Server> server_;
   int port_ = 0;
   std::string structure_;  // made once: the tree does not change, only its state
 

@@ -116,27 +116,19 @@ void raiseDescriptorLimit(std::size_t connections) {
 }
 
 void Server::listen() {
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<std::uint16_t>(options_.port));
-  if (::inet_pton(AF_INET, options_.host.c_str(), &address.sin_addr) != 1) {
+  in_addr address{};
+  if (::inet_pton(AF_INET, options_.host.c_str(), &address) != 1) {
     throw std::runtime_error("`" + options_.host + "` is not an IPv4 address");
   }
-  listener_ = Socket(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
-  if (listener_.fd() < 0)
-    throw std::runtime_error(std::string("no socket: ") + std::strerror(errno));
-  int yes = 1;
-  ::setsockopt(listener_.fd(), SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
-  if (::bind(listener_.fd(), reinterpret_cast<sockaddr*>(&address), sizeof address) != 0 ||
-      ::listen(listener_.fd(), SOMAXCONN) != 0) {
+  int port = 0;
+  std::string why;
+  listener_ = net::listenOn(options_.host, options_.port, port, why);
+  if (listener_.fd() < 0) {
     throw std::runtime_error("cannot listen on " + options_.host + ":" +
-                             std::to_string(options_.port) + ": " + std::strerror(errno));
+                             std::to_string(options_.port) + ": " + why);
   }
   raiseDescriptorLimit(options_.maxConnections);
-  socklen_t size = sizeof address;
-  ::getsockname(listener_.fd(), reinterpret_cast<sockaddr*>(&address), &size);
-  if (options_.onListening != nullptr)
-    options_.onListening(ntohs(address.sin_port), options_.context);
+  if (options_.onListening != nullptr) options_.onListening(port, options_.context);
 }
 
 void Server::run() {

@@ -23,24 +23,11 @@
 namespace marie::remote {
 namespace {
 
+using net::waitFor;
 using wire::Socket;
 
 bool bit(const std::uint64_t* words, ir::FlagId f) {
   return (words[f / 64] >> (f % 64)) & 1u;
-}
-
-// Waits until fd is ready for `events` or the deadline passes.
-bool waitFor(int fd, short events, std::chrono::steady_clock::time_point deadline) {
-  for (;;) {
-    auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                    deadline - std::chrono::steady_clock::now())
-                    .count();
-    if (left <= 0) return false;
-    pollfd p{fd, events, 0};
-    int ready = ::poll(&p, 1, static_cast<int>(left));
-    if (ready > 0) return true;
-    if (ready < 0 && errno != EINTR) return false;
-  }
 }
 
 // One request, one answer line; throws std::runtime_error saying what went wrong.

@@ -3,14 +3,13 @@
 // socket both ends hold.
 #pragma once
 
-#include <unistd.h>
-
 #include <optional>
 #include <string>
 #include <string_view>
-#include <utility>
 
 #include <nlohmann/json.hpp>
+
+#include "net/socket.hpp"
 
 namespace marie::remote::wire {
 
@@ -23,24 +22,6 @@ inline constexpr int kMaxDepth = 8;
 // words what is wrong (not UTF-8, not JSON at byte N, nested too deep).
 std::optional<Json> parseLine(std::string_view line, std::string& why);
 
-// A socket descriptor, closed with its owner.
-class Socket {
- public:
-  explicit Socket(int fd = -1) : fd_(fd) {}
-  Socket(Socket&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
-  Socket& operator=(Socket&& other) noexcept {
-    std::swap(fd_, other.fd_);
-    return *this;
-  }
-  Socket(const Socket&) = delete;
-  Socket& operator=(const Socket&) = delete;
-  ~Socket() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  int fd() const { return fd_; }
-
- private:
-  int fd_;
-};
+using net::Socket;  // the socket both ends hold
 
 }  // namespace marie::remote::wire

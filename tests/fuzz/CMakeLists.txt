@@ -16,7 +16,7 @@ set(MARIE_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=und
 # The libraries the targets reach get coverage instrumentation too, so that
 # each fuzzer is guided through the code behind its entry point.
 foreach(library marie_diagnostics marie_ir marie_grammar marie_compiler marie_format marie_runtime
-                marie_worlds marie_remote marie_lsp)
+                marie_worlds marie_net marie_remote marie_lsp marie_monitor)
   get_target_property(kind ${library} TYPE)
   if(NOT kind STREQUAL "INTERFACE_LIBRARY")
     target_compile_options(${library} PRIVATE -fsanitize=fuzzer-no-link ${MARIE_FUZZ_SANITIZERS})
@@ -100,3 +100,9 @@ marie_fuzzer_corpus(exec_world_line_fuzzer exec_world_corpus ${exec_world_seeds}
 marie_fuzzer(planner_request_fuzzer marie_remote marie_compiler nlohmann_json::nlohmann_json)
 file(GLOB planner_request_seeds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/seeds/planner_request/*)
 marie_fuzzer_corpus(planner_request_fuzzer planner_request_corpus ${planner_request_seeds})
+
+# The live monitor's HTTP request parser, fed a connection's bytes, seeded
+# with requests of the page and of the tests (tests/fuzz/seeds/http_request).
+marie_fuzzer(http_request_fuzzer marie_monitor)
+file(GLOB http_request_seeds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/seeds/http_request/*)
+marie_fuzzer_corpus(http_request_fuzzer http_request_corpus ${http_request_seeds})

@@ -25,7 +25,7 @@ import re
 import sys
 import tempfile
 
-FOLDERS = ["diagnostics", "grammar", "ir", "compiler", "format", "runtime", "worlds", "remote",
+FOLDERS = ["diagnostics", "grammar", "ir", "compiler", "format", "runtime", "worlds", "net", "remote",
            "study", "lsp", "monitor", "driver", "include"]
 EXTENSIONS = (".cpp", ".hpp", ".def", ".hpp.in")
 
@@ -40,10 +40,11 @@ LAYERS = {
     "format": ["compiler"],
     "runtime": ["ir", "diagnostics", "include"],
     "worlds": ["runtime", "compiler"],
-    "remote": ["runtime"],
+    "net": [],
+    "remote": ["runtime", "net"],
     "study": ["runtime", "worlds"],
     "lsp": ["compiler", "format"],
-    "monitor": ["runtime"],
+    "monitor": ["runtime", "net"],
     "driver": [f for f in FOLDERS if f != "driver"],
 }
 # Sub-folders some layers must not reach into, though their folder is allowed,
