@@ -4,6 +4,7 @@
 #include <sys/eventfd.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cstdio>
@@ -305,10 +306,12 @@ Response textResponse(int status, std::string body) {
 
 namespace {
 
-// Sends all of `data`, each wait for room at most `timeout`; false once the
-// peer is gone, too slow, or the server stops.
-bool sendAll(int fd, std::string_view data, std::chrono::milliseconds timeout, int wakeFd) {
+// Sends all of `data`, each wait for room at most `timeout` and the whole
+// by `until`; false once the peer is gone, too slow, or the server stops.
+bool sendAll(int fd, std::string_view data, std::chrono::milliseconds timeout, int wakeFd,
+             Clock::time_point until = Clock::time_point::max()) {
   while (!data.empty()) {
+    if (Clock::now() >= until) return false;
     ssize_t n = ::send(fd, data.data(), data.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
     if (n > 0) {
       data.remove_prefix(static_cast<std::size_t>(n));
@@ -316,7 +319,7 @@ bool sendAll(int fd, std::string_view data, std::chrono::milliseconds timeout, i
     }
     if (n < 0 && errno == EINTR) continue;
     if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) return false;
-    if (!net::waitFor(fd, POLLOUT, Clock::now() + timeout, wakeFd)) return false;
+    if (!net::waitFor(fd, POLLOUT, std::min(until, Clock::now() + timeout), wakeFd)) return false;
   }
   return true;
 }
@@ -527,7 +530,10 @@ void Server::serve(Connection& c) {
       if (response.stream(stream)) stream.finish();
       return;
     }
-    if (!sendAll(fd, head(response, keepAlive) + response.body, options_.writeTimeout, wake)) {
+    // A whole answer (the structure of a large tree is megabytes) is taken
+    // by a deadline, so that a peer reading a byte at a time lets it go.
+    if (!sendAll(fd, head(response, keepAlive) + response.body, options_.writeTimeout, wake,
+                 Clock::now() + options_.answerTimeout)) {
       return;
     }
     if (!keepAlive) {

@@ -88,7 +88,8 @@ struct ServerOptions {
   // A request must be whole this long after it began or after the previous
   // answer; an idle keep-alive connection closes after the same.
   std::chrono::milliseconds readTimeout{5000};
-  std::chrono::milliseconds writeTimeout{2000};  // for each write of an answer or a chunk
+  std::chrono::milliseconds writeTimeout{2000};    // for each write of an answer or a chunk
+  std::chrono::milliseconds answerTimeout{30000};  // for all of an answer that is not a stream
   int maxRequestsPerConnection = 100;
 };
 

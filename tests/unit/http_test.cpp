@@ -1,8 +1,6 @@
 // The live monitor's HTTP/1.1 server (docs/monitor.md, "The HTTP side"):
 // its request parser case by case, then the server over loopback: keep-alive,
 // Connection: close, timeouts, the connection limit, streams and the stop.
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -15,6 +13,7 @@
 
 #include <doctest/doctest.h>
 
+#include "loopback.hpp"
 #include "monitor/http.hpp"
 
 namespace marie::monitor::http {
@@ -31,19 +30,6 @@ int errorOf(std::string_view bytes, Limits limits = {}) {
   if (p.status != Status::Error) return 0;
   CHECK(!p.error.empty());
   return p.errorStatus;
-}
-
-int connectTo(int port) {
-  int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<std::uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
 }
 
 void sendText(int fd, std::string_view text) {
@@ -213,7 +199,7 @@ TEST_CASE("http parser: other methods are 405, other versions 505, chunked bodie
 
 TEST_CASE("http server: keep-alive, Connection: close, no-store, errors and a handler's throw") {
   EchoServer echo;
-  int fd = connectTo(echo.server.port());
+  int fd = testing::connectToLoopback(echo.server.port());
   REQUIRE(fd >= 0);
   // Two requests on one connection, the second split into small writes.
   sendText(fd, "GET /one HTTP/1.1\r\nHost: x\r\n\r\n");
@@ -231,19 +217,19 @@ TEST_CASE("http server: keep-alive, Connection: close, no-store, errors and a ha
   ::close(fd);
   CHECK(echo.requests == 2);
 
-  fd = connectTo(echo.server.port());
+  fd = testing::connectToLoopback(echo.server.port());
   sendText(fd, "BREW /pot HTTP/1.1\r\n\r\n");
   answer = readUntil(fd);
   CHECK(answer.find("HTTP/1.1 405 Method Not Allowed\r\n") == 0);
   CHECK(answer.find("Allow: GET, POST\r\n") != std::string::npos);
   ::close(fd);
 
-  fd = connectTo(echo.server.port());
+  fd = testing::connectToLoopback(echo.server.port());
   sendText(fd, "GET / HTTP/1.1\r\nX: " + std::string(20000, 'a') + "\r\n\r\n");
   CHECK(readUntil(fd).find("HTTP/1.1 431 ") == 0);
   ::close(fd);
 
-  fd = connectTo(echo.server.port());
+  fd = testing::connectToLoopback(echo.server.port());
   sendText(fd, "GET /throw HTTP/1.1\r\n\r\n");
   CHECK(readUntil(fd, "\r\n\r\n").find("HTTP/1.1 500 ") == 0);
   ::close(fd);
@@ -254,8 +240,8 @@ TEST_CASE("http server: a silent client is closed, a slow one hears 408") {
   ServerOptions o;
   o.readTimeout = std::chrono::milliseconds(200);
   EchoServer echo(o);
-  int silent = connectTo(echo.server.port());
-  int slow = connectTo(echo.server.port());
+  int silent = testing::connectToLoopback(echo.server.port());
+  int slow = testing::connectToLoopback(echo.server.port());
   REQUIRE(silent >= 0);
   REQUIRE(slow >= 0);
   sendText(slow, "GET / HTTP/1.1\r\nHost:");
@@ -266,17 +252,35 @@ TEST_CASE("http server: a silent client is closed, a slow one hears 408") {
   CHECK(echo.requests == 0);
 }
 
+TEST_CASE("http server: a peer that does not take a whole answer in time loses it") {
+  ServerOptions o;
+  o.answerTimeout = std::chrono::milliseconds(200);
+  o.writeTimeout = std::chrono::seconds(30);  // only the whole answer's deadline can end it
+  // Far more than the kernel's buffers of both ends hold.
+  const std::size_t size = std::size_t{64} << 20;
+  Server server([&](const Request&) { return textResponse(200, std::string(size, 'x')); }, o);
+  std::string why;
+  REQUIRE(server.listen("127.0.0.1", 0, why));
+  int fd = testing::connectToLoopback(server.port());
+  sendText(fd, "GET / HTTP/1.1\r\n\r\n");
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // reading nothing, long past the deadline
+  std::string got = readUntil(fd);                       // what was sent before it, then the end
+  CHECK(got.find("HTTP/1.1 200 OK\r\n") == 0);
+  CHECK(got.size() < size);
+  ::close(fd);
+}
+
 TEST_CASE("http server: beyond its connections a client is told 503") {
   ServerOptions o;
   o.maxConnections = 2;
   EchoServer echo(o);
-  int a = connectTo(echo.server.port());
-  int b = connectTo(echo.server.port());
+  int a = testing::connectToLoopback(echo.server.port());
+  int b = testing::connectToLoopback(echo.server.port());
   sendText(a, "GET /a HTTP/1.1\r\n\r\n");
   sendText(b, "GET /b HTTP/1.1\r\n\r\n");
   CHECK(readUntil(a, "body=\n").find("200 OK") != std::string::npos);
   CHECK(readUntil(b, "body=\n").find("200 OK") != std::string::npos);
-  int c = connectTo(echo.server.port());
+  int c = testing::connectToLoopback(echo.server.port());
   CHECK(readUntil(c).find("HTTP/1.1 503 ") == 0);
   ::close(a);
   ::close(b);
@@ -285,8 +289,8 @@ TEST_CASE("http server: beyond its connections a client is told 503") {
 
 TEST_CASE("http server: stop() ends a stream that is not read and joins every thread") {
   EchoServer echo;
-  int reader = connectTo(echo.server.port());
-  int stalled = connectTo(echo.server.port());
+  int reader = testing::connectToLoopback(echo.server.port());
+  int stalled = testing::connectToLoopback(echo.server.port());
   int small = 1024;
   ::setsockopt(stalled, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
   sendText(reader, "GET /stream HTTP/1.1\r\n\r\n");
@@ -294,7 +298,8 @@ TEST_CASE("http server: stop() ends a stream that is not read and joins every th
   std::string head = readUntil(reader, "data: x");
   CHECK(head.find("Transfer-Encoding: chunked\r\n") != std::string::npos);
   CHECK(head.find("Connection: close\r\n") != std::string::npos);
-  int idle = connectTo(echo.server.port());  // a keep-alive client between requests
+  int idle =
+      testing::connectToLoopback(echo.server.port());  // a keep-alive client between requests
   sendText(idle, "GET /idle HTTP/1.1\r\n\r\n");
   readUntil(idle, "body=\n");
   echo.server.stop();  // returns although one stream blocks on a full socket

@@ -1,8 +1,6 @@
 // The live monitor's server (docs/monitor.md) without a browser: its
 // address parsing, its answers, its control of a run, and the bound on what
 // it holds for a client that never reads.
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -17,6 +15,7 @@
 
 #include <doctest/doctest.h>
 
+#include "loopback.hpp"
 #include "monitor/monitor.hpp"
 #include "runtime_support.hpp"
 
@@ -36,23 +35,9 @@ mission deliver {
 }
 )";
 
-// A connected socket to the monitor, or -1.
-int connectTo(int port) {
-  int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<std::uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-
 // One request, the whole answer (the server closes: `Connection: close`).
 std::string request(int port, const std::string& method, const std::string& path) {
-  int fd = connectTo(port);
+  int fd = testing::connectToLoopback(port);
   REQUIRE(fd >= 0);
   std::string text = method + " " + path +
                      " HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\nConnection: close\r\n\r\n";
@@ -237,7 +222,7 @@ TEST_CASE("monitor: a client that never reads costs a bounded amount and never h
   Monitor monitor(&*compiled->program, o);
   std::string error;
   REQUIRE(monitor.listen(error));
-  int stalled = connectTo(monitor.port());
+  int stalled = testing::connectToLoopback(monitor.port());
   REQUIRE(stalled >= 0);
   int small = 1024;
   ::setsockopt(stalled, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
