@@ -311,7 +311,6 @@ namespace {
 bool sendAll(int fd, std::string_view data, std::chrono::milliseconds timeout, int wakeFd,
              Clock::time_point until = Clock::time_point::max()) {
   while (!data.empty()) {
-    if (Clock::now() >= until) return false;
     ssize_t n = ::send(fd, data.data(), data.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
     if (n > 0) {
       data.remove_prefix(static_cast<std::size_t>(n));
@@ -319,7 +318,10 @@ bool sendAll(int fd, std::string_view data, std::chrono::milliseconds timeout, i
     }
     if (n < 0 && errno == EINTR) continue;
     if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) return false;
-    if (!net::waitFor(fd, POLLOUT, std::min(until, Clock::now() + timeout), wakeFd)) return false;
+    auto now = Clock::now();
+    if (now >= until || !net::waitFor(fd, POLLOUT, std::min(until, now + timeout), wakeFd)) {
+      return false;
+    }
   }
   return true;
 }
@@ -532,8 +534,8 @@ void Server::serve(Connection& c) {
     }
     // A whole answer (the structure of a large tree is megabytes) is taken
     // by a deadline, so that a peer reading a byte at a time lets it go.
-    if (!sendAll(fd, head(response, keepAlive) + response.body, options_.writeTimeout, wake,
-                 Clock::now() + options_.answerTimeout)) {
+    std::string answer = head(response, keepAlive) + response.body;
+    if (!sendAll(fd, answer, options_.writeTimeout, wake, Clock::now() + options_.answerTimeout)) {
       return;
     }
     if (!keepAlive) {
