@@ -104,10 +104,10 @@ void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnosti
 
 }  // namespace
 
-void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags) {
+void checkNodeConditions(const Model& model, const CheckedNode& node,
+                         const Model::NodeLiterals& parts, Diagnostics& diags) {
   // Most nodes have short lists or none: each check is called only when its
   // list can hold what it looks for.
-  Model::NodeLiterals parts = model.literalsOf(node);
   LiteralRange turnOn = parts[LiteralPart::TurnOn], turnOff = parts[LiteralPart::TurnOff];
   if (mayReportTurnList(model, turnOn)) checkTurnList(model, turnOn, "turn_on", diags);
   if (mayReportTurnList(model, turnOff)) checkTurnList(model, turnOff, "turn_off", diags);

@@ -68,7 +68,7 @@ class Lowering {
     std::size_t i = hash & mask;
     for (; stringSlots_[i] != ir::kNone; i = (i + 1) & mask) {
       ir::StringId known = stringSlots_[i];
-      if (stringHashes_[known] == hash && program_.strings[known] == text) return known;
+      if (stringHashes_[known] == hash && sameText(program_.strings[known], text)) return known;
     }
     auto id = static_cast<ir::StringId>(program_.strings.size());
     program_.strings.emplace_back(text);
@@ -112,16 +112,21 @@ class Lowering {
     std::size_t nextLimits = 0;
     for (ir::NodeId n = 0; n < count; ++n) {
       const CheckedNode& from = model_.nodes[n];
+      // The syntax of the nodes ahead, read for their keywords and names: in
+      // preorder it is not in the order of its arena, so no hardware
+      // prefetcher finds it in time.
+      if (n + kPrefetchAhead < count) __builtin_prefetch(model_.nodes[n + kPrefetchAhead].ast);
       ir::Node& to = program_.nodes.emplace_back();
       to.kind = from.kind;
       to.concurrencyAny = from.concurrencyAny;
       to.parent = from.parent;
       to.firstChild = model_.firstChild(n);
       to.nextSibling = from.nextSibling;
-      to.initial = condition(model_.initial(from));
-      to.during = condition(model_.during(from));
-      to.final = condition(model_.final(from));
-      to.turns = turns(from);
+      Model::NodeLiterals parts = model_.literalsOf(from);
+      to.initial = condition(parts[LiteralPart::Initial]);
+      to.during = condition(parts[LiteralPart::During]);
+      to.final = condition(parts[LiteralPart::Final]);
+      to.turns = turns(parts[LiteralPart::TurnOn], parts[LiteralPart::TurnOff]);
       // Model::limits is in node order: the next entry is this node's when it has one.
       NodeLimits limits;
       if (from.clauseKinds & Model::kLimitClauses) limits = model_.limits[nextLimits++];
@@ -220,8 +225,7 @@ class Lowering {
     return addCondition();
   }
 
-  ir::CondId turns(const CheckedNode& node) {
-    LiteralRange turnOn = model_.turnOn(node), turnOff = model_.turnOff(node);
+  ir::CondId turns(LiteralRange turnOn, LiteralRange turnOff) {
     if (turnOn.empty() && turnOff.empty()) return ir::kEmpty;
     if (turnOn.size() + turnOff.size() == 1) {
       bool on = turnOn.size() == 1;
@@ -252,16 +256,13 @@ class Lowering {
   // Program's index is left behind, to be rebuilt if it is ever used.
   ir::CondId addCondition() {
     const std::size_t width = words_.size();
-    std::uint64_t hash = 1469598103934665603ull, any = 0;
-    for (std::uint64_t word : words_) {
-      hash = (hash ^ word) * 1099511628211ull;
-      any |= word;
-    }
+    std::uint64_t any = 0;
+    for (std::uint64_t word : words_) any |= word;
     if (any == 0) return ir::kEmpty;
     auto count = static_cast<ir::CondId>(program_.conditionWords.size() / width);
     if (2 * (count + 1) > conditionSlots_.size()) growConditions(count);
     std::size_t mask = conditionSlots_.size() - 1;
-    std::size_t i = (hash ^ (hash >> 29)) & mask;
+    std::size_t i = conditionHash(words_.data(), width) & mask;
     for (; conditionSlots_[i] != ir::kNone; i = (i + 1) & mask) {
       const std::uint64_t* known = &program_.conditionWords[conditionSlots_[i] * width];
       if (std::equal(words_.begin(), words_.end(), known)) return conditionSlots_[i];
@@ -271,15 +272,26 @@ class Lowering {
     return count;
   }
 
+  // The slot of a condition's words. Each word is mixed down into the low
+  // bits that pick the slot: a flag's bit stays where the flag is, and the
+  // products of a plain multiplicative hash would keep the low bits of the
+  // low flags only, so that conditions over the other flags share slots.
+  static std::uint64_t conditionHash(const std::uint64_t* words, std::size_t width) {
+    std::uint64_t hash = 1469598103934665603ull;
+    for (std::size_t w = 0; w < width; ++w) {
+      hash = (hash ^ words[w]) * 0x9e3779b97f4a7c15ull;
+      hash ^= hash >> 32;
+    }
+    hash *= 0xff51afd7ed558ccdull;
+    return hash ^ (hash >> 29);
+  }
+
   void growConditions(ir::CondId count) {
     conditionSlots_.assign(conditionSlots_.empty() ? 256 : 2 * conditionSlots_.size(), ir::kNone);
     const std::size_t width = words_.size();
     std::size_t mask = conditionSlots_.size() - 1;
     for (ir::CondId c = 1; c < count; ++c) {
-      std::uint64_t hash = 1469598103934665603ull;
-      for (std::size_t w = 0; w < width; ++w)
-        hash = (hash ^ program_.conditionWords[c * width + w]) * 1099511628211ull;
-      std::size_t i = (hash ^ (hash >> 29)) & mask;
+      std::size_t i = conditionHash(&program_.conditionWords[c * width], width) & mask;
       while (conditionSlots_[i] != ir::kNone) i = (i + 1) & mask;
       conditionSlots_[i] = c;
     }
@@ -297,6 +309,8 @@ class Lowering {
     program_.calls.shrink_to_fit();
     program_.strings.shrink_to_fit();
   }
+
+  static constexpr std::size_t kPrefetchAhead = 16;  // nodes
 
   const Model& model_;
   ir::Program program_;

@@ -37,23 +37,64 @@ struct Symbol {
   Span name;            // where it is declared
 };
 
+// A name's bytes, read a word at a time: loads of 8 and 4 bytes that may
+// overlap, never past the name's end.
+inline std::uint64_t loadWord(const char* p) {
+  std::uint64_t w;
+  std::memcpy(&w, p, sizeof w);
+  return w;
+}
+inline std::uint32_t loadHalfWord(const char* p) {
+  std::uint32_t w;
+  std::memcpy(&w, p, sizeof w);
+  return w;
+}
+
 // The hash of a name for the open-addressing tables of names (NameTable, the
-// lowering's strings, the language server's index): FNV-1a, then a final mix
-// of the high bits into the low ones that pick the slot.
+// lowering's strings, the language server's index): the name a word at a time
+// (a name of 4 to 7 bytes as its first and last four, one of 1 to 3 as its
+// first, middle and last byte, which with its length are the whole name),
+// each word multiplied in, then a final mix that brings the high bits into
+// the low ones that pick the slot.
 inline std::uint64_t nameHash(std::string_view name) {
-  std::uint64_t h = 14695981039346656037ull;
-  for (char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  constexpr std::uint64_t kMultiplier = 0x9e3779b97f4a7c15ull;
+  const char* p = name.data();
+  const std::size_t n = name.size();
+  std::uint64_t h = n * kMultiplier;
+  auto mixIn = [&h](std::uint64_t word) {
+    h = (h ^ word) * kMultiplier;
+    h ^= h >> 32;
+  };
+  if (n >= 8) {
+    for (std::size_t i = 0; i + 8 < n; i += 8) mixIn(loadWord(p + i));
+    mixIn(loadWord(p + n - 8));
+  } else if (n >= 4) {
+    mixIn(loadHalfWord(p) | std::uint64_t{loadHalfWord(p + n - 4)} << 32);
+  } else if (n > 0) {
+    mixIn(static_cast<unsigned char>(p[0]) |
+          static_cast<unsigned>(static_cast<unsigned char>(p[n / 2])) << 8 |
+          static_cast<unsigned>(static_cast<unsigned char>(p[n - 1])) << 16);
+  }
+  h *= 0xff51afd7ed558ccdull;
   return h ^ (h >> 29);
 }
 
-// Whether two names are the same text. Names are short: a loop the compiler
-// inlines costs less than a call to memcmp.
+// Whether two names are the same text. Names are short: words compared
+// inline (as nameHash reads them) cost less than a call to memcmp.
 inline bool sameText(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (a[i] != b[i]) return false;
+  const std::size_t n = a.size();
+  if (n != b.size()) return false;
+  const char* p = a.data();
+  const char* q = b.data();
+  if (n >= 8) {
+    for (std::size_t i = 0; i + 8 < n; i += 8) {
+      if (loadWord(p + i) != loadWord(q + i)) return false;
+    }
+    return loadWord(p + n - 8) == loadWord(q + n - 8);
   }
-  return true;
+  if (n >= 4)
+    return loadHalfWord(p) == loadHalfWord(q) && loadHalfWord(p + n - 4) == loadHalfWord(q + n - 4);
+  return n == 0 || (p[0] == q[0] && p[n / 2] == q[n / 2] && p[n - 1] == q[n - 1]);
 }
 
 // The one namespace of a program: each name (a view of the sources, never

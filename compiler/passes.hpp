@@ -31,6 +31,22 @@ void resolveTrees(Model& model, Diagnostics& diags);
 // Which node may stand where, and which clause belongs to which node kind.
 void checkNodeStructure(const Model& model, const CheckedNode& node, Diagnostics& diags);
 
+// The clauses checkNodeStructure judges.
+inline constexpr std::uint16_t kJudgedClauses =
+    clauseBit(ast::ClauseKind::MaxRetries) | clauseBit(ast::ClauseKind::Concurrency) |
+    clauseBit(ast::ClauseKind::MaxReplans) | clauseBit(ast::ClauseKind::Timeout);
+
+// Whether checkNodeStructure can find anything in `node`: a clause it judges,
+// or a node where it may not stand (an `elementary` leaf stands in an
+// `action` and nothing else does). Decided inline, so that the nodes with
+// nothing to judge, most of them, cost no call.
+inline bool mayReportStructure(const Model& model, const CheckedNode& node) {
+  if (node.clauseKinds & kJudgedClauses) return true;
+  if (!node.ast) return false;
+  bool inAction = model.nodes[node.parent].kind == ir::NodeKind::Action;
+  return (node.kind == ir::NodeKind::Elementary) != inAction;
+}
+
 // "an `and` node", "a mission", ... for messages.
 std::string describeNode(const Model& model, const CheckedNode& node);
 
@@ -38,9 +54,28 @@ std::string describeNode(const Model& model, const CheckedNode& node);
 // that can achieve nothing of its node's final; fills Model::plannerBounds.
 void checkPlannerBounds(Model& model, Diagnostics& diags);
 
-// Turn lists and conditions of one node: sensor flags, both lists,
-// self-contradiction, an `initial` against an inherited `during`.
-void checkNodeConditions(const Model& model, const CheckedNode& node, Diagnostics& diags);
+// Turn lists and conditions of one node, whose literals are `parts`: sensor
+// flags, both lists, self-contradiction, an `initial` against an inherited
+// `during`.
+void checkNodeConditions(const Model& model, const CheckedNode& node,
+                         const Model::NodeLiterals& parts, Diagnostics& diags);
+
+// Whether checkNodeConditions can find anything: a turn list of more than
+// one flag or of a sensor, a condition of more than one literal, an
+// `initial` under a `during`. Decided inline, as for mayReportStructure.
+inline bool mayReportConditions(const Model& model, const CheckedNode& node,
+                                const Model::NodeLiterals& parts) {
+  LiteralRange initial = parts[LiteralPart::Initial];
+  if (!initial.empty() && node.enclosingDuring != ir::kNone) return true;
+  if (initial.size() > 1 || parts[LiteralPart::During].size() > 1 ||
+      parts[LiteralPart::Final].size() > 1)
+    return true;
+  LiteralRange turns = parts.turns();
+  if (turns.size() > 1) return true;
+  if (turns.empty()) return false;
+  const Literal& entry = model.literals[turns.begin];
+  return entry.flag != ir::kNone && model.flags[entry.flag].sensor;
+}
 
 // Relaxed reachability of every mission and macro goal.
 void checkReachability(const Model& model, Diagnostics& diags);

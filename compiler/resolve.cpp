@@ -80,9 +80,11 @@ class Resolver {
       model_.boundedNodes.push_back(id);
     if (ast && ir::isLeaf(kind)) resolveCall(id, ast->call());
     // Its parent and the enclosing durings are resolved already: the checks
-    // of one node run while it is at hand (passes.hpp).
-    checkNodeStructure(model_, node, diags_);
-    checkNodeConditions(model_, node, diags_);
+    // of one node run while it is at hand (passes.hpp), called only for the
+    // nodes in which they can find something.
+    if (mayReportStructure(model_, node)) checkNodeStructure(model_, node, diags_);
+    Model::NodeLiterals parts = model_.literalsOf(node);
+    if (mayReportConditions(model_, node, parts)) checkNodeConditions(model_, node, parts, diags_);
     return id;
   }
 

@@ -47,11 +47,6 @@ void checkCount(const ast::Clause& clause, std::string_view name, Diagnostics& d
   }
 }
 
-// The clauses checkClauses judges.
-constexpr std::uint16_t kJudgedClauses =
-    clauseBit(ast::ClauseKind::MaxRetries) | clauseBit(ast::ClauseKind::Concurrency) |
-    clauseBit(ast::ClauseKind::MaxReplans) | clauseBit(ast::ClauseKind::Timeout);
-
 void checkClauses(const Model& model, const CheckedNode& node, Diagnostics& diags) {
   if ((node.clauseKinds & kJudgedClauses) == 0) return;
   bool isOr = node.kind == ir::NodeKind::Or;

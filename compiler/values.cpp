@@ -26,8 +26,11 @@ constexpr std::array kUnits = {
 }  // namespace
 
 const Unit* findUnit(std::string_view name) {
+  // Only the units that start with the name's first letter are compared:
+  // every quantity of a plan comes here.
+  if (name.empty()) return nullptr;
   for (const Unit& unit : kUnits) {
-    if (sameText(unit.name, name)) return &unit;
+    if (unit.name[0] == name[0] && sameText(unit.name, name)) return &unit;
   }
   return nullptr;
 }
