@@ -18,16 +18,18 @@ class Resolver {
     for (const FlagSymbol& flag : model_.flags) flagNames_.push_back(flag.name);
     model_.flagUsed.assign(model_.flags.size(), 0);
     for (const OperationSymbol& op : model_.operations) operationNames_.push_back(op.name);
-    // Sized up front: the node vector of a large plan would otherwise be
-    // copied many times while it grows.
-    Sizes sizes;
-    for (const TreeSymbol& tree : model_.trees) {
-      ++sizes.nodes;
-      count(tree.ast->clauses, tree.ast->successors, sizes);
-    }
-    model_.nodes.reserve(sizes.nodes);
-    model_.literals.reserve(sizes.literals);
-    model_.arguments.reserve(sizes.arguments);
+    // Room for the most nodes the syntax trees can hold, from the bytes of
+    // their arenas, and as many literals and arguments again, which a
+    // vector grows past when a plan has more: a walk of the whole tree to
+    // count them exactly cost more, in memory read again, than it saved.
+    // Only what is filled is ever touched, and the rest of the last huge
+    // page is given back at the end (docs/performance.md, "The checker's passes").
+    std::size_t room = model_.trees.size();
+    for (const LoadedFile& file : model_.files)
+      room += file.ast->arena.reserved() / sizeof(ast::Node);
+    model_.nodes.reserve(room);
+    model_.literals.reserve(room);
+    model_.arguments.reserve(room);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       const ast::Tree& tree = *model_.trees[t].ast;
       // Set first: Model::treeOf finds a root's tree while it is checked.
@@ -35,26 +37,12 @@ class Resolver {
       ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, ir::kNone);
       addSuccessors(root, tree.successors, 1);
     }
+    releaseUnusedCapacity(model_.nodes);
+    releaseUnusedCapacity(model_.literals);
+    releaseUnusedCapacity(model_.arguments);
   }
 
  private:
-  struct Sizes {
-    std::size_t nodes = 0;
-    std::size_t literals = 0;
-    std::size_t arguments = 0;  // as written: defaults add to it
-  };
-
-  static void count(ast::List<ast::Clause> clauses, ast::List<ast::Node> successors, Sizes& sizes) {
-    for (const ast::Clause& clause : clauses) {
-      sizes.literals += clause.condition().literals.size() + clause.flags().size();
-    }
-    for (const ast::Node& node : successors) {
-      ++sizes.nodes;
-      sizes.arguments += node.call().arguments.size();
-      count(node.clauses, node.successors(), sizes);
-    }
-  }
-
   ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, ast::List<ast::Clause> clauses,
                      ir::NodeId parent) {
     auto id = static_cast<ir::NodeId>(model_.nodes.size());
@@ -101,8 +89,8 @@ class Resolver {
     }
   }
 
-  // `node` is the last of Model::nodes, which was sized up front: nothing
-  // added while its clauses are read moves it.
+  // `node` is the last of Model::nodes: no node is added while its clauses
+  // are read, so nothing moves it.
   void applyClause(CheckedNode& node, const ast::Clause& clause, NodeLimits& limits) {
     switch (clause.kind) {
       case ast::ClauseKind::Initial:

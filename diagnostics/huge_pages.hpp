@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <sys/mman.h>
+#include <unistd.h>
 
 namespace marie {
 
@@ -50,6 +51,19 @@ inline void freeLargeBuffer(void* data) {
   std::free(data);
 }
 
+// Gives back to the system the whole pages of a large buffer of `bytes`
+// (allocateLargeBuffer) past its first `used` bytes. A buffer made for more
+// than it came to hold keeps resident only what it holds, also where that
+// ends inside a huge page, which its first touch made resident whole.
+inline void releaseUnusedPages(void* data, std::size_t used, std::size_t bytes) {
+  if (bytes < kHugePageBytes || used >= bytes) return;  // not a large buffer, or full
+  static const auto page = static_cast<std::uintptr_t>(sysconf(_SC_PAGESIZE));
+  auto first = reinterpret_cast<std::uintptr_t>(data);
+  std::uintptr_t begin = (first + used + page - 1) & ~(page - 1);
+  std::uintptr_t end = (first + bytes) & ~(page - 1);
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_DONTNEED);
+}
+
 // A vector's allocator that puts arrays of 2 MB or more in huge pages
 // (allocateLargeBuffer).
 template <typename T>
@@ -79,5 +93,12 @@ struct LargeBufferAllocator {
 // A vector whose large arrays are in huge pages.
 template <typename T>
 using LargeVector = std::vector<T, LargeBufferAllocator<T>>;
+
+// releaseUnusedPages for the capacity of a vector past its size; what it
+// gives back is zero when touched again.
+template <typename T>
+void releaseUnusedCapacity(LargeVector<T>& vector) {
+  releaseUnusedPages(vector.data(), vector.size() * sizeof(T), vector.capacity() * sizeof(T));
+}
 
 }  // namespace marie

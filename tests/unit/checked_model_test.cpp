@@ -5,8 +5,11 @@
 #include <vector>
 
 #include <doctest/doctest.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include "compiler/passes.hpp"
+#include "diagnostics/huge_pages.hpp"
 
 namespace marie::compiler {
 namespace {
@@ -149,10 +152,45 @@ TEST_CASE("checked model: under 90 bytes per node for a large plan") {
   check(source, c);
   const Model& model = c.model;
   REQUIRE(model.nodes.size() == 2201);
-  std::size_t bytes = model.nodes.capacity() * sizeof(model.nodes[0]) +
-                      model.literals.capacity() * sizeof(model.literals[0]) +
-                      model.arguments.capacity() * sizeof(model.arguments[0]);
+  // What the vectors hold: resolution reserves room for the most nodes the
+  // syntax can hold, but touches only what it fills, and gives back the
+  // pages of a large vector past that (the next test).
+  std::size_t bytes = model.nodes.size() * sizeof(model.nodes[0]) +
+                      model.literals.size() * sizeof(model.literals[0]) +
+                      model.arguments.size() * sizeof(model.arguments[0]);
   CHECK(bytes / model.nodes.size() <= 90);
+  CHECK(model.nodes.capacity() >= model.nodes.size());
+}
+
+// Whether each page of [data, data + bytes) is resident.
+std::vector<bool> residentPages(const void* data, std::size_t bytes) {
+  const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  std::vector<unsigned char> status((bytes + page - 1) / page);
+  REQUIRE(mincore(const_cast<void*>(data), bytes, status.data()) == 0);
+  std::vector<bool> out;
+  for (unsigned char s : status) out.push_back((s & 1) != 0);
+  return out;
+}
+
+TEST_CASE("large buffers: the capacity past a vector's size is given back to the system") {
+  // Four huge pages' worth of room, all of it touched, then a size of one
+  // and a half: the pages past it are given back, those before it stay.
+  constexpr std::size_t kRoom = 4 * kHugePageBytes / sizeof(std::uint64_t);
+  LargeVector<std::uint64_t> vector;
+  vector.reserve(kRoom);
+  vector.resize(kRoom, 7);
+  vector.resize(kRoom * 3 / 8);
+  releaseUnusedCapacity(vector);
+  const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  std::vector<bool> resident = residentPages(vector.data(), kRoom * sizeof(std::uint64_t));
+  std::size_t firstFree = (vector.size() * sizeof(std::uint64_t) + page - 1) / page;
+  for (std::size_t p = 0; p < resident.size(); ++p) {
+    INFO("page ", p);
+    CHECK(resident[p] == (p < firstFree));
+  }
+  // What it holds is unchanged.
+  CHECK(vector.front() == 7);
+  CHECK(vector.back() == 7);
 }
 
 }  // namespace
