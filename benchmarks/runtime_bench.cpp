@@ -40,8 +40,12 @@ class BenchWorld : public runtime::World {
   void advance(marie::Millis now) override {
     if (toggle_ != ir::kNone && now > 0) pending_.push_back({toggle_, (now / 100) % 2 == 1, now});
   }
-  void start(const runtime::OperationStart& start) override {
-    if (!never_) done_.push_back({start.handle, true});
+  // Every operation succeeds at once (or, `never`, runs on): said from start()
+  // while no sensor change waits, as any world may.
+  runtime::StartOutcome start(const runtime::OperationStart& start) override {
+    if (never_) return runtime::StartOutcome::Running;
+    if (pending_.empty()) return runtime::StartOutcome::Succeeded;
+    return reportLater(start.handle);
   }
   void abort(runtime::OperationHandle, marie::Millis) override {}
   void sensorChanges(marie::Millis, std::vector<runtime::SensorChange>& out) override {
@@ -55,6 +59,12 @@ class BenchWorld : public runtime::World {
   void halt() override {}
 
  private:
+  // Out of line, so that the common answer saves no registers.
+  [[gnu::noinline]] runtime::StartOutcome reportLater(runtime::OperationHandle handle) {
+    done_.push_back({handle, true});
+    return runtime::StartOutcome::Running;
+  }
+
   bool never_;
   ir::FlagId toggle_;
   std::vector<runtime::FinishedOperation> done_;

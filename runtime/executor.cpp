@@ -135,7 +135,7 @@ class Executor {
   // holds(), with the check of one word of flags written out at the call.
   [[gnu::always_inline]] bool holdsInPlace(CondId c) const {
     if (words_ != 1) return holds(c);
-    const std::uint64_t* t = mustTrue(c);
+    const std::uint64_t* t = &conditions_[2 * c];  // mustTrue(c), and mustFalse(c) after it
     return (status_[0] & t[0]) == t[0] && (status_[0] & t[1]) == 0;
   }
   bool holdsLiterals(CondId c) const {
@@ -265,16 +265,20 @@ class Executor {
       return false;
     // An IR link, between program nodes, as every read of irNodes_ assumes.
     if (!own(next)) __builtin_unreachable();
-    if (!startNextOfAnd(p, n, next)) propagateUp(p);
+    if (!startNextOfAnd(p, next)) propagateUp(p);
     return true;
   }
-  // p, an `and` without a final, saw n, its cursor, succeed: starts `next`,
-  // the successor after n (kNone: there is none), the way its drive loop
-  // would. Returns whether p still runs.
-  [[gnu::always_inline]] bool startNextOfAnd(std::uint32_t p, std::uint32_t n, std::uint32_t next) {
+  // p, an `and` without a final, saw its cursor succeed: starts `next`, the
+  // successor after it (kNone: there is none), the way its drive loop would.
+  // Returns whether p still runs.
+  [[gnu::always_inline]] bool startNextOfAnd(std::uint32_t p, std::uint32_t next) {
     if (next == kNone) {
-      nodes_[p].lastEnded = n;
-      return drive(p);
+      // What its drive loop would do: with an empty final and a list that
+      // ran to its end, p completes. Its children have all ended: none
+      // can end during its completion and look for p's drive loop.
+      nodes_[p].listDone = true;
+      complete(p);
+      return false;
     }
     nodes_[p].cursor = next;
     if (own(next) && startLeafInPlace(next, p)) return true;
@@ -306,22 +310,56 @@ class Executor {
     ++node.serial;
     ++changes_;
     emit(EventKind::Start, n);
-    if (!emptyCondition_[ir.during]) watch(n);
-    startOperation(n, n, node, ir);
+    startOperation(n, n, node, ir, !emptyCondition_[ir.during]);
     return true;
   }
   // A leaf that started asks the world to start its operation.
-  // `source` is the IR node of n (n itself for a program node).
+  // `source` is the IR node of n (n itself for a program node); `watchDuring`:
+  // n's own during is still to be watched (watch()).
   [[gnu::always_inline]] void startOperation(std::uint32_t n, std::uint32_t source, RtNode& node,
-                                             const ir::Node& ir) {
-    node.handle = ++handles_;
-    if (handles_ > handleNodes_.size())
-      handleNodes_.resize(std::max<std::size_t>(1024, 2 * handles_));
-    handleNodes_[handles_ - 1] = n;
+                                             const ir::Node& ir, bool watchDuring = false) {
+    std::uint32_t handle = ++handles_;
+    node.handle = handle;
     if (ir.timeoutMs != ir::kNoTimeout) deadlines_.push({now_ + ir.timeoutMs, n, node.serial});
     node.operationLive = true;
-    world_.start(OperationStart{node.handle, source, &calls_[ir.call], now_});
+    StartOutcome outcome = world_.start(OperationStart{handle, source, &calls_[ir.call], now_});
+    // A world that answers at once has nothing else to report until it is called again.
+    worldQuiet_ = outcome != StartOutcome::Running;
+    if (worldQuiet_ && atStartHandle_ == 0) {
+      // The common case: the slot, where the node is known without the
+      // handle table, and is filed under its during only if a flag changes
+      // before the next round (fileWatchers).
+      atStartHandle_ = handle;
+      atStartNode_ = n;
+      atStartOk_ = outcome == StartOutcome::Succeeded;
+      atStartWatch_ = watchDuring;
+      return;
+    }
+    if (watchDuring) watch(n);
+    // Only an operation the world may still report needs its node found from its handle.
+    if (handle > handleNodes_.size())
+      handleNodes_.resize(std::max<std::size_t>(1024, 2 * std::size_t{handle}));
+    handleNodes_[handle - 1] = n;
+    if (worldQuiet_) finishedAtStart_.push_back({handle, outcome == StartOutcome::Succeeded});
   }
+  // The world reported the operation `handle` finished: its leaf completes
+  // or fails, and its ancestors react.
+  [[gnu::always_inline]] void reactToFinished(OperationHandle handle, bool ok) {
+    if (handle == 0 || handle > handleNodes_.size()) return;
+    reactToFinished(handleNodes_[handle - 1], handle, ok);
+  }
+  // The same, for the leaf n that runs it.
+  [[gnu::always_inline]] void reactToFinished(std::uint32_t n, OperationHandle handle, bool ok) {
+    if (!running(n) || nodes_[n].handle != handle) return;
+    nodes_[n].operationLive = false;
+    if (ok) {
+      completeLeaf(n);
+    } else {
+      fail(n, "operation");
+    }
+    propagate(n);
+  }
+  void takeFinishedAtStart();
   void propagateUp(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
   // The planner bounds of n and its ancestors (docs/reference.md, "Planner bounds").
@@ -359,10 +397,13 @@ class Executor {
   void changeFlag(ir::FlagId flag, bool value, std::uint32_t byNode);
   void turnFlags(std::uint32_t n, CondId turns);
   // Whether the turn list `turns` changes any flag now: most find their flags set already.
-  bool turnsChange(CondId turns) const {
+  [[gnu::always_inline]] bool turnsChange(CondId turns) const {
+    if (words_ == 1) {
+      const std::uint64_t* t = &conditions_[2 * turns];  // mustTrue, then mustFalse
+      return ((t[1] & status_[0]) | (t[0] & ~status_[0])) != 0;
+    }
     const std::uint64_t* on = mustTrue(turns);
     const std::uint64_t* off = mustFalse(turns);
-    if (words_ == 1) return ((off[0] & status_[0]) | (on[0] & ~status_[0])) != 0;
     std::uint64_t changes = 0;
     for (std::uint32_t w = 0; w < words_; ++w)
       changes |= (off[w] & status_[w]) | (on[w] & ~status_[w]);
@@ -436,11 +477,25 @@ class Executor {
   std::vector<std::uint64_t> checking_;  // scratch of checkDuring
   std::vector<std::uint32_t> failing_;   // scratch of checkDuring
 
-  std::vector<std::uint32_t> handleNodes_;  // handle - 1 -> node, for handles up to handles_
-  std::uint32_t handles_ = 0;               // operations started: the last handle given
+  // handle - 1 -> node, for the handles of operations the world may report
+  // (not the slot's: see startOperation); 0 where none.
+  std::vector<std::uint32_t> handleNodes_;
+  std::uint32_t handles_ = 0;  // operations started: the last handle given
   std::priority_queue<Deadline, std::vector<Deadline>, std::greater<>> deadlines_;
   std::vector<SensorChange> sensorBuffer_;
   std::vector<FinishedOperation> finishedBuffer_;
+  // Operations the world said finished as they started, in the order they
+  // started, for the next round: before anything finished() reports then.
+  // The first in a slot of its own (handle 0: none), the others after it:
+  // with the slot empty, there are no others.
+  OperationHandle atStartHandle_ = 0;
+  std::uint32_t atStartNode_ = kNone;
+  bool atStartOk_ = false;
+  bool atStartWatch_ = false;  // the slot's node is not yet watched (see fileWatchers)
+  std::vector<FinishedOperation> finishedAtStart_;
+  // The world's last call was a start answered at once: its next round of
+  // sensorChanges and finished would report nothing more, and is skipped.
+  bool worldQuiet_ = false;
   std::vector<bool> macroMarks_;
   std::vector<bool> canStart_;
 
@@ -627,9 +682,7 @@ void Executor::changeFlag(ir::FlagId flag, bool value, std::uint32_t byNode) {
 // Files the nodes watched since the last change under the flags of their own
 // during; those that stopped meanwhile need no watching any more.
 void Executor::fileWatchers() {
-  for (std::size_t i = 0; i < unfiledCount_; ++i) {
-    auto [n, serial] = unfiled_[i];
-    if (!running(n) || nodes_[n].serial != serial) continue;
+  auto file = [&](std::uint32_t n, std::uint32_t serial) {
     CondId during = irNode(n).during;
     const std::uint64_t* t = mustTrue(during);
     const std::uint64_t* f = mustFalse(during);
@@ -641,8 +694,18 @@ void Executor::fileWatchers() {
         if (list.size() > watchLimit_[flag]) compactWatchers(flag);
       }
     }
+  };
+  for (std::size_t i = 0; i < unfiledCount_; ++i) {
+    auto [n, serial] = unfiled_[i];
+    if (running(n) && nodes_[n].serial == serial) file(n, serial);
   }
   unfiledCount_ = 0;
+  // The leaf in the slot of what finished as it started still runs until the next round.
+  if (atStartWatch_) {
+    atStartWatch_ = false;
+    std::uint32_t n = atStartNode_;
+    if (running(n) && nodes_[n].handle == atStartHandle_) file(n, nodes_[n].serial);
+  }
 }
 
 // A long stretch without any change: forgets the nodes that stopped.
@@ -678,7 +741,7 @@ void Executor::checkChangedDuring() {
     // round's changes out first, and loop while there are new ones.
     checking_.assign(changed_.begin(), changed_.end());
     std::fill(changed_.begin(), changed_.end(), 0);
-    if (unfiledCount_ != 0) fileWatchers();
+    if (unfiledCount_ != 0 || atStartWatch_) fileWatchers();
     // A nested check (a failure makes a parent react) finds the scratch taken and makes its own.
     std::vector<std::uint32_t> failing = std::move(failing_);
     failing.clear();
@@ -786,6 +849,7 @@ bool Executor::driveAnd(std::uint32_t n) {
       if (next == kWaiting) return true;
     }
     nodes_[n].cursor = next;
+    if (own(next) && startLeafInPlace(next, n)) return true;
     bool childRunning = start(next);
     if (!running(n)) return false;
     if (childRunning) return true;
@@ -824,6 +888,7 @@ bool Executor::driveOr(std::uint32_t n) {
       if (next == kWaiting) return true;
     }
     nodes_[next].tried = true;
+    if (own(next) && startLeafInPlace(next, n)) return true;
     bool childRunning = start(next);
     if (!running(n)) return false;
     if (childRunning) return true;
@@ -967,6 +1032,7 @@ void Executor::fail(std::uint32_t n, const char* reason) {
 void Executor::abortOperation(std::uint32_t n) {
   if (!nodes_[n].operationLive) return;
   nodes_[n].operationLive = false;
+  worldQuiet_ = false;
   world_.abort(nodes_[n].handle, now_);
 }
 
@@ -1009,7 +1075,14 @@ void Executor::propagateUp(std::uint32_t n) {
       // next one starts. Anything else goes through the drive loop.
       std::uint32_t next = own(n) ? irNodes_[n].nextSibling : kNone;
       if (next == kNone) next = nextSiblingOf(n);
-      stillRunning = startNextOfAnd(p, n, next);
+      stillRunning = startNextOfAnd(p, next);
+    } else if (parent.kind == NodeKind::Or && emptyCondition_[parent.final] &&
+               nodes_[n].state == State::Succeeded) {
+      // driveOr's, in short: an `or` without a final completes when a
+      // successor succeeds. It runs one successor at a time: none other can
+      // end during its completion and look for its drive loop.
+      complete(p);
+      stillRunning = false;
     } else {
       node.lastEnded = n;
       stillRunning = drive(p);
@@ -1519,32 +1592,40 @@ void Executor::explainNoChoice(TraceEvent& event, const NoChoiceExplanation& exp
 // Reacts until nothing more happens at `now`: sensor changes, finished
 // operations, timeouts, and the work they start that takes no time.
 void Executor::settle(Millis now) {
+  // A mission that is over asks the world nothing more: what it still had
+  // pending is dropped when it is halted (docs/worlds.md). Every round below
+  // that may end it checks again.
+  if (!running(root_)) return;
   for (;;) {
-    // A mission that is over asks the world nothing more: what it still had
-    // pending is dropped when it is halted (docs/worlds.md).
-    if (!running(root_)) return;
     bool happened = false;
-    sensorBuffer_.clear();
-    world_.sensorChanges(now, sensorBuffer_);
-    for (const SensorChange& change : sensorBuffer_) setFlag(change.flag, change.value, kNone);
-    happened |= !sensorBuffer_.empty();
-    checkDuring();
-    if (!running(root_)) return;
+    if (!worldQuiet_) {
+      sensorBuffer_.clear();
+      world_.sensorChanges(now, sensorBuffer_);
+      for (const SensorChange& change : sensorBuffer_) setFlag(change.flag, change.value, kNone);
+      happened |= !sensorBuffer_.empty();
+    }
+    if (anyChanged_) {
+      checkChangedDuring();
+      if (!running(root_)) return;
+    }
 
-    finishedBuffer_.clear();
-    world_.finished(now, finishedBuffer_);
-    happened |= !finishedBuffer_.empty();
-    for (const FinishedOperation& op : finishedBuffer_) {
-      if (op.handle == 0 || op.handle > handles_) continue;
-      std::uint32_t n = handleNodes_[op.handle - 1];
-      if (!running(n) || nodes_[n].handle != op.handle) continue;
-      nodes_[n].operationLive = false;
-      if (op.ok) {
-        completeLeaf(n);
-      } else {
-        fail(n, "operation");
+    // What finished as it started comes first: the world had nothing else
+    // to report then, so whatever it reports now finished after it. What
+    // this round starts is for the next one.
+    if (worldQuiet_ && finishedAtStart_.empty()) {
+      // The common round, in short: nothing to report but the slot's.
+      if (OperationHandle first = atStartHandle_; first != 0) {
+        atStartHandle_ = 0;
+        atStartWatch_ = false;
+        happened = true;
+        reactToFinished(atStartNode_, first, atStartOk_);
       }
-      propagate(n);
+    } else {
+      finishedBuffer_.clear();
+      if (atStartHandle_ != 0) takeFinishedAtStart();  // the others only follow the slot's
+      if (!worldQuiet_) world_.finished(now, finishedBuffer_);
+      happened |= !finishedBuffer_.empty();
+      for (const FinishedOperation& op : finishedBuffer_) reactToFinished(op.handle, op.ok);
     }
     if (!running(root_)) return;
     // A timeout is judged only once the world has reported everything that
@@ -1561,8 +1642,24 @@ void Executor::settle(Millis now) {
       propagate(due.node);
     }
     answerDue(now, happened);
-    if (!happened) return;
+    if (!happened || !running(root_)) return;
   }
+}
+
+// Moves what finished as it started, the slot's first, into finishedBuffer_:
+// a round that also asks the world takes them all from there.
+void Executor::takeFinishedAtStart() {
+  if (atStartHandle_ != 0) {
+    OperationHandle handle = atStartHandle_;
+    if (handle > handleNodes_.size())
+      handleNodes_.resize(std::max<std::size_t>(1024, 2 * std::size_t{handle}));
+    handleNodes_[handle - 1] = atStartNode_;
+    finishedBuffer_.push_back({handle, atStartOk_});
+    atStartHandle_ = 0;
+    atStartWatch_ = false;
+  }
+  finishedBuffer_.insert(finishedBuffer_.end(), finishedAtStart_.begin(), finishedAtStart_.end());
+  finishedAtStart_.clear();
 }
 
 // A run cut short halts every running node, the root included.
@@ -1599,6 +1696,7 @@ void Executor::begin() {
 
 void Executor::tick(Millis now) {
   now_ = now;
+  worldQuiet_ = false;
   world_.advance(now_);
   settle(now_);
   refreshPreparations();

@@ -96,7 +96,7 @@ class HostWorld final : public runtime::World {
   }
   void advance(Millis) override {}
 
-  void start(const runtime::OperationStart& start) override {
+  runtime::StartOutcome start(const runtime::OperationStart& start) override {
     const ir::Operation& op = program_.operations[start.call->operation];
     OperationCall call;
     call.handle = start.handle;
@@ -110,6 +110,7 @@ class HostWorld final : public runtime::World {
     if (liveOperation_.size() < start.handle) liveOperation_.resize(start.handle, ir::kNone);
     liveOperation_[start.handle - 1] = start.call->operation;
     handlers_[start.call->operation].start(call);
+    return runtime::StartOutcome::Running;  // the host reports the end
   }
 
   void abort(OperationHandle handle, Millis now) override {

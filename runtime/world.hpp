@@ -23,6 +23,15 @@ struct OperationStart {
   Millis now;
 };
 
+// What start() tells of the operation at once (docs/worlds.md, "Answering from
+// start"). Succeeded and Failed: it finished at the start's `now`, and the
+// world has nothing else to report then (sensorChanges(now) and finished(now)
+// would report nothing); it is never reported by finished(). The executor
+// takes it as if its next round of sensorChanges and finished had reported
+// nothing but that finishing, and skips that round's calls. Running: the
+// world reports its end through finished(), as always.
+enum class StartOutcome : std::uint8_t { Running, Succeeded, Failed };
+
 struct FinishedOperation {
   OperationHandle handle;
   bool ok;
@@ -46,6 +55,8 @@ class WorldError : public std::runtime_error {
 // Tick protocol, driven by the executor (docs/runtime.md, "Time and the tick"):
 //   advance(now); sensorChanges(now, ...); [during checks]; finished(now, ...);
 //   [reaction: start / abort; then sensorChanges and finished again until quiet]
+// A round of sensorChanges and finished is skipped when the world answered
+// from start() that it has nothing to report but what that answer says.
 class World {
  public:
   virtual ~World() = default;
@@ -57,7 +68,9 @@ class World {
   virtual void initialSensors(std::vector<SensorChange>& out) = 0;
   // Moves the world's clock to `now` (a multiple of the tick).
   virtual void advance(Millis now) = 0;
-  virtual void start(const OperationStart& start) = 0;
+  // Starts an operation. A world that knows it already finished, and has
+  // nothing else to report, may say so (StartOutcome); Running is always right.
+  virtual StartOutcome start(const OperationStart& start) = 0;
   virtual void abort(OperationHandle handle, Millis now) = 0;
   // Appends the sensor changes due at or before `now` not yet reported, in time order.
   virtual void sensorChanges(Millis now, std::vector<SensorChange>& out) = 0;

@@ -276,7 +276,7 @@ class ExecWorld final : public World {
     request({{"type", "tick"}, {"t", now / 1000.0}, {"ms", now}}, "tick", Answer::Events);
   }
 
-  void start(const OperationStart& start) override {
+  StartOutcome start(const OperationStart& start) override {
     now_ = start.now;
     Json message = {{"type", "start"}, {"id", start.handle}};
     Json args = Json::object();
@@ -294,6 +294,7 @@ class ExecWorld final : public World {
     message["ms"] = start.now;
     running_.insert(start.handle);
     request(message, "start", Answer::Events);
+    return StartOutcome::Running;  // its answer's events are reported through finished()
   }
 
   void abort(OperationHandle handle, Millis now) override {

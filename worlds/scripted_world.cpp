@@ -55,7 +55,7 @@ class ScriptedWorld final : public World {
   // Everything the world does is keyed by time, so the clock itself needs no state.
   void advance(Millis) override {}
 
-  void start(const OperationStart& start) override {
+  StartOutcome start(const OperationStart& start) override {
     std::uint64_t sequence = ++startCount_;
     ir::ScriptOutcome outcome;  // an operation the world does not mention: ok at once
     if (start.call && start.call->operation < script_.operations.size()) {
@@ -69,7 +69,11 @@ class ScriptedWorld final : public World {
         }
       }
     }
+    // Done at once, with nothing else due: said from here, never by finished().
+    if (outcome.afterMs == 0 && nothingDue(start.now))
+      return outcome.ok ? StartOutcome::Succeeded : StartOutcome::Failed;
     running_.push_back({start.handle, start.now + outcome.afterMs, sequence, outcome.ok});
+    return StartOutcome::Running;
   }
 
   void abort(OperationHandle handle, Millis) override {
@@ -108,6 +112,14 @@ class ScriptedWorld final : public World {
   }
 
  private:
+  // Whether sensorChanges(now) and finished(now) would report nothing.
+  bool nothingDue(Millis now) const {
+    return std::none_of(running_.begin(), running_.end(),
+                        [&](const Running& r) { return r.finishAt <= now; }) &&
+           std::none_of(pending_.begin(), pending_.end(),
+                        [&](const Pending& p) { return p.at <= now; });
+  }
+
   struct Running {
     OperationHandle handle;
     Millis finishAt;

@@ -14,6 +14,7 @@ using runtime::OperationHandle;
 using runtime::OperationStart;
 using runtime::Random;
 using runtime::SensorChange;
+using runtime::StartOutcome;
 using runtime::World;
 using runtime::WorldError;
 

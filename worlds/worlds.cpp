@@ -19,24 +19,18 @@ constexpr std::string_view kValidForms =
     "experiment, on its default course or on a map file), or `exec:COMMAND` (an external "
     "process speaking the world protocol)";
 
+// Every operation succeeds as it starts, and the world has nothing else to
+// report: it says so from start().
 class DefaultWorld final : public World {
  public:
-  void bind(const ir::Program&, Random&) override { done_.clear(); }
+  void bind(const ir::Program&, Random&) override {}
   void initialSensors(std::vector<SensorChange>&) override {}
   void advance(Millis) override {}
-  void start(const OperationStart& start) override { done_.push_back({start.handle, true}); }
-  void abort(OperationHandle handle, Millis) override {
-    std::erase_if(done_, [&](const FinishedOperation& f) { return f.handle == handle; });
-  }
+  StartOutcome start(const OperationStart&) override { return StartOutcome::Succeeded; }
+  void abort(OperationHandle, Millis) override {}
   void sensorChanges(Millis, std::vector<SensorChange>&) override {}
-  void finished(Millis, std::vector<FinishedOperation>& out) override {
-    out.insert(out.end(), done_.begin(), done_.end());
-    done_.clear();
-  }
-  void halt() override { done_.clear(); }
-
- private:
-  std::vector<FinishedOperation> done_;  // started, to be reported in the same tick
+  void finished(Millis, std::vector<FinishedOperation>&) override {}
+  void halt() override {}
 };
 
 // The map file of a hallway spec (empty: the default course), or none when

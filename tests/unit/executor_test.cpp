@@ -2,6 +2,7 @@
 // inline and the trace asserted.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <vector>
@@ -329,8 +330,9 @@ class AbortRecorder : public marie::runtime::World {
   void bind(const marie::ir::Program&, marie::runtime::Random&) override {}
   void initialSensors(std::vector<marie::runtime::SensorChange>&) override {}
   void advance(marie::Millis) override {}
-  void start(const marie::runtime::OperationStart& start) override {
+  marie::runtime::StartOutcome start(const marie::runtime::OperationStart& start) override {
     started.push_back(start.handle);
+    return marie::runtime::StartOutcome::Running;
   }
   void abort(marie::runtime::OperationHandle handle, marie::Millis) override {
     aborted.push_back(handle);
@@ -433,4 +435,61 @@ TEST_CASE("nodes that fail together fail in tree order, however the IR numbers t
     marie::runtime::runMission(*program, world, *planner, {}, &trace);
     CHECK(trace.lines == expected);
   }
+}
+
+TEST_CASE("a world that answers from start gives the run it gives through finished()") {
+  struct Case {
+    const char* plan;
+    const char* world;
+  };
+  const Case cases[] = {
+      // e1 finishes as it starts; e2's start sets s at once, so that the
+      // world has more to report: e1's during breaks before e1 completes.
+      {R"(sensors { s }
+          operation e(); operation e2();
+          mission m { action both {
+            elementary e() { during: !s; } elementary e2(); elementary e(); } })",
+       "world w { on e2 + 0 s: s = true; }"},
+      // Several finish as they start in one round, in the order they started.
+      {R"(flags { a, b }
+          operation e1(); operation e2(); operation e3();
+          mission m { action all_three { elementary e1() { turn_on: a; }
+            elementary e2() { during: !a; } elementary e3() { turn_on: b; } } })",
+       ""},
+      // Zero-time operations one after another, and a timeout of 0 s (tests/cases/62).
+      {R"(operation op1(); operation op2(); operation op3();
+          mission m { simple op1(); simple op2() { timeout: 0 s; } simple op3(); })",
+       ""},
+      // The mission ends while a change of op2's start is pending (tests/cases/63).
+      {R"(sensors { s }
+          operation op1(); operation op2();
+          mission m { action any { elementary op1(); elementary op2(); } })",
+       "world w { on op2 + 0 s: s = true; }"},
+      // Failures, retries, durations and flags turned between.
+      {R"(flags { a, b, done }
+          sensors { s }
+          operation op1(); operation op2(); operation op3();
+          mission m { final: done;
+            or pick { max_retries: 3;
+              and { simple op1() { turn_on: a; } simple op2() { during: !s; turn_on: b; } }
+              and { simple op3() { turn_off: a; } simple op1() { initial: !a; turn_on: done; } } } })",
+       "world w { op1 -> ok, fail, ok; op2 -> ok after 200 ms; at 100 ms: s = true; "
+       "at 300 ms: s = false; }"},
+  };
+  for (const Case& c : cases) {
+    InlineOptions early = withWorld(c.world, "none");
+    InlineOptions later = early;
+    later.answersFromStart = false;
+    auto answered = runInline(c.plan, early);
+    auto reported = runInline(c.plan, later);
+    INFO(c.plan, "\n", answered.diagnostics);
+    REQUIRE(answered.compiled);
+    CHECK(answered.json == reported.json);
+    CHECK(answered.result.success == reported.result.success);
+    CHECK(answered.result.endTimeMs == reported.result.endTimeMs);
+  }
+  // The first case's point: e fails on its during, though it had finished.
+  auto run = runInline(cases[0].plan, withWorld(cases[0].world, "none"));
+  CHECK(std::find(run.events.begin(), run.events.end(), "failure m/both/e during") !=
+        run.events.end());
 }

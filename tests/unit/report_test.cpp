@@ -60,7 +60,9 @@ class StillWorld final : public runtime::World {
   void bind(const ir::Program&, runtime::Random&) override {}
   void initialSensors(std::vector<runtime::SensorChange>&) override {}
   void advance(Millis) override {}
-  void start(const runtime::OperationStart&) override {}
+  runtime::StartOutcome start(const runtime::OperationStart&) override {
+    return runtime::StartOutcome::Running;
+  }
   void abort(runtime::OperationHandle, Millis) override {}
   void sensorChanges(Millis, std::vector<runtime::SensorChange>&) override {}
   void finished(Millis, std::vector<runtime::FinishedOperation>&) override {}

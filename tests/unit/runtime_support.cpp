@@ -1,6 +1,8 @@
 #include "tests/unit/runtime_support.hpp"
 
+#include <algorithm>
 #include <cstdio>
+#include <memory>
 #include <sstream>
 
 #include <doctest/doctest.h>
@@ -70,6 +72,51 @@ class JsonCollector : public marie::TraceSink {
   std::vector<std::size_t> flushedAt;
 };
 
+// Passes every call on to `inner`, but reports what it answered from start()
+// through its next finished(), before anything else: the same run, without a
+// round of sensorChanges and finished ever skipped (runtime/world.hpp).
+class ReportingLater final : public runtime::World {
+ public:
+  explicit ReportingLater(std::unique_ptr<runtime::World> inner)
+      : owned_(std::move(inner)), inner_(*owned_) {}
+  void bind(const ir::Program& program, runtime::Random& random) override {
+    answered_.clear();
+    inner_.bind(program, random);
+  }
+  void initialSensors(std::vector<runtime::SensorChange>& out) override {
+    inner_.initialSensors(out);
+  }
+  void advance(Millis now) override { inner_.advance(now); }
+  runtime::StartOutcome start(const runtime::OperationStart& start) override {
+    runtime::StartOutcome outcome = inner_.start(start);
+    if (outcome != runtime::StartOutcome::Running)
+      answered_.push_back({start.handle, outcome == runtime::StartOutcome::Succeeded});
+    return runtime::StartOutcome::Running;
+  }
+  void abort(runtime::OperationHandle handle, Millis now) override {
+    std::erase_if(answered_,
+                  [&](const runtime::FinishedOperation& f) { return f.handle == handle; });
+    inner_.abort(handle, now);
+  }
+  void sensorChanges(Millis now, std::vector<runtime::SensorChange>& out) override {
+    inner_.sensorChanges(now, out);
+  }
+  void finished(Millis now, std::vector<runtime::FinishedOperation>& out) override {
+    out.insert(out.end(), answered_.begin(), answered_.end());
+    answered_.clear();
+    inner_.finished(now, out);
+  }
+  void halt() override {
+    answered_.clear();
+    inner_.halt();
+  }
+
+ private:
+  std::unique_ptr<runtime::World> owned_;
+  runtime::World& inner_;
+  std::vector<runtime::FinishedOperation> answered_;
+};
+
 }  // namespace
 
 InlineRun runInline(const std::string& plan, const InlineOptions& options) {
@@ -102,6 +149,7 @@ InlineRun runInline(const std::string& plan, const InlineOptions& options) {
       return out;
     }
   }
+  if (!options.answersFromStart) world = std::make_unique<ReportingLater>(std::move(world));
   auto planner = runtime::makePlanner(options.planner, program);
   JsonCollector sink;
   out.result = runtime::runMission(program, *world, *planner, options.run, &sink);

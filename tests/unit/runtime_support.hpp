@@ -26,6 +26,9 @@ struct InlineOptions {
   std::string world;  // the text of a `.world` file; empty: the default world
   std::string planner = "first";
   runtime::RunOptions run;
+  // false: what the world answers from start() reaches the executor through
+  // finished() instead, as from a world that never answers from start().
+  bool answersFromStart = true;
 };
 
 // Compiles `plan` (a `.plan` text) and runs it.

@@ -280,11 +280,18 @@ class WorldDriver {
 
   runtime::OperationHandle start(std::uint32_t call, marie::Millis now) {
     runtime::OperationHandle handle = ++lastHandle_;
-    world_.start({handle, 0, &program_.calls[call], now});
+    runtime::StartOutcome outcome = world_.start({handle, 0, &program_.calls[call], now});
+    if (outcome != runtime::StartOutcome::Running)
+      finishedAtStart_.push_back({handle, outcome == runtime::StartOutcome::Succeeded});
     return handle;
   }
 
-  void abort(runtime::OperationHandle handle, marie::Millis now) { world_.abort(handle, now); }
+  // An aborted operation is never taken as finished, though the world said so from start.
+  void abort(runtime::OperationHandle handle, marie::Millis now) {
+    std::erase_if(finishedAtStart_,
+                  [&](const runtime::FinishedOperation& f) { return f.handle == handle; });
+    world_.abort(handle, now);
+  }
 
   // One tick's first half: advance, then what became due.
   void advance(marie::Millis now) { world_.advance(now); }
@@ -296,7 +303,9 @@ class WorldDriver {
   }
 
   std::vector<runtime::FinishedOperation> finished(marie::Millis now) {
-    std::vector<runtime::FinishedOperation> out;
+    // What finished as it started, first, as the executor takes it.
+    std::vector<runtime::FinishedOperation> out = std::move(finishedAtStart_);
+    finishedAtStart_.clear();
     world_.finished(now, out);
     return out;
   }
@@ -317,6 +326,7 @@ class WorldDriver {
   runtime::World& world_;
   const ir::Program& program_;
   runtime::OperationHandle lastHandle_ = 0;
+  std::vector<runtime::FinishedOperation> finishedAtStart_;
 };
 
 }  // namespace marie::testing

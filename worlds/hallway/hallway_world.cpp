@@ -438,7 +438,7 @@ OperationHandle HallwayWorld::startByName(std::string_view operation,
   return r.handle;
 }
 
-void HallwayWorld::start(const OperationStart& s) {
+StartOutcome HallwayWorld::start(const OperationStart& s) {
   const ir::Program& program = *program_;
   const ir::Call& call = *s.call;
   int kind = call.operation < operationKinds_.size() ? operationKinds_[call.operation] : -1;
@@ -459,6 +459,7 @@ void HallwayWorld::start(const OperationStart& s) {
     setArgument(r, program.str(parameter.name), number, enumValue);
   }
   beginOperation(r);
+  return StartOutcome::Running;  // reported through finished()
 }
 
 bool HallwayWorld::beginOperation(Running r) {

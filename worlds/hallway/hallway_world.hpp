@@ -107,7 +107,7 @@ class HallwayWorld : public World {
   void bind(const ir::Program& program, Random& random) override;
   void initialSensors(std::vector<SensorChange>& out) override;
   void advance(Millis now) override;
-  void start(const OperationStart& start) override;
+  StartOutcome start(const OperationStart& start) override;
   void abort(OperationHandle handle, Millis now) override;
   void sensorChanges(Millis now, std::vector<SensorChange>& out) override;
   void finished(Millis now, std::vector<FinishedOperation>& out) override;
