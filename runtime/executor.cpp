@@ -360,6 +360,7 @@ class Executor {
     propagate(n);
   }
   void takeFinishedAtStart();
+  void reactToFinishedAtStart();
   void propagateUp(std::uint32_t n);
   std::uint32_t replan(std::uint32_t n);
   // The planner bounds of n and its ancestors (docs/reference.md, "Planner bounds").
@@ -1612,7 +1613,13 @@ void Executor::settle(Millis now) {
     // What finished as it started comes first: the world had nothing else
     // to report then, so whatever it reports now finished after it. What
     // this round starts is for the next one.
-    if (worldQuiet_ && finishedAtStart_.empty()) {
+    if (!worldQuiet_) {
+      finishedBuffer_.clear();
+      if (atStartHandle_ != 0) takeFinishedAtStart();  // the others only follow the slot's
+      world_.finished(now, finishedBuffer_);
+      happened |= !finishedBuffer_.empty();
+      for (const FinishedOperation& op : finishedBuffer_) reactToFinished(op.handle, op.ok);
+    } else if (finishedAtStart_.empty()) {
       // The common round, in short: nothing to report but the slot's.
       if (OperationHandle first = atStartHandle_; first != 0) {
         atStartHandle_ = 0;
@@ -1621,11 +1628,8 @@ void Executor::settle(Millis now) {
         reactToFinished(atStartNode_, first, atStartOk_);
       }
     } else {
-      finishedBuffer_.clear();
-      if (atStartHandle_ != 0) takeFinishedAtStart();  // the others only follow the slot's
-      if (!worldQuiet_) world_.finished(now, finishedBuffer_);
-      happened |= !finishedBuffer_.empty();
-      for (const FinishedOperation& op : finishedBuffer_) reactToFinished(op.handle, op.ok);
+      happened = true;  // the slot's and those after it
+      reactToFinishedAtStart();
     }
     if (!running(root_)) return;
     // A timeout is judged only once the world has reported everything that
@@ -1660,6 +1664,13 @@ void Executor::takeFinishedAtStart() {
   }
   finishedBuffer_.insert(finishedBuffer_.end(), finishedAtStart_.begin(), finishedAtStart_.end());
   finishedAtStart_.clear();
+}
+
+// A round of a quiet world with several that finished as they started.
+void Executor::reactToFinishedAtStart() {
+  finishedBuffer_.clear();
+  takeFinishedAtStart();
+  for (const FinishedOperation& op : finishedBuffer_) reactToFinished(op.handle, op.ok);
 }
 
 // A run cut short halts every running node, the root included.
