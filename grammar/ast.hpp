@@ -78,7 +78,11 @@ class Arena {
     if (count == 0) return {};
     T* out = static_cast<T*>(allocate(count * sizeof(T), alignof(T)));
     if constexpr (std::is_trivially_copyable_v<T>) {
-      std::memcpy(static_cast<void*>(out), first, count * sizeof(T));
+      // Most lists of a tree have one item: a copy of one record, inline.
+      if (count == 1)
+        std::memcpy(static_cast<void*>(out), first, sizeof(T));
+      else
+        std::memcpy(static_cast<void*>(out), first, count * sizeof(T));
     } else {
       for (std::size_t i = 0; i < count; ++i) new (out + i) T(first[i]);
     }
@@ -87,6 +91,19 @@ class Arena {
   template <typename T>
   List<T> copy(const std::vector<T>& items) {
     return copy(items.data(), items.size());
+  }
+  // `head`, then the items just after it: the list's data follows a copy of
+  // `head`, even when there are no items.
+  template <typename Head, typename T>
+  List<T> copyAfter(const Head& head, const T* first, std::size_t count) {
+    static_assert(std::is_trivially_copyable_v<Head> && std::is_trivially_copyable_v<T>);
+    static_assert(sizeof(Head) % alignof(T) == 0 && alignof(Head) >= alignof(T));
+    auto* out =
+        static_cast<unsigned char*>(allocate(sizeof(Head) + count * sizeof(T), alignof(Head)));
+    std::memcpy(out, static_cast<const void*>(&head), sizeof(Head));
+    if (count != 0)
+      std::memcpy(out + sizeof(Head), static_cast<const void*>(first), count * sizeof(T));
+    return List<T>(reinterpret_cast<const T*>(out + sizeof(Head)), count);
   }
   std::string_view copy(std::string_view text) {
     if (text.empty()) return {};
@@ -198,8 +215,9 @@ struct Condition {
 };
 
 // A literal value in an argument, a default or a world rule.
-// Thirty-six bytes, aligned on four: the integer and the number share their
-// bytes (a kind has one or the other) and the text is a pointer and a size.
+// Twenty-eight bytes, aligned on four: the integer, the number and the text's
+// pointer share eight bytes (a kind has one of them); a quantity, which has a
+// magnitude and a unit, keeps both in the arena.
 struct Value {
   enum class Kind : std::uint8_t { Bool, Int, Number, String, Quantity, Name };
   Kind kind = Kind::Int;
@@ -211,37 +229,71 @@ struct Value {
   // Number, and the magnitude of a Quantity; an Int as a double; 0 otherwise.
   double number() const {
     if (kind == Kind::Int) return static_cast<double>(load<std::int64_t>());
-    return kind == Kind::Number || kind == Kind::Quantity ? load<double>() : 0;
+    if (kind == Kind::Number) return load<double>();
+    if (kind == Kind::Quantity) return quantity()->magnitude();
+    return 0;
   }
-  // String (unescaped), Name (an enum value), Quantity (the unit).
-  std::string_view text() const { return std::string_view(text_.get(), textSize_); }
+  // String (unescaped), Name (an enum value), Quantity (the unit); empty otherwise.
+  std::string_view text() const {
+    if (kind == Kind::String || kind == Kind::Name)
+      return std::string_view(load<const char*>(), size_);
+    if (kind == Kind::Quantity) return std::string_view(quantity()->unit.get(), size_);
+    return {};
+  }
 
   // For an Int.
-  void setInteger(std::int64_t value) { std::memcpy(magnitude_, &value, sizeof value); }
-  // For a Number or a Quantity.
-  void setNumber(double value) { std::memcpy(magnitude_, &value, sizeof value); }
+  void setInteger(std::int64_t value) { store(value); }
+  // For a Number.
+  void setNumber(double value) {
+    assert(kind != Kind::Quantity);
+    store(value);
+  }
+  // For a String or a Name.
   void setText(std::string_view text) {
-    text_ = text.data();
-    textSize_ = static_cast<std::uint32_t>(text.size());
+    assert(kind != Kind::Quantity);
+    store(text.data());
+    size_ = static_cast<std::uint32_t>(text.size());
+  }
+  // For a Quantity: its magnitude and unit, kept in `arena`.
+  void setQuantity(Arena& arena, double magnitude, std::string_view unit) {
+    QuantityRecord record;
+    std::memcpy(record.magnitude_, &magnitude, sizeof magnitude);
+    record.unit = unit.data();
+    store(arena.copy(&record, 1).data());
+    size_ = static_cast<std::uint32_t>(unit.size());
   }
 
   // Quantity only: the unit, which ends the literal; invalid otherwise.
   Span unitSpan() const {
     if (kind != Kind::Quantity) return Span{};
-    return Span{span.file, span.end - textSize_, span.end};
+    return Span{span.file, span.end - size_, span.end};
   }
 
  private:
+  struct QuantityRecord {
+    unsigned char magnitude_[8] = {};
+    PackedPointer<char> unit;
+    double magnitude() const {
+      double out;
+      std::memcpy(&out, magnitude_, sizeof out);
+      return out;
+    }
+  };
+  const QuantityRecord* quantity() const { return load<const QuantityRecord*>(); }
   template <typename T>
   T load() const {
     T out;
-    std::memcpy(&out, magnitude_, sizeof out);
+    std::memcpy(static_cast<void*>(&out), slot_, sizeof out);
     return out;
   }
+  template <typename T>
+  void store(const T& item) {
+    static_assert(sizeof(T) == sizeof slot_);
+    std::memcpy(slot_, static_cast<const void*>(&item), sizeof item);
+  }
 
-  unsigned char magnitude_[8] = {};  // the integer or the number, by kind
-  PackedPointer<char> text_;
-  std::uint32_t textSize_ = 0;
+  unsigned char slot_[8] = {};  // the integer, the number, the text or the quantity, by kind
+  std::uint32_t size_ = 0;      // the text's or the unit's
 };
 
 // What a clause without a value points at.
@@ -392,10 +444,17 @@ inline bool isLeaf(NodeKind kind) {
   return kind == NodeKind::Simple || kind == NodeKind::Elementary;
 }
 
-// Seventy-two bytes: a leaf's call and a composite's successors share theirs.
+// Sixty-four bytes: a leaf's call and a composite's successors share theirs.
+// A composite keeps its label beside its successors; a leaf's label is in
+// the arena just before its clauses.
 struct Node {
   NodeKind kind = NodeKind::And;
   bool hasBody = false;  // leaves: `{ ... }` rather than `;`
+
+ private:
+  bool hasLabel_ = false;  // here, in what would be padding
+
+ public:
   List<Clause> clauses;
   Span span;  // keyword to the closing `}` or `;`
 
@@ -407,27 +466,47 @@ struct Node {
   // Leaves only; an empty call for a composite.
   const Call& call() const;
   // Composites only; empty for a leaf.
-  List<Node> successors() const { return isLeaf(kind) ? List<Node>{} : payload_.successors; }
+  List<Node> successors() const {
+    return isLeaf(kind) ? List<Node>{} : payload_.composite.successors;
+  }
   // Composites: `and go {`; leaves: `simple go: op()`. Null when the node has
-  // none (most have none), else in the arena.
-  const Ident* label() const { return label_.get(); }
+  // none (most have none). A composite's points into the node itself.
+  const Ident* label() const {
+    if (!hasLabel_) return nullptr;
+    if (!isLeaf(kind)) return &payload_.composite.label;
+    return reinterpret_cast<const Ident*>(clauses.data()) - 1;
+  }
 
   // Each is kept only for the kinds that have it.
   void setCall(const Call& call) {
     if (isLeaf(kind)) payload_.call = call;
   }
   void setSuccessors(List<Node> successors) {
-    if (!isLeaf(kind)) payload_.successors = successors;
+    if (!isLeaf(kind)) payload_.composite.successors = successors;
   }
-  void setLabel(const Ident* label) { label_ = label; }
+  // The clauses and the label (or null), copied into `arena`.
+  void setClauses(Arena& arena, const Clause* first, std::size_t count, const Ident* label) {
+    hasLabel_ = label != nullptr;
+    if (label == nullptr) {
+      clauses = arena.copy(first, count);
+    } else if (isLeaf(kind)) {
+      clauses = arena.copyAfter(*label, first, count);
+    } else {
+      payload_.composite.label = *label;
+      clauses = arena.copy(first, count);
+    }
+  }
 
  private:
+  struct Composite {
+    List<Node> successors;
+    Ident label;
+  };
   union Payload {
     Payload() : call() {}
     Call call;
-    List<Node> successors;
+    Composite composite;
   } payload_;
-  PackedPointer<Ident> label_;
 };
 
 // What a composite's call() is.

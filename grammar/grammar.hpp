@@ -18,8 +18,38 @@ namespace peg = tao::pegtl;
 // ---------------------------------------------------------------------------
 // 1. Files: whitespace, comments, identifiers, reserved words, literals
 
-// True for the reserved words of docs/reference.md section 1.
-bool isReservedWord(std::string_view word);
+// True for the reserved words of docs/reference.md section 1. Inline and
+// dispatched on the length, then the first letter: it runs for every name.
+inline bool isReservedWord(std::string_view w) {
+  const char* p = w.data();
+  auto eq = [p](const char* word, std::size_t n) { return std::memcmp(p, word, n) == 0; };
+  switch (w.size()) {
+    case 2:
+      return eq("at", 2) || eq("or", 2) || eq("on", 2);
+    case 3:
+      return eq("and", 3);
+    case 4:
+      return eq("enum", 4) || eq("init", 4) || eq("true", 4);
+    case 5:
+      return eq("flags", 5) || eq("final", 5) || eq("false", 5) || eq("macro", 5) ||
+             eq("world", 5) || eq("after", 5);
+    case 6:
+      return eq("action", 6) || eq("during", 6) || eq("import", 6) || eq("simple", 6);
+    case 7:
+      return eq("initial", 7) || eq("mission", 7) || eq("sensors", 7) || eq("turn_on", 7) ||
+             eq("timeout", 7);
+    case 8:
+      return eq("turn_off", 8);
+    case 9:
+      return eq("operation", 9);
+    case 10:
+      return eq("elementary", 10);
+    case 11:
+      return eq("concurrency", 11) || eq("max_retries", 11) || eq("max_replans", 11);
+    default:
+      return false;
+  }
+}
 
 // Marks a rule that is one whole token. The parser's control records where
 // the last token began and ended: a syntax error is reported just after it.
@@ -168,8 +198,47 @@ struct first_char_sor {
   }
 };
 
+// A token and the whitespace after it: `seq<token<Rule>, ws>`, with the
+// common case of the whitespace (nothing or one space) inline.
 template <typename Rule>
-struct padded : peg::seq<token<Rule>, ws> {};
+struct padded {
+  using rule_t = padded;
+  using subs_t = peg::type_list<token<Rule>, ws>;
+
+  template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  static bool match(ParseInput& in, States&&... st) {
+    if (!Control<token<Rule>>::template match<A, M, Action, Control>(in, st...)) return false;
+    const char* p = in.current();
+    const char* end = in.end();
+    if (p != end && *p == ' ') ++p;
+    if (p == end || (!chars::is(*p, chars::kBlank) && *p != '/')) {
+      in.bump(static_cast<std::size_t>(p - in.current()));
+      return true;
+    }
+    return ws::skip<A, Action, Control>(in, st...);
+  }
+};
+
+// `TAO_PEGTL_KEYWORD`: the word, not followed by a letter, a digit or `_`;
+// compared at once rather than a character at a time.
+template <char... Cs>
+struct keyword_core {
+  using rule_t = keyword_core;
+  using subs_t = peg::empty_list;
+
+  template <typename ParseInput>
+  static bool match(ParseInput& in) {
+    static constexpr char kText[] = {Cs...};
+    constexpr std::size_t n = sizeof...(Cs);
+    const char* p = in.current();
+    const char* end = in.end();
+    if (static_cast<std::size_t>(end - p) < n || std::memcmp(p, kText, n) != 0) return false;
+    if (p + n != end && chars::is(p[n], chars::kIdentifierChar)) return false;
+    in.bump_in_this_line(n);
+    return true;
+  }
+};
 template <char C>
 struct punct : padded<peg::one<C>> {};
 struct arrow : padded<peg::string<'-', '>'>> {};
@@ -179,17 +248,45 @@ struct word : padded<Keyword> {};
 struct name : padded<name_core> {};
 
 #define MARIE_KEYWORD(Name, Text) \
-  struct Name : word<TAO_PEGTL_KEYWORD(Text)> {}
+  struct Name : word<TAO_PEGTL_INTERNAL_STRING(::marie::grammar::keyword_core, Text)> {}
 
 MARIE_KEYWORD(true_keyword, "true");
 MARIE_KEYWORD(false_keyword, "false");
 
 struct digits : peg::plus<peg::digit> {};
-struct fraction : peg::seq<peg::one<'.'>, digits> {};
-struct exponent : peg::seq<peg::one<'e', 'E'>, peg::opt<peg::one<'+', '-'>>, digits> {};
 // `2`, `-2`, `0.4`, `1e3`: an integer unless it has a fraction or an exponent.
-struct number_core
-    : peg::seq<peg::opt<peg::one<'-'>>, digits, peg::opt<fraction>, peg::opt<exponent>> {};
+// `seq<opt<one<'-'>>, digits, opt<'.' digits>, opt<[eE] opt<[+-]> digits>>`,
+// scanned in one loop.
+struct number_core {
+  using rule_t = number_core;
+  using subs_t = peg::empty_list;
+
+  template <typename ParseInput>
+  static bool match(ParseInput& in) {
+    const char* p = in.current();
+    const char* end = in.end();
+    if (p != end && *p == '-') ++p;
+    const char* q = skipDigits(p, end);
+    if (q == p) return false;
+    if (q != end && *q == '.') {
+      const char* r = skipDigits(q + 1, end);
+      if (r != q + 1) q = r;
+    }
+    if (q != end && (*q == 'e' || *q == 'E')) {
+      const char* e = q + 1;
+      if (e != end && (*e == '+' || *e == '-')) ++e;
+      const char* r = skipDigits(e, end);
+      if (r != e) q = r;
+    }
+    in.bump_in_this_line(static_cast<std::size_t>(q - in.current()));
+    return true;
+  }
+
+  static const char* skipDigits(const char* p, const char* end) {
+    while (p != end && static_cast<unsigned>(*p - '0') <= 9) ++p;
+    return p;
+  }
+};
 struct number : padded<number_core> {};
 struct integer_core : peg::seq<peg::opt<peg::one<'-'>>, digits,
                                peg::not_at<peg::sor<peg::one<'.'>, peg::identifier_other>>> {};
@@ -210,7 +307,17 @@ struct string_literal : padded<string_core> {};
 struct bool_value : peg::seq<boolean_literal> {};
 // A number, and a quantity when a unit follows: the number is read once.
 struct value_unit : unit {};
-struct numeric_value : peg::seq<number, peg::opt<value_unit>> {};
+// Looks ahead, consuming nothing: a unit can begin here (most numbers have none).
+struct unit_ahead {
+  using rule_t = unit_ahead;
+  using subs_t = peg::empty_list;
+
+  template <typename ParseInput>
+  static bool match(ParseInput& in) {
+    return !in.empty() && chars::is(*in.current(), chars::kIdentifierStart);
+  }
+};
+struct numeric_value : peg::seq<number, peg::opt<unit_ahead, value_unit>> {};
 struct string_value : peg::seq<string_literal> {};
 struct name_value : peg::seq<name> {};  // an enum value
 // `sor<bool_value, numeric_value, string_value, name_value>`, tried by the
@@ -512,6 +619,16 @@ struct tao::pegtl::analyze_traits<Name, marie::grammar::first_char_sor<Branches.
     : analyze_sor_traits<typename Branches::rule...> {};
 template <typename Name>
 struct tao::pegtl::analyze_traits<Name, marie::grammar::label_ahead> : analyze_opt_traits<> {};
+template <typename Name, typename Rule>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::padded<Rule>>
+    : analyze_seq_traits<marie::grammar::token<Rule>, marie::grammar::ws> {};
+template <typename Name, char... Cs>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::keyword_core<Cs...>>
+    : analyze_any_traits<> {};
+template <typename Name>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::number_core> : analyze_any_traits<> {};
+template <typename Name>
+struct tao::pegtl::analyze_traits<Name, marie::grammar::unit_ahead> : analyze_opt_traits<> {};
 template <typename Name>
 struct tao::pegtl::analyze_traits<Name, marie::grammar::value>
     : analyze_sor_traits<marie::grammar::bool_value, marie::grammar::numeric_value,

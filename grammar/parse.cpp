@@ -13,38 +13,6 @@
 
 namespace marie::grammar {
 
-// The reserved words of docs/reference.md section 1, dispatched on the first letter
-// because this runs for every identifier.
-bool isReservedWord(std::string_view w) {
-  if (w.size() < 2 || w.size() > 11) return false;
-  switch (w[0]) {
-    case 'a':
-      return w == "and" || w == "action" || w == "at" || w == "after";
-    case 'c':
-      return w == "concurrency";
-    case 'd':
-      return w == "during";
-    case 'e':
-      return w == "enum" || w == "elementary";
-    case 'f':
-      return w == "flags" || w == "final" || w == "false";
-    case 'i':
-      return w == "import" || w == "initial" || w == "init";
-    case 'm':
-      return w == "mission" || w == "macro" || w == "max_retries" || w == "max_replans";
-    case 'o':
-      return w == "operation" || w == "or" || w == "on";
-    case 's':
-      return w == "sensors" || w == "simple";
-    case 't':
-      return w == "turn_on" || w == "turn_off" || w == "timeout" || w == "true";
-    case 'w':
-      return w == "world";
-    default:
-      return false;
-  }
-}
-
 namespace {
 
 // ---------------------------------------------------------------------------
@@ -80,7 +48,9 @@ enum class DeclarationKind : std::uint8_t { None, Import, Flags, Enum, Operation
 // indexes on.
 struct OpenNode {
   ast::Node node;
-  ast::Call call;  // a leaf's, until the node ends
+  ast::Call call;    // a leaf's, until the node ends
+  ast::Ident label;  // when hasLabel, until the node ends
+  bool hasLabel = false;
   std::uint32_t clausesBegin = 0;
   std::uint32_t successorsBegin = 0;
 };
@@ -175,12 +145,31 @@ std::string_view unescape(ParseState& st, std::string_view quoted) {
   return st.arena.copy(std::string_view(text));
 }
 
+// A number's text is an integer unless it has a fraction or an exponent.
 bool isIntegerText(std::string_view text) {
-  return text.find_first_of(".eE") == std::string_view::npos;
+  for (char c : text)
+    if (c == '.' || c == 'e' || c == 'E') return false;
+  return true;
+}
+
+// The value of a short integer's text (an optional `-` and up to 18 digits,
+// which cannot overflow), or false for any other text.
+bool shortInteger(std::string_view text, std::int64_t& out) {
+  std::size_t i = !text.empty() && text[0] == '-' ? 1 : 0;
+  if (i == text.size() || text.size() - i > 18) return false;
+  std::int64_t magnitude = 0;
+  for (; i < text.size(); ++i) {
+    auto digit = static_cast<unsigned>(text[i] - '0');
+    if (digit > 9) return false;
+    magnitude = magnitude * 10 + static_cast<std::int64_t>(digit);
+  }
+  out = text[0] == '-' ? -magnitude : magnitude;
+  return true;
 }
 
 std::int64_t parseInteger(ParseState& st, std::string_view text, Span where) {
   std::int64_t result = 0;
+  if (shortInteger(text, result)) return result;
   auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), result);
   if (error != std::errc() || end != text.data() + text.size()) {
     st.diags.integer_out_of_range(where, text);
@@ -191,36 +180,41 @@ std::int64_t parseInteger(ParseState& st, std::string_view text, Span where) {
 
 double parseNumber(std::string_view text) {
   // Most numbers are short integers, exact as doubles: no need for from_chars.
-  if (!text.empty() && text.size() <= 15) {
-    bool negative = text[0] == '-';
-    std::int64_t magnitude = 0;
-    std::size_t i = negative ? 1 : 0;
-    bool digits = i < text.size();
-    for (; i < text.size() && digits; ++i) {
-      char c = text[i];
-      digits = c >= '0' && c <= '9';
-      magnitude = magnitude * 10 + (c - '0');
+  if (text.size() <= 15) {
+    std::int64_t value = 0;
+    // `-0` is -0.0, as the sign is applied to the magnitude.
+    if (shortInteger(text, value)) {
+      double magnitude = static_cast<double>(value < 0 ? -value : value);
+      return text[0] == '-' ? -magnitude : magnitude;
     }
-    if (digits) return negative ? -static_cast<double>(magnitude) : static_cast<double>(magnitude);
   }
   double result = 0;
   std::from_chars(text.data(), text.data() + text.size(), result);
   return result;
 }
 
-// The number most recently matched, as a value.
-ast::Value numberValue(ParseState& st) {
-  ast::Value v;
+// The number most recently matched, as a value, written over `v`.
+void setNumberValue(ParseState& st, ast::Value& v) {
   Span where = st.span(st.numberBegin, st.numberEnd);
   std::string_view text = st.text(where);
+  v = ast::Value{};
   v.span = where;
-  if (isIntegerText(text)) {
+  std::int64_t integer = 0;
+  if (shortInteger(text, integer)) {
+    v.kind = ast::Value::Kind::Int;
+    v.setInteger(integer);
+  } else if (isIntegerText(text)) {
     v.kind = ast::Value::Kind::Int;
     v.setInteger(parseInteger(st, text, where));
   } else {
     v.kind = ast::Value::Kind::Number;
     v.setNumber(parseNumber(text));
   }
+}
+
+ast::Value numberValue(ParseState& st) {
+  ast::Value v;
+  setNumberValue(st, v);
   return v;
 }
 
@@ -235,34 +229,29 @@ ast::List<T> take(ParseState& st, std::vector<T>& items, std::size_t begin = 0) 
 // ---------------------------------------------------------------------------
 // Building the tree
 
-// Clauses belong to the innermost node being built, or to the mission or
-// macro; returns where its clauses begin in st.clauses.
-std::size_t clauseOwner(ParseState& st, bool& hasSuccessors) {
-  std::size_t clausesBegin = 0, successorsBegin = 0;
-  if (!st.open.empty()) {
-    clausesBegin = st.open.back().clausesBegin;
-    successorsBegin = st.open.back().successorsBegin;
-  }
-  hasSuccessors = st.successors.size() > successorsBegin;
-  return clausesBegin;
-}
-
+// A clause belongs to the innermost node being built, or to the mission or
+// macro: their clauses are at the top of st.clauses.
 void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.span.begin, st.lastEnd);
-  c.setCondition(ast::Condition{take(st, st.literals)});
-  c.setFlags(take(st, st.turnFlags));
-  bool hasSuccessors = false;
-  std::size_t begin = clauseOwner(st, hasSuccessors);
-  std::string_view keyword = ast::keyword(c.kind);
+  // Only one of the two lists can be filled: that of the clause's kind.
+  if (!st.literals.empty()) c.setCondition(ast::Condition{take(st, st.literals)});
+  if (!st.turnFlags.empty()) c.setFlags(take(st, st.turnFlags));
   if (st.dropClause) {
     st.dropClause = false;
     return;
   }
-  if (hasSuccessors) st.diags.clause_after_successor(c.keyword(), keyword);
-  for (std::size_t i = begin; i < st.clauses.size(); ++i) {
+  std::size_t begin = 0, successorsBegin = 0;
+  if (!st.open.empty()) {
+    begin = st.open.back().clausesBegin;
+    successorsBegin = st.open.back().successorsBegin;
+  }
+  if (st.successors.size() > successorsBegin)
+    st.diags.clause_after_successor(c.keyword(), ast::keyword(c.kind));
+  for (std::size_t i = begin, end = st.clauses.size(); i < end; ++i) {
     const ast::Clause& earlier = st.clauses[i];
-    if (earlier.kind == c.kind) {
+    if (earlier.kind == c.kind) [[unlikely]] {
+      std::string_view keyword = ast::keyword(c.kind);
       st.diags.duplicate_clause(c.keyword(), keyword)
           .note(earlier.keyword(), fmt::format("`{}` is first given here", keyword));
       return;  // the first one stands
@@ -286,7 +275,9 @@ void startNode(ParseState& st, ast::NodeKind kind) {
 void finishNode(ParseState& st) {
   OpenNode& open = st.open.back();
   ast::Node& node = open.node;
-  node.clauses = take(st, st.clauses, open.clausesBegin);
+  node.setClauses(st.arena, st.clauses.data() + open.clausesBegin,
+                  st.clauses.size() - open.clausesBegin, open.hasLabel ? &open.label : nullptr);
+  st.clauses.resize(open.clausesBegin);
   node.setSuccessors(take(st, st.successors, open.successorsBegin));
   node.setCall(open.call);
   node.span = st.span(node.span.begin, st.lastEnd);
@@ -341,8 +332,9 @@ struct action<bool_value> {
 void quantityValue(ParseState& st) {
   st.value = ast::Value{};
   st.value.kind = ast::Value::Kind::Quantity;
-  st.value.setNumber(parseNumber(st.text(st.span(st.numberBegin, st.numberEnd))));
-  st.value.setText(st.lastText());  // the unit, which ends the span
+  // The unit ends the span.
+  st.value.setQuantity(st.arena, parseNumber(st.text(st.span(st.numberBegin, st.numberEnd))),
+                       st.lastText());
   st.value.span = st.span(st.numberBegin, st.lastEnd);
 }
 template <>
@@ -355,7 +347,7 @@ struct action<numeric_value> {
     if (st.hasUnit) {
       quantityValue(st);
     } else {
-      st.value = numberValue(st);
+      setNumberValue(st, st.value);
     }
   }
 };
@@ -646,8 +638,8 @@ struct action<elementary_keyword> : start_node<ast::NodeKind::Elementary> {};
 template <>
 struct action<composite_label> {
   static void apply0(ParseState& st) {
-    ast::Ident label = st.lastIdent();
-    st.open.back().node.setLabel(st.arena.copy(&label, 1).data());
+    st.open.back().label = st.lastIdent();
+    st.open.back().hasLabel = true;
   }
 };
 template <>
@@ -657,7 +649,8 @@ struct action<leaf_label_name> {
 template <>
 struct action<leaf_label> {
   static void apply0(ParseState& st) {
-    st.open.back().node.setLabel(st.arena.copy(&st.ident, 1).data());
+    st.open.back().label = st.ident;
+    st.open.back().hasLabel = true;
   }
 };
 template <>
@@ -1326,8 +1319,11 @@ struct control : peg::normal<Rule> {
     constexpr bool isDeclaration = std::is_same_v<typename Rule::closer, file_end>;
     constexpr SkipMode itemMode =
         std::is_same_v<typename Rule::closer, world_close> ? SkipMode::WorldItem : SkipMode::Item;
+    // A clause of a leaf's body changes none of the stacks before it ends.
+    constexpr bool isClause = std::is_same_v<typename Rule::closer, leaf_close>;
     std::uint32_t start = st.offset(in.current());
-    RecoveryPoint saved = recoveryPoint(st);
+    RecoveryPoint saved{};
+    if constexpr (!isClause) saved = recoveryPoint(st);
     if constexpr (isDeclaration) {
       st.unclosedReported = false;
       st.declaration = DeclarationKind::None;
@@ -1337,7 +1333,12 @@ struct control : peg::normal<Rule> {
     } catch (const ParseStop& stop) {
       report(st, stop);
       if constexpr (isDeclaration) keepPartialDeclaration(st);
-      restore(st, saved);
+      if constexpr (isClause) {
+        st.negated = false;
+        st.dropClause = false;
+      } else {
+        restore(st, saved);
+      }
       // Past the last token that parsed, and past a reserved word reported as a misplaced name.
       std::uint32_t from = std::max(st.lastEnd, start + 1);
       if (stop.kind == DiagKind::reserved_word) from = std::max(from, stop.span.end);

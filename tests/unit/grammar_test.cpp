@@ -72,11 +72,42 @@ TEST_CASE("the syntax tree's records are compact") {
   CHECK(sizeof(ast::Ident) == 20);
   CHECK(alignof(ast::Ident) == 4);
   CHECK(sizeof(ast::Literal) == 24);
-  CHECK(sizeof(ast::Value) == 36);
-  CHECK(sizeof(ast::Argument) == 56);
+  CHECK(sizeof(ast::Value) == 28);
+  CHECK(sizeof(ast::Argument) == 48);
   CHECK(sizeof(ast::Clause) == 28);
   CHECK(sizeof(ast::Call) == 36);
-  CHECK(sizeof(ast::Node) == 72);
+  CHECK(sizeof(ast::Node) == 64);
+}
+
+TEST_CASE("a node's label is kept with the node or just before its clauses") {
+  Parsed p = parseText(R"(operation op();
+mission m {
+  and outer { simple bare: op(); simple full: op() { initial: a; final: b; } simple op(); }
+}
+)");
+  REQUIRE(p.diags.all().empty());
+  const ast::Tree& tree = declaration<ast::Tree>(p, 1);
+  REQUIRE(tree.successors.size() == 1);
+  ast::Node outer = tree.successors[0];  // a copy keeps a composite's label
+  REQUIRE(outer.label() != nullptr);
+  CHECK(outer.label()->text() == "outer");
+  CHECK(p.text(outer.label()->span) == "outer");
+  CHECK(outer.label() != tree.successors[0].label());  // kept in the node, not the arena
+  REQUIRE(outer.successors().size() == 3);
+  const ast::Node& bare = outer.successors()[0];
+  REQUIRE(bare.label() != nullptr);
+  CHECK(bare.label()->text() == "bare");
+  CHECK(bare.clauses.empty());
+  const ast::Node& full = outer.successors()[1];
+  REQUIRE(full.label() != nullptr);
+  CHECK(full.label()->text() == "full");
+  REQUIRE(full.clauses.size() == 2);
+  CHECK(p.text(full.clauses[1].span) == "final: b;");
+  // A leaf's label is in the arena just before its clauses, with or without clauses.
+  CHECK(reinterpret_cast<const ast::Ident*>(full.clauses.data()) - 1 == full.label());
+  CHECK(reinterpret_cast<const ast::Ident*>(bare.clauses.data()) - 1 == bare.label());
+  CHECK(full.call().operation.text() == "op");
+  CHECK(outer.successors()[2].label() == nullptr);
 }
 
 TEST_CASE("spans and values the syntax tree derives rather than keeps") {

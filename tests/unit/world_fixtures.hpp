@@ -136,8 +136,7 @@ class WorldBuilder {
   ast::Value quantity(double magnitude, const std::string& unit) {
     ast::Value v;
     v.kind = ast::Value::Kind::Quantity;
-    v.setNumber(magnitude);
-    v.setText(text(unit));
+    v.setQuantity(arena_, magnitude, text(unit));
     v.span = span(static_cast<std::uint32_t>(unit.size()) + 1);
     return v;
   }
