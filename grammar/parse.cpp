@@ -220,7 +220,8 @@ ast::Value numberValue(ParseState& st) {
 
 // Moves the scratch items from `begin` on into the arena.
 template <typename T>
-ast::List<T> take(ParseState& st, std::vector<T>& items, std::size_t begin = 0) {
+[[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items,
+                                                std::size_t begin = 0) {
   ast::List<T> list = st.arena.copy(items.data() + begin, items.size() - begin);
   items.resize(begin);
   return list;
