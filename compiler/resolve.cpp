@@ -18,18 +18,20 @@ class Resolver {
     for (const FlagSymbol& flag : model_.flags) flagNames_.push_back(flag.name);
     model_.flagUsed.assign(model_.flags.size(), 0);
     for (const OperationSymbol& op : model_.operations) operationNames_.push_back(op.name);
-    // Room for the most nodes the syntax trees can hold, from the bytes of
-    // their arenas, and as many literals and arguments again, which a
-    // vector grows past when a plan has more: a walk of the whole tree to
-    // count them exactly cost more, in memory read again, than it saved.
-    // Only what is filled is ever touched, and the rest of the last huge
-    // page is given back at the end (docs/performance.md, "The checker's passes").
-    std::size_t room = model_.trees.size();
-    for (const LoadedFile& file : model_.files)
-      room += file.ast->arena.reserved() / sizeof(ast::Node);
-    model_.nodes.reserve(room);
-    model_.literals.reserve(room);
-    model_.arguments.reserve(room);
+    // Sized up front from what the parser counted as it built the trees
+    // (the arguments that defaults add grow past it): a
+    // vector that grows copies itself, and one reserved for more than it
+    // comes to hold keeps the rest of its last huge page resident.
+    ast::File::Counts room;
+    room.nodes = model_.trees.size();
+    for (const LoadedFile& file : model_.files) {
+      room.nodes += file.ast->counts.nodes;
+      room.literals += file.ast->counts.literals;
+      room.arguments += file.ast->counts.arguments;
+    }
+    model_.nodes.reserve(room.nodes);
+    model_.literals.reserve(room.literals);
+    model_.arguments.reserve(room.arguments);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       const ast::Tree& tree = *model_.trees[t].ast;
       // Set first: Model::treeOf finds a root's tree while it is checked.

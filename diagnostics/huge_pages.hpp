@@ -94,11 +94,14 @@ struct LargeBufferAllocator {
 template <typename T>
 using LargeVector = std::vector<T, LargeBufferAllocator<T>>;
 
-// releaseUnusedPages for the capacity of a vector past its size; what it
-// gives back is zero when touched again.
+// releaseUnusedPages for the buffer of a vector past its size: its capacity
+// and the rest of the huge page its allocator rounded that up to
+// (largeBufferLength). What it gives back is zero when touched again.
 template <typename T>
 void releaseUnusedCapacity(LargeVector<T>& vector) {
-  releaseUnusedPages(vector.data(), vector.size() * sizeof(T), vector.capacity() * sizeof(T));
+  std::size_t bytes = vector.capacity() * sizeof(T);
+  if (bytes < kHugePageBytes) return;  // not a large buffer
+  releaseUnusedPages(vector.data(), vector.size() * sizeof(T), largeBufferLength(bytes));
 }
 
 }  // namespace marie

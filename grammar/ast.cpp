@@ -44,4 +44,10 @@ void* Arena::allocateInNewBlock(std::size_t bytes, std::size_t align) {
   return allocate(bytes, align);
 }
 
+void Arena::releaseUnusedTail() {
+  if (blocks_.empty() || blocks_.back().size() < kHugePageBytes) return;
+  const Block& last = blocks_.back();
+  releaseUnusedPages(last.data(), static_cast<std::size_t>(next_ - last.data()), last.size());
+}
+
 }  // namespace marie::ast

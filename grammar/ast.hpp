@@ -113,6 +113,10 @@ class Arena {
   }
   // Bytes taken from the system, for measurements.
   std::size_t reserved() const { return reserved_; }
+  // Gives back the pages of the last block past what it holds, once the
+  // tree is built: a large block's first touch made its huge page resident
+  // whole. More lists may still be added; their pages come back zeroed.
+  void releaseUnusedTail();
 
  private:
   // `align` is a power of two. The common case, room in the current block, is inline.
@@ -138,6 +142,7 @@ class Arena {
     Block& operator=(const Block&) = delete;
     ~Block();
     std::byte* data() const { return data_; }
+    std::size_t size() const { return size_; }
 
    private:
     std::byte* data_ = nullptr;
@@ -649,6 +654,13 @@ struct File {
   // (not UTF-8, a NUL byte, too large) or after too many errors.
   std::uint32_t syntaxErrors = 0;
   bool complete = true;
+  // Records of the trees, counted as the parser builds them, so that the
+  // checker sizes its vectors to them without a walk of the whole tree.
+  struct Counts {
+    std::size_t nodes = 0;      // in successor lists: every node but the roots
+    std::size_t literals = 0;   // in conditions and turn lists
+    std::size_t arguments = 0;  // of calls, as written
+  } counts;
 };
 
 }  // namespace marie::ast

@@ -223,6 +223,7 @@ template <typename T>
 [[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items,
                                                 std::size_t begin = 0) {
   ast::List<T> list = st.arena.copy(items.data() + begin, items.size() - begin);
+  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += items.size() - begin;
   items.resize(begin);
   return list;
 }
@@ -236,6 +237,7 @@ void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.span.begin, st.lastEnd);
   // Only one of the two lists can be filled: that of the clause's kind.
+  st.out.counts.literals += st.literals.size() + st.turnFlags.size();
   if (!st.literals.empty()) c.setCondition(ast::Condition{take(st, st.literals)});
   if (!st.turnFlags.empty()) c.setFlags(take(st, st.turnFlags));
   if (st.dropClause) {
@@ -616,6 +618,7 @@ template <>
 struct action<call> {
   static void apply0(ParseState& st) {
     ast::Call& call = st.open.back().call;
+    st.out.counts.arguments += st.arguments.size();
     call.arguments = take(st, st.arguments);
     call.end = st.lastEnd;
   }
@@ -1544,6 +1547,7 @@ ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
   // Every error of the parser counts, those it reports and goes on from
   // (clause order, duplicate clauses, integers out of range) too.
   out.syntaxErrors = static_cast<std::uint32_t>(diags.errorCount() - errorsBefore);
+  out.arena.releaseUnusedTail();
   return out;
 }
 

@@ -1,6 +1,7 @@
 // The checked model between the compiler's passes (compiler/model.hpp): a
 // node's literal parts, its implied links and its limits, and the model's
 // size per node of a large plan.
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -152,14 +153,15 @@ TEST_CASE("checked model: under 90 bytes per node for a large plan") {
   check(source, c);
   const Model& model = c.model;
   REQUIRE(model.nodes.size() == 2201);
-  // What the vectors hold: resolution reserves room for the most nodes the
-  // syntax can hold, but touches only what it fills, and gives back the
-  // pages of a large vector past that (the next test).
-  std::size_t bytes = model.nodes.size() * sizeof(model.nodes[0]) +
-                      model.literals.size() * sizeof(model.literals[0]) +
-                      model.arguments.size() * sizeof(model.arguments[0]);
+  // Resolution sizes the vectors to what the parser counted: no room past
+  // what they hold (the plan has no defaults to add arguments).
+  CHECK(model.nodes.capacity() == model.nodes.size());
+  CHECK(model.literals.capacity() == model.literals.size());
+  CHECK(model.arguments.capacity() == model.arguments.size());
+  std::size_t bytes = model.nodes.capacity() * sizeof(model.nodes[0]) +
+                      model.literals.capacity() * sizeof(model.literals[0]) +
+                      model.arguments.capacity() * sizeof(model.arguments[0]);
   CHECK(bytes / model.nodes.size() <= 90);
-  CHECK(model.nodes.capacity() >= model.nodes.size());
 }
 
 // Whether each page of [data, data + bytes) is resident.
@@ -170,6 +172,29 @@ std::vector<bool> residentPages(const void* data, std::size_t bytes) {
   std::vector<bool> out;
   for (unsigned char s : status) out.push_back((s & 1) != 0);
   return out;
+}
+
+TEST_CASE("large buffers: a syntax tree's arena gives back its last block past what it holds") {
+  // One list of one and a half huge pages takes a block of two, in huge pages.
+  ast::Arena arena;
+  std::vector<std::uint64_t> items(3 * kHugePageBytes / 2 / sizeof(std::uint64_t), 7);
+  ast::List<std::uint64_t> list = arena.copy(items);
+  REQUIRE(reinterpret_cast<std::uintptr_t>(list.data()) % kHugePageBytes == 0);
+  const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  std::size_t firstFree = items.size() * sizeof(std::uint64_t) / page;
+  // Where the system gave no huge page, nothing past the list was made resident.
+  std::vector<bool> before = residentPages(list.data(), 2 * kHugePageBytes);
+  if (std::find(before.begin() + firstFree, before.end(), true) == before.end()) {
+    MESSAGE("no huge page for the arena's block here: nothing to give back");
+    return;
+  }
+  arena.releaseUnusedTail();
+  std::vector<bool> resident = residentPages(list.data(), 2 * kHugePageBytes);
+  for (std::size_t p = 0; p < resident.size(); ++p) {
+    INFO("page ", p);
+    CHECK(resident[p] == (p < firstFree));
+  }
+  CHECK(list[list.size() - 1] == 7);
 }
 
 TEST_CASE("large buffers: the capacity past a vector's size is given back to the system") {
@@ -190,6 +215,27 @@ TEST_CASE("large buffers: the capacity past a vector's size is given back to the
   }
   // What it holds is unchanged.
   CHECK(vector.front() == 7);
+  CHECK(vector.back() == 7);
+}
+
+TEST_CASE(
+    "large buffers: the rest of the huge page a vector's capacity was rounded up to is given "
+    "back") {
+  // A capacity of one and a half huge pages is allocated as two, in huge
+  // pages: filling it makes the second resident whole, beyond the capacity.
+  constexpr std::size_t kCapacity = 3 * kHugePageBytes / 2 / sizeof(std::uint64_t);
+  LargeVector<std::uint64_t> vector;
+  vector.reserve(kCapacity);
+  vector.resize(kCapacity, 7);
+  REQUIRE(vector.capacity() == kCapacity);
+  releaseUnusedCapacity(vector);
+  const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  std::vector<bool> resident = residentPages(vector.data(), 2 * kHugePageBytes);
+  std::size_t firstFree = kCapacity * sizeof(std::uint64_t) / page;
+  for (std::size_t p = 0; p < resident.size(); ++p) {
+    INFO("page ", p);
+    CHECK(resident[p] == (p < firstFree));
+  }
   CHECK(vector.back() == 7);
 }
 

@@ -110,6 +110,22 @@ mission m {
   CHECK(outer.successors()[2].label() == nullptr);
 }
 
+TEST_CASE("the parser counts the records the checker sizes its vectors to") {
+  Parsed p = parseText(R"(operation op(k: int);
+mission m {
+  initial: a;
+  and { simple op(k: 1) { initial: !a, b; turn_on: c, d, e; } simple op(k: 2); or { } }
+}
+macro fix {
+  simple op(k: 3) { final: a; }
+}
+)");
+  REQUIRE(p.diags.all().empty());
+  CHECK(p.file.counts.nodes == 5);      // and, its three successors, the macro's leaf
+  CHECK(p.file.counts.literals == 7);   // the roots' and the leaves' conditions and turn lists
+  CHECK(p.file.counts.arguments == 3);  // one a call
+}
+
 TEST_CASE("spans and values the syntax tree derives rather than keeps") {
   Parsed p = parseText(R"(flags { a, b }
 operation op(k: int, x: number);
