@@ -11,9 +11,14 @@ two operations, each leaf with an `initial` and a `turn_on` over two pools of
 diagnostic to render). Peak memory is the child's maximum resident set size
 as the kernel reports it (getrusage), time is wall-clock from spawn to exit,
 and CPU time (user and system, median) is given beside it for a loaded machine.
+
+The kernel counts in a child's peak the memory of the process that spawned
+it, which the child shares until its exec: so the plans are written by a
+child of this script, which itself stays a few megabytes.
 """
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -56,6 +61,14 @@ def generate(nodes, fanout=10):
     return "\n".join(out) + "\n"
 
 
+def write_plan(nodes, path):
+    """Writes the plan of `nodes` nodes from a child process (see above);
+    returns its size in bytes."""
+    subprocess.run([sys.executable, os.path.abspath(__file__), "--write-plan", str(nodes), path],
+                   check=True)
+    return os.path.getsize(path)
+
+
 def run_once(marie, plan):
     """Wall seconds, CPU seconds and peak RSS in MB of one `marie check PLAN`."""
     start = time.perf_counter()
@@ -73,6 +86,10 @@ def run_once(marie, plan):
 
 
 def main():
+    if len(sys.argv) == 4 and sys.argv[1] == "--write-plan":
+        with open(sys.argv[3], "w") as f:
+            f.write(generate(int(sys.argv[2])))
+        return
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("marie", help="the marie program (a Release build)")
     parser.add_argument("--nodes", type=int, nargs="+", default=[100_000, 1_000_000])
@@ -88,9 +105,7 @@ def main():
     try:
         for nodes in args.nodes:
             plan = os.path.join(folder, f"tree_{nodes}.plan")
-            text = generate(nodes)
-            with open(plan, "w") as f:
-                f.write(text)
+            size = write_plan(nodes, plan)
             run_once(marie, plan)  # warm the page cache and the binary
             times, cpus, peaks = [], [], []
             for _ in range(args.runs):
@@ -99,7 +114,11 @@ def main():
                 cpus.append(cpu)
                 peaks.append(peak)
             peak = statistics.median(peaks)
-            print(f"{nodes:>9}  {len(text) / 1e6:>6.1f}  {statistics.median(times):>9.3f}  "
+            own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+            if own >= 0.8 * peak:
+                print(f"warning: this script's own peak ({own:.1f} MB) is close to the figure, "
+                      "which it may hide", file=sys.stderr)
+            print(f"{nodes:>9}  {size / 1e6:>6.1f}  {statistics.median(times):>9.3f}  "
                   f"{min(times):>7.3f}  {max(times):>7.3f}  {statistics.median(cpus):>7.3f}  "
                   f"{peak:>11.1f}  "
                   f"{peak * 1024 * 1024 / nodes:>7.0f}", flush=True)
