@@ -177,13 +177,16 @@ BENCHMARK(BM_PlannerChoice)->Arg(100)->Arg(10000)->Arg(100000)->Unit(benchmark::
 
 void BM_TraceEvent(benchmark::State& state) {
   std::FILE* sink = std::fopen("/dev/null", "w");
-  marie::JsonTraceWriter writer(sink);
   marie::TraceEvent event;
   event.kind = marie::EventKind::Failure;
   event.t = 12300;
   event.node = "hallway/go/drive_on#2/drive_path";
   event.reason = "during";
-  for (auto _ : state) writer.event(event);
+  {
+    // Gone before the file closes: it writes what it holds when destroyed.
+    marie::JsonTraceWriter writer(sink);
+    for (auto _ : state) writer.event(event);
+  }
   std::fclose(sink);
   state.SetItemsProcessed(state.iterations());
 }
