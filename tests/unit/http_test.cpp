@@ -183,7 +183,8 @@ TEST_CASE("http parser: malformed requests are 400") {
   CHECK(errorOf("GET / HTTP/1.1\r\nno colon\r\n\r\n") == 400);
   CHECK(errorOf("GET / HTTP/1.1\r\nName : value\r\n\r\n") == 400);
   CHECK(errorOf("GET / HTTP/1.1\r\nA: b\r\n folded\r\n\r\n") == 400);
-  CHECK(errorOf(std::string("GET / HTTP/1.1\r\nA: b\x00c\r\n\r\n", 27)) == 400);
+  const char nulInHeader[] = "GET / HTTP/1.1\r\nA: b\0c\r\n\r\n";
+  CHECK(errorOf(std::string(nulInHeader, sizeof nulInHeader - 1)) == 400);
   CHECK(errorOf("POST / HTTP/1.1\r\nContent-Length: 1x\r\n\r\n") == 400);
   CHECK(errorOf("POST / HTTP/1.1\r\nContent-Length: -1\r\n\r\n") == 400);
   CHECK(errorOf("POST / HTTP/1.1\r\nContent-Length: 1\r\nContent-Length: 2\r\n\r\nab") == 400);
