@@ -77,7 +77,7 @@ marie_layer(format DIRS format DEPS marie_grammar)
 marie_layer(runtime DIRS runtime DEPS marie_ir Threads::Threads PRIVATE_DEPS nlohmann_json::nlohmann_json)
 marie_layer(worlds DIRS worlds worlds/hallway DEPS marie_runtime marie_compiler Threads::Threads
             PRIVATE_DEPS Eigen3::Eigen nlohmann_json::nlohmann_json)
-marie_layer(net DIRS net)
+marie_layer(net DIRS net DEPS marie_diagnostics)
 marie_layer(remote DIRS remote DEPS marie_runtime marie_net PRIVATE_DEPS nlohmann_json::nlohmann_json)
 marie_layer(study DIRS study DEPS marie_runtime PRIVATE_DEPS nlohmann_json::nlohmann_json)
 include(monitor/monitor.cmake)

@@ -1,5 +1,6 @@
 #include "diagnostics/file_read.hpp"
 #include "diagnostics/huge_pages.hpp"
+#include "diagnostics/unique_fd.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -10,25 +11,6 @@
 #include <unistd.h>
 
 namespace marie {
-
-namespace {
-
-// Closes the descriptor on every path out of readBoundedFile.
-class Descriptor {
- public:
-  explicit Descriptor(int fd) : fd_(fd) {}
-  Descriptor(const Descriptor&) = delete;
-  Descriptor& operator=(const Descriptor&) = delete;
-  ~Descriptor() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  int get() const { return fd_; }
-
- private:
-  int fd_;
-};
-
-}  // namespace
 
 std::string describeByteLimit(std::size_t limit) {
   constexpr std::size_t kMB = std::size_t{1} << 20;
@@ -58,14 +40,14 @@ FileRead readBoundedFile(const std::string& path, std::size_t limit) {
   FileRead result;
   // O_NONBLOCK: opening a FIFO that no one writes to returns at once instead
   // of waiting for a writer; fstat then refuses it.
-  Descriptor fd(::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY));
-  if (fd.get() < 0) {
+  UniqueFd fd(::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY));
+  if (fd.fd() < 0) {
     result.status = errno == EISDIR ? FileRead::Status::Directory : FileRead::Status::CannotOpen;
     result.systemError = std::strerror(errno);
     return result;
   }
   struct stat info {};
-  if (::fstat(fd.get(), &info) != 0) {
+  if (::fstat(fd.fd(), &info) != 0) {
     result.systemError = std::strerror(errno);
     return result;
   }
@@ -95,7 +77,7 @@ FileRead readBoundedFile(const std::string& path, std::size_t limit) {
     std::size_t had = text.size();
     std::size_t want = std::min(kBlock, limit + 1 - had);
     text.resize(had + want);
-    ssize_t got = ::read(fd.get(), text.data() + had, want);
+    ssize_t got = ::read(fd.fd(), text.data() + had, want);
     if (got < 0 && errno == EINTR) {
       text.resize(had);
       continue;

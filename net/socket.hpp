@@ -3,33 +3,15 @@
 // for readiness with a deadline, and a listening socket on HOST:PORT.
 #pragma once
 
-#include <unistd.h>
-
 #include <chrono>
 #include <string>
-#include <utility>
+
+#include "diagnostics/unique_fd.hpp"
 
 namespace marie::net {
 
 // A socket descriptor, closed with its owner.
-class Socket {
- public:
-  explicit Socket(int fd = -1) : fd_(fd) {}
-  Socket(Socket&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
-  Socket& operator=(Socket&& other) noexcept {
-    std::swap(fd_, other.fd_);
-    return *this;
-  }
-  Socket(const Socket&) = delete;
-  Socket& operator=(const Socket&) = delete;
-  ~Socket() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  int fd() const { return fd_; }
-
- private:
-  int fd_;
-};
+using Socket = UniqueFd;
 
 // Waits until `fd` is ready for `events` (POLLIN, POLLOUT) or the deadline
 // passes; true when it is ready. With `wakeFd` (readable once the waiter is

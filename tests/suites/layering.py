@@ -40,7 +40,7 @@ LAYERS = {
     "format": ["compiler"],
     "runtime": ["ir", "diagnostics", "include"],
     "worlds": ["runtime", "compiler"],
-    "net": [],
+    "net": ["diagnostics"],
     "remote": ["runtime", "net"],
     "study": ["runtime", "worlds"],
     "lsp": ["compiler", "format"],
