@@ -72,7 +72,7 @@ endfunction()
 marie_layer(diagnostics DIRS diagnostics DEPS fmt::fmt PRIVATE_DEPS nlohmann_json::nlohmann_json)
 marie_layer(ir DIRS ir DEPS marie_diagnostics PRIVATE_DEPS nlohmann_json::nlohmann_json)
 marie_layer(grammar DIRS grammar DEPS marie_diagnostics PRIVATE_DEPS taocpp::pegtl)
-marie_layer(compiler DIRS compiler DEPS marie_ir marie_grammar)
+marie_layer(compiler DIRS compiler DEPS marie_ir marie_grammar Threads::Threads)
 marie_layer(format DIRS format DEPS marie_grammar)
 marie_layer(runtime DIRS runtime DEPS marie_ir Threads::Threads PRIVATE_DEPS nlohmann_json::nlohmann_json)
 marie_layer(worlds DIRS worlds worlds/hallway DEPS marie_runtime marie_compiler Threads::Threads

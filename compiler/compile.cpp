@@ -4,6 +4,10 @@
 #include "compiler/check.hpp"
 
 #include <algorithm>
+#include <future>
+#include <optional>
+#include <system_error>
+#include <thread>
 
 #include "compiler/passes.hpp"
 #include "grammar/parse.hpp"
@@ -37,20 +41,61 @@ bool hasSyntaxErrors(const Model& model) {
                      [](const LoadedFile& f) { return f.ast->syntaxErrors > 0; });
 }
 
-}  // namespace
+// The passes that make the model: lowering needs nothing more.
+void resolveProgram(Model& model, Diagnostics& diags) {
+  declareSymbols(model, diags);
+  resolveTrees(model, diags);
+  checkPlannerBounds(model, diags);
+}
 
-void checkProgram(Model& model, Diagnostics& diags) {
+// The passes that only read the model and report.
+void checkWholeProgram(const Model& model, Diagnostics& diags) {
   // After a syntax error the declarations that parsed are checked, but not
   // what depends on the whole program (docs/reference.md, "Syntax errors"):
   // the part that did not parse may reach a goal or use a declaration.
   bool whole = !hasSyntaxErrors(model);
-  declareSymbols(model, diags);
-  resolveTrees(model, diags);
-  checkPlannerBounds(model, diags);
   if (whole) checkReachability(model, diags);
   checkFlow(model, diags);
   if (whole) checkUsage(model, diags);
   dropWarningsAtErrors(diags);
+}
+
+// Below this many nodes the lowering takes less time than starting a thread.
+constexpr std::size_t kConcurrentLoweringNodes = 4096;
+
+// The model checked and, when no error stands, lowered. The lowering reads
+// only what resolution made and the passes after it only read the model, so
+// on a large program the two run at the same time on two cores; the IR is
+// dropped if those passes find an error.
+std::optional<ir::Program> checkAndLower(Model& model, Diagnostics& diags) {
+  resolveProgram(model, diags);
+  if (diags.hasErrors()) {
+    checkWholeProgram(model, diags);
+    return std::nullopt;
+  }
+  std::future<ir::Program> lowered;
+  if (model.nodes.size() >= kConcurrentLoweringNodes && std::thread::hardware_concurrency() > 1) {
+    try {
+      lowered = std::async(std::launch::async, [&model] { return lowerProgram(model); });
+    } catch (const std::system_error&) {
+      // No thread to be had: the lowering runs after the checks instead.
+    }
+  }
+  // A future from std::async waits for its thread when destroyed, so the
+  // model outlives the lowering even if a check throws.
+  checkWholeProgram(model, diags);
+  std::optional<ir::Program> program;
+  if (lowered.valid()) program = lowered.get();
+  if (diags.hasErrors()) return std::nullopt;
+  if (!program) program = lowerProgram(model);
+  return program;
+}
+
+}  // namespace
+
+void checkProgram(Model& model, Diagnostics& diags) {
+  resolveProgram(model, diags);
+  checkWholeProgram(model, diags);
 }
 
 namespace {
@@ -62,8 +107,10 @@ Compilation compile(const std::string& path, const CompileOptions& options, bool
   // Semantic checks run on a program whose files all loaded, syntax errors
   // aside: the parser recovers from those (docs/reference.md, "Syntax errors").
   if (loadProgram(path, options, compilation, model)) {
-    checkProgram(model, diags);
-    if (!diags.hasErrors() && lower) compilation.program = lowerProgram(model);
+    if (lower)
+      compilation.program = checkAndLower(model, diags);
+    else
+      checkProgram(model, diags);
   }
   diags.sort();
   return compilation;

@@ -13,6 +13,7 @@
 
 #include "compiler/check.hpp"
 #include "compiler/compile.hpp"
+#include "compiler/passes.hpp"
 #include "ir/ir_json.hpp"
 
 // Diagnostic lists print as `[kind line:col, ...]` when a check fails.
@@ -351,7 +352,7 @@ mission m {
 }
 
 TEST_CASE("reachability follows chains: a node waits for what another turns on") {
-  Compilation c = compileSource(R"(flags { a, b, goal }
+  Compilation c = compileSource(R"(flags { a, b, goal, c = true }
 operation op();
 mission m {
   final: goal;
@@ -393,7 +394,7 @@ mission m {
 }
 
 TEST_CASE("an or successor shadowed by an earlier one with a weaker initial") {
-  Compilation c = compileSource(R"(flags { a, b, goal }
+  Compilation c = compileSource(R"(flags { a, b, goal, c = true }
 operation op();
 mission m {
   final: goal;
@@ -412,7 +413,7 @@ mission m {
 }
 
 TEST_CASE("an or that may choose again runs the later successor: not shadowed") {
-  Compilation c = compileSource(R"(flags { a, b, goal }
+  Compilation c = compileSource(R"(flags { a, b, goal, c = true }
 operation op();
 mission m {
   final: goal;
@@ -763,6 +764,49 @@ TEST_CASE("adding a condition after lowering finds the conditions the program al
   ir::CondId added = program.addCondition(std::vector<ir::FlagId>{}, std::vector<ir::FlagId>{0});
   CHECK(added == conditions);
   CHECK(program.addCondition(std::vector<ir::FlagId>{}, std::vector<ir::FlagId>{0}) == added);
+}
+
+// A mission of `leaves` leaves, in `and` nodes of ten, large enough that the
+// lowering runs beside the later checks (compiler/compile.cpp).
+std::string largePlan(int leaves, const char* goal) {
+  std::string out =
+      "flags { a, b, goal, c = true }\noperation op(times: int = 1);\nmission m {\n  final: ";
+  out += goal;
+  out += ";\n";
+  for (int i = 0; i < leaves; ++i) {
+    if (i % 10 == 0) out += "  and {\n";
+    out += "    simple op(times: " + std::to_string(i) + ") { turn_on: " + (i % 2 ? "a" : "b") +
+           "; }\n";
+    if (i % 10 == 9) out += "  }\n";
+  }
+  return out + "  simple op() { initial: c; turn_on: goal; }\n}\n";
+}
+
+TEST_CASE("a large program lowered beside the later checks is the program lowered after them") {
+  CompileOptions options;
+  options.stdlibDir = "no-stdlib";
+  options.overlays["large.plan"] = largePlan(6000, "goal");
+  Compilation concurrent = compileFile("large.plan", options);
+  REQUIRE(concurrent.program);
+  CHECK(found(concurrent) == Found{});
+  CHECK(concurrent.program->nodes.size() > 6000);
+  // The same passes one after the other, as for a small program.
+  Compilation sequential;
+  Model model;
+  REQUIRE(loadProgram("large.plan", options, sequential, model));
+  checkProgram(model, sequential.diagnostics);
+  CHECK(ir::writeProgramJson(*concurrent.program) == ir::writeProgramJson(lowerProgram(model)));
+}
+
+TEST_CASE("a large program with an error from the checks after resolution has no program") {
+  CompileOptions options;
+  options.stdlibDir = "no-stdlib";
+  // Nothing turns `c` off: the goal is unreachable (a check that runs while the
+  // program is lowered).
+  options.overlays["large.plan"] = largePlan(6000, "!c");
+  Compilation c = compileFile("large.plan", options);
+  CHECK_FALSE(c.program);
+  CHECK(found(c) == Found{"unreachable_goal 4:10"});
 }
 
 }  // namespace
