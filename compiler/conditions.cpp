@@ -105,7 +105,8 @@ void checkInheritedDuring(const Model& model, const CheckedNode& node, Diagnosti
 }  // namespace
 
 void checkNodeConditions(const Model& model, const CheckedNode& node,
-                         const Model::NodeLiterals& parts, Diagnostics& diags) {
+                         const Model::NodeLiterals& parts, bool initialMayClash,
+                         Diagnostics& diags) {
   // Most nodes have short lists or none: each check is called only when its
   // list can hold what it looks for.
   LiteralRange turnOn = parts[LiteralPart::TurnOn], turnOff = parts[LiteralPart::TurnOff];
@@ -113,11 +114,11 @@ void checkNodeConditions(const Model& model, const CheckedNode& node,
   if (mayReportTurnList(model, turnOff)) checkTurnList(model, turnOff, "turn_off", diags);
   if (!turnOn.empty() && !turnOff.empty()) checkBothLists(model, turnOn, turnOff, diags);
   LiteralRange initial = parts[LiteralPart::Initial], during = parts[LiteralPart::During];
-  if (initial.size() > 1) checkSelfContradiction(model, initial, diags);
-  if (during.size() > 1) checkSelfContradiction(model, during, diags);
+  if (mayContradict(model, initial)) checkSelfContradiction(model, initial, diags);
+  if (mayContradict(model, during)) checkSelfContradiction(model, during, diags);
   LiteralRange final = parts[LiteralPart::Final];
-  if (final.size() > 1) checkSelfContradiction(model, final, diags);
-  if (!initial.empty() && node.enclosingDuring != ir::kNone)
+  if (mayContradict(model, final)) checkSelfContradiction(model, final, diags);
+  if (initialMayClash && !initial.empty() && node.enclosingDuring != ir::kNone)
     checkInheritedDuring(model, node, diags);
 }
 

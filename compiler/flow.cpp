@@ -14,17 +14,25 @@ namespace {
 
 using Word = std::uint64_t;
 
+// The words of a set of flags.
+std::size_t flagWords(const Model& model) {
+  return std::max<std::size_t>(1, (model.flags.size() + 63) / 64);
+}
+
+// `kWords`, when not 0, is flagWords(model), known when compiled: the loops
+// over a set's words, one or two in most programs, are then unrolled.
+template <std::size_t kWords>
 class FlowAnalysis {
  public:
   FlowAnalysis(const Model& model, Diagnostics& diags)
-      : model_(model), diags_(diags), words_((model.flags.size() + 63) / 64 + 1) {}
+      : model_(model), diags_(diags), words_(flagWords(model)) {}
 
   void run() {
     computeMacroWrites();
-    frames_.assign((model_.maxDepth + 2) * 3 * words_, 0);
+    frames_.assign((model_.maxDepth + 2) * 3 * words(), 0);
     for (const TreeSymbol& tree : model_.trees) {
       Word* state = frame(0);
-      std::fill(state, state + 2 * words_, 0);
+      std::fill(state, state + 2 * words(), 0);
       if (tree.ast->isMission) {
         // The mission starts from the declared values of the plan flags.
         for (ir::FlagId f = 0; f < model_.flags.size(); ++f) {
@@ -36,19 +44,21 @@ class FlowAnalysis {
   }
 
  private:
+  std::size_t words() const { return kWords != 0 ? kWords : words_; }
+
   // A frame holds the known bits, then the values of the known flags, then
   // the flags that the subtree analysed at its depth may write.
-  Word* frame(std::size_t depth) { return frames_.data() + depth * 3 * words_; }
-  Word* written(std::size_t depth) { return frame(depth) + 2 * words_; }
+  Word* frame(std::size_t depth) { return frames_.data() + depth * 3 * words(); }
+  Word* written(std::size_t depth) { return frame(depth) + 2 * words(); }
 
   void set(Word* state, ir::FlagId f, bool value) {
     if (model_.flags[f].sensor) return;  // only the world writes a sensor flag: never known
     Word bit = Word{1} << (f % 64);
     state[f / 64] |= bit;
     if (value)
-      state[words_ + f / 64] |= bit;
+      state[words() + f / 64] |= bit;
     else
-      state[words_ + f / 64] &= ~bit;
+      state[words() + f / 64] &= ~bit;
   }
 
   void assume(Word* state, LiteralRange literals) {
@@ -73,7 +83,7 @@ class FlowAnalysis {
   // What any macro writes: a subtree in which the planner may be called may
   // write it too. Each tree's nodes follow its root, up to the next tree's root.
   void computeMacroWrites() {
-    macroWrites_.assign(words_, 0);
+    macroWrites_.assign(words(), 0);
     for (std::uint32_t t = 0; t < model_.trees.size(); ++t) {
       if (!model_.isMacroTree(t)) continue;
       ir::NodeId end = t + 1 < model_.trees.size() ? model_.trees[t + 1].root
@@ -104,7 +114,7 @@ class FlowAnalysis {
     assume(state, parts[LiteralPart::Initial]);  // it started, so its initial held
     assume(state, parts[LiteralPart::During]);   // and its during holds while it runs
     Word* bits = written(depth);
-    std::fill(bits, bits + words_, 0);
+    std::fill(bits, bits + words(), 0);
     add(bits, parts.turns());
     bool mayPlan = node.kind != ir::NodeKind::Action && !parts[LiteralPart::Final].empty();
     if (node.kind == ir::NodeKind::And)
@@ -112,7 +122,7 @@ class FlowAnalysis {
     else if (node.kind == ir::NodeKind::Or)
       mayPlan |= analyzeOr(n, depth);
     if (mayPlan) {
-      for (std::size_t w = 0; w < words_; ++w) bits[w] |= macroWrites_[w];
+      for (std::size_t w = 0; w < words(); ++w) bits[w] |= macroWrites_[w];
     }
     mayPlan_ = mayPlan;
   }
@@ -161,14 +171,14 @@ class FlowAnalysis {
     if (ir::isLeaf(child.kind)) return false;
     if (child.kind == ir::NodeKind::Action) {
       Word* bits = written(depth + 1);
-      std::fill(bits, bits + words_, 0);
+      std::fill(bits, bits + words(), 0);
       bool mayPlan = addSubtreeWrites(c, bits);
       if (mayPlan) {
-        for (std::size_t w = 0; w < words_; ++w) bits[w] |= macroWrites_[w];
+        for (std::size_t w = 0; w < words(); ++w) bits[w] |= macroWrites_[w];
       }
       return mayPlan;
     }
-    std::copy(frame(depth), frame(depth) + 2 * words_, frame(depth + 1));
+    std::copy(frame(depth), frame(depth) + 2 * words(), frame(depth + 1));
     analyze(c, depth + 1);
     return mayPlan_;
   }
@@ -180,7 +190,7 @@ class FlowAnalysis {
     Word* parentBits = written(depth);
     if (!ir::isLeaf(child.kind)) {
       const Word* bits = written(depth + 1);
-      for (std::size_t w = 0; w < words_; ++w) {
+      for (std::size_t w = 0; w < words(); ++w) {
         state[w] &= ~bits[w];
         parentBits[w] |= bits[w];
       }
@@ -201,7 +211,7 @@ class FlowAnalysis {
       if (l->flag == ir::kNone) continue;
       Word bit = Word{1} << (l->flag % 64);
       if (!(state[l->flag / 64] & bit)) continue;
-      bool value = (state[words_ + l->flag / 64] & bit) != 0;
+      bool value = (state[words() + l->flag / 64] & bit) != 0;
       if (value != l->negated) continue;  // the literal holds
       diags_.successor_never_starts(l->span(), model_.flags[l->flag].name,
                                     value ? "true" : "false");
@@ -248,7 +258,7 @@ class FlowAnalysis {
 
   const Model& model_;
   Diagnostics& diags_;
-  std::size_t words_;
+  const std::size_t words_;  // see words()
   std::vector<Word> macroWrites_;
   std::vector<Word> frames_;  // the state at each depth of the walk
   bool mayPlan_ = false;      // set by analyze: whether the planner may be called in its subtree
@@ -257,7 +267,17 @@ class FlowAnalysis {
 }  // namespace
 
 void checkFlow(const Model& model, Diagnostics& diags) {
-  FlowAnalysis(model, diags).run();
+  switch (flagWords(model)) {
+    case 1:
+      FlowAnalysis<1>(model, diags).run();
+      break;
+    case 2:
+      FlowAnalysis<2>(model, diags).run();
+      break;
+    default:
+      FlowAnalysis<0>(model, diags).run();
+      break;
+  }
 }
 
 }  // namespace marie::compiler

@@ -110,17 +110,20 @@ class Lowering {
     operationNames_.reserve(program_.operations.size());
     for (const ir::Operation& op : program_.operations) operationNames_.push_back(op.name);
     std::size_t nextLimits = 0;
+    const CheckedNode* nodes = model_.nodes.data();
     for (ir::NodeId n = 0; n < count; ++n) {
-      const CheckedNode& from = model_.nodes[n];
+      const CheckedNode& from = nodes[n];
       // The syntax of the nodes ahead, read for their keywords and names: in
       // preorder it is not in the order of its arena, so no hardware
       // prefetcher finds it in time.
-      if (n + kPrefetchAhead < count) __builtin_prefetch(model_.nodes[n + kPrefetchAhead].ast);
-      ir::Node& to = program_.nodes.emplace_back();
+      if (n + kPrefetchAhead < count) __builtin_prefetch(nodes[n + kPrefetchAhead].ast);
+      // Made here and appended whole: a node made in the vector would be
+      // written twice, once with the defaults.
+      ir::Node to;
       to.kind = from.kind;
       to.concurrencyAny = from.concurrencyAny;
       to.parent = from.parent;
-      to.firstChild = model_.firstChild(n);
+      to.firstChild = n + 1 < count && nodes[n + 1].parent == n ? n + 1 : ir::kNone;
       to.nextSibling = from.nextSibling;
       Model::NodeLiterals parts = model_.literalsOf(from);
       to.initial = condition(parts[LiteralPart::Initial]);
@@ -142,6 +145,7 @@ class Lowering {
         to.name = intern(tree.name.text());
         program_.nodeSpans.push_back(tree.keyword);
       }
+      program_.nodes.push_back(to);
       if (to.firstChild != ir::kNone) nameSuccessors(n);
     }
     for (const PlannerBound& bound : model_.plannerBounds) {

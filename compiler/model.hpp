@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -97,31 +98,50 @@ inline bool sameText(std::string_view a, std::string_view b) {
   return n == 0 || (p[0] == q[0] && p[n / 2] == q[n / 2] && p[n - 1] == q[n - 1]);
 }
 
+// A name of one to eight bytes as one word which, with the name's length, is
+// the whole name: its first and last four bytes (which overlap below eight),
+// or for one to three its first, middle and last byte, as nameHash reads them.
+inline std::uint64_t shortNameWord(const char* p, std::size_t n) {
+  if (n == 8) return loadWord(p);
+  if (n >= 4) return loadHalfWord(p) | std::uint64_t{loadHalfWord(p + n - 4)} << 32;
+  return static_cast<unsigned char>(p[0]) |
+         static_cast<unsigned>(static_cast<unsigned char>(p[n / 2])) << 8 |
+         static_cast<unsigned>(static_cast<unsigned char>(p[n - 1])) << 16;
+}
+
 // The one namespace of a program: each name (a view of the sources, never
 // copied) to its symbol, in one open-addressing table of power-of-two size,
-// so that a lookup hashes the name once and probes adjacent slots.
+// so that a lookup reads the name once and probes adjacent slots. A name of
+// up to eight bytes is kept as its word (shortNameWord): a slot whose word
+// and length are the name's holds it, with no compare of the text; a longer
+// name is kept as its hash, and its text compared.
 class NameTable {
  public:
   // The symbol declared as `name`, or null.
   const Symbol* find(std::string_view name) const {
     if (slots_.empty()) return nullptr;
-    std::uint32_t h = hash(name);
-    for (std::size_t i = h & mask_;; i = (i + 1) & mask_) {
+    const std::size_t n = name.size();
+    std::uint64_t k = key(name);
+    for (std::size_t i = index(k, n);; i = (i + 1) & mask_) {
       const Slot& slot = slots_[i];
       if (!slot.used) return nullptr;
-      if (slot.hash == h && sameText(slot.name, name)) return &slot.symbol;
+      if (slot.key == k && slot.name.size() == n && (n <= 8 || sameText(slot.name, name)))
+        return &slot.symbol;
     }
   }
   // Enters `name` as `symbol`, unless it is there already: then the first
   // declaration is returned, with false.
   std::pair<Symbol*, bool> tryEmplace(std::string_view name, const Symbol& symbol) {
     if (2 * (count_ + 1) > slots_.size()) grow();
-    std::uint32_t h = hash(name);
-    std::size_t i = h & mask_;
+    const std::size_t n = name.size();
+    std::uint64_t k = key(name);
+    std::size_t i = index(k, n);
     for (; slots_[i].used; i = (i + 1) & mask_) {
-      if (slots_[i].hash == h && sameText(slots_[i].name, name)) return {&slots_[i].symbol, false};
+      const Slot& slot = slots_[i];
+      if (slot.key == k && slot.name.size() == n && (n <= 8 || sameText(slot.name, name)))
+        return {&slots_[i].symbol, false};
     }
-    slots_[i] = Slot{name, symbol, h, true};
+    slots_[i] = Slot{name, symbol, k, true};
     ++count_;
     return {&slots_[i].symbol, true};
   }
@@ -137,17 +157,25 @@ class NameTable {
   struct Slot {
     std::string_view name;
     Symbol symbol{};
-    std::uint32_t hash = 0;  // compared before the text: most probes end there
+    std::uint64_t key = 0;  // shortNameWord, or nameHash past eight bytes
     bool used = false;
   };
 
-  static std::uint32_t hash(std::string_view name) {
-    return static_cast<std::uint32_t>(nameHash(name));
+  static std::uint64_t key(std::string_view name) {
+    const std::size_t n = name.size();
+    if (n == 0) return 0;
+    return n <= 8 ? shortNameWord(name.data(), n) : nameHash(name);
+  }
+  // The first slot to probe: the high bits of a multiplicative hash of the
+  // key and the length.
+  std::size_t index(std::uint64_t k, std::size_t n) const {
+    return static_cast<std::size_t>(((k ^ n) * 0x9e3779b97f4a7c15ull) >> shift_);
   }
   void grow() {
     std::vector<Slot> old = std::move(slots_);
     slots_.assign(old.empty() ? 64 : 2 * old.size(), Slot{});
     mask_ = slots_.size() - 1;
+    shift_ = 64 - static_cast<unsigned>(std::countr_zero(slots_.size()));
     count_ = 0;
     for (const Slot& slot : old) {
       if (slot.used) tryEmplace(slot.name, slot.symbol);
@@ -156,6 +184,7 @@ class NameTable {
 
   std::vector<Slot> slots_;
   std::size_t mask_ = 0;  // the size of slots_ less one
+  unsigned shift_ = 64;   // 64 less the bits of mask_
   std::size_t count_ = 0;
 };
 

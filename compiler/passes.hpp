@@ -36,12 +36,13 @@ inline constexpr std::uint16_t kJudgedClauses =
     clauseBit(ast::ClauseKind::MaxRetries) | clauseBit(ast::ClauseKind::Concurrency) |
     clauseBit(ast::ClauseKind::MaxReplans) | clauseBit(ast::ClauseKind::Timeout);
 
-// Whether checkNodeStructure can find anything in `node`: a clause it judges,
+// Whether checkNodeStructure can find anything in `node`: a clause it may
+// report (`judged`: name resolution decides that as it reads each clause),
 // or a node where it may not stand (an `elementary` leaf stands in an
 // `action` and nothing else does). Decided inline, so that the nodes with
-// nothing to judge, most of them, cost no call.
-inline bool mayReportStructure(const Model& model, const CheckedNode& node) {
-  if (node.clauseKinds & kJudgedClauses) return true;
+// nothing to report, most of them, cost no call.
+inline bool mayReportStructure(const Model& model, const CheckedNode& node, bool judged) {
+  if (judged) return true;
   if (!node.ast) return false;
   bool inAction = model.nodes[node.parent].kind == ir::NodeKind::Action;
   return (node.kind == ir::NodeKind::Elementary) != inAction;
@@ -56,19 +57,27 @@ void checkPlannerBounds(Model& model, Diagnostics& diags);
 
 // Turn lists and conditions of one node, whose literals are `parts`: sensor
 // flags, both lists, self-contradiction, an `initial` against an inherited
-// `during`.
+// `during` (looked for only when `initialMayClash`).
 void checkNodeConditions(const Model& model, const CheckedNode& node,
-                         const Model::NodeLiterals& parts, Diagnostics& diags);
+                         const Model::NodeLiterals& parts, bool initialMayClash,
+                         Diagnostics& diags);
+
+// Whether a condition can contradict itself: two literals of one flag.
+inline bool mayContradict(const Model& model, LiteralRange condition) {
+  if (condition.size() != 2) return condition.size() > 2;
+  return model.literals[condition.begin].flag == model.literals[condition.begin + 1].flag;
+}
 
 // Whether checkNodeConditions can find anything: a turn list of more than
-// one flag or of a sensor, a condition of more than one literal, an
-// `initial` under a `during`. Decided inline, as for mayReportStructure.
-inline bool mayReportConditions(const Model& model, const CheckedNode& node,
-                                const Model::NodeLiterals& parts) {
-  LiteralRange initial = parts[LiteralPart::Initial];
-  if (!initial.empty() && node.enclosingDuring != ir::kNone) return true;
-  if (initial.size() > 1 || parts[LiteralPart::During].size() > 1 ||
-      parts[LiteralPart::Final].size() > 1)
+// one flag or of a sensor, a condition that may contradict itself, an
+// `initial` that may clash with an inherited `during` (`initialMayClash`).
+// Decided inline, as for mayReportStructure.
+inline bool mayReportConditions(const Model& model, const Model::NodeLiterals& parts,
+                                bool initialMayClash) {
+  if (initialMayClash) return true;
+  if (mayContradict(model, parts[LiteralPart::Initial]) ||
+      mayContradict(model, parts[LiteralPart::During]) ||
+      mayContradict(model, parts[LiteralPart::Final]))
     return true;
   LiteralRange turns = parts.turns();
   if (turns.size() > 1) return true;

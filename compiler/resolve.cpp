@@ -36,8 +36,8 @@ class Resolver {
       const ast::Tree& tree = *model_.trees[t].ast;
       // Set first: Model::treeOf finds a root's tree while it is checked.
       model_.trees[t].root = static_cast<ir::NodeId>(model_.nodes.size());
-      ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, ir::kNone);
-      addSuccessors(root, tree.successors, 1);
+      ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, ir::kNone, DuringMask{});
+      addSuccessors(root, tree.successors, 1, DuringMask{});
     }
     releaseUnusedCapacity(model_.nodes);
     releaseUnusedCapacity(model_.literals);
@@ -45,8 +45,33 @@ class Resolver {
   }
 
  private:
+  // The flags that the `during` of a node's ancestors require true and
+  // false, as bits `1 << flag % 64`: an `initial` literal none of whose bits
+  // is set cannot contradict them, and is not looked up along them.
+  struct DuringMask {
+    std::uint64_t required[2] = {0, 0};  // [0]: required true, [1]: required false
+  };
+
+  void addToMask(DuringMask& mask, LiteralRange during) const {
+    for (const Literal* l = model_.begin(during); l != model_.end(during); ++l) {
+      if (l->flag != ir::kNone)
+        mask.required[l->negated ? 1 : 0] |= std::uint64_t{1} << (l->flag % 64);
+    }
+  }
+
+  bool mayClash(const DuringMask& inherited, LiteralRange initial) const {
+    for (const Literal* l = model_.begin(initial); l != model_.end(initial); ++l) {
+      // `!a` clashes with a `during` that requires `a`, and `a` with one that requires `!a`.
+      if (l->flag != ir::kNone &&
+          (inherited.required[l->negated ? 0 : 1] >> (l->flag % 64) & 1u) != 0)
+        return true;
+    }
+    return false;
+  }
+
+  // `inherited` is the mask of the durings of its ancestors.
   ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, ast::List<ast::Clause> clauses,
-                     ir::NodeId parent) {
+                     ir::NodeId parent, const DuringMask& inherited) {
     auto id = static_cast<ir::NodeId>(model_.nodes.size());
     CheckedNode& node = model_.nodes.emplace_back();
     node.kind = kind;
@@ -59,6 +84,7 @@ class Resolver {
     }
     NodeLimits limits;
     limits.node = id;
+    judged_ = false;
     for (const ast::Clause& clause : clauses) {
       node.clauseKinds |= clauseBit(clause.kind);
       applyClause(node, clause, limits);
@@ -72,22 +98,30 @@ class Resolver {
     // Its parent and the enclosing durings are resolved already: the checks
     // of one node run while it is at hand (passes.hpp), called only for the
     // nodes in which they can find something.
-    if (mayReportStructure(model_, node)) checkNodeStructure(model_, node, diags_);
+    if (mayReportStructure(model_, node, judged_)) checkNodeStructure(model_, node, diags_);
     Model::NodeLiterals parts = model_.literalsOf(node);
-    if (mayReportConditions(model_, node, parts)) checkNodeConditions(model_, node, parts, diags_);
+    bool initialMayClash =
+        node.enclosingDuring != ir::kNone && mayClash(inherited, parts[LiteralPart::Initial]);
+    if (mayReportConditions(model_, parts, initialMayClash))
+      checkNodeConditions(model_, node, parts, initialMayClash, diags_);
     return id;
   }
 
-  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t depth) {
+  // `above` is the mask of the durings of the parent's ancestors.
+  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t depth,
+                     const DuringMask& above) {
     if (successors.empty()) return;
     if (depth > model_.maxDepth) model_.maxDepth = depth;
+    DuringMask inherited = above;
+    addToMask(inherited, model_.during(model_.nodes[parent]));
     ir::NodeId previous = ir::kNone;
     for (const ast::Node& successor : successors) {
       // The first successor is the node after its parent (Model::firstChild).
-      ir::NodeId id = addNode(irKind(successor.kind), &successor, successor.clauses, parent);
+      ir::NodeId id =
+          addNode(irKind(successor.kind), &successor, successor.clauses, parent, inherited);
       if (previous != ir::kNone) model_.nodes[previous].nextSibling = id;
       previous = id;
-      addSuccessors(id, successor.successors(), depth + 1);
+      addSuccessors(id, successor.successors(), depth + 1, inherited);
     }
   }
 
@@ -110,16 +144,25 @@ class Resolver {
       case ast::ClauseKind::TurnOff:
         resolveFlagList(clause.flags(), true, LiteralPart::TurnOff);
         break;
+      // checkNodeStructure is called for the clauses it may report
+      // (compiler/structure.cpp): one on a node that may not have it, a
+      // count that is not positive, a negative timeout.
       case ast::ClauseKind::MaxRetries:
         limits.maxRetries = clampCount(clause.value().integer());
+        if (node.kind != ir::NodeKind::Or || !countAtLeast(clause.value(), 1)) judged_ = true;
         break;
       case ast::ClauseKind::MaxReplans:
         limits.maxReplans = clampCount(clause.value().integer());
+        if ((node.kind != ir::NodeKind::And && node.kind != ir::NodeKind::Or) ||
+            !countAtLeast(clause.value(), 0))
+          judged_ = true;
         break;
       case ast::ClauseKind::Concurrency:
         node.concurrencyAny = clause.concurrencyAny;
+        if (node.kind != ir::NodeKind::Action) judged_ = true;
         break;
       case ast::ClauseKind::Timeout: {
+        if (!ir::isLeaf(node.kind) || !(clause.value().number() >= 0)) judged_ = true;
         ir::Value duration;
         if (convertValue(model_, clause.value(), ir::Type{ir::TypeKind::Duration, ir::kNone},
                          "timeout", diags_, duration) &&
@@ -135,6 +178,11 @@ class Resolver {
       case ast::ClauseKind::Macros:
         break;  // checkPlannerBounds (compiler/bounds.cpp)
     }
+  }
+
+  // Whether `value` is an integer of at least `least`.
+  static bool countAtLeast(const ast::Value& value, std::int64_t least) {
+    return value.kind == ast::Value::Kind::Int && value.integer() >= least;
   }
 
   // A negative count is reported by the structure pass; it is stored as 0.
@@ -343,6 +391,7 @@ class Resolver {
   std::uint32_t partBegin_[5] = {}, partEnd_[5] = {};
   unsigned filled_ = 0;  // bit k: the node has part k
   bool inOrder_ = true;  // its clauses came in the order of the parts, each once
+  bool judged_ = false;  // it has a clause that checkNodeStructure may report
   std::vector<Literal> scratch_;
 };
 

@@ -2,6 +2,7 @@
 // the language reference), with quantities converted to SI.
 #include "compiler/values.hpp"
 
+#include <algorithm>
 #include <array>
 #include <numbers>
 
@@ -23,14 +24,32 @@ constexpr std::array kUnits = {
     Unit{"m/s", ir::TypeKind::Speed, 1.0},
 };
 
+// A unit's name of up to three bytes as one number, its length in the top
+// byte: the units are compared as numbers, with no loads of their names.
+constexpr std::uint32_t unitKey(std::string_view name) {
+  std::uint32_t key = static_cast<std::uint32_t>(name.size()) << 24;
+  for (std::size_t i = 0; i < name.size(); ++i)
+    key |= static_cast<std::uint32_t>(static_cast<unsigned char>(name[i])) << (8 * i);
+  return key;
+}
+
+constexpr auto kUnitKeys = [] {
+  std::array<std::uint32_t, kUnits.size()> keys{};
+  for (std::size_t i = 0; i < kUnits.size(); ++i) keys[i] = unitKey(kUnits[i].name);
+  return keys;
+}();
+
+static_assert(std::all_of(kUnits.begin(), kUnits.end(),
+                          [](const Unit& unit) { return unit.name.size() <= 3; }));
+
 }  // namespace
 
 const Unit* findUnit(std::string_view name) {
-  // Only the units that start with the name's first letter are compared:
-  // every quantity of a plan comes here.
-  if (name.empty()) return nullptr;
-  for (const Unit& unit : kUnits) {
-    if (unit.name[0] == name[0] && sameText(unit.name, name)) return &unit;
+  // Every quantity of a plan comes here: no unit is longer than three bytes.
+  if (name.empty() || name.size() > 3) return nullptr;
+  std::uint32_t key = unitKey(name);
+  for (std::size_t i = 0; i < kUnitKeys.size(); ++i) {
+    if (kUnitKeys[i] == key) return &kUnits[i];
   }
   return nullptr;
 }
