@@ -133,6 +133,8 @@ class FlowAnalysis {
     bool mayPlan = false;
     for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling) {
       const CheckedNode& child = model_.nodes[c];
+      // A leaf without literals starts whatever is known, and changes nothing.
+      if (ir::isLeaf(child.kind) && !model_.hasLiterals(child)) continue;
       Model::NodeLiterals parts = model_.literalsOf(child);
       checkCanStart(parts[LiteralPart::Initial], state);
       mayPlan |= enter(c, depth);
@@ -153,9 +155,10 @@ class FlowAnalysis {
     Word* state = frame(depth);
     bool mayPlan = false;
     for (ir::NodeId c = model_.firstChild(n); c != ir::kNone; c = model_.nodes[c].nextSibling) {
+      const CheckedNode& child = model_.nodes[c];
+      if (ir::isLeaf(child.kind) && !model_.hasLiterals(child)) continue;  // it writes nothing
       mayPlan |= enter(c, depth);
       // A later successor runs after this one ran, whatever it did.
-      const CheckedNode& child = model_.nodes[c];
       forgetChild(state, child, ir::isLeaf(child.kind) ? model_.turns(child) : LiteralRange{},
                   depth);
     }

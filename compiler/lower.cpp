@@ -102,13 +102,17 @@ class Lowering {
     const std::size_t count = model_.nodes.size();
     program_.nodes.reserve(count);
     program_.nodeSpans.reserve(count);
-    program_.arguments.reserve(model_.arguments.size());
+    lowerArguments();
     program_.calls.reserve(count);  // at most one per node; shrink() gives back the rest
     // Each node's name, given when its parent is reached; left uninitialised,
     // as every slot but the roots' is written before it is read.
     names_ = std::make_unique_for_overwrite<ir::StringId[]>(count);
     operationNames_.reserve(program_.operations.size());
     for (const ir::Operation& op : program_.operations) operationNames_.push_back(op.name);
+    for (std::size_t k = 0; k < keywordLengths_.size(); ++k)
+      keywordLengths_[k] =
+          static_cast<std::uint32_t>(ast::keyword(static_cast<ast::NodeKind>(k)).size());
+    const auto literalCount = static_cast<std::uint32_t>(model_.literals.size());
     std::size_t nextLimits = 0;
     const CheckedNode* nodes = model_.nodes.data();
     for (ir::NodeId n = 0; n < count; ++n) {
@@ -125,11 +129,15 @@ class Lowering {
       to.parent = from.parent;
       to.firstChild = n + 1 < count && nodes[n + 1].parent == n ? n + 1 : ir::kNone;
       to.nextSibling = from.nextSibling;
-      Model::NodeLiterals parts = model_.literalsOf(from);
-      to.initial = condition(parts[LiteralPart::Initial]);
-      to.during = condition(parts[LiteralPart::During]);
-      to.final = condition(parts[LiteralPart::Final]);
-      to.turns = turns(parts[LiteralPart::TurnOn], parts[LiteralPart::TurnOff]);
+      // Its literals end where the next node's begin; most nodes have none.
+      std::uint32_t literalsEnd = n + 1 < count ? nodes[n + 1].literals : literalCount;
+      if (from.literals != literalsEnd) {
+        Model::NodeLiterals parts = model_.literalsOf(from);
+        to.initial = condition(parts[LiteralPart::Initial]);
+        to.during = condition(parts[LiteralPart::During]);
+        to.final = condition(parts[LiteralPart::Final]);
+        to.turns = turns(parts[LiteralPart::TurnOn], parts[LiteralPart::TurnOff]);
+      }
       // Model::limits is in node order: the next entry is this node's when it has one.
       NodeLimits limits;
       if (from.clauseKinds & Model::kLimitClauses) limits = model_.limits[nextLimits++];
@@ -139,7 +147,11 @@ class Lowering {
       if (from.operation != ir::kNone) to.call = lowerCall(from);
       if (from.ast != nullptr) {
         to.name = names_[n];
-        program_.nodeSpans.push_back(from.ast->keyword());
+        // Node::keyword(), with the keyword's length from a table.
+        const Span& span = from.ast->span;
+        program_.nodeSpans.push_back(
+            Span{span.file, span.begin,
+                 span.begin + keywordLengths_[static_cast<std::size_t>(from.ast->kind)]});
       } else {
         const ast::Tree& tree = *model_.trees[model_.treeOf(n)].ast;
         to.name = intern(tree.name.text());
@@ -156,17 +168,35 @@ class Lowering {
     }
   }
 
-  std::uint32_t lowerCall(const CheckedNode& node) {
-    const OperationSymbol& op = model_.operations[node.operation];
-    auto first = static_cast<std::uint32_t>(program_.arguments.size());
-    // Copied as they are, then only the strings interned.
-    const ResolvedValue* from = model_.arguments.data() + node.firstArgument;
-    for (const ResolvedValue* a = from; a != from + op.parameterCount; ++a) {
-      ir::Value v = a->value();
-      program_.arguments.push_back(v.kind == ir::TypeKind::String ? lowerValue(v) : v);
+  // The calls' arguments, in one block: name resolution appended each
+  // call's, one per parameter, in node order, the order of the lowering's
+  // calls, so that a call's arguments begin at the same index in both. The
+  // strings among them are interned by lowerCall, in the order of the calls.
+  void lowerArguments() {
+    program_.arguments.resize(model_.arguments.size());
+    ir::Value* to = program_.arguments.data();
+    for (const ResolvedValue& value : model_.arguments) *to++ = value.value();
+    stringParameters_.reserve(model_.operations.size());
+    for (const OperationSymbol& op : model_.operations) {
+      bool any = false;
+      for (std::uint32_t i = 0; i < op.parameterCount; ++i)
+        any |= model_.parameters[op.firstParameter + i].type.kind == ir::TypeKind::String;
+      stringParameters_.push_back(any);
     }
+  }
+
+  std::uint32_t lowerCall(const CheckedNode& node) {
+    const std::uint32_t first = node.firstArgument;
+    if (stringParameters_[node.operation]) {
+      const OperationSymbol& op = model_.operations[node.operation];
+      for (std::uint32_t i = first; i < first + op.parameterCount; ++i) {
+        ir::Value& v = program_.arguments[i];
+        if (v.kind == ir::TypeKind::String) v = lowerValue(v);
+      }
+    }
+    auto id = static_cast<std::uint32_t>(program_.calls.size());
     program_.calls.push_back({node.operation, first});
-    return static_cast<std::uint32_t>(program_.calls.size() - 1);
+    return id;
   }
 
   // Names the successors of `parent`, numbered from their second use of a
@@ -326,6 +356,8 @@ class Lowering {
   std::vector<ir::CondId> conditionSlots_;    // see addCondition()
   std::unique_ptr<ir::StringId[]> names_;     // by node; see lowerNodes()
   std::vector<ir::StringId> operationNames_;  // by operation: its interned name
+  std::vector<bool> stringParameters_;        // by operation: whether it has a string parameter
+  std::array<std::uint32_t, 5> keywordLengths_{};  // by ast::NodeKind
   std::array<ir::StringId, 5> keywordNames_{ir::kNone, ir::kNone, ir::kNone, ir::kNone, ir::kNone};
   // By string id: the parent whose successors last used it as a name, and how often.
   std::vector<ir::NodeId> usedBy_;

@@ -445,6 +445,8 @@ struct Model {
     out.bounds[5] = literalsEnd(node);
     return out;
   }
+  // Whether a node has any literal: most nodes have none.
+  bool hasLiterals(const CheckedNode& node) const { return node.literals != literalsEnd(node); }
   // Both turn lists, turn_on's then turn_off's: the flags a node writes.
   LiteralRange turns(const CheckedNode& node) const {
     return {part(node, LiteralPart::TurnOn).begin, literalsEnd(node)};

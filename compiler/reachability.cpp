@@ -30,8 +30,10 @@ class Reachability {
     }
     // Each node waits on the facts of its effective initial not yet reached.
     // A node that writes nothing adds no fact: it need not wait.
-    for (ir::NodeId n = 0; n < model_.nodes.size(); ++n) {
+    const std::size_t count = model_.nodes.size();
+    for (ir::NodeId n = 0; n < count; ++n) {
       const CheckedNode& node = model_.nodes[n];
+      if (!model_.hasLiterals(node)) continue;  // most nodes
       LiteralRange turns = model_.turns(node);
       if (turns.empty()) continue;
       wait(n, model_.initial(node));

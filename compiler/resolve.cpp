@@ -89,7 +89,8 @@ class Resolver {
       node.clauseKinds |= clauseBit(clause.kind);
       applyClause(node, clause, limits);
     }
-    storeLiterals(id, node);
+    Model::NodeLiterals parts;
+    bool hasLiterals = storeLiterals(id, node, parts);
     if (node.clauseKinds & Model::kLimitClauses) model_.limits.push_back(limits);
     if (node.clauseKinds &
         (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
@@ -99,7 +100,7 @@ class Resolver {
     // of one node run while it is at hand (passes.hpp), called only for the
     // nodes in which they can find something.
     if (mayReportStructure(model_, node, judged_)) checkNodeStructure(model_, node, diags_);
-    Model::NodeLiterals parts = model_.literalsOf(node);
+    if (!hasLiterals) return id;  // most nodes: no condition to check
     bool initialMayClash =
         node.enclosingDuring != ir::kNone && mayClash(inherited, parts[LiteralPart::Initial]);
     if (mayReportConditions(model_, parts, initialMayClash))
@@ -221,15 +222,20 @@ class Resolver {
   }
 
   // Records where the node's parts end, once they are in order.
-  void storeLiterals(ir::NodeId id, CheckedNode& node) {
-    if (filled_ == 0) return;
+  // Returns false for a node without literals; else leaves its parts in
+  // `parts`, as Model::literalsOf would read them.
+  bool storeLiterals(ir::NodeId id, CheckedNode& node, Model::NodeLiterals& parts) {
+    if (filled_ == 0) return false;
     if (!inOrder_) reorderLiterals(node.literals);
     std::uint32_t ends[4];
     std::uint32_t end = 0;
+    parts.bounds[0] = node.literals;
     for (unsigned k = 0; k < 4; ++k) {
       if ((filled_ >> k) & 1u) end = partEnd_[k] - node.literals;
       ends[k] = end;
+      parts.bounds[k + 1] = node.literals + end;
     }
+    parts.bounds[5] = static_cast<std::uint32_t>(model_.literals.size());
     if (end < kWideEnds) {
       for (unsigned k = 0; k < 4; ++k) node.ends[k] = static_cast<std::uint8_t>(ends[k]);
     } else {
@@ -240,6 +246,7 @@ class Resolver {
     }
     filled_ = 0;
     inOrder_ = true;
+    return true;
   }
 
   // The node's literals from `first` on, in the order of their parts; a
@@ -302,8 +309,11 @@ class Resolver {
       given.set(slot);
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.typeKnown) {
-        convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
-        model_.arguments[first + slot] = ResolvedValue::of(converted);
+        ResolvedValue& resolved = model_.arguments[first + slot];
+        if (!convertQuietly(argument.value, parameter.type, resolved)) {
+          convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
+          resolved = ResolvedValue::of(converted);
+        }
       }
     }
     for (std::uint32_t slot = 0; slot < op.parameterCount; ++slot) {
@@ -316,6 +326,47 @@ class Resolver {
     }
     model_.nodes[id].operation = symbol->index;
     model_.nodes[id].firstArgument = first;
+  }
+
+  // The values that check without a word, most of a plan's, converted
+  // straight into `out`: what convertValue and ResolvedValue::of make of
+  // them. False for the others, which convertValue converts or reports.
+  bool convertQuietly(const ast::Value& value, const ir::Type& type, ResolvedValue& out) const {
+    using Kind = ast::Value::Kind;
+    switch (type.kind) {
+      case ir::TypeKind::Int:
+        if (value.kind != Kind::Int) return false;
+        out = ResolvedValue{};
+        out.bits = static_cast<std::uint64_t>(value.integer());
+        return true;
+      case ir::TypeKind::Length:
+      case ir::TypeKind::Duration:
+      case ir::TypeKind::Angle:
+      case ir::TypeKind::Speed: {
+        if (value.kind != Kind::Quantity) return false;
+        const Unit* unit = findUnit(value.text());
+        if (unit == nullptr || unit->dimension != type.kind) return false;
+        double si = value.number() * unit->toSi;
+        out = ResolvedValue{};
+        out.kind = type.kind;
+        std::memcpy(&out.bits, &si, sizeof out.bits);
+        return true;
+      }
+      case ir::TypeKind::Enum: {
+        if (value.kind != Kind::Name) return false;
+        const EnumSymbol& symbol = model_.enums[type.enumId];
+        for (std::size_t i = 0; i < symbol.values.size(); ++i) {
+          if (!sameText(symbol.values[i], value.text())) continue;
+          out = ResolvedValue{};
+          out.kind = ir::TypeKind::Enum;
+          out.small = static_cast<std::uint32_t>(i);
+          return true;
+        }
+        return false;
+      }
+      default:
+        return false;
+    }
   }
 
   [[gnu::noinline]] void reportNotAnOperation(const ast::Call& call, const Symbol* symbol) {
