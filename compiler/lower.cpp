@@ -3,6 +3,7 @@
 // siblings get unique names (`name#2`), conditions become bitset pairs.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <charconv>
 #include <memory>
 #include <unordered_map>
@@ -121,32 +122,28 @@ class Lowering {
       // preorder it is not in the order of its arena, so no hardware
       // prefetcher finds it in time.
       if (n + kPrefetchAhead < count) __builtin_prefetch(nodes[n + kPrefetchAhead].ast);
-      // Made here and appended whole: a node made in the vector would be
-      // written twice, once with the defaults.
-      ir::Node to;
-      to.kind = from.kind;
-      to.concurrencyAny = from.concurrencyAny;
-      to.parent = from.parent;
-      to.firstChild = n + 1 < count && nodes[n + 1].parent == n ? n + 1 : ir::kNone;
-      to.nextSibling = from.nextSibling;
+      // Its fields are made first and the node in place at the end, each
+      // field written once: a node made in the vector, or copied into it,
+      // would be written with the defaults first.
+      ir::NodeId firstChild = n + 1 < count && nodes[n + 1].parent == n ? n + 1 : ir::kNone;
+      ir::CondId initial = ir::kEmpty, during = ir::kEmpty, final = ir::kEmpty,
+                 turnLists = ir::kEmpty;
       // Its literals end where the next node's begin; most nodes have none.
       std::uint32_t literalsEnd = n + 1 < count ? nodes[n + 1].literals : literalCount;
       if (from.literals != literalsEnd) {
         Model::NodeLiterals parts = model_.literalsOf(from);
-        to.initial = condition(parts[LiteralPart::Initial]);
-        to.during = condition(parts[LiteralPart::During]);
-        to.final = condition(parts[LiteralPart::Final]);
-        to.turns = turns(parts[LiteralPart::TurnOn], parts[LiteralPart::TurnOff]);
+        initial = condition(parts[LiteralPart::Initial]);
+        during = condition(parts[LiteralPart::During]);
+        final = condition(parts[LiteralPart::Final]);
+        turnLists = turns(parts[LiteralPart::TurnOn], parts[LiteralPart::TurnOff]);
       }
       // Model::limits is in node order: the next entry is this node's when it has one.
       NodeLimits limits;
       if (from.clauseKinds & Model::kLimitClauses) limits = model_.limits[nextLimits++];
-      to.maxRetries = limits.maxRetries;
-      to.maxReplans = limits.maxReplans;
-      to.timeoutMs = limits.timeoutMs;
-      if (from.operation != ir::kNone) to.call = lowerCall(from);
+      std::uint32_t call = from.operation != ir::kNone ? lowerCall(from) : ir::kNone;
+      ir::StringId name;
       if (from.ast != nullptr) {
-        to.name = names_[n];
+        name = names_[n];
         // Node::keyword(), with the keyword's length from a table.
         const Span& span = from.ast->span;
         program_.nodeSpans.push_back(
@@ -154,11 +151,14 @@ class Lowering {
                  span.begin + keywordLengths_[static_cast<std::size_t>(from.ast->kind)]});
       } else {
         const ast::Tree& tree = *model_.trees[model_.treeOf(n)].ast;
-        to.name = intern(tree.name.text());
+        name = intern(tree.name.text());
         program_.nodeSpans.push_back(tree.keyword);
       }
-      program_.nodes.push_back(to);
-      if (to.firstChild != ir::kNone) nameSuccessors(n);
+      program_.nodes.emplace_back(from.kind, from.concurrencyAny, false, from.parent, firstChild,
+                                  from.nextSibling, name, initial, during, final, turnLists,
+                                  limits.maxRetries, limits.maxReplans, limits.timeoutMs, call,
+                                  ir::kNone);
+      if (firstChild != ir::kNone) nameSuccessors(n, firstChild);
     }
     for (const PlannerBound& bound : model_.plannerBounds) {
       program_.nodes[bound.node].replanOff = bound.replanOff;
@@ -203,17 +203,15 @@ class Lowering {
   // name: `go`, `go#2`, `go#3`. A name's uses are counted by its string id,
   // stamped with the parent whose list counted them last, so that nothing is
   // hashed or cleared for a list whose names differ.
-  void nameSuccessors(ir::NodeId parent) {
-    for (ir::NodeId c = model_.firstChild(parent); c != ir::kNone;
-         c = model_.nodes[c].nextSibling) {
-      ir::StringId base = baseName(model_.nodes[c]);
-      if (base >= usedBy_.size()) {
-        std::size_t size = std::max<std::size_t>(2 * program_.strings.size(), 64);
-        usedBy_.resize(size, ir::kNone);
-        uses_.resize(size, 0);
-      }
-      std::uint32_t uses = usedBy_[base] == parent ? ++uses_[base] : (uses_[base] = 1);
-      usedBy_[base] = parent;
+  void nameSuccessors(ir::NodeId parent, ir::NodeId first) {
+    const CheckedNode* nodes = model_.nodes.data();
+    for (ir::NodeId c = first; c != ir::kNone; c = nodes[c].nextSibling) {
+      ir::StringId base = baseName(nodes[c]);
+      if (base >= nameUses_.size())
+        nameUses_.resize(std::max<std::size_t>(2 * program_.strings.size(), 64));
+      NameUses& known = nameUses_[base];
+      std::uint32_t uses = known.parent == parent ? ++known.uses : (known.uses = 1);
+      known.parent = parent;
       names_[c] = uses == 1 ? base : numberedName(base, uses);
     }
   }
@@ -252,6 +250,7 @@ class Lowering {
     if (literals.empty()) return ir::kEmpty;
     if (literals.size() == 1)
       return single(model_.begin(literals)->flag, model_.begin(literals)->negated);
+    if (literals.size() == 2) return pair(model_.begin(literals)[0], model_.begin(literals)[1]);
     std::fill(words_.begin(), words_.end(), 0);
     for (const Literal* l = model_.begin(literals); l != model_.end(literals); ++l) {
       setBit(l->flag, l->negated);
@@ -283,6 +282,40 @@ class Lowering {
       known = addCondition();
     }
     return known;
+  }
+
+  // The condition of two literals, the next most common kind, kept by the
+  // pair in an open-addressing table once added: addCondition would find the
+  // same one, after filling, hashing and comparing its words.
+  [[gnu::noinline]] ir::CondId pair(const Literal& first, const Literal& second) {
+    std::uint64_t key = (std::uint64_t{2 * first.flag + first.negated + 1} << 32) |
+                        (2 * second.flag + second.negated + 1);
+    if (2 * (pairCount_ + 1) > pairSlots_.size()) growPairs();
+    std::size_t mask = pairSlots_.size() - 1;
+    std::size_t i = (key * 0x9e3779b97f4a7c15ull) >> pairShift_;
+    for (; pairSlots_[i].key != 0; i = (i + 1) & mask) {
+      if (pairSlots_[i].key == key) return pairSlots_[i].condition;
+    }
+    std::fill(words_.begin(), words_.end(), 0);
+    setBit(first.flag, first.negated);
+    setBit(second.flag, second.negated);
+    ir::CondId condition = addCondition();
+    pairSlots_[i] = PairSlot{key, condition};
+    ++pairCount_;
+    return condition;
+  }
+
+  void growPairs() {
+    std::vector<PairSlot> old = std::move(pairSlots_);
+    pairSlots_.assign(old.empty() ? 256 : 2 * old.size(), PairSlot{});
+    pairShift_ = 64 - static_cast<unsigned>(std::countr_zero(pairSlots_.size()));
+    std::size_t mask = pairSlots_.size() - 1;
+    for (const PairSlot& slot : old) {
+      if (slot.key == 0) continue;
+      std::size_t i = (slot.key * 0x9e3779b97f4a7c15ull) >> pairShift_;
+      while (pairSlots_[i].key != 0) i = (i + 1) & mask;
+      pairSlots_[i] = slot;
+    }
   }
 
   // Program::addCondition for the condition in words_, with an index of its
@@ -349,7 +382,15 @@ class Lowering {
   const Model& model_;
   ir::Program program_;
   std::vector<std::uint64_t> words_;
-  std::vector<ir::CondId> singles_;          // see single()
+  std::vector<ir::CondId> singles_;  // see single()
+  // See pair(): the two literals' flags and signs, each plus one (0: an empty slot).
+  struct PairSlot {
+    std::uint64_t key = 0;
+    ir::CondId condition = ir::kNone;
+  };
+  std::vector<PairSlot> pairSlots_;
+  std::size_t pairCount_ = 0;
+  unsigned pairShift_ = 64;
   std::vector<ir::StringId> stringSlots_;    // see intern()
   std::vector<std::uint64_t> stringHashes_;  // by string id
   std::string numbered_;
@@ -360,8 +401,11 @@ class Lowering {
   std::array<std::uint32_t, 5> keywordLengths_{};  // by ast::NodeKind
   std::array<ir::StringId, 5> keywordNames_{ir::kNone, ir::kNone, ir::kNone, ir::kNone, ir::kNone};
   // By string id: the parent whose successors last used it as a name, and how often.
-  std::vector<ir::NodeId> usedBy_;
-  std::vector<std::uint32_t> uses_;
+  struct NameUses {
+    ir::NodeId parent = ir::kNone;
+    std::uint32_t uses = 0;
+  };
+  std::vector<NameUses> nameUses_;
   std::unordered_map<std::uint64_t, ir::StringId> numberedNames_;  // see numberedName()
 };
 
