@@ -110,13 +110,16 @@ class FlowAnalysis {
   void analyze(ir::NodeId n, std::size_t depth) {
     const CheckedNode& node = model_.nodes[n];
     Word* state = frame(depth);
-    Model::NodeLiterals parts = model_.literalsOf(node);
-    assume(state, parts[LiteralPart::Initial]);  // it started, so its initial held
-    assume(state, parts[LiteralPart::During]);   // and its during holds while it runs
     Word* bits = written(depth);
     std::fill(bits, bits + words(), 0);
-    add(bits, parts.turns());
-    bool mayPlan = node.kind != ir::NodeKind::Action && !parts[LiteralPart::Final].empty();
+    bool mayPlan = false;
+    if (model_.hasLiterals(node)) {  // most composites have none
+      Model::NodeLiterals parts = model_.literalsOf(node);
+      assume(state, parts[LiteralPart::Initial]);  // it started, so its initial held
+      assume(state, parts[LiteralPart::During]);   // and its during holds while it runs
+      add(bits, parts.turns());
+      mayPlan = node.kind != ir::NodeKind::Action && !parts[LiteralPart::Final].empty();
+    }
     if (node.kind == ir::NodeKind::And)
       mayPlan |= analyzeAnd(n, depth);
     else if (node.kind == ir::NodeKind::Or)

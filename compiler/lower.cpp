@@ -212,7 +212,14 @@ class Lowering {
       NameUses& known = nameUses_[base];
       std::uint32_t uses = known.parent == parent ? ++known.uses : (known.uses = 1);
       known.parent = parent;
-      names_[c] = uses == 1 ? base : numberedName(base, uses);
+      if (uses == 1) {
+        names_[c] = base;
+      } else if (uses == 2) {  // the most common repeat, kept with the name's counts
+        if (known.second == ir::kNone) known.second = numberedName(base, 2);
+        names_[c] = known.second;
+      } else {
+        names_[c] = numberedName(base, uses);
+      }
     }
   }
 
@@ -404,6 +411,7 @@ class Lowering {
   struct NameUses {
     ir::NodeId parent = ir::kNone;
     std::uint32_t uses = 0;
+    ir::StringId second = ir::kNone;  // `name#2`, once made
   };
   std::vector<NameUses> nameUses_;
   std::unordered_map<std::uint64_t, ir::StringId> numberedNames_;  // see numberedName()
