@@ -82,16 +82,18 @@ class Resolver {
       const CheckedNode& up = model_.nodes[parent];
       node.enclosingDuring = model_.during(up).empty() ? up.enclosingDuring : parent;
     }
-    NodeLimits limits;
-    limits.node = id;
     judged_ = false;
     for (const ast::Clause& clause : clauses) {
       node.clauseKinds |= clauseBit(clause.kind);
-      applyClause(node, clause, limits);
+      applyClause(node, clause, limits_);
     }
     Model::NodeLiterals parts;
     bool hasLiterals = storeLiterals(id, node, parts);
-    if (node.clauseKinds & Model::kLimitClauses) model_.limits.push_back(limits);
+    if (node.clauseKinds & Model::kLimitClauses) {
+      limits_.node = id;
+      model_.limits.push_back(limits_);
+      limits_ = NodeLimits{};
+    }
     if (node.clauseKinds &
         (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
       model_.boundedNodes.push_back(id);
@@ -293,7 +295,6 @@ class Resolver {
     // One value per parameter, appended one by one: a resize would call
     // memset for the one or two values of a typical call.
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) model_.arguments.emplace_back();
-    ir::Value converted;
     Given given(op.parameterCount, wideGiven_);
     std::uint32_t position = 0;
     for (const ast::Argument& argument : call.arguments) {
@@ -311,6 +312,7 @@ class Resolver {
       if (parameter.typeKnown) {
         ResolvedValue& resolved = model_.arguments[first + slot];
         if (!convertQuietly(argument.value, parameter.type, resolved)) {
+          ir::Value converted;
           convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
           resolved = ResolvedValue::of(converted);
         }
@@ -443,6 +445,7 @@ class Resolver {
   unsigned filled_ = 0;  // bit k: the node has part k
   bool inOrder_ = true;  // its clauses came in the order of the parts, each once
   bool judged_ = false;  // it has a clause that checkNodeStructure may report
+  NodeLimits limits_;    // its limits, the defaults again once it is made
   std::vector<Literal> scratch_;
 };
 
