@@ -3,6 +3,7 @@
 // siblings get unique names (`name#2`), conditions become bitset pairs.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <charconv>
 #include <memory>
 #include <unordered_map>
@@ -102,47 +103,62 @@ class Lowering {
     const std::size_t count = model_.nodes.size();
     program_.nodes.reserve(count);
     program_.nodeSpans.reserve(count);
-    program_.arguments.reserve(model_.arguments.size());
+    lowerArguments();
     program_.calls.reserve(count);  // at most one per node; shrink() gives back the rest
     // Each node's name, given when its parent is reached; left uninitialised,
     // as every slot but the roots' is written before it is read.
     names_ = std::make_unique_for_overwrite<ir::StringId[]>(count);
     operationNames_.reserve(program_.operations.size());
     for (const ir::Operation& op : program_.operations) operationNames_.push_back(op.name);
+    for (std::size_t k = 0; k < keywordLengths_.size(); ++k)
+      keywordLengths_[k] =
+          static_cast<std::uint32_t>(ast::keyword(static_cast<ast::NodeKind>(k)).size());
+    const auto literalCount = static_cast<std::uint32_t>(model_.literals.size());
     std::size_t nextLimits = 0;
+    const CheckedNode* nodes = model_.nodes.data();
     for (ir::NodeId n = 0; n < count; ++n) {
-      const CheckedNode& from = model_.nodes[n];
+      const CheckedNode& from = nodes[n];
       // The syntax of the nodes ahead, read for their keywords and names: in
       // preorder it is not in the order of its arena, so no hardware
       // prefetcher finds it in time.
-      if (n + kPrefetchAhead < count) __builtin_prefetch(model_.nodes[n + kPrefetchAhead].ast);
-      ir::Node& to = program_.nodes.emplace_back();
-      to.kind = from.kind;
-      to.concurrencyAny = from.concurrencyAny;
-      to.parent = from.parent;
-      to.firstChild = model_.firstChild(n);
-      to.nextSibling = from.nextSibling;
-      Model::NodeLiterals parts = model_.literalsOf(from);
-      to.initial = condition(parts[LiteralPart::Initial]);
-      to.during = condition(parts[LiteralPart::During]);
-      to.final = condition(parts[LiteralPart::Final]);
-      to.turns = turns(parts[LiteralPart::TurnOn], parts[LiteralPart::TurnOff]);
+      if (n + kPrefetchAhead < count) __builtin_prefetch(nodes[n + kPrefetchAhead].ast);
+      // Its fields are made first and the node in place at the end, each
+      // field written once: a node made in the vector, or copied into it,
+      // would be written with the defaults first.
+      ir::NodeId firstChild = n + 1 < count && nodes[n + 1].parent == n ? n + 1 : ir::kNone;
+      ir::CondId initial = ir::kEmpty, during = ir::kEmpty, final = ir::kEmpty,
+                 turnLists = ir::kEmpty;
+      // Its literals end where the next node's begin; most nodes have none.
+      std::uint32_t literalsEnd = n + 1 < count ? nodes[n + 1].literals : literalCount;
+      if (from.literals != literalsEnd) {
+        Model::NodeLiterals parts = model_.literalsOf(from);
+        initial = condition(parts[LiteralPart::Initial]);
+        during = condition(parts[LiteralPart::During]);
+        final = condition(parts[LiteralPart::Final]);
+        turnLists = turns(parts[LiteralPart::TurnOn], parts[LiteralPart::TurnOff]);
+      }
       // Model::limits is in node order: the next entry is this node's when it has one.
       NodeLimits limits;
       if (from.clauseKinds & Model::kLimitClauses) limits = model_.limits[nextLimits++];
-      to.maxRetries = limits.maxRetries;
-      to.maxReplans = limits.maxReplans;
-      to.timeoutMs = limits.timeoutMs;
-      if (from.operation != ir::kNone) to.call = lowerCall(from);
+      std::uint32_t call = from.operation != ir::kNone ? lowerCall(from) : ir::kNone;
+      ir::StringId name;
       if (from.ast != nullptr) {
-        to.name = names_[n];
-        program_.nodeSpans.push_back(from.ast->keyword());
+        name = names_[n];
+        // Node::keyword(), with the keyword's length from a table.
+        const Span& span = from.ast->span;
+        program_.nodeSpans.push_back(
+            Span{span.file, span.begin,
+                 span.begin + keywordLengths_[static_cast<std::size_t>(from.ast->kind)]});
       } else {
         const ast::Tree& tree = *model_.trees[model_.treeOf(n)].ast;
-        to.name = intern(tree.name.text());
+        name = intern(tree.name.text());
         program_.nodeSpans.push_back(tree.keyword);
       }
-      if (to.firstChild != ir::kNone) nameSuccessors(n);
+      program_.nodes.emplace_back(from.kind, from.concurrencyAny, false, from.parent, firstChild,
+                                  from.nextSibling, name, initial, during, final, turnLists,
+                                  limits.maxRetries, limits.maxReplans, limits.timeoutMs, call,
+                                  ir::kNone);
+      if (firstChild != ir::kNone) nameSuccessors(n, firstChild);
     }
     for (const PlannerBound& bound : model_.plannerBounds) {
       program_.nodes[bound.node].replanOff = bound.replanOff;
@@ -152,35 +168,58 @@ class Lowering {
     }
   }
 
-  std::uint32_t lowerCall(const CheckedNode& node) {
-    const OperationSymbol& op = model_.operations[node.operation];
-    auto first = static_cast<std::uint32_t>(program_.arguments.size());
-    // Copied as they are, then only the strings interned.
-    const ResolvedValue* from = model_.arguments.data() + node.firstArgument;
-    for (const ResolvedValue* a = from; a != from + op.parameterCount; ++a) {
-      ir::Value v = a->value();
-      program_.arguments.push_back(v.kind == ir::TypeKind::String ? lowerValue(v) : v);
+  // The calls' arguments, in one block: name resolution appended each
+  // call's, one per parameter, in node order, the order of the lowering's
+  // calls, so that a call's arguments begin at the same index in both. The
+  // strings among them are interned by lowerCall, in the order of the calls.
+  void lowerArguments() {
+    program_.arguments.resize(model_.arguments.size());
+    ir::Value* to = program_.arguments.data();
+    for (const ResolvedValue& value : model_.arguments) *to++ = value.value();
+    stringParameters_.reserve(model_.operations.size());
+    for (const OperationSymbol& op : model_.operations) {
+      bool any = false;
+      for (std::uint32_t i = 0; i < op.parameterCount; ++i)
+        any |= model_.parameters[op.firstParameter + i].type.kind == ir::TypeKind::String;
+      stringParameters_.push_back(any);
     }
+  }
+
+  std::uint32_t lowerCall(const CheckedNode& node) {
+    const std::uint32_t first = node.firstArgument;
+    if (stringParameters_[node.operation]) {
+      const OperationSymbol& op = model_.operations[node.operation];
+      for (std::uint32_t i = first; i < first + op.parameterCount; ++i) {
+        ir::Value& v = program_.arguments[i];
+        if (v.kind == ir::TypeKind::String) v = lowerValue(v);
+      }
+    }
+    auto id = static_cast<std::uint32_t>(program_.calls.size());
     program_.calls.push_back({node.operation, first});
-    return static_cast<std::uint32_t>(program_.calls.size() - 1);
+    return id;
   }
 
   // Names the successors of `parent`, numbered from their second use of a
   // name: `go`, `go#2`, `go#3`. A name's uses are counted by its string id,
   // stamped with the parent whose list counted them last, so that nothing is
   // hashed or cleared for a list whose names differ.
-  void nameSuccessors(ir::NodeId parent) {
-    for (ir::NodeId c = model_.firstChild(parent); c != ir::kNone;
-         c = model_.nodes[c].nextSibling) {
-      ir::StringId base = baseName(model_.nodes[c]);
-      if (base >= usedBy_.size()) {
-        std::size_t size = std::max<std::size_t>(2 * program_.strings.size(), 64);
-        usedBy_.resize(size, ir::kNone);
-        uses_.resize(size, 0);
+  void nameSuccessors(ir::NodeId parent, ir::NodeId first) {
+    const CheckedNode* nodes = model_.nodes.data();
+    for (ir::NodeId c = first; c != ir::kNone; c = nodes[c].nextSibling) {
+      ir::StringId base = baseName(nodes[c]);
+      if (base >= nameUses_.size())
+        nameUses_.resize(std::max<std::size_t>(2 * program_.strings.size(), 64));
+      NameUses& known = nameUses_[base];
+      std::uint32_t uses = known.parent == parent ? ++known.uses : (known.uses = 1);
+      known.parent = parent;
+      if (uses == 1) {
+        names_[c] = base;
+      } else if (uses == 2) {  // the most common repeat, kept with the name's counts
+        if (known.second == ir::kNone) known.second = numberedName(base, 2);
+        names_[c] = known.second;
+      } else {
+        names_[c] = numberedName(base, uses);
       }
-      std::uint32_t uses = usedBy_[base] == parent ? ++uses_[base] : (uses_[base] = 1);
-      usedBy_[base] = parent;
-      names_[c] = uses == 1 ? base : numberedName(base, uses);
     }
   }
 
@@ -218,6 +257,7 @@ class Lowering {
     if (literals.empty()) return ir::kEmpty;
     if (literals.size() == 1)
       return single(model_.begin(literals)->flag, model_.begin(literals)->negated);
+    if (literals.size() == 2) return pair(model_.begin(literals)[0], model_.begin(literals)[1]);
     std::fill(words_.begin(), words_.end(), 0);
     for (const Literal* l = model_.begin(literals); l != model_.end(literals); ++l) {
       setBit(l->flag, l->negated);
@@ -249,6 +289,40 @@ class Lowering {
       known = addCondition();
     }
     return known;
+  }
+
+  // The condition of two literals, the next most common kind, kept by the
+  // pair in an open-addressing table once added: addCondition would find the
+  // same one, after filling, hashing and comparing its words.
+  [[gnu::noinline]] ir::CondId pair(const Literal& first, const Literal& second) {
+    std::uint64_t key = (std::uint64_t{2 * first.flag + first.negated + 1} << 32) |
+                        (2 * second.flag + second.negated + 1);
+    if (2 * (pairCount_ + 1) > pairSlots_.size()) growPairs();
+    std::size_t mask = pairSlots_.size() - 1;
+    std::size_t i = (key * 0x9e3779b97f4a7c15ull) >> pairShift_;
+    for (; pairSlots_[i].key != 0; i = (i + 1) & mask) {
+      if (pairSlots_[i].key == key) return pairSlots_[i].condition;
+    }
+    std::fill(words_.begin(), words_.end(), 0);
+    setBit(first.flag, first.negated);
+    setBit(second.flag, second.negated);
+    ir::CondId condition = addCondition();
+    pairSlots_[i] = PairSlot{key, condition};
+    ++pairCount_;
+    return condition;
+  }
+
+  void growPairs() {
+    std::vector<PairSlot> old = std::move(pairSlots_);
+    pairSlots_.assign(old.empty() ? 256 : 2 * old.size(), PairSlot{});
+    pairShift_ = 64 - static_cast<unsigned>(std::countr_zero(pairSlots_.size()));
+    std::size_t mask = pairSlots_.size() - 1;
+    for (const PairSlot& slot : old) {
+      if (slot.key == 0) continue;
+      std::size_t i = (slot.key * 0x9e3779b97f4a7c15ull) >> pairShift_;
+      while (pairSlots_[i].key != 0) i = (i + 1) & mask;
+      pairSlots_[i] = slot;
+    }
   }
 
   // Program::addCondition for the condition in words_, with an index of its
@@ -315,17 +389,31 @@ class Lowering {
   const Model& model_;
   ir::Program program_;
   std::vector<std::uint64_t> words_;
-  std::vector<ir::CondId> singles_;          // see single()
+  std::vector<ir::CondId> singles_;  // see single()
+  // See pair(): the two literals' flags and signs, each plus one (0: an empty slot).
+  struct PairSlot {
+    std::uint64_t key = 0;
+    ir::CondId condition = ir::kNone;
+  };
+  std::vector<PairSlot> pairSlots_;
+  std::size_t pairCount_ = 0;
+  unsigned pairShift_ = 64;
   std::vector<ir::StringId> stringSlots_;    // see intern()
   std::vector<std::uint64_t> stringHashes_;  // by string id
   std::string numbered_;
   std::vector<ir::CondId> conditionSlots_;    // see addCondition()
   std::unique_ptr<ir::StringId[]> names_;     // by node; see lowerNodes()
   std::vector<ir::StringId> operationNames_;  // by operation: its interned name
+  std::vector<bool> stringParameters_;        // by operation: whether it has a string parameter
+  std::array<std::uint32_t, 5> keywordLengths_{};  // by ast::NodeKind
   std::array<ir::StringId, 5> keywordNames_{ir::kNone, ir::kNone, ir::kNone, ir::kNone, ir::kNone};
   // By string id: the parent whose successors last used it as a name, and how often.
-  std::vector<ir::NodeId> usedBy_;
-  std::vector<std::uint32_t> uses_;
+  struct NameUses {
+    ir::NodeId parent = ir::kNone;
+    std::uint32_t uses = 0;
+    ir::StringId second = ir::kNone;  // `name#2`, once made
+  };
+  std::vector<NameUses> nameUses_;
   std::unordered_map<std::uint64_t, ir::StringId> numberedNames_;  // see numberedName()
 };
 

@@ -36,8 +36,8 @@ class Resolver {
       const ast::Tree& tree = *model_.trees[t].ast;
       // Set first: Model::treeOf finds a root's tree while it is checked.
       model_.trees[t].root = static_cast<ir::NodeId>(model_.nodes.size());
-      ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, ir::kNone);
-      addSuccessors(root, tree.successors, 1);
+      ir::NodeId root = addNode(ir::NodeKind::And, nullptr, tree.clauses, ir::kNone, DuringMask{});
+      addSuccessors(root, tree.successors, 1, DuringMask{});
     }
     releaseUnusedCapacity(model_.nodes);
     releaseUnusedCapacity(model_.literals);
@@ -45,8 +45,33 @@ class Resolver {
   }
 
  private:
+  // The flags that the `during` of a node's ancestors require true and
+  // false, as bits `1 << flag % 64`: an `initial` literal none of whose bits
+  // is set cannot contradict them, and is not looked up along them.
+  struct DuringMask {
+    std::uint64_t required[2] = {0, 0};  // [0]: required true, [1]: required false
+  };
+
+  void addToMask(DuringMask& mask, LiteralRange during) const {
+    for (const Literal* l = model_.begin(during); l != model_.end(during); ++l) {
+      if (l->flag != ir::kNone)
+        mask.required[l->negated ? 1 : 0] |= std::uint64_t{1} << (l->flag % 64);
+    }
+  }
+
+  bool mayClash(const DuringMask& inherited, LiteralRange initial) const {
+    for (const Literal* l = model_.begin(initial); l != model_.end(initial); ++l) {
+      // `!a` clashes with a `during` that requires `a`, and `a` with one that requires `!a`.
+      if (l->flag != ir::kNone &&
+          (inherited.required[l->negated ? 0 : 1] >> (l->flag % 64) & 1u) != 0)
+        return true;
+    }
+    return false;
+  }
+
+  // `inherited` is the mask of the durings of its ancestors.
   ir::NodeId addNode(ir::NodeKind kind, const ast::Node* ast, ast::List<ast::Clause> clauses,
-                     ir::NodeId parent) {
+                     ir::NodeId parent, const DuringMask& inherited) {
     auto id = static_cast<ir::NodeId>(model_.nodes.size());
     CheckedNode& node = model_.nodes.emplace_back();
     node.kind = kind;
@@ -57,14 +82,18 @@ class Resolver {
       const CheckedNode& up = model_.nodes[parent];
       node.enclosingDuring = model_.during(up).empty() ? up.enclosingDuring : parent;
     }
-    NodeLimits limits;
-    limits.node = id;
+    judged_ = false;
     for (const ast::Clause& clause : clauses) {
       node.clauseKinds |= clauseBit(clause.kind);
-      applyClause(node, clause, limits);
+      applyClause(node, clause, limits_);
     }
-    storeLiterals(id, node);
-    if (node.clauseKinds & Model::kLimitClauses) model_.limits.push_back(limits);
+    Model::NodeLiterals parts;
+    bool hasLiterals = storeLiterals(id, node, parts);
+    if (node.clauseKinds & Model::kLimitClauses) {
+      limits_.node = id;
+      model_.limits.push_back(limits_);
+      limits_ = NodeLimits{};
+    }
     if (node.clauseKinds &
         (clauseBit(ast::ClauseKind::Replan) | clauseBit(ast::ClauseKind::Macros)))
       model_.boundedNodes.push_back(id);
@@ -72,22 +101,30 @@ class Resolver {
     // Its parent and the enclosing durings are resolved already: the checks
     // of one node run while it is at hand (passes.hpp), called only for the
     // nodes in which they can find something.
-    if (mayReportStructure(model_, node)) checkNodeStructure(model_, node, diags_);
-    Model::NodeLiterals parts = model_.literalsOf(node);
-    if (mayReportConditions(model_, node, parts)) checkNodeConditions(model_, node, parts, diags_);
+    if (mayReportStructure(model_, node, judged_)) checkNodeStructure(model_, node, diags_);
+    if (!hasLiterals) return id;  // most nodes: no condition to check
+    bool initialMayClash =
+        node.enclosingDuring != ir::kNone && mayClash(inherited, parts[LiteralPart::Initial]);
+    if (mayReportConditions(model_, parts, initialMayClash))
+      checkNodeConditions(model_, node, parts, initialMayClash, diags_);
     return id;
   }
 
-  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t depth) {
+  // `above` is the mask of the durings of the parent's ancestors.
+  void addSuccessors(ir::NodeId parent, ast::List<ast::Node> successors, std::uint32_t depth,
+                     const DuringMask& above) {
     if (successors.empty()) return;
     if (depth > model_.maxDepth) model_.maxDepth = depth;
+    DuringMask inherited = above;
+    addToMask(inherited, model_.during(model_.nodes[parent]));
     ir::NodeId previous = ir::kNone;
     for (const ast::Node& successor : successors) {
       // The first successor is the node after its parent (Model::firstChild).
-      ir::NodeId id = addNode(irKind(successor.kind), &successor, successor.clauses, parent);
+      ir::NodeId id =
+          addNode(irKind(successor.kind), &successor, successor.clauses, parent, inherited);
       if (previous != ir::kNone) model_.nodes[previous].nextSibling = id;
       previous = id;
-      addSuccessors(id, successor.successors(), depth + 1);
+      addSuccessors(id, successor.successors(), depth + 1, inherited);
     }
   }
 
@@ -110,16 +147,25 @@ class Resolver {
       case ast::ClauseKind::TurnOff:
         resolveFlagList(clause.flags(), true, LiteralPart::TurnOff);
         break;
+      // checkNodeStructure is called for the clauses it may report
+      // (compiler/structure.cpp): one on a node that may not have it, a
+      // count that is not positive, a negative timeout.
       case ast::ClauseKind::MaxRetries:
         limits.maxRetries = clampCount(clause.value().integer());
+        if (node.kind != ir::NodeKind::Or || !countAtLeast(clause.value(), 1)) judged_ = true;
         break;
       case ast::ClauseKind::MaxReplans:
         limits.maxReplans = clampCount(clause.value().integer());
+        if ((node.kind != ir::NodeKind::And && node.kind != ir::NodeKind::Or) ||
+            !countAtLeast(clause.value(), 0))
+          judged_ = true;
         break;
       case ast::ClauseKind::Concurrency:
         node.concurrencyAny = clause.concurrencyAny;
+        if (node.kind != ir::NodeKind::Action) judged_ = true;
         break;
       case ast::ClauseKind::Timeout: {
+        if (!ir::isLeaf(node.kind) || !(clause.value().number() >= 0)) judged_ = true;
         ir::Value duration;
         if (convertValue(model_, clause.value(), ir::Type{ir::TypeKind::Duration, ir::kNone},
                          "timeout", diags_, duration) &&
@@ -135,6 +181,11 @@ class Resolver {
       case ast::ClauseKind::Macros:
         break;  // checkPlannerBounds (compiler/bounds.cpp)
     }
+  }
+
+  // Whether `value` is an integer of at least `least`.
+  static bool countAtLeast(const ast::Value& value, std::int64_t least) {
+    return value.kind == ast::Value::Kind::Int && value.integer() >= least;
   }
 
   // A negative count is reported by the structure pass; it is stored as 0.
@@ -173,15 +224,20 @@ class Resolver {
   }
 
   // Records where the node's parts end, once they are in order.
-  void storeLiterals(ir::NodeId id, CheckedNode& node) {
-    if (filled_ == 0) return;
+  // Returns false for a node without literals; else leaves its parts in
+  // `parts`, as Model::literalsOf would read them.
+  bool storeLiterals(ir::NodeId id, CheckedNode& node, Model::NodeLiterals& parts) {
+    if (filled_ == 0) return false;
     if (!inOrder_) reorderLiterals(node.literals);
     std::uint32_t ends[4];
     std::uint32_t end = 0;
+    parts.bounds[0] = node.literals;
     for (unsigned k = 0; k < 4; ++k) {
       if ((filled_ >> k) & 1u) end = partEnd_[k] - node.literals;
       ends[k] = end;
+      parts.bounds[k + 1] = node.literals + end;
     }
+    parts.bounds[5] = static_cast<std::uint32_t>(model_.literals.size());
     if (end < kWideEnds) {
       for (unsigned k = 0; k < 4; ++k) node.ends[k] = static_cast<std::uint8_t>(ends[k]);
     } else {
@@ -192,6 +248,7 @@ class Resolver {
     }
     filled_ = 0;
     inOrder_ = true;
+    return true;
   }
 
   // The node's literals from `first` on, in the order of their parts; a
@@ -238,7 +295,6 @@ class Resolver {
     // One value per parameter, appended one by one: a resize would call
     // memset for the one or two values of a typical call.
     for (std::uint32_t i = 0; i < op.parameterCount; ++i) model_.arguments.emplace_back();
-    ir::Value converted;
     Given given(op.parameterCount, wideGiven_);
     std::uint32_t position = 0;
     for (const ast::Argument& argument : call.arguments) {
@@ -254,8 +310,12 @@ class Resolver {
       given.set(slot);
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.typeKnown) {
-        convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
-        model_.arguments[first + slot] = ResolvedValue::of(converted);
+        ResolvedValue& resolved = model_.arguments[first + slot];
+        if (!convertQuietly(argument.value, parameter.type, resolved)) {
+          ir::Value converted;
+          convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
+          resolved = ResolvedValue::of(converted);
+        }
       }
     }
     for (std::uint32_t slot = 0; slot < op.parameterCount; ++slot) {
@@ -268,6 +328,47 @@ class Resolver {
     }
     model_.nodes[id].operation = symbol->index;
     model_.nodes[id].firstArgument = first;
+  }
+
+  // The values that check without a word, most of a plan's, converted
+  // straight into `out`: what convertValue and ResolvedValue::of make of
+  // them. False for the others, which convertValue converts or reports.
+  bool convertQuietly(const ast::Value& value, const ir::Type& type, ResolvedValue& out) const {
+    using Kind = ast::Value::Kind;
+    switch (type.kind) {
+      case ir::TypeKind::Int:
+        if (value.kind != Kind::Int) return false;
+        out = ResolvedValue{};
+        out.bits = static_cast<std::uint64_t>(value.integer());
+        return true;
+      case ir::TypeKind::Length:
+      case ir::TypeKind::Duration:
+      case ir::TypeKind::Angle:
+      case ir::TypeKind::Speed: {
+        if (value.kind != Kind::Quantity) return false;
+        const Unit* unit = findUnit(value.text());
+        if (unit == nullptr || unit->dimension != type.kind) return false;
+        double si = value.number() * unit->toSi;
+        out = ResolvedValue{};
+        out.kind = type.kind;
+        std::memcpy(&out.bits, &si, sizeof out.bits);
+        return true;
+      }
+      case ir::TypeKind::Enum: {
+        if (value.kind != Kind::Name) return false;
+        const EnumSymbol& symbol = model_.enums[type.enumId];
+        for (std::size_t i = 0; i < symbol.values.size(); ++i) {
+          if (!sameText(symbol.values[i], value.text())) continue;
+          out = ResolvedValue{};
+          out.kind = ir::TypeKind::Enum;
+          out.small = static_cast<std::uint32_t>(i);
+          return true;
+        }
+        return false;
+      }
+      default:
+        return false;
+    }
   }
 
   [[gnu::noinline]] void reportNotAnOperation(const ast::Call& call, const Symbol* symbol) {
@@ -343,6 +444,8 @@ class Resolver {
   std::uint32_t partBegin_[5] = {}, partEnd_[5] = {};
   unsigned filled_ = 0;  // bit k: the node has part k
   bool inOrder_ = true;  // its clauses came in the order of the parts, each once
+  bool judged_ = false;  // it has a clause that checkNodeStructure may report
+  NodeLimits limits_;    // its limits, the defaults again once it is made
   std::vector<Literal> scratch_;
 };
 

@@ -2,38 +2,9 @@
 // the language reference), with quantities converted to SI.
 #include "compiler/values.hpp"
 
-#include <array>
-#include <numbers>
-
 #include <fmt/format.h>
 
 namespace marie::compiler {
-
-namespace {
-
-constexpr std::array kUnits = {
-    Unit{"m", ir::TypeKind::Length, 1.0},
-    Unit{"cm", ir::TypeKind::Length, 0.01},
-    Unit{"mm", ir::TypeKind::Length, 0.001},
-    Unit{"s", ir::TypeKind::Duration, 1.0},
-    Unit{"ms", ir::TypeKind::Duration, 0.001},
-    Unit{"min", ir::TypeKind::Duration, 60.0},
-    Unit{"deg", ir::TypeKind::Angle, std::numbers::pi / 180.0},
-    Unit{"rad", ir::TypeKind::Angle, 1.0},
-    Unit{"m/s", ir::TypeKind::Speed, 1.0},
-};
-
-}  // namespace
-
-const Unit* findUnit(std::string_view name) {
-  // Only the units that start with the name's first letter are compared:
-  // every quantity of a plan comes here.
-  if (name.empty()) return nullptr;
-  for (const Unit& unit : kUnits) {
-    if (unit.name[0] == name[0] && sameText(unit.name, name)) return &unit;
-  }
-  return nullptr;
-}
 
 std::string unitList(ir::TypeKind dimension) {
   std::string out;
