@@ -456,7 +456,9 @@ http::Response Monitor::answer(const http::Request& request) {
   const std::string& path = request.path;
   const WebFile* page = nullptr;
   for (const WebFile& file : webFiles()) {
-    if (path == "/" + std::string(file.name) || (file.name == "index.html" && path == "/")) {
+    bool named =
+        !path.empty() && path.front() == '/' && std::string_view(path).substr(1) == file.name;
+    if (named || (file.name == "index.html" && path == "/")) {
       page = &file;
     }
   }

@@ -74,7 +74,10 @@ bool invisible(char32_t c) {
 }
 
 std::string backticked(std::string_view text) {
-  return "`" + escapeText(text, 80) + "`";
+  std::string out = "`";
+  out += escapeText(text, 80);
+  out += '`';
+  return out;
 }
 
 // The value a request line carries for `key`, as a list of strings; an error

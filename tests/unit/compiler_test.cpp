@@ -225,8 +225,9 @@ mission m {
 TEST_CASE("a call to an operation of more than 64 parameters") {
   std::string parameters, arguments;
   for (int i = 0; i < 69; ++i) {
-    parameters += "p" + std::to_string(i) + ": int, ";
-    arguments += (i ? ", p" : "p") + std::to_string(i) + ": " + std::to_string(100 + i);
+    parameters.append("p").append(std::to_string(i)).append(": int, ");
+    arguments.append(i ? ", p" : "p").append(std::to_string(i)).append(": ");
+    arguments += std::to_string(100 + i);
   }
   std::string declarations = "flags { a }\noperation wide(" + parameters + "last: int = 7);\n";
 

@@ -86,7 +86,8 @@ struct Fixture {
   }
   std::string literal(const std::optional<Goal>& g) const {
     if (!g) return "(none)";
-    return (g->value ? "" : "!") + std::string(program.str(program.flags[g->flag].name));
+    std::string text = g->value ? "" : "!";
+    return text.append(program.str(program.flags[g->flag].name));
   }
   runtime::PlanChoice choose(const std::string& strategy, const PlanRequest& r,
                              std::uint64_t seed = 0) const {

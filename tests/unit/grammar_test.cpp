@@ -760,8 +760,8 @@ TEST_CASE("a reserved word where a name belongs") {
     Parsed p = parseText(c.source);
     const Diagnostic& d = p.only();
     CHECK(d.kind == DiagKind::reserved_word);
-    CHECK(d.message ==
-          "`" + std::string(c.word) + "` is a reserved word and cannot be used as a name");
+    CHECK(d.message == std::string("`").append(c.word).append(
+                           "` is a reserved word and cannot be used as a name"));
     CHECK(p.where() == c.where);
     CHECK(p.text(d.span) == c.word);
   }

@@ -122,7 +122,8 @@ TEST_CASE("trace writer: every event kind is written as the JSON library writes 
     e.value = i % 5 == 0;
     e.by = randomText(random);
     e.success = i % 7 == 0;
-    for (int f = 0; f < i % 5; ++f) e.flags.emplace_back("f" + std::to_string(f), f % 2 == 0);
+    for (int f = 0; f < i % 5; ++f)
+      e.flags.emplace_back(std::string("f").append(std::to_string(f)), f % 2 == 0);
     e.replans = i % 11;
     e.waitMs = i % 3 == 0 ? 0 : static_cast<marie::Millis>(random() % 100000);
     e.prepared = i % 4 == 1;
