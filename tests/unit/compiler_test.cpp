@@ -353,7 +353,7 @@ mission m {
 }
 
 TEST_CASE("reachability follows chains: a node waits for what another turns on") {
-  Compilation c = compileSource(R"(flags { a, b, goal, c = true }
+  Compilation c = compileSource(R"(flags { a, b, goal }
 operation op();
 mission m {
   final: goal;
@@ -395,7 +395,7 @@ mission m {
 }
 
 TEST_CASE("an or successor shadowed by an earlier one with a weaker initial") {
-  Compilation c = compileSource(R"(flags { a, b, goal, c = true }
+  Compilation c = compileSource(R"(flags { a, b, goal }
 operation op();
 mission m {
   final: goal;
@@ -414,7 +414,7 @@ mission m {
 }
 
 TEST_CASE("an or that may choose again runs the later successor: not shadowed") {
-  Compilation c = compileSource(R"(flags { a, b, goal, c = true }
+  Compilation c = compileSource(R"(flags { a, b, goal }
 operation op();
 mission m {
   final: goal;
