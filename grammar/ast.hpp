@@ -493,6 +493,7 @@ struct Node {
   void setClauses(Arena& arena, const Clause* first, std::size_t count, const Ident* label) {
     hasLabel_ = label != nullptr;
     if (label == nullptr) {
+      if (!isLeaf(kind)) payload_.composite.label = Ident{};
       clauses = arena.copy(first, count);
     } else if (isLeaf(kind)) {
       clauses = arena.copyAfter(*label, first, count);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <string_view>
@@ -18,37 +19,43 @@ namespace peg = tao::pegtl;
 // ---------------------------------------------------------------------------
 // 1. Files: whitespace, comments, identifiers, reserved words, literals
 
-// True for the reserved words of docs/reference.md section 1. Inline and
-// dispatched on the length, then the first letter: it runs for every name.
-inline bool isReservedWord(std::string_view w) {
-  const char* p = w.data();
-  auto eq = [p](const char* word, std::size_t n) { return std::memcmp(p, word, n) == 0; };
-  switch (w.size()) {
-    case 2:
-      return eq("at", 2) || eq("or", 2) || eq("on", 2);
-    case 3:
-      return eq("and", 3);
-    case 4:
-      return eq("enum", 4) || eq("init", 4) || eq("true", 4);
-    case 5:
-      return eq("flags", 5) || eq("final", 5) || eq("false", 5) || eq("macro", 5) ||
-             eq("world", 5) || eq("after", 5);
-    case 6:
-      return eq("action", 6) || eq("during", 6) || eq("import", 6) || eq("simple", 6);
-    case 7:
-      return eq("initial", 7) || eq("mission", 7) || eq("sensors", 7) || eq("turn_on", 7) ||
-             eq("timeout", 7);
-    case 8:
-      return eq("turn_off", 8);
-    case 9:
-      return eq("operation", 9);
-    case 10:
-      return eq("elementary", 10);
-    case 11:
-      return eq("concurrency", 11) || eq("max_retries", 11) || eq("max_replans", 11);
-    default:
-      return false;
+// The reserved words of docs/reference.md section 1.
+inline constexpr std::string_view kReservedWords[] = {
+    "import",  "flags", "sensors", "enum",     "operation",   "mission",     "macro",
+    "world",   "and",   "or",      "action",   "simple",      "elementary",  "initial",
+    "during",  "final", "turn_on", "turn_off", "max_retries", "concurrency", "max_replans",
+    "timeout", "true",  "false",   "init",     "at",          "on",          "after"};
+
+// Bit `c - 'a'` of kReservedFirstLetters[n] is set when a reserved word of n
+// letters begins with c: most names fail this test, and are compared with none.
+inline constexpr std::array<std::uint32_t, 12> kReservedFirstLetters = [] {
+  std::array<std::uint32_t, 12> table{};
+  for (std::string_view w : kReservedWords) table[w.size()] |= 1u << (w[0] - 'a');
+  return table;
+}();
+
+// False for most words that are not reserved, true for every reserved word:
+// one lookup by the length and the first letter, inline.
+inline bool mayBeReservedWord(std::string_view w) {
+  if (w.size() >= kReservedFirstLetters.size()) return false;
+  auto letter = static_cast<unsigned>(static_cast<unsigned char>(w.empty() ? 0 : w[0]) - 'a');
+  return letter < 26 && ((kReservedFirstLetters[w.size()] >> letter) & 1u) != 0;
+}
+
+// True for the reserved words, given a word that mayBeReservedWord let
+// through (rare): compared a byte at a time, without a call, so that the scan
+// of a name it is inlined in saves and restores no registers.
+[[gnu::always_inline]] inline bool isReservedWordOfList(std::string_view w) {
+  for (std::string_view reserved : kReservedWords) {
+    if (reserved.size() != w.size()) continue;
+    std::size_t i = 0;
+    while (i != w.size() && reserved[i] == w[i]) ++i;
+    if (i == w.size()) return true;
   }
+  return false;
+}
+inline bool isReservedWord(std::string_view w) {
+  return mayBeReservedWord(w) && isReservedWordOfList(w);
 }
 
 // Marks a rule that is one whole token. The parser's control records where
@@ -128,9 +135,7 @@ struct ws {
       if (c == ' ') {
         ++p;
       } else if (c == '\n') {
-        // The indentation of the next line, eight spaces at a time.
-        ++p;
-        while (end - p >= 8 && std::memcmp(p, "        ", 8) == 0) p += 8;
+        p = skipIndentation(p + 1, end);
       } else if (chars::is(c, chars::kBlank)) {
         ++p;
       } else if (c == '/' && end - p >= 2 && (p[1] == '/' || p[1] == '*')) {
@@ -143,6 +148,25 @@ struct ws {
     }
     in.bump(static_cast<std::size_t>(p - in.current()));
     return true;
+  }
+
+  // The spaces that begin a line, eight bytes at a time: the first byte
+  // that is no space ends them.
+  static const char* skipIndentation(const char* p, const char* end) {
+    while (end - p >= 8) {
+      std::uint64_t word;
+      std::memcpy(&word, p, sizeof word);
+      word ^= 0x2020202020202020ull;  // a space becomes a zero byte
+      if (word != 0) {
+        if constexpr (std::endian::native == std::endian::little)
+          return p + std::countr_zero(word) / 8;
+        else
+          return p + std::countl_zero(word) / 8;
+      }
+      p += 8;
+    }
+    while (p != end && *p == ' ') ++p;
+    return p;
   }
 
   // Out of line: comments are rare, and the loop above stays small.
@@ -160,7 +184,7 @@ struct name_core {
   using subs_t = peg::empty_list;
 
   template <typename ParseInput>
-  static bool match(ParseInput& in) {
+  [[gnu::always_inline]] static bool match(ParseInput& in) {
     const char* begin = in.current();
     const char* end = in.end();
     if (begin == end || !isIdentifierStart(*begin)) return false;
@@ -168,9 +192,10 @@ struct name_core {
     std::uint8_t all = chars::kClass[static_cast<unsigned char>(*begin)];
     const char* p = begin + 1;
     while (p != end && isIdentifierChar(*p)) all &= chars::kClass[static_cast<unsigned char>(*p++)];
-    if ((all & chars::kWordChar) != 0 &&
-        isReservedWord(std::string_view(begin, static_cast<std::size_t>(p - begin))))
-      return false;
+    if ((all & chars::kWordChar) != 0) {
+      std::string_view word(begin, static_cast<std::size_t>(p - begin));
+      if (mayBeReservedWord(word) && isReservedWordOfList(word)) return false;
+    }
     in.bump_in_this_line(static_cast<std::size_t>(p - begin));
     return true;
   }

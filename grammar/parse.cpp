@@ -55,6 +55,27 @@ struct OpenNode {
   std::uint32_t successorsBegin = 0;
 };
 
+// The nodes being built, innermost last. A slot is reused from one node to
+// the next: startNode sets what a node needs instead of zeroing a whole
+// record, and the actions set the rest before finishNode reads it.
+class OpenNodes {
+ public:
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  OpenNode& back() { return slots_[size_ - 1]; }
+  OpenNode& push() {
+    if (size_ == slots_.size()) slots_.emplace_back();
+    return slots_[size_++];
+  }
+  void pop() { --size_; }
+  // Drops the innermost nodes down to `n` (at most size()).
+  void truncate(std::size_t n) { size_ = n; }
+
+ private:
+  std::vector<OpenNode> slots_;
+  std::size_t size_ = 0;
+};
+
 struct ParseState {
   ParseState(FileId id, const char* text, ast::File& file, Diagnostics& diagnostics)
       : file(id), base(text), out(file), arena(file.arena), diags(diagnostics) {}
@@ -87,7 +108,7 @@ struct ParseState {
   ast::OperationDeclaration operation;
   std::vector<ast::Parameter> parameters;
   ast::Tree tree;
-  std::vector<OpenNode> open;         // the nodes being built, innermost last
+  OpenNodes open;                     // the nodes being built, innermost last
   std::vector<ast::Clause> clauses;   // of the tree and every open node, innermost last
   std::vector<ast::Node> successors;  // finished, of the tree and every open node
   ast::Clause clause;
@@ -268,9 +289,11 @@ void startNode(ParseState& st, ast::NodeKind kind) {
   if (st.open.size() + 2 > kMaxNesting) {
     throw ParseStop{DiagKind::nesting_too_deep, st.lastSpan(), {}, std::to_string(kMaxNesting)};
   }
-  OpenNode& open = st.open.emplace_back();
+  OpenNode& open = st.open.push();
   open.node.kind = kind;
+  open.node.hasBody = false;
   open.node.span = st.lastSpan();  // the keyword, until the node ends
+  open.hasLabel = false;
   open.clausesBegin = static_cast<std::uint32_t>(st.clauses.size());
   open.successorsBegin = static_cast<std::uint32_t>(st.successors.size());
 }
@@ -285,7 +308,7 @@ void finishNode(ParseState& st) {
   node.setCall(open.call);
   node.span = st.span(node.span.begin, st.lastEnd);
   st.successors.push_back(node);
-  st.open.pop_back();
+  st.open.pop();
 }
 
 // ---------------------------------------------------------------------------
@@ -695,7 +718,7 @@ struct start_tree {
     st.tree.isMission = IsMission;
     st.tree.keyword = st.lastSpan();
     st.declaration = DeclarationKind::Tree;
-    st.open.clear();
+    st.open.truncate(0);
     st.clauses.clear();
     st.successors.clear();
   }
@@ -1283,7 +1306,7 @@ RecoveryPoint recoveryPoint(const ParseState& st) {
 }
 
 void restore(ParseState& st, const RecoveryPoint& at) {
-  st.open.erase(st.open.begin() + static_cast<std::ptrdiff_t>(at.open), st.open.end());
+  st.open.truncate(at.open);
   st.clauses.resize(at.clauses);
   st.successors.resize(at.successors);
   st.braces.resize(at.braces);
@@ -1431,6 +1454,9 @@ struct control : peg::normal<Rule> {
 // ---------------------------------------------------------------------------
 // Text checks before parsing
 
+// Sixteen bytes, compared and combined at once (GCC and Clang vector extensions).
+using Bytes16 = unsigned char __attribute__((vector_size(16)));
+
 // Returns the offset of the first byte that is not part of a valid UTF-8
 // character, or of the first NUL byte, or npos.
 std::size_t findInvalidByte(std::string_view text, bool& isNul) {
@@ -1438,19 +1464,19 @@ std::size_t findInvalidByte(std::string_view text, bool& isNul) {
   std::size_t size = text.size();
   std::size_t i = 0;
   while (i < size) {
-    // Fast path: 32 ASCII bytes, none of them NUL.
-    if (i + 32 <= size) {
-      std::uint64_t chunk[4];
-      std::memcpy(chunk, bytes + i, 32);
-      constexpr std::uint64_t kOnes = 0x0101010101010101ull;
-      constexpr std::uint64_t kHighs = 0x8080808080808080ull;
-      std::uint64_t high = 0, zero = 0;
-      for (std::uint64_t word : chunk) {
-        high |= word;
-        zero |= (word - kOnes) & ~word;
-      }
-      if (((high | zero) & kHighs) == 0) {
-        i += 32;
+    // Fast path: 64 ASCII bytes, none of them NUL, tested sixteen at a time.
+    if (i + 64 <= size) {
+      Bytes16 chunk[4];
+      std::memcpy(chunk, bytes + i, 64);
+      // A byte's top bit: set in `high` for a byte >= 0x80, in `zero` for a NUL.
+      Bytes16 high = chunk[0] | chunk[1] | chunk[2] | chunk[3];
+      Bytes16 zero = reinterpret_cast<Bytes16>((chunk[0] == 0) | (chunk[1] == 0) | (chunk[2] == 0) |
+                                               (chunk[3] == 0));
+      Bytes16 flagged = high | zero;
+      std::uint64_t halves[2];
+      std::memcpy(halves, &flagged, sizeof halves);
+      if (((halves[0] | halves[1]) & 0x8080808080808080ull) == 0) {
+        i += 64;
         continue;
       }
     }
