@@ -128,6 +128,33 @@ struct ws {
   template <peg::apply_mode A, template <typename...> class Action,
             template <typename...> class Control, typename ParseInput, typename... States>
   [[gnu::noinline]] static bool skip(ParseInput& in, States&&... st) {
+    // Blanks only: a comment hands over to skipWithComments, so that this
+    // loop makes no call and saves no registers.
+    const char* p = in.current();
+    const char* end = in.end();
+    while (p != end) {
+      const char c = *p;
+      if (c == ' ') {
+        ++p;
+      } else if (c == '\n') {
+        p = skipIndentation(p + 1, end);
+      } else if (chars::is(c, chars::kBlank)) {
+        ++p;
+      } else if (c == '/' && end - p >= 2 && (p[1] == '/' || p[1] == '*')) {
+        in.bump(static_cast<std::size_t>(p - in.current()));
+        return skipWithComments<A, Action, Control>(in, st...);
+      } else {
+        break;
+      }
+    }
+    in.bump(static_cast<std::size_t>(p - in.current()));
+    return true;
+  }
+
+  // Blanks and comments: comments are rare.
+  template <peg::apply_mode A, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  [[gnu::noinline]] static bool skipWithComments(ParseInput& in, States&&... st) {
     const char* p = in.current();
     const char* end = in.end();
     while (p != end) {

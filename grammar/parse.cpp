@@ -242,10 +242,19 @@ ast::Value numberValue(ParseState& st) {
 // Moves the scratch items from `begin` on into the arena.
 template <typename T>
 [[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items,
-                                                std::size_t begin = 0) {
-  ast::List<T> list = st.arena.copy(items.data() + begin, items.size() - begin);
-  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += items.size() - begin;
-  items.resize(begin);
+                                                std::size_t begin) {
+  const std::size_t count = items.size() - begin;
+  ast::List<T> list = st.arena.copy(items.data() + begin, count);
+  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += count;
+  items.erase(items.begin() + static_cast<std::ptrdiff_t>(begin), items.end());
+  return list;
+}
+// Moves all the scratch items into the arena.
+template <typename T>
+[[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items) {
+  ast::List<T> list = st.arena.copy(items.data(), items.size());
+  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += items.size();
+  items.clear();
   return list;
 }
 
@@ -298,14 +307,21 @@ void startNode(ParseState& st, ast::NodeKind kind) {
   open.successorsBegin = static_cast<std::uint32_t>(st.successors.size());
 }
 
+// A leaf has a call and no successors, a composite successors and no call.
+template <bool IsLeaf>
 void finishNode(ParseState& st) {
   OpenNode& open = st.open.back();
   ast::Node& node = open.node;
-  node.setClauses(st.arena, st.clauses.data() + open.clausesBegin,
-                  st.clauses.size() - open.clausesBegin, open.hasLabel ? &open.label : nullptr);
-  st.clauses.resize(open.clausesBegin);
-  node.setSuccessors(take(st, st.successors, open.successorsBegin));
-  node.setCall(open.call);
+  const ast::Clause* clauses = st.clauses.data() + open.clausesBegin;
+  const ast::Clause* clausesEnd = st.clauses.data() + st.clauses.size();
+  node.setClauses(st.arena, clauses, static_cast<std::size_t>(clausesEnd - clauses),
+                  open.hasLabel ? &open.label : nullptr);
+  st.clauses.erase(st.clauses.begin() + open.clausesBegin, st.clauses.end());
+  if constexpr (IsLeaf) {
+    node.setCall(open.call);
+  } else {
+    node.setSuccessors(take(st, st.successors, open.successorsBegin));
+  }
   node.span = st.span(node.span.begin, st.lastEnd);
   st.successors.push_back(node);
   st.open.pop();
@@ -703,11 +719,11 @@ template <>
 struct action<world_open> : open_brace {};
 template <>
 struct action<composite> {
-  static void apply0(ParseState& st) { finishNode(st); }
+  static void apply0(ParseState& st) { finishNode<false>(st); }
 };
 template <>
 struct action<leaf> {
-  static void apply0(ParseState& st) { finishNode(st); }
+  static void apply0(ParseState& st) { finishNode<true>(st); }
 };
 
 // Missions and macros
@@ -1300,17 +1316,21 @@ struct RecoveryPoint {
   std::size_t open, clauses, successors, braces, worldItems;
 };
 
+// `WorldItems`: whether the item can change the world's items (an item of a
+// node's body cannot).
+template <bool WorldItems>
 RecoveryPoint recoveryPoint(const ParseState& st) {
   return {st.open.size(), st.clauses.size(), st.successors.size(), st.braces.size(),
-          st.worldItems.size()};
+          WorldItems ? st.worldItems.size() : 0};
 }
 
+template <bool WorldItems>
 void restore(ParseState& st, const RecoveryPoint& at) {
   st.open.truncate(at.open);
   st.clauses.resize(at.clauses);
   st.successors.resize(at.successors);
   st.braces.resize(at.braces);
-  st.worldItems.resize(at.worldItems);
+  if constexpr (WorldItems) st.worldItems.resize(at.worldItems);
   st.negated = false;
   st.dropClause = false;
 }
@@ -1348,9 +1368,10 @@ struct control : peg::normal<Rule> {
         std::is_same_v<typename Rule::closer, world_close> ? SkipMode::WorldItem : SkipMode::Item;
     // A clause of a leaf's body changes none of the stacks before it ends.
     constexpr bool isClause = std::is_same_v<typename Rule::closer, leaf_close>;
+    constexpr bool isNodeItem = std::is_same_v<typename Rule::closer, node_close>;
     std::uint32_t start = st.offset(in.current());
     RecoveryPoint saved{};
-    if constexpr (!isClause) saved = recoveryPoint(st);
+    if constexpr (!isClause) saved = recoveryPoint<!isNodeItem>(st);
     if constexpr (isDeclaration) {
       st.unclosedReported = false;
       st.declaration = DeclarationKind::None;
@@ -1364,7 +1385,7 @@ struct control : peg::normal<Rule> {
         st.negated = false;
         st.dropClause = false;
       } else {
-        restore(st, saved);
+        restore<!isNodeItem>(st, saved);
       }
       // Past the last token that parsed, and past a reserved word reported as a misplaced name.
       std::uint32_t from = std::max(st.lastEnd, start + 1);
