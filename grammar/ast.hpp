@@ -78,11 +78,23 @@ class Arena {
     if (count == 0) return {};
     T* out = static_cast<T*>(allocate(count * sizeof(T), alignof(T)));
     if constexpr (std::is_trivially_copyable_v<T>) {
-      // Most lists of a tree have one item: a copy of one record, inline.
-      if (count == 1)
-        std::memcpy(static_cast<void*>(out), first, sizeof(T));
-      else
-        std::memcpy(static_cast<void*>(out), first, count * sizeof(T));
+      // Most lists of a tree have one to four items: copied inline.
+      switch (count) {
+        case 1:
+          std::memcpy(static_cast<void*>(out), first, sizeof(T));
+          break;
+        case 2:
+          std::memcpy(static_cast<void*>(out), first, 2 * sizeof(T));
+          break;
+        case 3:
+          std::memcpy(static_cast<void*>(out), first, 3 * sizeof(T));
+          break;
+        case 4:
+          std::memcpy(static_cast<void*>(out), first, 4 * sizeof(T));
+          break;
+        default:
+          std::memcpy(static_cast<void*>(out), first, count * sizeof(T));
+      }
     } else {
       for (std::size_t i = 0; i < count; ++i) new (out + i) T(first[i]);
     }

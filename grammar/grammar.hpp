@@ -244,11 +244,20 @@ struct first_char_sor {
   using rule_t = first_char_sor;
   using subs_t = peg::type_list<typename Branches::rule...>;
 
+  // Inline: no branch begins with most characters it sees (a clause is
+  // tried before each node of a body), and the branches' code saves registers.
   template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
             template <typename...> class Control, typename ParseInput, typename... States>
-  static bool match(ParseInput& in, States&&... st) {
+  [[gnu::always_inline]] static bool match(ParseInput& in, States&&... st) {
     if (in.empty()) return false;
     const char c = *in.current();
+    if (!((c == Branches::first) || ...)) return false;
+    return matchBranches<A, Action, Control>(in, c, st...);
+  }
+
+  template <peg::apply_mode A, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  [[gnu::noinline]] static bool matchBranches(ParseInput& in, char c, States&&... st) {
     return ((c == Branches::first &&
              Control<typename Branches::rule>::template match<A, peg::rewind_mode::required, Action,
                                                               Control>(in, st...)) ||

@@ -64,7 +64,10 @@ class OpenNodes {
   bool empty() const { return size_ == 0; }
   OpenNode& back() { return slots_[size_ - 1]; }
   OpenNode& push() {
-    if (size_ == slots_.size()) slots_.emplace_back();
+    if (size_ == made_) {
+      slots_.emplace_back();
+      ++made_;
+    }
     return slots_[size_++];
   }
   void pop() { --size_; }
@@ -74,6 +77,7 @@ class OpenNodes {
  private:
   std::vector<OpenNode> slots_;
   std::size_t size_ = 0;
+  std::size_t made_ = 0;  // slots_.size()
 };
 
 struct ParseState {
@@ -267,9 +271,13 @@ void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.span.begin, st.lastEnd);
   // Only one of the two lists can be filled: that of the clause's kind.
-  st.out.counts.literals += st.literals.size() + st.turnFlags.size();
-  if (!st.literals.empty()) c.setCondition(ast::Condition{take(st, st.literals)});
-  if (!st.turnFlags.empty()) c.setFlags(take(st, st.turnFlags));
+  if (!st.literals.empty()) {
+    st.out.counts.literals += st.literals.size();
+    c.setCondition(ast::Condition{take(st, st.literals)});
+  } else if (!st.turnFlags.empty()) {
+    st.out.counts.literals += st.turnFlags.size();
+    c.setFlags(take(st, st.turnFlags));
+  }
   if (st.dropClause) {
     st.dropClause = false;
     return;
