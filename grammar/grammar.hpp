@@ -5,6 +5,7 @@
 
 #include <array>
 #include <bit>
+#include <cassert>
 #include <cstdint>
 #include <cstring>
 #include <string_view>
@@ -114,11 +115,11 @@ struct ws {
   template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
             template <typename...> class Control, typename ParseInput, typename... States>
   static bool match(ParseInput& in, States&&... st) {
-    // Most tokens are followed by nothing or by one space: inline.
+    // Most tokens are followed by nothing or by one space: inline. The NUL
+    // after the input (name_core) is neither.
     const char* p = in.current();
-    const char* end = in.end();
-    if (p != end && *p == ' ') ++p;
-    if (p == end || (!chars::is(*p, chars::kBlank) && *p != '/')) {
+    if (*p == ' ') ++p;
+    if (!chars::is(*p, chars::kBlank) && *p != '/') {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
@@ -129,10 +130,11 @@ struct ws {
             template <typename...> class Control, typename ParseInput, typename... States>
   [[gnu::noinline]] static bool skip(ParseInput& in, States&&... st) {
     // Blanks only: a comment hands over to skipWithComments, so that this
-    // loop makes no call and saves no registers.
+    // loop makes no call and saves no registers. It ends at the NUL after
+    // the input (name_core), which is no blank.
     const char* p = in.current();
     const char* end = in.end();
-    while (p != end) {
+    while (true) {
       const char c = *p;
       if (c == ' ') {
         ++p;
@@ -210,15 +212,18 @@ struct name_core {
   using rule_t = name_core;
   using subs_t = peg::empty_list;
 
+  // The input ends with a NUL byte (the parser's input is a std::string's
+  // text, with no NUL in it): the scan stops there without comparing with
+  // the end at every byte.
   template <typename ParseInput>
   [[gnu::always_inline]] static bool match(ParseInput& in) {
     const char* begin = in.current();
-    const char* end = in.end();
-    if (begin == end || !isIdentifierStart(*begin)) return false;
+    assert(*in.end() == '\0');
+    if (!isIdentifierStart(*begin)) return false;
     // A name with a capital or a digit (most generated ones) is no reserved word.
     std::uint8_t all = chars::kClass[static_cast<unsigned char>(*begin)];
     const char* p = begin + 1;
-    while (p != end && isIdentifierChar(*p)) all &= chars::kClass[static_cast<unsigned char>(*p++)];
+    while (isIdentifierChar(*p)) all &= chars::kClass[static_cast<unsigned char>(*p++)];
     if ((all & chars::kWordChar) != 0) {
       std::string_view word(begin, static_cast<std::size_t>(p - begin));
       if (mayBeReservedWord(word) && isReservedWordOfList(word)) return false;
@@ -277,9 +282,8 @@ struct padded {
   static bool match(ParseInput& in, States&&... st) {
     if (!Control<token<Rule>>::template match<A, M, Action, Control>(in, st...)) return false;
     const char* p = in.current();
-    const char* end = in.end();
-    if (p != end && *p == ' ') ++p;
-    if (p == end || (!chars::is(*p, chars::kBlank) && *p != '/')) {
+    if (*p == ' ') ++p;  // as in ws::match
+    if (!chars::is(*p, chars::kBlank) && *p != '/') {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
@@ -301,7 +305,7 @@ struct keyword_core {
     const char* p = in.current();
     const char* end = in.end();
     if (static_cast<std::size_t>(end - p) < n || std::memcmp(p, kText, n) != 0) return false;
-    if (p + n != end && chars::is(p[n], chars::kIdentifierChar)) return false;
+    if (chars::is(p[n], chars::kIdentifierChar)) return false;  // at the end, the NUL after it
     in.bump_in_this_line(n);
     return true;
   }
@@ -330,27 +334,27 @@ struct number_core {
 
   template <typename ParseInput>
   static bool match(ParseInput& in) {
+    // Like name_core, relies on the NUL after the input, which is no digit.
     const char* p = in.current();
-    const char* end = in.end();
-    if (p != end && *p == '-') ++p;
-    const char* q = skipDigits(p, end);
+    if (*p == '-') ++p;
+    const char* q = skipDigits(p);
     if (q == p) return false;
-    if (q != end && *q == '.') {
-      const char* r = skipDigits(q + 1, end);
+    if (*q == '.') {
+      const char* r = skipDigits(q + 1);
       if (r != q + 1) q = r;
     }
-    if (q != end && (*q == 'e' || *q == 'E')) {
+    if (*q == 'e' || *q == 'E') {
       const char* e = q + 1;
-      if (e != end && (*e == '+' || *e == '-')) ++e;
-      const char* r = skipDigits(e, end);
+      if (*e == '+' || *e == '-') ++e;
+      const char* r = skipDigits(e);
       if (r != e) q = r;
     }
     in.bump_in_this_line(static_cast<std::size_t>(q - in.current()));
     return true;
   }
 
-  static const char* skipDigits(const char* p, const char* end) {
-    while (p != end && static_cast<unsigned>(*p - '0') <= 9) ++p;
+  static const char* skipDigits(const char* p) {
+    while (static_cast<unsigned>(*p - '0') <= 9) ++p;
     return p;
   }
 };
@@ -566,13 +570,14 @@ struct label_ahead {
   using rule_t = label_ahead;
   using subs_t = peg::empty_list;
 
+  // Like name_core, relies on the NUL byte after the input.
   template <typename ParseInput>
   static bool match(ParseInput& in) {
     const char* p = in.current();
-    const char* end = in.end();
-    while (p != end && chars::is(*p, chars::kIdentifierChar)) ++p;
-    while (p != end && chars::is(*p, chars::kBlank)) ++p;
-    return p != end && (*p == ':' || *p == '/');
+    assert(*in.end() == '\0');
+    while (chars::is(*p, chars::kIdentifierChar)) ++p;
+    while (chars::is(*p, chars::kBlank)) ++p;
+    return *p == ':' || *p == '/';
   }
 };
 struct leaf_label : peg::seq<label_ahead, leaf_label_name, leaf_label_colon> {};

@@ -1579,6 +1579,8 @@ ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
   std::size_t errorsBefore = diags.errorCount();
   std::size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a byte-order mark
   st.lastBegin = st.lastEnd = static_cast<std::uint32_t>(start);
+  // The scans of names stop at the NUL byte that ends a std::string's text
+  // (name_core, label_ahead): the text has no other NUL.
   peg::memory_input<peg::tracking_mode::lazy, peg::eol::lf_crlf, const char*> in(
       text.data() + start, text.data() + text.size(), source.path.c_str());
   try {
