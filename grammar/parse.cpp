@@ -301,7 +301,7 @@ void finishClause(ParseState& st) {
   st.clauses.push_back(c);
 }
 
-void startNode(ParseState& st, ast::NodeKind kind) {
+[[gnu::always_inline]] inline void startNode(ParseState& st, ast::NodeKind kind) {
   // The mission or macro is level 1; its successors are level 2.
   if (st.open.size() + 2 > kMaxNesting) {
     throw ParseStop{DiagKind::nesting_too_deep, st.lastSpan(), {}, std::to_string(kMaxNesting)};
@@ -379,7 +379,7 @@ struct action<bool_value> {
   }
 };
 // The number most recently matched and the unit just after it, as a quantity.
-void quantityValue(ParseState& st) {
+[[gnu::always_inline]] inline void quantityValue(ParseState& st) {
   st.value = ast::Value{};
   st.value.kind = ast::Value::Kind::Quantity;
   // The unit ends the span.
