@@ -83,15 +83,13 @@ struct block_close : Rule, block_close_tag {};
 
 // One table lookup per byte for the character classes of the tokens.
 namespace chars {
-// kWordChar: a character of a reserved word (a lowercase letter or `_`).
-inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4, kWordChar = 8;
+inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4;
 inline constexpr std::array<std::uint8_t, 256> kClass = [] {
   std::array<std::uint8_t, 256> table{};
   for (unsigned char c : {' ', '\t', '\n', '\r', '\f', '\v'}) table[c] = kBlank;
   for (int c = 0; c < 256; ++c) {
     bool letter = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
     if (letter) table[c] = kIdentifierStart | kIdentifierChar;
-    if ((c >= 'a' && c <= 'z') || c == '_') table[c] |= kWordChar;
     if (c >= '0' && c <= '9') table[c] = kIdentifierChar;
   }
   return table;
@@ -220,14 +218,11 @@ struct name_core {
     const char* begin = in.current();
     assert(*in.end() == '\0');
     if (!isIdentifierStart(*begin)) return false;
-    // A name with a capital or a digit (most generated ones) is no reserved word.
-    std::uint8_t all = chars::kClass[static_cast<unsigned char>(*begin)];
     const char* p = begin + 1;
-    while (isIdentifierChar(*p)) all &= chars::kClass[static_cast<unsigned char>(*p++)];
-    if ((all & chars::kWordChar) != 0) {
-      std::string_view word(begin, static_cast<std::size_t>(p - begin));
-      if (mayBeReservedWord(word) && isReservedWordOfList(word)) return false;
-    }
+    while (isIdentifierChar(*p)) ++p;
+    // Most names have no reserved word of their length and first letter.
+    std::string_view word(begin, static_cast<std::size_t>(p - begin));
+    if (mayBeReservedWord(word) && isReservedWordOfList(word)) return false;
     in.bump_in_this_line(static_cast<std::size_t>(p - begin));
     return true;
   }
