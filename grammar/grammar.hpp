@@ -4,6 +4,8 @@
 #pragma once
 
 #include <array>
+#include <bit>
+#include <cassert>
 #include <cstdint>
 #include <cstring>
 #include <string_view>
@@ -18,37 +20,43 @@ namespace peg = tao::pegtl;
 // ---------------------------------------------------------------------------
 // 1. Files: whitespace, comments, identifiers, reserved words, literals
 
-// True for the reserved words of docs/reference.md section 1. Inline and
-// dispatched on the length, then the first letter: it runs for every name.
-inline bool isReservedWord(std::string_view w) {
-  const char* p = w.data();
-  auto eq = [p](const char* word, std::size_t n) { return std::memcmp(p, word, n) == 0; };
-  switch (w.size()) {
-    case 2:
-      return eq("at", 2) || eq("or", 2) || eq("on", 2);
-    case 3:
-      return eq("and", 3);
-    case 4:
-      return eq("enum", 4) || eq("init", 4) || eq("true", 4);
-    case 5:
-      return eq("flags", 5) || eq("final", 5) || eq("false", 5) || eq("macro", 5) ||
-             eq("world", 5) || eq("after", 5);
-    case 6:
-      return eq("action", 6) || eq("during", 6) || eq("import", 6) || eq("simple", 6);
-    case 7:
-      return eq("initial", 7) || eq("mission", 7) || eq("sensors", 7) || eq("turn_on", 7) ||
-             eq("timeout", 7);
-    case 8:
-      return eq("turn_off", 8);
-    case 9:
-      return eq("operation", 9);
-    case 10:
-      return eq("elementary", 10);
-    case 11:
-      return eq("concurrency", 11) || eq("max_retries", 11) || eq("max_replans", 11);
-    default:
-      return false;
+// The reserved words of docs/reference.md section 1.
+inline constexpr std::string_view kReservedWords[] = {
+    "import",  "flags", "sensors", "enum",     "operation",   "mission",     "macro",
+    "world",   "and",   "or",      "action",   "simple",      "elementary",  "initial",
+    "during",  "final", "turn_on", "turn_off", "max_retries", "concurrency", "max_replans",
+    "timeout", "true",  "false",   "init",     "at",          "on",          "after"};
+
+// Bit `c - 'a'` of kReservedFirstLetters[n] is set when a reserved word of n
+// letters begins with c: most names fail this test, and are compared with none.
+inline constexpr std::array<std::uint32_t, 12> kReservedFirstLetters = [] {
+  std::array<std::uint32_t, 12> table{};
+  for (std::string_view w : kReservedWords) table[w.size()] |= 1u << (w[0] - 'a');
+  return table;
+}();
+
+// False for most words that are not reserved, true for every reserved word:
+// one lookup by the length and the first letter, inline.
+inline bool mayBeReservedWord(std::string_view w) {
+  if (w.size() >= kReservedFirstLetters.size()) return false;
+  auto letter = static_cast<unsigned>(static_cast<unsigned char>(w.empty() ? 0 : w[0]) - 'a');
+  return letter < 26 && ((kReservedFirstLetters[w.size()] >> letter) & 1u) != 0;
+}
+
+// True for the reserved words, given a word that mayBeReservedWord let
+// through (rare): compared a byte at a time, without a call, so that the scan
+// of a name it is inlined in saves and restores no registers.
+[[gnu::always_inline]] inline bool isReservedWordOfList(std::string_view w) {
+  for (std::string_view reserved : kReservedWords) {
+    if (reserved.size() != w.size()) continue;
+    std::size_t i = 0;
+    while (i != w.size() && reserved[i] == w[i]) ++i;
+    if (i == w.size()) return true;
   }
+  return false;
+}
+inline bool isReservedWord(std::string_view w) {
+  return mayBeReservedWord(w) && isReservedWordOfList(w);
 }
 
 // Marks a rule that is one whole token. The parser's control records where
@@ -75,15 +83,13 @@ struct block_close : Rule, block_close_tag {};
 
 // One table lookup per byte for the character classes of the tokens.
 namespace chars {
-// kWordChar: a character of a reserved word (a lowercase letter or `_`).
-inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4, kWordChar = 8;
+inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4;
 inline constexpr std::array<std::uint8_t, 256> kClass = [] {
   std::array<std::uint8_t, 256> table{};
   for (unsigned char c : {' ', '\t', '\n', '\r', '\f', '\v'}) table[c] = kBlank;
   for (int c = 0; c < 256; ++c) {
     bool letter = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
     if (letter) table[c] = kIdentifierStart | kIdentifierChar;
-    if ((c >= 'a' && c <= 'z') || c == '_') table[c] |= kWordChar;
     if (c >= '0' && c <= '9') table[c] = kIdentifierChar;
   }
   return table;
@@ -107,11 +113,11 @@ struct ws {
   template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
             template <typename...> class Control, typename ParseInput, typename... States>
   static bool match(ParseInput& in, States&&... st) {
-    // Most tokens are followed by nothing or by one space: inline.
+    // Most tokens are followed by nothing or by one space: inline. The NUL
+    // after the input (name_core) is neither.
     const char* p = in.current();
-    const char* end = in.end();
-    if (p != end && *p == ' ') ++p;
-    if (p == end || (!chars::is(*p, chars::kBlank) && *p != '/')) {
+    if (*p == ' ') ++p;
+    if (!chars::is(*p, chars::kBlank) && *p != '/') {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
@@ -121,6 +127,34 @@ struct ws {
   template <peg::apply_mode A, template <typename...> class Action,
             template <typename...> class Control, typename ParseInput, typename... States>
   [[gnu::noinline]] static bool skip(ParseInput& in, States&&... st) {
+    // Blanks only: a comment hands over to skipWithComments, so that this
+    // loop makes no call and saves no registers. It ends at the NUL after
+    // the input (name_core), which is no blank.
+    const char* p = in.current();
+    const char* end = in.end();
+    while (true) {
+      const char c = *p;
+      if (c == ' ') {
+        ++p;
+      } else if (c == '\n') {
+        p = skipIndentation(p + 1, end);
+      } else if (chars::is(c, chars::kBlank)) {
+        ++p;
+      } else if (c == '/' && end - p >= 2 && (p[1] == '/' || p[1] == '*')) {
+        in.bump(static_cast<std::size_t>(p - in.current()));
+        return skipWithComments<A, Action, Control>(in, st...);
+      } else {
+        break;
+      }
+    }
+    in.bump(static_cast<std::size_t>(p - in.current()));
+    return true;
+  }
+
+  // Blanks and comments: comments are rare.
+  template <peg::apply_mode A, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  [[gnu::noinline]] static bool skipWithComments(ParseInput& in, States&&... st) {
     const char* p = in.current();
     const char* end = in.end();
     while (p != end) {
@@ -128,9 +162,7 @@ struct ws {
       if (c == ' ') {
         ++p;
       } else if (c == '\n') {
-        // The indentation of the next line, eight spaces at a time.
-        ++p;
-        while (end - p >= 8 && std::memcmp(p, "        ", 8) == 0) p += 8;
+        p = skipIndentation(p + 1, end);
       } else if (chars::is(c, chars::kBlank)) {
         ++p;
       } else if (c == '/' && end - p >= 2 && (p[1] == '/' || p[1] == '*')) {
@@ -143,6 +175,25 @@ struct ws {
     }
     in.bump(static_cast<std::size_t>(p - in.current()));
     return true;
+  }
+
+  // The spaces that begin a line, eight bytes at a time: the first byte
+  // that is no space ends them.
+  static const char* skipIndentation(const char* p, const char* end) {
+    while (end - p >= 8) {
+      std::uint64_t word;
+      std::memcpy(&word, p, sizeof word);
+      word ^= 0x2020202020202020ull;  // a space becomes a zero byte
+      if (word != 0) {
+        if constexpr (std::endian::native == std::endian::little)
+          return p + std::countr_zero(word) / 8;
+        else
+          return p + std::countl_zero(word) / 8;
+      }
+      p += 8;
+    }
+    while (p != end && *p == ' ') ++p;
+    return p;
   }
 
   // Out of line: comments are rare, and the loop above stays small.
@@ -159,18 +210,19 @@ struct name_core {
   using rule_t = name_core;
   using subs_t = peg::empty_list;
 
+  // The input ends with a NUL byte (the parser's input is a std::string's
+  // text, with no NUL in it): the scan stops there without comparing with
+  // the end at every byte.
   template <typename ParseInput>
-  static bool match(ParseInput& in) {
+  [[gnu::always_inline]] static bool match(ParseInput& in) {
     const char* begin = in.current();
-    const char* end = in.end();
-    if (begin == end || !isIdentifierStart(*begin)) return false;
-    // A name with a capital or a digit (most generated ones) is no reserved word.
-    std::uint8_t all = chars::kClass[static_cast<unsigned char>(*begin)];
+    assert(*in.end() == '\0');
+    if (!isIdentifierStart(*begin)) return false;
     const char* p = begin + 1;
-    while (p != end && isIdentifierChar(*p)) all &= chars::kClass[static_cast<unsigned char>(*p++)];
-    if ((all & chars::kWordChar) != 0 &&
-        isReservedWord(std::string_view(begin, static_cast<std::size_t>(p - begin))))
-      return false;
+    while (isIdentifierChar(*p)) ++p;
+    // Most names have no reserved word of their length and first letter.
+    std::string_view word(begin, static_cast<std::size_t>(p - begin));
+    if (mayBeReservedWord(word) && isReservedWordOfList(word)) return false;
     in.bump_in_this_line(static_cast<std::size_t>(p - begin));
     return true;
   }
@@ -192,11 +244,20 @@ struct first_char_sor {
   using rule_t = first_char_sor;
   using subs_t = peg::type_list<typename Branches::rule...>;
 
+  // Inline: no branch begins with most characters it sees (a clause is
+  // tried before each node of a body), and the branches' code saves registers.
   template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
             template <typename...> class Control, typename ParseInput, typename... States>
-  static bool match(ParseInput& in, States&&... st) {
+  [[gnu::always_inline]] static bool match(ParseInput& in, States&&... st) {
     if (in.empty()) return false;
     const char c = *in.current();
+    if (!((c == Branches::first) || ...)) return false;
+    return matchBranches<A, Action, Control>(in, c, st...);
+  }
+
+  template <peg::apply_mode A, template <typename...> class Action,
+            template <typename...> class Control, typename ParseInput, typename... States>
+  [[gnu::noinline]] static bool matchBranches(ParseInput& in, char c, States&&... st) {
     return ((c == Branches::first &&
              Control<typename Branches::rule>::template match<A, peg::rewind_mode::required, Action,
                                                               Control>(in, st...)) ||
@@ -216,9 +277,8 @@ struct padded {
   static bool match(ParseInput& in, States&&... st) {
     if (!Control<token<Rule>>::template match<A, M, Action, Control>(in, st...)) return false;
     const char* p = in.current();
-    const char* end = in.end();
-    if (p != end && *p == ' ') ++p;
-    if (p == end || (!chars::is(*p, chars::kBlank) && *p != '/')) {
+    if (*p == ' ') ++p;  // as in ws::match
+    if (!chars::is(*p, chars::kBlank) && *p != '/') {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
@@ -240,7 +300,7 @@ struct keyword_core {
     const char* p = in.current();
     const char* end = in.end();
     if (static_cast<std::size_t>(end - p) < n || std::memcmp(p, kText, n) != 0) return false;
-    if (p + n != end && chars::is(p[n], chars::kIdentifierChar)) return false;
+    if (chars::is(p[n], chars::kIdentifierChar)) return false;  // at the end, the NUL after it
     in.bump_in_this_line(n);
     return true;
   }
@@ -269,27 +329,27 @@ struct number_core {
 
   template <typename ParseInput>
   static bool match(ParseInput& in) {
+    // Like name_core, relies on the NUL after the input, which is no digit.
     const char* p = in.current();
-    const char* end = in.end();
-    if (p != end && *p == '-') ++p;
-    const char* q = skipDigits(p, end);
+    if (*p == '-') ++p;
+    const char* q = skipDigits(p);
     if (q == p) return false;
-    if (q != end && *q == '.') {
-      const char* r = skipDigits(q + 1, end);
+    if (*q == '.') {
+      const char* r = skipDigits(q + 1);
       if (r != q + 1) q = r;
     }
-    if (q != end && (*q == 'e' || *q == 'E')) {
+    if (*q == 'e' || *q == 'E') {
       const char* e = q + 1;
-      if (e != end && (*e == '+' || *e == '-')) ++e;
-      const char* r = skipDigits(e, end);
+      if (*e == '+' || *e == '-') ++e;
+      const char* r = skipDigits(e);
       if (r != e) q = r;
     }
     in.bump_in_this_line(static_cast<std::size_t>(q - in.current()));
     return true;
   }
 
-  static const char* skipDigits(const char* p, const char* end) {
-    while (p != end && static_cast<unsigned>(*p - '0') <= 9) ++p;
+  static const char* skipDigits(const char* p) {
+    while (static_cast<unsigned>(*p - '0') <= 9) ++p;
     return p;
   }
 };
@@ -505,13 +565,14 @@ struct label_ahead {
   using rule_t = label_ahead;
   using subs_t = peg::empty_list;
 
+  // Like name_core, relies on the NUL byte after the input.
   template <typename ParseInput>
   static bool match(ParseInput& in) {
     const char* p = in.current();
-    const char* end = in.end();
-    while (p != end && chars::is(*p, chars::kIdentifierChar)) ++p;
-    while (p != end && chars::is(*p, chars::kBlank)) ++p;
-    return p != end && (*p == ':' || *p == '/');
+    assert(*in.end() == '\0');
+    while (chars::is(*p, chars::kIdentifierChar)) ++p;
+    while (chars::is(*p, chars::kBlank)) ++p;
+    return *p == ':' || *p == '/';
   }
 };
 struct leaf_label : peg::seq<label_ahead, leaf_label_name, leaf_label_colon> {};

@@ -55,6 +55,31 @@ struct OpenNode {
   std::uint32_t successorsBegin = 0;
 };
 
+// The nodes being built, innermost last. A slot is reused from one node to
+// the next: startNode sets what a node needs instead of zeroing a whole
+// record, and the actions set the rest before finishNode reads it.
+class OpenNodes {
+ public:
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  OpenNode& back() { return slots_[size_ - 1]; }
+  OpenNode& push() {
+    if (size_ == made_) {
+      slots_.emplace_back();
+      ++made_;
+    }
+    return slots_[size_++];
+  }
+  void pop() { --size_; }
+  // Drops the innermost nodes down to `n` (at most size()).
+  void truncate(std::size_t n) { size_ = n; }
+
+ private:
+  std::vector<OpenNode> slots_;
+  std::size_t size_ = 0;
+  std::size_t made_ = 0;  // slots_.size()
+};
+
 struct ParseState {
   ParseState(FileId id, const char* text, ast::File& file, Diagnostics& diagnostics)
       : file(id), base(text), out(file), arena(file.arena), diags(diagnostics) {}
@@ -87,7 +112,7 @@ struct ParseState {
   ast::OperationDeclaration operation;
   std::vector<ast::Parameter> parameters;
   ast::Tree tree;
-  std::vector<OpenNode> open;         // the nodes being built, innermost last
+  OpenNodes open;                     // the nodes being built, innermost last
   std::vector<ast::Clause> clauses;   // of the tree and every open node, innermost last
   std::vector<ast::Node> successors;  // finished, of the tree and every open node
   ast::Clause clause;
@@ -221,10 +246,19 @@ ast::Value numberValue(ParseState& st) {
 // Moves the scratch items from `begin` on into the arena.
 template <typename T>
 [[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items,
-                                                std::size_t begin = 0) {
-  ast::List<T> list = st.arena.copy(items.data() + begin, items.size() - begin);
-  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += items.size() - begin;
-  items.resize(begin);
+                                                std::size_t begin) {
+  const std::size_t count = items.size() - begin;
+  ast::List<T> list = st.arena.copy(items.data() + begin, count);
+  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += count;
+  items.erase(items.begin() + static_cast<std::ptrdiff_t>(begin), items.end());
+  return list;
+}
+// Moves all the scratch items into the arena.
+template <typename T>
+[[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items) {
+  ast::List<T> list = st.arena.copy(items.data(), items.size());
+  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += items.size();
+  items.clear();
   return list;
 }
 
@@ -237,9 +271,13 @@ void finishClause(ParseState& st) {
   ast::Clause& c = st.clause;
   c.span = st.span(c.span.begin, st.lastEnd);
   // Only one of the two lists can be filled: that of the clause's kind.
-  st.out.counts.literals += st.literals.size() + st.turnFlags.size();
-  if (!st.literals.empty()) c.setCondition(ast::Condition{take(st, st.literals)});
-  if (!st.turnFlags.empty()) c.setFlags(take(st, st.turnFlags));
+  if (!st.literals.empty()) {
+    st.out.counts.literals += st.literals.size();
+    c.setCondition(ast::Condition{take(st, st.literals)});
+  } else if (!st.turnFlags.empty()) {
+    st.out.counts.literals += st.turnFlags.size();
+    c.setFlags(take(st, st.turnFlags));
+  }
   if (st.dropClause) {
     st.dropClause = false;
     return;
@@ -263,29 +301,38 @@ void finishClause(ParseState& st) {
   st.clauses.push_back(c);
 }
 
-void startNode(ParseState& st, ast::NodeKind kind) {
+[[gnu::always_inline]] inline void startNode(ParseState& st, ast::NodeKind kind) {
   // The mission or macro is level 1; its successors are level 2.
   if (st.open.size() + 2 > kMaxNesting) {
     throw ParseStop{DiagKind::nesting_too_deep, st.lastSpan(), {}, std::to_string(kMaxNesting)};
   }
-  OpenNode& open = st.open.emplace_back();
+  OpenNode& open = st.open.push();
   open.node.kind = kind;
+  open.node.hasBody = false;
   open.node.span = st.lastSpan();  // the keyword, until the node ends
+  open.hasLabel = false;
   open.clausesBegin = static_cast<std::uint32_t>(st.clauses.size());
   open.successorsBegin = static_cast<std::uint32_t>(st.successors.size());
 }
 
+// A leaf has a call and no successors, a composite successors and no call.
+template <bool IsLeaf>
 void finishNode(ParseState& st) {
   OpenNode& open = st.open.back();
   ast::Node& node = open.node;
-  node.setClauses(st.arena, st.clauses.data() + open.clausesBegin,
-                  st.clauses.size() - open.clausesBegin, open.hasLabel ? &open.label : nullptr);
-  st.clauses.resize(open.clausesBegin);
-  node.setSuccessors(take(st, st.successors, open.successorsBegin));
-  node.setCall(open.call);
+  const ast::Clause* clauses = st.clauses.data() + open.clausesBegin;
+  const ast::Clause* clausesEnd = st.clauses.data() + st.clauses.size();
+  node.setClauses(st.arena, clauses, static_cast<std::size_t>(clausesEnd - clauses),
+                  open.hasLabel ? &open.label : nullptr);
+  st.clauses.erase(st.clauses.begin() + open.clausesBegin, st.clauses.end());
+  if constexpr (IsLeaf) {
+    node.setCall(open.call);
+  } else {
+    node.setSuccessors(take(st, st.successors, open.successorsBegin));
+  }
   node.span = st.span(node.span.begin, st.lastEnd);
   st.successors.push_back(node);
-  st.open.pop_back();
+  st.open.pop();
 }
 
 // ---------------------------------------------------------------------------
@@ -332,7 +379,7 @@ struct action<bool_value> {
   }
 };
 // The number most recently matched and the unit just after it, as a quantity.
-void quantityValue(ParseState& st) {
+[[gnu::always_inline]] inline void quantityValue(ParseState& st) {
   st.value = ast::Value{};
   st.value.kind = ast::Value::Kind::Quantity;
   // The unit ends the span.
@@ -680,11 +727,11 @@ template <>
 struct action<world_open> : open_brace {};
 template <>
 struct action<composite> {
-  static void apply0(ParseState& st) { finishNode(st); }
+  static void apply0(ParseState& st) { finishNode<false>(st); }
 };
 template <>
 struct action<leaf> {
-  static void apply0(ParseState& st) { finishNode(st); }
+  static void apply0(ParseState& st) { finishNode<true>(st); }
 };
 
 // Missions and macros
@@ -695,7 +742,7 @@ struct start_tree {
     st.tree.isMission = IsMission;
     st.tree.keyword = st.lastSpan();
     st.declaration = DeclarationKind::Tree;
-    st.open.clear();
+    st.open.truncate(0);
     st.clauses.clear();
     st.successors.clear();
   }
@@ -1277,17 +1324,21 @@ struct RecoveryPoint {
   std::size_t open, clauses, successors, braces, worldItems;
 };
 
+// `WorldItems`: whether the item can change the world's items (an item of a
+// node's body cannot).
+template <bool WorldItems>
 RecoveryPoint recoveryPoint(const ParseState& st) {
   return {st.open.size(), st.clauses.size(), st.successors.size(), st.braces.size(),
-          st.worldItems.size()};
+          WorldItems ? st.worldItems.size() : 0};
 }
 
+template <bool WorldItems>
 void restore(ParseState& st, const RecoveryPoint& at) {
-  st.open.erase(st.open.begin() + static_cast<std::ptrdiff_t>(at.open), st.open.end());
+  st.open.truncate(at.open);
   st.clauses.resize(at.clauses);
   st.successors.resize(at.successors);
   st.braces.resize(at.braces);
-  st.worldItems.resize(at.worldItems);
+  if constexpr (WorldItems) st.worldItems.resize(at.worldItems);
   st.negated = false;
   st.dropClause = false;
 }
@@ -1325,9 +1376,10 @@ struct control : peg::normal<Rule> {
         std::is_same_v<typename Rule::closer, world_close> ? SkipMode::WorldItem : SkipMode::Item;
     // A clause of a leaf's body changes none of the stacks before it ends.
     constexpr bool isClause = std::is_same_v<typename Rule::closer, leaf_close>;
+    constexpr bool isNodeItem = std::is_same_v<typename Rule::closer, node_close>;
     std::uint32_t start = st.offset(in.current());
     RecoveryPoint saved{};
-    if constexpr (!isClause) saved = recoveryPoint(st);
+    if constexpr (!isClause) saved = recoveryPoint<!isNodeItem>(st);
     if constexpr (isDeclaration) {
       st.unclosedReported = false;
       st.declaration = DeclarationKind::None;
@@ -1341,7 +1393,7 @@ struct control : peg::normal<Rule> {
         st.negated = false;
         st.dropClause = false;
       } else {
-        restore(st, saved);
+        restore<!isNodeItem>(st, saved);
       }
       // Past the last token that parsed, and past a reserved word reported as a misplaced name.
       std::uint32_t from = std::max(st.lastEnd, start + 1);
@@ -1431,6 +1483,9 @@ struct control : peg::normal<Rule> {
 // ---------------------------------------------------------------------------
 // Text checks before parsing
 
+// Sixteen bytes, compared and combined at once (GCC and Clang vector extensions).
+using Bytes16 = unsigned char __attribute__((vector_size(16)));
+
 // Returns the offset of the first byte that is not part of a valid UTF-8
 // character, or of the first NUL byte, or npos.
 std::size_t findInvalidByte(std::string_view text, bool& isNul) {
@@ -1438,19 +1493,19 @@ std::size_t findInvalidByte(std::string_view text, bool& isNul) {
   std::size_t size = text.size();
   std::size_t i = 0;
   while (i < size) {
-    // Fast path: 32 ASCII bytes, none of them NUL.
-    if (i + 32 <= size) {
-      std::uint64_t chunk[4];
-      std::memcpy(chunk, bytes + i, 32);
-      constexpr std::uint64_t kOnes = 0x0101010101010101ull;
-      constexpr std::uint64_t kHighs = 0x8080808080808080ull;
-      std::uint64_t high = 0, zero = 0;
-      for (std::uint64_t word : chunk) {
-        high |= word;
-        zero |= (word - kOnes) & ~word;
-      }
-      if (((high | zero) & kHighs) == 0) {
-        i += 32;
+    // Fast path: 64 ASCII bytes, none of them NUL, tested sixteen at a time.
+    if (i + 64 <= size) {
+      Bytes16 chunk[4];
+      std::memcpy(chunk, bytes + i, 64);
+      // A byte's top bit: set in `high` for a byte >= 0x80, in `zero` for a NUL.
+      Bytes16 high = chunk[0] | chunk[1] | chunk[2] | chunk[3];
+      Bytes16 zero = reinterpret_cast<Bytes16>((chunk[0] == 0) | (chunk[1] == 0) | (chunk[2] == 0) |
+                                               (chunk[3] == 0));
+      Bytes16 flagged = high | zero;
+      std::uint64_t halves[2];
+      std::memcpy(halves, &flagged, sizeof halves);
+      if (((halves[0] | halves[1]) & 0x8080808080808080ull) == 0) {
+        i += 64;
         continue;
       }
     }
@@ -1524,6 +1579,8 @@ ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
   std::size_t errorsBefore = diags.errorCount();
   std::size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a byte-order mark
   st.lastBegin = st.lastEnd = static_cast<std::uint32_t>(start);
+  // The scans of names stop at the NUL byte that ends a std::string's text
+  // (name_core, label_ahead): the text has no other NUL.
   peg::memory_input<peg::tracking_mode::lazy, peg::eol::lf_crlf, const char*> in(
       text.data() + start, text.data() + text.size(), source.path.c_str());
   try {
