@@ -173,9 +173,10 @@ class Lowering {
   // calls, so that a call's arguments begin at the same index in both. The
   // strings among them are interned by lowerCall, in the order of the calls.
   void lowerArguments() {
-    program_.arguments.resize(model_.arguments.size());
-    ir::Value* to = program_.arguments.data();
-    for (const ResolvedValue& value : model_.arguments) *to++ = value.value();
+    // Each value written once, as it is converted: a resize would write
+    // every one with the defaults first.
+    program_.arguments.reserve(model_.arguments.size());
+    for (const ResolvedValue& value : model_.arguments) program_.arguments.push_back(value.value());
     stringParameters_.reserve(model_.operations.size());
     for (const OperationSymbol& op : model_.operations) {
       bool any = false;

@@ -166,10 +166,18 @@ class Resolver {
         break;
       case ast::ClauseKind::Timeout: {
         if (!ir::isLeaf(node.kind) || !(clause.value().number() >= 0)) judged_ = true;
+        // A quantity in a unit of time, the usual timeout, is converted
+        // straight; convertValue converts or reports the others.
+        const ir::Type durationType{ir::TypeKind::Duration, ir::kNone};
+        ResolvedValue quiet;
         ir::Value duration;
-        if (convertValue(model_, clause.value(), ir::Type{ir::TypeKind::Duration, ir::kNone},
-                         "timeout", diags_, duration) &&
-            duration.number >= 0) {
+        bool converted = convertQuietly(clause.value(), durationType, quiet);
+        if (converted)
+          duration = quiet.value();
+        else
+          converted =
+              convertValue(model_, clause.value(), durationType, "timeout", diags_, duration);
+        if (converted && duration.number >= 0) {
           double ms = duration.number * 1000.0 + 0.5;
           limits.timeoutMs = ms >= static_cast<double>(ir::kNoTimeout)
                                  ? ir::kNoTimeout - 1
