@@ -534,7 +534,9 @@ struct arguments : peg::seq<argument, peg::star<peg::if_must<argument_comma, arg
 struct call_operation : name {};
 struct call_open : punct<'('> {};
 struct call_close : punct<')'> {};
-struct call : peg::seq<call_operation, peg::must<call_open, peg::opt<arguments>, call_close>> {};
+// What follows the operation's name.
+struct call_arguments : peg::must<call_open, peg::opt<arguments>, call_close> {};
+struct call : peg::seq<call_operation, call_arguments> {};
 
 struct node;
 
@@ -556,26 +558,15 @@ struct composite : peg::if_must<composite_keyword, peg::opt<composite_label>, no
 MARIE_KEYWORD(simple_keyword, "simple");
 MARIE_KEYWORD(elementary_keyword, "elementary");
 struct leaf_keyword : peg::sor<simple_keyword, elementary_keyword> {};
-struct leaf_label_name : name {};
 struct leaf_label_colon : punct<':'> {};
-// Looks ahead, consuming nothing: fails when a word is not followed by `:`
-// (blanks aside), so that the operation of an unlabelled leaf is not read
-// twice. A comment there leaves the decision to the rule itself.
-struct label_ahead {
-  using rule_t = label_ahead;
-  using subs_t = peg::empty_list;
-
-  // Like name_core, relies on the NUL byte after the input.
-  template <typename ParseInput>
-  static bool match(ParseInput& in) {
-    const char* p = in.current();
-    assert(*in.end() == '\0');
-    while (chars::is(*p, chars::kIdentifierChar)) ++p;
-    while (chars::is(*p, chars::kBlank)) ++p;
-    return *p == ':' || *p == '/';
-  }
-};
-struct leaf_label : peg::seq<label_ahead, leaf_label_name, leaf_label_colon> {};
+// `(LABEL ':')? CALL` with the first word read once: it is the operation's
+// name unless a `:` follows it, and then the leaf's label, and a whole call
+// follows the `:`. Fails only where `call` fails at its first word, with
+// `call`'s error.
+struct leaf_relabel : peg::if_must<leaf_label_colon, call> {};
+struct leaf_call
+    : peg::seq<call_operation,
+               peg::sor<first_char_sor<starting_with<':', leaf_relabel>>, call_arguments>> {};
 struct leaf_end : punct<';'> {};
 struct leaf_open : punct<'{'> {};
 struct leaf_close : block_close<punct<'}'>> {};
@@ -584,7 +575,7 @@ struct leaf_body
     : peg::seq<leaf_open, peg::star<resync<peg::seq<clause>, leaf_close>>, peg::must<leaf_close>> {
 };
 struct leaf_tail : peg::sor<leaf_end, leaf_body> {};
-struct leaf : peg::if_must<leaf_keyword, peg::opt<leaf_label>, call, leaf_tail> {};
+struct leaf : peg::if_must<leaf_keyword, leaf_call, leaf_tail> {};
 
 struct node : first_char_sor<starting_with<'a', composite>, starting_with<'o', composite>,
                              starting_with<'s', leaf>, starting_with<'e', leaf>> {};
@@ -684,8 +675,6 @@ struct tao::pegtl::analyze_traits<Name, marie::grammar::ws>
 template <typename Name, typename... Branches>
 struct tao::pegtl::analyze_traits<Name, marie::grammar::first_char_sor<Branches...>>
     : analyze_sor_traits<typename Branches::rule...> {};
-template <typename Name>
-struct tao::pegtl::analyze_traits<Name, marie::grammar::label_ahead> : analyze_opt_traits<> {};
 template <typename Name, typename Rule>
 struct tao::pegtl::analyze_traits<Name, marie::grammar::padded<Rule>>
     : analyze_seq_traits<marie::grammar::token<Rule>, marie::grammar::ws> {};

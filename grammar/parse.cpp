@@ -121,7 +121,6 @@ struct ParseState {
   bool negated = false;
   bool dropClause = false;
   std::uint32_t bangBegin = 0;
-  ast::Ident ident;
   ast::Ident argumentName;
   std::vector<ast::Argument> arguments;
   ast::Value value;
@@ -662,7 +661,7 @@ struct action<call_operation> {
   }
 };
 template <>
-struct action<call> {
+struct action<call_arguments> {
   static void apply0(ParseState& st) {
     ast::Call& call = st.open.back().call;
     st.out.counts.arguments += st.arguments.size();
@@ -693,15 +692,13 @@ struct action<composite_label> {
     st.open.back().hasLabel = true;
   }
 };
+// The word read as the operation's name was the leaf's label: the call follows.
 template <>
-struct action<leaf_label_name> {
-  static void apply0(ParseState& st) { st.ident = st.lastIdent(); }
-};
-template <>
-struct action<leaf_label> {
+struct action<leaf_label_colon> {
   static void apply0(ParseState& st) {
-    st.open.back().label = st.ident;
-    st.open.back().hasLabel = true;
+    OpenNode& open = st.open.back();
+    open.label = open.call.operation;
+    open.hasLabel = true;
   }
 };
 template <>
@@ -1001,6 +998,7 @@ MARIE_ERROR_POINT(argument, "expected an argument after `,`", S::None, N::Yes);
 MARIE_ERROR_POINT(call_open, "expected `(` after the operation's name");
 MARIE_ERROR_POINT(call_close, "expected `)` to close the argument list", S::None, N::AfterOpen);
 MARIE_ERROR_POINT(call, "expected an operation call after `{}`", S::LastToken, N::Yes);
+MARIE_ERROR_POINT(leaf_call, "expected an operation call after `{}`", S::LastToken, N::Yes);
 MARIE_ERROR_POINT(node_open, "expected `{` after `{}`", S::LastToken, N::AfterKeyword);
 MARIE_ERROR_POINT(node_close, "expected a clause, a node or `}`");
 MARIE_ERROR_POINT(node_items, "expected a clause, a node or `}`");  // never fails: a star
@@ -1580,7 +1578,7 @@ ast::File parse(const SourceManager& sources, FileId file, Diagnostics& diags) {
   std::size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a byte-order mark
   st.lastBegin = st.lastEnd = static_cast<std::uint32_t>(start);
   // The scans of names stop at the NUL byte that ends a std::string's text
-  // (name_core, label_ahead): the text has no other NUL.
+  // (name_core): the text has no other NUL.
   peg::memory_input<peg::tracking_mode::lazy, peg::eol::lf_crlf, const char*> in(
       text.data() + start, text.data() + text.size(), source.path.c_str());
   try {
