@@ -27,20 +27,22 @@ inline constexpr std::string_view kReservedWords[] = {
     "during",  "final", "turn_on", "turn_off", "max_retries", "concurrency", "max_replans",
     "timeout", "true",  "false",   "init",     "at",          "on",          "after"};
 
-// Bit `c - 'a'` of kReservedFirstLetters[n] is set when a reserved word of n
-// letters begins with c: most names fail this test, and are compared with none.
-inline constexpr std::array<std::uint32_t, 12> kReservedFirstLetters = [] {
-  std::array<std::uint32_t, 12> table{};
-  for (std::string_view w : kReservedWords) table[w.size()] |= 1u << (w[0] - 'a');
+// Bit n of kReservedLengths[c] is set when a reserved word of n letters
+// begins with c: most names fail this test, and are compared with none.
+inline constexpr std::array<std::uint32_t, 256> kReservedLengths = [] {
+  std::array<std::uint32_t, 256> table{};
+  for (std::string_view w : kReservedWords)
+    table[static_cast<unsigned char>(w[0])] |= std::uint32_t{1} << w.size();
   return table;
 }();
 
 // False for most words that are not reserved, true for every reserved word:
-// one lookup by the length and the first letter, inline.
+// one lookup by the first letter and a test of the length's bit, inline. (A
+// word of 32 letters or more is tested as if it were 32 shorter: it is then
+// compared, and found not reserved.)
 inline bool mayBeReservedWord(std::string_view w) {
-  if (w.size() >= kReservedFirstLetters.size()) return false;
-  auto letter = static_cast<unsigned>(static_cast<unsigned char>(w.empty() ? 0 : w[0]) - 'a');
-  return letter < 26 && ((kReservedFirstLetters[w.size()] >> letter) & 1u) != 0;
+  if (w.empty()) return false;
+  return ((kReservedLengths[static_cast<unsigned char>(w[0])] >> (w.size() % 32)) & 1u) != 0;
 }
 
 // True for the reserved words, given a word that mayBeReservedWord let
