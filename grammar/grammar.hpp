@@ -85,10 +85,14 @@ struct block_close : Rule, block_close_tag {};
 
 // One table lookup per byte for the character classes of the tokens.
 namespace chars {
-inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4;
+// kSpaceStart: a blank, or the `/` that may begin a comment; what follows a
+// token needs ws::skip only when its first byte has it.
+inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4,
+                              kSpaceStart = 8;
 inline constexpr std::array<std::uint8_t, 256> kClass = [] {
   std::array<std::uint8_t, 256> table{};
-  for (unsigned char c : {' ', '\t', '\n', '\r', '\f', '\v'}) table[c] = kBlank;
+  for (unsigned char c : {' ', '\t', '\n', '\r', '\f', '\v'}) table[c] = kBlank | kSpaceStart;
+  table['/'] = kSpaceStart;
   for (int c = 0; c < 256; ++c) {
     bool letter = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
     if (letter) table[c] = kIdentifierStart | kIdentifierChar;
@@ -119,7 +123,7 @@ struct ws {
     // after the input (name_core) is neither.
     const char* p = in.current();
     if (*p == ' ') ++p;
-    if (!chars::is(*p, chars::kBlank) && *p != '/') {
+    if (!chars::is(*p, chars::kSpaceStart)) {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
@@ -280,7 +284,7 @@ struct padded {
     if (!Control<token<Rule>>::template match<A, M, Action, Control>(in, st...)) return false;
     const char* p = in.current();
     if (*p == ' ') ++p;  // as in ws::match
-    if (!chars::is(*p, chars::kBlank) && *p != '/') {
+    if (!chars::is(*p, chars::kSpaceStart)) {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
