@@ -144,6 +144,7 @@ struct ws {
         ++p;
       } else if (c == '\n') {
         p = skipIndentation(p + 1, end);
+        if (!chars::is(*p, chars::kSpaceStart)) break;  // most lines: a token begins
       } else if (chars::is(c, chars::kBlank)) {
         ++p;
       } else if (c == '/' && end - p >= 2 && (p[1] == '/' || p[1] == '*')) {
