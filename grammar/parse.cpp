@@ -1349,6 +1349,12 @@ struct control : peg::normal<Rule> {
             template <typename...> class Control, typename ParseInput>
   static bool match(ParseInput& in, ParseState& st) {
     if constexpr (std::is_base_of_v<resync_tag, Rule>) {
+      // The `}` that ends a node's or a leaf's body begins no item of it: the
+      // item would fail at its first character, and the block ends, as below.
+      if constexpr (std::is_same_v<typename Rule::closer, node_close> ||
+                    std::is_same_v<typename Rule::closer, leaf_close>) {
+        if (!in.empty() && *in.current() == '}') return false;
+      }
       return matchResync<A, M, Action, Control>(in, st);
     } else if constexpr (std::is_base_of_v<block_close_tag, Rule>) {
       return matchBlockClose<A, M, Action, Control>(in, st);
