@@ -27,20 +27,22 @@ inline constexpr std::string_view kReservedWords[] = {
     "during",  "final", "turn_on", "turn_off", "max_retries", "concurrency", "max_replans",
     "timeout", "true",  "false",   "init",     "at",          "on",          "after"};
 
-// Bit `c - 'a'` of kReservedFirstLetters[n] is set when a reserved word of n
-// letters begins with c: most names fail this test, and are compared with none.
-inline constexpr std::array<std::uint32_t, 12> kReservedFirstLetters = [] {
-  std::array<std::uint32_t, 12> table{};
-  for (std::string_view w : kReservedWords) table[w.size()] |= 1u << (w[0] - 'a');
+// Bit n of kReservedLengths[c] is set when a reserved word of n letters
+// begins with c: most names fail this test, and are compared with none.
+inline constexpr std::array<std::uint32_t, 256> kReservedLengths = [] {
+  std::array<std::uint32_t, 256> table{};
+  for (std::string_view w : kReservedWords)
+    table[static_cast<unsigned char>(w[0])] |= std::uint32_t{1} << w.size();
   return table;
 }();
 
 // False for most words that are not reserved, true for every reserved word:
-// one lookup by the length and the first letter, inline.
+// one lookup by the first letter and a test of the length's bit, inline. (A
+// word of 32 letters or more is tested as if it were 32 shorter: it is then
+// compared, and found not reserved.)
 inline bool mayBeReservedWord(std::string_view w) {
-  if (w.size() >= kReservedFirstLetters.size()) return false;
-  auto letter = static_cast<unsigned>(static_cast<unsigned char>(w.empty() ? 0 : w[0]) - 'a');
-  return letter < 26 && ((kReservedFirstLetters[w.size()] >> letter) & 1u) != 0;
+  if (w.empty()) return false;
+  return ((kReservedLengths[static_cast<unsigned char>(w[0])] >> (w.size() % 32)) & 1u) != 0;
 }
 
 // True for the reserved words, given a word that mayBeReservedWord let
@@ -83,10 +85,14 @@ struct block_close : Rule, block_close_tag {};
 
 // One table lookup per byte for the character classes of the tokens.
 namespace chars {
-inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4;
+// kSpaceStart: a blank, or the `/` that may begin a comment; what follows a
+// token needs ws::skip only when its first byte has it.
+inline constexpr std::uint8_t kBlank = 1, kIdentifierStart = 2, kIdentifierChar = 4,
+                              kSpaceStart = 8;
 inline constexpr std::array<std::uint8_t, 256> kClass = [] {
   std::array<std::uint8_t, 256> table{};
-  for (unsigned char c : {' ', '\t', '\n', '\r', '\f', '\v'}) table[c] = kBlank;
+  for (unsigned char c : {' ', '\t', '\n', '\r', '\f', '\v'}) table[c] = kBlank | kSpaceStart;
+  table['/'] = kSpaceStart;
   for (int c = 0; c < 256; ++c) {
     bool letter = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
     if (letter) table[c] = kIdentifierStart | kIdentifierChar;
@@ -117,7 +123,7 @@ struct ws {
     // after the input (name_core) is neither.
     const char* p = in.current();
     if (*p == ' ') ++p;
-    if (!chars::is(*p, chars::kBlank) && *p != '/') {
+    if (!chars::is(*p, chars::kSpaceStart)) {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
@@ -138,6 +144,7 @@ struct ws {
         ++p;
       } else if (c == '\n') {
         p = skipIndentation(p + 1, end);
+        if (!chars::is(*p, chars::kSpaceStart)) break;  // most lines: a token begins
       } else if (chars::is(c, chars::kBlank)) {
         ++p;
       } else if (c == '/' && end - p >= 2 && (p[1] == '/' || p[1] == '*')) {
@@ -278,7 +285,7 @@ struct padded {
     if (!Control<token<Rule>>::template match<A, M, Action, Control>(in, st...)) return false;
     const char* p = in.current();
     if (*p == ' ') ++p;  // as in ws::match
-    if (!chars::is(*p, chars::kBlank) && *p != '/') {
+    if (!chars::is(*p, chars::kSpaceStart)) {
       in.bump(static_cast<std::size_t>(p - in.current()));
       return true;
     }
@@ -534,7 +541,9 @@ struct arguments : peg::seq<argument, peg::star<peg::if_must<argument_comma, arg
 struct call_operation : name {};
 struct call_open : punct<'('> {};
 struct call_close : punct<')'> {};
-struct call : peg::seq<call_operation, peg::must<call_open, peg::opt<arguments>, call_close>> {};
+// What follows the operation's name.
+struct call_arguments : peg::must<call_open, peg::opt<arguments>, call_close> {};
+struct call : peg::seq<call_operation, call_arguments> {};
 
 struct node;
 
@@ -556,26 +565,15 @@ struct composite : peg::if_must<composite_keyword, peg::opt<composite_label>, no
 MARIE_KEYWORD(simple_keyword, "simple");
 MARIE_KEYWORD(elementary_keyword, "elementary");
 struct leaf_keyword : peg::sor<simple_keyword, elementary_keyword> {};
-struct leaf_label_name : name {};
 struct leaf_label_colon : punct<':'> {};
-// Looks ahead, consuming nothing: fails when a word is not followed by `:`
-// (blanks aside), so that the operation of an unlabelled leaf is not read
-// twice. A comment there leaves the decision to the rule itself.
-struct label_ahead {
-  using rule_t = label_ahead;
-  using subs_t = peg::empty_list;
-
-  // Like name_core, relies on the NUL byte after the input.
-  template <typename ParseInput>
-  static bool match(ParseInput& in) {
-    const char* p = in.current();
-    assert(*in.end() == '\0');
-    while (chars::is(*p, chars::kIdentifierChar)) ++p;
-    while (chars::is(*p, chars::kBlank)) ++p;
-    return *p == ':' || *p == '/';
-  }
-};
-struct leaf_label : peg::seq<label_ahead, leaf_label_name, leaf_label_colon> {};
+// `(LABEL ':')? CALL` with the first word read once: it is the operation's
+// name unless a `:` follows it, and then the leaf's label, and a whole call
+// follows the `:`. Fails only where `call` fails at its first word, with
+// `call`'s error.
+struct leaf_relabel : peg::if_must<leaf_label_colon, call> {};
+struct leaf_call
+    : peg::seq<call_operation,
+               peg::sor<first_char_sor<starting_with<':', leaf_relabel>>, call_arguments>> {};
 struct leaf_end : punct<';'> {};
 struct leaf_open : punct<'{'> {};
 struct leaf_close : block_close<punct<'}'>> {};
@@ -584,7 +582,7 @@ struct leaf_body
     : peg::seq<leaf_open, peg::star<resync<peg::seq<clause>, leaf_close>>, peg::must<leaf_close>> {
 };
 struct leaf_tail : peg::sor<leaf_end, leaf_body> {};
-struct leaf : peg::if_must<leaf_keyword, peg::opt<leaf_label>, call, leaf_tail> {};
+struct leaf : peg::if_must<leaf_keyword, leaf_call, leaf_tail> {};
 
 struct node : first_char_sor<starting_with<'a', composite>, starting_with<'o', composite>,
                              starting_with<'s', leaf>, starting_with<'e', leaf>> {};
@@ -684,8 +682,6 @@ struct tao::pegtl::analyze_traits<Name, marie::grammar::ws>
 template <typename Name, typename... Branches>
 struct tao::pegtl::analyze_traits<Name, marie::grammar::first_char_sor<Branches...>>
     : analyze_sor_traits<typename Branches::rule...> {};
-template <typename Name>
-struct tao::pegtl::analyze_traits<Name, marie::grammar::label_ahead> : analyze_opt_traits<> {};
 template <typename Name, typename Rule>
 struct tao::pegtl::analyze_traits<Name, marie::grammar::padded<Rule>>
     : analyze_seq_traits<marie::grammar::token<Rule>, marie::grammar::ws> {};
