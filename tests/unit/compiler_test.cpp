@@ -767,8 +767,7 @@ TEST_CASE("adding a condition after lowering finds the conditions the program al
   CHECK(program.addCondition(std::vector<ir::FlagId>{}, std::vector<ir::FlagId>{0}) == added);
 }
 
-// A mission of `leaves` leaves, in `and` nodes of ten, large enough that the
-// lowering runs beside the later checks (compiler/compile.cpp).
+// A mission of `leaves` leaves, in `and` nodes of ten.
 std::string largePlan(int leaves, const char* goal) {
   std::string out =
       "flags { a, b, goal, c = true }\noperation op(times: int = 1);\nmission m {\n  final: ";
@@ -783,10 +782,17 @@ std::string largePlan(int leaves, const char* goal) {
   return out + "  simple op() { initial: c; turn_on: goal; }\n}\n";
 }
 
-TEST_CASE("a large program lowered beside the later checks is the program lowered after them") {
+// `large.plan`, a plan large enough that the lowering runs beside the later
+// checks (compiler/compile.cpp), with `goal` as its mission's goal.
+CompileOptions largeProgram(const char* goal) {
   CompileOptions options;
   options.stdlibDir = "no-stdlib";
-  options.overlays["large.plan"] = largePlan(6000, "goal");
+  options.overlays["large.plan"] = largePlan(6000, goal);
+  return options;
+}
+
+TEST_CASE("a large program lowered beside the later checks is the program lowered after them") {
+  CompileOptions options = largeProgram("goal");
   Compilation concurrent = compileFile("large.plan", options);
   REQUIRE(concurrent.program);
   CHECK(found(concurrent) == Found{});
@@ -800,12 +806,9 @@ TEST_CASE("a large program lowered beside the later checks is the program lowere
 }
 
 TEST_CASE("a large program with an error from the checks after resolution has no program") {
-  CompileOptions options;
-  options.stdlibDir = "no-stdlib";
   // Nothing turns `c` off: the goal is unreachable (a check that runs while the
   // program is lowered).
-  options.overlays["large.plan"] = largePlan(6000, "!c");
-  Compilation c = compileFile("large.plan", options);
+  Compilation c = compileFile("large.plan", largeProgram("!c"));
   CHECK_FALSE(c.program);
   CHECK(found(c) == Found{"unreachable_goal 4:10"});
 }
