@@ -69,12 +69,9 @@ constexpr std::size_t kConcurrentLoweringNodes = 4096;
 // dropped if those passes find an error.
 std::optional<ir::Program> checkAndLower(Model& model, Diagnostics& diags) {
   resolveProgram(model, diags);
-  if (diags.hasErrors()) {
-    checkWholeProgram(model, diags);
-    return std::nullopt;
-  }
   std::future<ir::Program> lowered;
-  if (model.nodes.size() >= kConcurrentLoweringNodes && std::thread::hardware_concurrency() > 1) {
+  if (!diags.hasErrors() && model.nodes.size() >= kConcurrentLoweringNodes &&
+      std::thread::hardware_concurrency() > 1) {
     try {
       lowered = std::async(std::launch::async, [&model] { return lowerProgram(model); });
     } catch (const std::system_error&) {

@@ -110,10 +110,6 @@ class Lowering {
     names_ = std::make_unique_for_overwrite<ir::StringId[]>(count);
     operationNames_.reserve(program_.operations.size());
     for (const ir::Operation& op : program_.operations) operationNames_.push_back(op.name);
-    for (std::size_t k = 0; k < keywordLengths_.size(); ++k)
-      keywordLengths_[k] =
-          static_cast<std::uint32_t>(ast::keyword(static_cast<ast::NodeKind>(k)).size());
-    const auto literalCount = static_cast<std::uint32_t>(model_.literals.size());
     std::size_t nextLimits = 0;
     const CheckedNode* nodes = model_.nodes.data();
     for (ir::NodeId n = 0; n < count; ++n) {
@@ -125,12 +121,10 @@ class Lowering {
       // Its fields are made first and the node in place at the end, each
       // field written once: a node made in the vector, or copied into it,
       // would be written with the defaults first.
-      ir::NodeId firstChild = n + 1 < count && nodes[n + 1].parent == n ? n + 1 : ir::kNone;
+      ir::NodeId firstChild = model_.firstChild(n);
       ir::CondId initial = ir::kEmpty, during = ir::kEmpty, final = ir::kEmpty,
                  turnLists = ir::kEmpty;
-      // Its literals end where the next node's begin; most nodes have none.
-      std::uint32_t literalsEnd = n + 1 < count ? nodes[n + 1].literals : literalCount;
-      if (from.literals != literalsEnd) {
+      if (model_.hasLiterals(from)) {  // most nodes have none
         Model::NodeLiterals parts = model_.literalsOf(from);
         initial = condition(parts[LiteralPart::Initial]);
         during = condition(parts[LiteralPart::During]);
@@ -144,11 +138,7 @@ class Lowering {
       ir::StringId name;
       if (from.ast != nullptr) {
         name = names_[n];
-        // Node::keyword(), with the keyword's length from a table.
-        const Span& span = from.ast->span;
-        program_.nodeSpans.push_back(
-            Span{span.file, span.begin,
-                 span.begin + keywordLengths_[static_cast<std::size_t>(from.ast->kind)]});
+        program_.nodeSpans.push_back(from.ast->keyword());
       } else {
         const ast::Tree& tree = *model_.trees[model_.treeOf(n)].ast;
         name = intern(tree.name.text());
@@ -406,7 +396,6 @@ class Lowering {
   std::unique_ptr<ir::StringId[]> names_;     // by node; see lowerNodes()
   std::vector<ir::StringId> operationNames_;  // by operation: its interned name
   std::vector<bool> stringParameters_;        // by operation: whether it has a string parameter
-  std::array<std::uint32_t, 5> keywordLengths_{};  // by ast::NodeKind
   std::array<ir::StringId, 5> keywordNames_{ir::kNone, ir::kNone, ir::kNone, ir::kNone, ir::kNone};
   // By string id: the parent whose successors last used it as a name, and how often.
   struct NameUses {

@@ -166,17 +166,10 @@ class Resolver {
         break;
       case ast::ClauseKind::Timeout: {
         if (!ir::isLeaf(node.kind) || !(clause.value().number() >= 0)) judged_ = true;
-        // A quantity in a unit of time, the usual timeout, is converted
-        // straight; convertValue converts or reports the others.
-        const ir::Type durationType{ir::TypeKind::Duration, ir::kNone};
-        ResolvedValue quiet;
         ir::Value duration;
-        bool converted = convertQuietly(clause.value(), durationType, quiet);
-        if (converted)
-          duration = quiet.value();
-        else
-          converted =
-              convertValue(model_, clause.value(), durationType, "timeout", diags_, duration);
+        bool converted =
+            convertValue(model_, clause.value(), ir::Type{ir::TypeKind::Duration, ir::kNone},
+                         "timeout", diags_, duration);
         if (converted && duration.number >= 0) {
           double ms = duration.number * 1000.0 + 0.5;
           limits.timeoutMs = ms >= static_cast<double>(ir::kNoTimeout)
@@ -318,12 +311,9 @@ class Resolver {
       given.set(slot);
       const ParameterSymbol& parameter = model_.parameters[op.firstParameter + slot];
       if (parameter.typeKnown) {
-        ResolvedValue& resolved = model_.arguments[first + slot];
-        if (!convertQuietly(argument.value, parameter.type, resolved)) {
-          ir::Value converted;
-          convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
-          resolved = ResolvedValue::of(converted);
-        }
+        ir::Value converted;
+        convertValue(model_, argument.value, parameter.type, parameter.name, diags_, converted);
+        model_.arguments[first + slot] = ResolvedValue::of(converted);
       }
     }
     for (std::uint32_t slot = 0; slot < op.parameterCount; ++slot) {
@@ -336,47 +326,6 @@ class Resolver {
     }
     model_.nodes[id].operation = symbol->index;
     model_.nodes[id].firstArgument = first;
-  }
-
-  // The values that check without a word, most of a plan's, converted
-  // straight into `out`: what convertValue and ResolvedValue::of make of
-  // them. False for the others, which convertValue converts or reports.
-  bool convertQuietly(const ast::Value& value, const ir::Type& type, ResolvedValue& out) const {
-    using Kind = ast::Value::Kind;
-    switch (type.kind) {
-      case ir::TypeKind::Int:
-        if (value.kind != Kind::Int) return false;
-        out = ResolvedValue{};
-        out.bits = static_cast<std::uint64_t>(value.integer());
-        return true;
-      case ir::TypeKind::Length:
-      case ir::TypeKind::Duration:
-      case ir::TypeKind::Angle:
-      case ir::TypeKind::Speed: {
-        if (value.kind != Kind::Quantity) return false;
-        const Unit* unit = findUnit(value.text());
-        if (unit == nullptr || unit->dimension != type.kind) return false;
-        double si = value.number() * unit->toSi;
-        out = ResolvedValue{};
-        out.kind = type.kind;
-        std::memcpy(&out.bits, &si, sizeof out.bits);
-        return true;
-      }
-      case ir::TypeKind::Enum: {
-        if (value.kind != Kind::Name) return false;
-        const EnumSymbol& symbol = model_.enums[type.enumId];
-        for (std::size_t i = 0; i < symbol.values.size(); ++i) {
-          if (!sameText(symbol.values[i], value.text())) continue;
-          out = ResolvedValue{};
-          out.kind = ir::TypeKind::Enum;
-          out.small = static_cast<std::uint32_t>(i);
-          return true;
-        }
-        return false;
-      }
-      default:
-        return false;
-    }
   }
 
   [[gnu::noinline]] void reportNotAnOperation(const ast::Call& call, const Symbol* symbol) {

@@ -77,12 +77,8 @@ bool builtinType(std::string_view name, ir::TypeKind& kind) {
   return false;
 }
 
-namespace {
-
-// convertValue in full: every case, and the diagnostics.
-[[gnu::noinline]] bool convertOrReport(Model& model, const ast::Value& value, const ir::Type& type,
-                                       std::string_view parameter, Diagnostics& diags,
-                                       ir::Value& out) {
+bool convertOrReportValue(Model& model, const ast::Value& value, const ir::Type& type,
+                          std::string_view parameter, Diagnostics& diags, ir::Value& out) {
   out = ir::Value{};
   out.kind = type.kind;
   using Kind = ast::Value::Kind;
@@ -160,50 +156,6 @@ namespace {
   }
   out.number = value.number() * unit->toSi;
   return true;
-}
-
-}  // namespace
-
-bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
-                  std::string_view parameter, Diagnostics& diags, ir::Value& out) {
-  // The values that check without a word, decided here; the rest, with what
-  // is reported, by convertOrReport.
-  using Kind = ast::Value::Kind;
-  out = ir::Value{};
-  out.kind = type.kind;
-  switch (type.kind) {
-    case ir::TypeKind::Bool:
-      if (value.kind != Kind::Bool) break;
-      out.boolean = value.boolean;
-      return true;
-    case ir::TypeKind::Int:
-      if (value.kind != Kind::Int) break;
-      out.integer = value.integer();
-      return true;
-    case ir::TypeKind::Length:
-    case ir::TypeKind::Duration:
-    case ir::TypeKind::Angle:
-    case ir::TypeKind::Speed: {
-      if (value.kind != Kind::Quantity) break;
-      const Unit* unit = findUnit(value.text());
-      if (unit == nullptr || unit->dimension != type.kind) break;
-      out.number = value.number() * unit->toSi;
-      return true;
-    }
-    case ir::TypeKind::Enum: {
-      if (value.kind != Kind::Name) break;
-      const EnumSymbol& symbol = model.enums[type.enumId];
-      for (std::size_t i = 0; i < symbol.values.size(); ++i) {
-        if (!sameText(symbol.values[i], value.text())) continue;
-        out.enumValue = static_cast<std::uint32_t>(i);
-        return true;
-      }
-      break;
-    }
-    default:
-      break;
-  }
-  return convertOrReport(model, value, type, parameter, diags, out);
 }
 
 }  // namespace marie::compiler

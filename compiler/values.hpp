@@ -82,9 +82,60 @@ std::string withArticle(std::string_view name);
 // Looks a built-in type name up; false when `name` is not one.
 bool builtinType(std::string_view name, ir::TypeKind& kind);
 
+// Converts `value` into `out` when it checks against `type` without a word:
+// a `bool`, an `int`, a quantity in a unit of the type's dimension, an enum
+// value. False for every other value, which convertValue converts or reports.
+// Inline: most values of a plan are of these.
+inline bool convertQuietly(const Model& model, const ast::Value& value, const ir::Type& type,
+                           ir::Value& out) {
+  using Kind = ast::Value::Kind;
+  out = ir::Value{};
+  out.kind = type.kind;
+  switch (type.kind) {
+    case ir::TypeKind::Bool:
+      if (value.kind != Kind::Bool) return false;
+      out.boolean = value.boolean;
+      return true;
+    case ir::TypeKind::Int:
+      if (value.kind != Kind::Int) return false;
+      out.integer = value.integer();
+      return true;
+    case ir::TypeKind::Length:
+    case ir::TypeKind::Duration:
+    case ir::TypeKind::Angle:
+    case ir::TypeKind::Speed: {
+      if (value.kind != Kind::Quantity) return false;
+      const Unit* unit = findUnit(value.text());
+      if (unit == nullptr || unit->dimension != type.kind) return false;
+      out.number = value.number() * unit->toSi;
+      return true;
+    }
+    case ir::TypeKind::Enum: {
+      if (value.kind != Kind::Name) return false;
+      const EnumSymbol& symbol = model.enums[type.enumId];
+      for (std::size_t i = 0; i < symbol.values.size(); ++i) {
+        if (!sameText(symbol.values[i], value.text())) continue;
+        out.enumValue = static_cast<std::uint32_t>(i);
+        return true;
+      }
+      return false;
+    }
+    default:
+      return false;
+  }
+}
+
+// convertValue for the values convertQuietly leaves: every case, and the
+// diagnostics (compiler/values.cpp).
+bool convertOrReportValue(Model& model, const ast::Value& value, const ir::Type& type,
+                          std::string_view parameter, Diagnostics& diags, ir::Value& out);
+
 // Checks `value` against `type` for the parameter `parameter` and converts it
 // into `out`. Reports and returns false on a mismatch.
-bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
-                  std::string_view parameter, Diagnostics& diags, ir::Value& out);
+inline bool convertValue(Model& model, const ast::Value& value, const ir::Type& type,
+                         std::string_view parameter, Diagnostics& diags, ir::Value& out) {
+  return convertQuietly(model, value, type, out) ||
+         convertOrReportValue(model, value, type, parameter, diags, out);
+}
 
 }  // namespace marie::compiler

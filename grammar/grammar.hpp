@@ -57,7 +57,7 @@ inline bool mayBeReservedWord(std::string_view w) {
   }
   return false;
 }
-inline bool isReservedWord(std::string_view w) {
+[[gnu::always_inline]] inline bool isReservedWord(std::string_view w) {
   return mayBeReservedWord(w) && isReservedWordOfList(w);
 }
 
@@ -118,7 +118,7 @@ struct ws {
 
   template <peg::apply_mode A, peg::rewind_mode M, template <typename...> class Action,
             template <typename...> class Control, typename ParseInput, typename... States>
-  static bool match(ParseInput& in, States&&... st) {
+  [[gnu::always_inline]] static bool match(ParseInput& in, States&&... st) {
     // Most tokens are followed by nothing or by one space: inline. The NUL
     // after the input (name_core) is neither.
     const char* p = in.current();
@@ -227,9 +227,7 @@ struct name_core {
     if (!isIdentifierStart(*begin)) return false;
     const char* p = begin + 1;
     while (isIdentifierChar(*p)) ++p;
-    // Most names have no reserved word of their length and first letter.
-    std::string_view word(begin, static_cast<std::size_t>(p - begin));
-    if (mayBeReservedWord(word) && isReservedWordOfList(word)) return false;
+    if (isReservedWord(std::string_view(begin, static_cast<std::size_t>(p - begin)))) return false;
     in.bump_in_this_line(static_cast<std::size_t>(p - begin));
     return true;
   }
@@ -283,13 +281,7 @@ struct padded {
             template <typename...> class Control, typename ParseInput, typename... States>
   static bool match(ParseInput& in, States&&... st) {
     if (!Control<token<Rule>>::template match<A, M, Action, Control>(in, st...)) return false;
-    const char* p = in.current();
-    if (*p == ' ') ++p;  // as in ws::match
-    if (!chars::is(*p, chars::kSpaceStart)) {
-      in.bump(static_cast<std::size_t>(p - in.current()));
-      return true;
-    }
-    return ws::skip<A, Action, Control>(in, st...);
+    return ws::match<A, M, Action, Control>(in, st...);
   }
 };
 

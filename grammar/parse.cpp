@@ -245,19 +245,11 @@ ast::Value numberValue(ParseState& st) {
 // Moves the scratch items from `begin` on into the arena.
 template <typename T>
 [[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items,
-                                                std::size_t begin) {
+                                                std::size_t begin = 0) {
   const std::size_t count = items.size() - begin;
   ast::List<T> list = st.arena.copy(items.data() + begin, count);
   if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += count;
   items.erase(items.begin() + static_cast<std::ptrdiff_t>(begin), items.end());
-  return list;
-}
-// Moves all the scratch items into the arena.
-template <typename T>
-[[gnu::always_inline]] inline ast::List<T> take(ParseState& st, std::vector<T>& items) {
-  ast::List<T> list = st.arena.copy(items.data(), items.size());
-  if constexpr (std::is_same_v<T, ast::Node>) st.out.counts.nodes += items.size();
-  items.clear();
   return list;
 }
 
